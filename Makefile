@@ -1,0 +1,40 @@
+# Two commands on a fresh machine; each creates and fills its own venv.
+#   make demo   the main job (torch-free)
+#   make test   the test suite
+# TORCH_SPEC picks the torch wheel installed before the [train] extra (CI sets it to the CPU build).
+PYTHON ?= python3
+VENV ?= .venv
+TORCH_SPEC ?= torch>=2.8
+BIN := $(VENV)/bin
+STAMP_RUN := $(VENV)/.installed-run
+STAMP_DEV := $(VENV)/.installed-dev
+
+.PHONY: demo test lint bench clean
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+
+$(STAMP_RUN): pyproject.toml | $(BIN)/python
+	$(BIN)/pip install --quiet -e .
+	touch $@
+
+$(STAMP_DEV): pyproject.toml | $(BIN)/python
+	$(BIN)/pip install --quiet "$(TORCH_SPEC)"
+	$(BIN)/pip install --quiet -e ".[dev,train]"
+	touch $(STAMP_RUN) $@
+
+demo: $(STAMP_RUN)
+	$(BIN)/python -m wisar_env.demo
+
+test: $(STAMP_DEV)
+	$(BIN)/python -m pytest -q
+
+lint: $(STAMP_DEV)
+	$(BIN)/ruff check . && $(BIN)/ruff format --check .
+
+bench: $(STAMP_RUN)
+	$(BIN)/python bench/bench_prediction.py
+
+clean:
+	rm -rf $(VENV) build *.egg-info

@@ -1,0 +1,333 @@
+"""The lost person: mean-speed PDF, slope law and direction likelihood ([M11] §III).
+
+Three independent pieces describe how a member of a peer group moves:
+
+* :class:`BoundedNormalSpeedPDF` - the *nominal mean-target-speed PDF* of §III-A, a normal
+  distribution truncated to ``[lower_mps, upper_mps]``. Its quantiles at the cumulative levels
+  of the isoprobability curves are the *contour speeds* (Table III of [M11]).
+* :class:`SlopeSpeedLaw` - Eq. (6) of [M11]: the piecewise-linear factor by which an average
+  ground slope scales the nominal speed; slopes beyond the stipulated bounds are impassable.
+* :class:`DirectionPrior` - §III-C of [M11]: a linear likelihood over travel directions, from
+  ``alpha_hi`` (``ratio`` times more likely) to ``alpha_lo``, and the per-ray factor Eq. (8).
+
+:class:`LostPersonProfile` bundles them for a peer group; :data:`CHILD_1_6` is the paper's
+child (ages one to six) of §VI. :func:`speed_pdf_from_distance_percentiles` turns published
+distance-from-LKP percentiles (e.g. Koester's tables) plus an elapsed time into a speed PDF.
+
+All angles are radians, all speeds m/s.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy import optimize, stats
+
+__all__ = [
+    "CHILD_1_6",
+    "PROFILES",
+    "BoundedNormalSpeedPDF",
+    "DirectionPrior",
+    "LostPersonProfile",
+    "SlopeSpeedLaw",
+    "direction_speed_factor",
+    "slope_speed_factor",
+    "speed_pdf_from_distance_percentiles",
+]
+
+DEFAULT_LEVELS: tuple[float, ...] = tuple(round(0.1 * k, 10) for k in range(1, 11))
+
+
+def _finite(name: str, value: float) -> float:
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value}")
+    return value
+
+
+def check_levels(levels: ArrayLike) -> NDArray[np.float64]:
+    """Validate cumulative-probability levels: 1-D, strictly increasing, in (0, 1].
+
+    Raises:
+        ValueError: naming ``levels`` and the allowed range.
+    """
+    arr = np.asarray(levels, dtype=np.float64)
+    if arr.ndim != 1 or arr.size == 0:
+        raise ValueError(f"levels must be a non-empty 1-D sequence, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)) or arr[0] <= 0.0 or arr[-1] > 1.0:
+        raise ValueError(f"levels must lie in (0, 1], got {arr.tolist()}")
+    if np.any(np.diff(arr) <= 0.0):
+        raise ValueError(f"levels must be strictly increasing, got {arr.tolist()}")
+    return arr
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class BoundedNormalSpeedPDF:
+    """Normal mean-speed PDF truncated to ``[lower_mps, upper_mps]`` (§III-A of [M11]).
+
+    Attributes:
+        mean_mps: mean of the parent normal, m/s.
+        std_mps: standard deviation of the parent normal, m/s (> 0).
+        lower_mps: lower bound, m/s (>= 0).
+        upper_mps: upper bound, m/s (> lower); the 100 % contour speed ``V_max``.
+    """
+
+    mean_mps: float
+    std_mps: float
+    lower_mps: float = 0.0
+    upper_mps: float
+
+    def __post_init__(self) -> None:
+        mean = _finite("mean_mps", self.mean_mps)
+        std = _finite("std_mps", self.std_mps)
+        lo = _finite("lower_mps", self.lower_mps)
+        hi = _finite("upper_mps", self.upper_mps)
+        if std <= 0.0:
+            raise ValueError(f"std_mps must be > 0, got {std}")
+        if lo < 0.0:
+            raise ValueError(f"lower_mps must be >= 0, got {lo}")
+        if hi <= lo:
+            raise ValueError(f"upper_mps must be > lower_mps={lo}, got {hi}")
+        if not lo <= mean <= hi:
+            raise ValueError(f"mean_mps must lie in [lower_mps, upper_mps] = [{lo}, {hi}], got {mean}")
+
+    @classmethod
+    def from_three_sigma(cls, mean_mps: float, lower_mps: float, upper_mps: float) -> BoundedNormalSpeedPDF:
+        """PDF whose ``mean ± 3 sigma`` spans ``[lower, upper]`` ([M11] §VI-B: 0.14 m/s, 0-0.28)."""
+        half = min(mean_mps - lower_mps, upper_mps - mean_mps)
+        return cls(mean_mps=mean_mps, std_mps=half / 3.0, lower_mps=lower_mps, upper_mps=upper_mps)
+
+    @property
+    def _dist(self) -> stats.rv_continuous:
+        a = (self.lower_mps - self.mean_mps) / self.std_mps
+        b = (self.upper_mps - self.mean_mps) / self.std_mps
+        return stats.truncnorm(a, b, loc=self.mean_mps, scale=self.std_mps)
+
+    @property
+    def max_speed_mps(self) -> float:
+        """``V_max``: the upper bound, used by clues of unknown drop time (§III-D)."""
+        return float(self.upper_mps)
+
+    def pdf(self, speed_mps: ArrayLike) -> NDArray[np.float64]:
+        """Density at ``speed_mps`` (any shape), 1/(m/s); zero outside the bounds."""
+        return np.asarray(self._dist.pdf(np.asarray(speed_mps, dtype=np.float64)), dtype=np.float64)
+
+    def cdf(self, speed_mps: ArrayLike) -> NDArray[np.float64]:
+        """Cumulative probability at ``speed_mps`` (any shape)."""
+        return np.asarray(self._dist.cdf(np.asarray(speed_mps, dtype=np.float64)), dtype=np.float64)
+
+    def contour_speeds(self, levels: ArrayLike = DEFAULT_LEVELS) -> NDArray[np.float64]:
+        """Speeds ``V_k`` at cumulative levels ``p_k`` (Table III of [M11]).
+
+        Args:
+            levels: (K,) strictly increasing cumulative probabilities in (0, 1]; level 1 gives
+                ``upper_mps`` exactly.
+
+        Returns:
+            (K,) contour speeds, m/s.
+        """
+        p = check_levels(levels)
+        return np.asarray(self._dist.ppf(p), dtype=np.float64)
+
+    def sample(self, rng: np.random.Generator, size: int | tuple[int, ...] = 1) -> NDArray[np.float64]:
+        """Draw mean speeds (m/s) with ``rng`` by inverse-CDF sampling."""
+        return np.asarray(self._dist.ppf(rng.random(size)), dtype=np.float64)
+
+
+def speed_pdf_from_distance_percentiles(
+    percentiles: Sequence[float],
+    distances_m: Sequence[float],
+    elapsed_s: float,
+    *,
+    lower_mps: float = 0.0,
+    upper_mps: float | None = None,
+) -> BoundedNormalSpeedPDF:
+    """Fit a bounded-normal speed PDF to distance-from-LKP percentiles of a peer group.
+
+    Lost-person statistics ([M11] refs. [6], [36], [37]) publish the distances from the LKP at
+    which subjects were found, by percentile. Dividing by the typical elapsed time gives speed
+    percentiles; the truncated normal whose quantiles best match them (least squares) is the
+    nominal mean-target-speed PDF.
+
+    Args:
+        percentiles: cumulative levels in (0, 100], increasing (e.g. ``[25, 50, 75, 95]``).
+        distances_m: distances from the LKP at those percentiles, m, non-decreasing.
+        elapsed_s: time over which those distances were covered, s (> 0).
+        lower_mps: lower speed bound (default 0).
+        upper_mps: upper bound; ``None`` uses the 100th percentile when given, otherwise
+            ``1.25 x`` the largest speed percentile.
+
+    Returns:
+        The fitted :class:`BoundedNormalSpeedPDF`.
+
+    Raises:
+        ValueError: on mismatched lengths, levels outside (0, 100], non-positive time, or
+            decreasing distances.
+    """
+    p = np.asarray(percentiles, dtype=np.float64) / 100.0
+    d = np.asarray(distances_m, dtype=np.float64)
+    if p.shape != d.shape or p.ndim != 1 or p.size < 2:
+        raise ValueError("percentiles and distances_m must be 1-D of the same length >= 2")
+    check_levels(p)
+    if not np.all(np.isfinite(d)) or np.any(d < 0) or np.any(np.diff(d) < 0):
+        raise ValueError(f"distances_m must be finite, >= 0 and non-decreasing, got {d.tolist()}")
+    if not (math.isfinite(elapsed_s) and elapsed_s > 0):
+        raise ValueError(f"elapsed_s must be > 0, got {elapsed_s}")
+    v = d / elapsed_s
+    if upper_mps is None:
+        upper_mps = float(v[-1]) if p[-1] == 1.0 else 1.25 * float(v[-1])
+    inner = p < 1.0
+
+    def residual(theta: NDArray[np.float64]) -> NDArray[np.float64]:
+        mean, log_std = theta
+        mean = float(np.clip(mean, lower_mps, upper_mps))
+        pdf = BoundedNormalSpeedPDF(
+            mean_mps=mean, std_mps=math.exp(log_std), lower_mps=lower_mps, upper_mps=upper_mps
+        )
+        return pdf.contour_speeds(p[inner]) - v[inner]
+
+    start = np.array([float(np.interp(0.5, p, v)), math.log(max(np.ptp(v), 1e-3) / 2.0)])
+    fit = optimize.least_squares(residual, start, method="lm")
+    mean = float(np.clip(fit.x[0], lower_mps, upper_mps))
+    return BoundedNormalSpeedPDF(
+        mean_mps=mean, std_mps=math.exp(fit.x[1]), lower_mps=lower_mps, upper_mps=upper_mps
+    )
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SlopeSpeedLaw:
+    """Eq. (6) of [M11]: speed scale factor ``q`` as a piecewise-linear function of slope.
+
+    ``q(0) = 1``; ``q`` falls linearly to ``q_max_incline`` at ``max_incline_rad`` and rises
+    linearly to ``q_max_decline`` at ``max_decline_rad``. Steeper slopes are impassable. The
+    defaults are Table I's: +-60 deg, 0.5 and 1.5.
+    """
+
+    max_incline_rad: float = math.radians(60.0)
+    max_decline_rad: float = math.radians(-60.0)
+    q_max_incline: float = 0.5
+    q_max_decline: float = 1.5
+
+    def __post_init__(self) -> None:
+        inc = _finite("max_incline_rad", self.max_incline_rad)
+        dec = _finite("max_decline_rad", self.max_decline_rad)
+        if not 0.0 < inc < math.pi / 2:
+            raise ValueError(f"max_incline_rad must lie in (0, pi/2), got {inc}")
+        if not -math.pi / 2 < dec < 0.0:
+            raise ValueError(f"max_decline_rad must lie in (-pi/2, 0), got {dec}")
+        if _finite("q_max_incline", self.q_max_incline) <= 0.0:
+            raise ValueError(f"q_max_incline must be > 0, got {self.q_max_incline}")
+        if _finite("q_max_decline", self.q_max_decline) <= 0.0:
+            raise ValueError(f"q_max_decline must be > 0, got {self.q_max_decline}")
+
+
+def slope_speed_factor(gamma_rad: ArrayLike, law: SlopeSpeedLaw = SlopeSpeedLaw()) -> NDArray[np.float64]:
+    """Eq. (6) of [M11]: speed factor for average slope angle ``gamma`` (positive = uphill).
+
+    Args:
+        gamma_rad: slope angles, radians, any shape.
+        law: the law's bounds and end factors.
+
+    Returns:
+        ``q`` of the same shape; ``0.0`` where the slope is beyond the bounds (impassable).
+    """
+    g = np.asarray(gamma_rad, dtype=np.float64)
+    m_inc = (law.q_max_incline - 1.0) / law.max_incline_rad
+    m_dec = (law.q_max_decline - 1.0) / law.max_decline_rad
+    q = 1.0 + np.where(g >= 0.0, m_inc, m_dec) * g
+    passable = (g >= law.max_decline_rad) & (g <= law.max_incline_rad)
+    return np.where(passable, q, 0.0)
+
+
+def _wrap(angle_rad: ArrayLike) -> NDArray[np.float64]:
+    """Wrap angles to [-pi, pi)."""
+    return (np.asarray(angle_rad, dtype=np.float64) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class DirectionPrior:
+    """§III-C of [M11]: a linear likelihood of travel direction.
+
+    The circle of directions is split by ``high_rad`` and ``low_rad`` into two arcs; on each the
+    density falls linearly from ``p(high)`` to ``p(low) = p(high) / ratio``. With
+    ``low = high + pi`` this is the paper's example (Fig. 5: 0 deg, -180 deg, ratio 3).
+
+    Attributes:
+        high_rad: most likely direction, radians.
+        low_rad: least likely direction, radians (distinct from ``high_rad``).
+        ratio: ``Q_h >= 1``, how many times ``high`` is more likely than ``low``.
+    """
+
+    high_rad: float
+    low_rad: float
+    ratio: float
+
+    def __post_init__(self) -> None:
+        _finite("high_rad", self.high_rad)
+        _finite("low_rad", self.low_rad)
+        if _finite("ratio", self.ratio) < 1.0:
+            raise ValueError(f"ratio (Q_h) must be >= 1, got {self.ratio}")
+        if abs(float(_wrap(self.low_rad - self.high_rad))) < 1e-9:
+            raise ValueError("low_rad must differ from high_rad")
+
+    def relative(self, alpha_rad: ArrayLike) -> NDArray[np.float64]:
+        """Eq. (8): ``q(alpha) = p(alpha) / p(alpha_hi)``, in ``[1/ratio, 1]``."""
+        a = np.asarray(alpha_rad, dtype=np.float64)
+        arc_ccw = float(_wrap(self.low_rad - self.high_rad)) % (2.0 * np.pi)  # hi -> lo, ccw
+        offset = (a - self.high_rad) % (2.0 * np.pi)  # ccw angle from hi, [0, 2pi)
+        frac = np.where(offset <= arc_ccw, offset / arc_ccw, (2.0 * np.pi - offset) / (2.0 * np.pi - arc_ccw))
+        return 1.0 - (1.0 - 1.0 / self.ratio) * frac
+
+    def density(self, alpha_rad: ArrayLike) -> NDArray[np.float64]:
+        """The normalised linear density ``p(alpha)``, 1/rad (integrates to 1 over the circle)."""
+        # Both arcs fall linearly from 1 to 1/ratio, so each has mean (1 + 1/ratio) / 2.
+        norm = 2.0 * np.pi * 0.5 * (1.0 + 1.0 / self.ratio)
+        return self.relative(alpha_rad) / norm
+
+
+def direction_speed_factor(ray_angles_rad: ArrayLike, prior: DirectionPrior | None) -> NDArray[np.float64]:
+    """Per-ray factor of Eq. (8) applied to every contour speed on the ray (ones if no prior)."""
+    angles = np.asarray(ray_angles_rad, dtype=np.float64)
+    if prior is None:
+        return np.ones_like(angles)
+    return prior.relative(angles)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class LostPersonProfile:
+    """A peer group's behaviour: speed PDF, slope law, shelter seeking, likely direction.
+
+    Attributes:
+        name: identifier (e.g. ``"child_1_6"``).
+        speed_pdf: nominal mean-target-speed PDF.
+        slope_law: Eq. (6) parameters.
+        shelter_after_s: time after which the person seeks a shelter (None: never), s.
+        direction: optional likely-direction prior (§III-C).
+    """
+
+    name: str
+    speed_pdf: BoundedNormalSpeedPDF
+    slope_law: SlopeSpeedLaw = field(default_factory=SlopeSpeedLaw)
+    shelter_after_s: float | None = None
+    direction: DirectionPrior | None = None
+
+    def __post_init__(self) -> None:
+        if self.shelter_after_s is not None and not (
+            math.isfinite(self.shelter_after_s) and self.shelter_after_s >= 0.0
+        ):
+            raise ValueError(f"shelter_after_s must be >= 0 or None, got {self.shelter_after_s}")
+
+
+#: The child of ages one to six of [M11] §VI: mean 0.14 m/s, +-3 sigma over 0-0.28 m/s,
+#: seeking shelter after 900 s.
+CHILD_1_6 = LostPersonProfile(
+    name="child_1_6",
+    speed_pdf=BoundedNormalSpeedPDF.from_three_sigma(0.14, 0.0, 0.28),
+    shelter_after_s=900.0,
+)
+
+PROFILES: dict[str, LostPersonProfile] = {CHILD_1_6.name: CHILD_1_6}

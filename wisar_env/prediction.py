@@ -1,0 +1,696 @@
+"""Isoprobability curves: where the lost person may be at time t ([M11] §III, §V-A).
+
+The model casts ``N`` rays from the origin (the LKP, or the latest clue). On every ray it places
+one *control point* per cumulative level ``p_k``: the distance a walker at the contour speed
+``V_k`` covers in the elapsed time (Eqs. (1)-(4)), scaled by the average terrain slope met on
+the way (Steps 1-6 with Eqs. (5)-(7)), by the likely travel direction (Eq. (8)), and wrapped
+around known obstacles without stretching. Connecting equal levels with a periodic cubic spline
+gives the closed isoprobability curves.
+
+State is an immutable :class:`Curves` snapshot; :class:`IsoprobabilityModel` builds, propagates
+and relocates snapshots. Everything is vectorised over rays x contours, float64.
+
+Shapes: ``N`` rays, ``K`` contours, ``M`` polyline samples per contour, ``P`` query points.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.interpolate import CubicSpline
+
+from wisar_env.lost_person import (
+    DEFAULT_LEVELS,
+    BoundedNormalSpeedPDF,
+    DirectionPrior,
+    LostPersonProfile,
+    SlopeSpeedLaw,
+    check_levels,
+    direction_speed_factor,
+    slope_speed_factor,
+)
+from wisar_env.terrain import HeightMap, Obstacles
+
+__all__ = [
+    "Curves",
+    "IsoprobabilityModel",
+    "PredictionConfig",
+    "contour_polylines",
+    "curve_fit_error",
+    "density_grid",
+    "location_moments",
+    "points_in_contours",
+    "points_in_union",
+    "rays_for_error",
+    "resample_curves",
+    "wrap_rays",
+]
+
+TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PredictionConfig:
+    """Settings of the curve construction.
+
+    Attributes:
+        n_rays: number of uniformly spaced rays ``N`` (>= 3).
+        levels: cumulative levels ``p_k`` of the contours, increasing in (0, 1].
+        ray_offset_rad: angle of ray 0; ``None`` draws it uniformly from the build's ``rng``
+            (§V-A: a random angular position of the whole set).
+        max_change_pct: ``Delta d_k,max`` of Eq. (7), percent (> 0).
+        max_iterations: cap on Steps 2-6 per control point (>= 1); the last estimate is kept.
+        relax_after: plain fixed-point updates for this many iterations, then under-relaxed
+            ones (the mean of the old and new estimate), which settle points whose estimate
+            would otherwise oscillate on rugged terrain (a fixed point is unchanged).
+        slope_sample_spacing_m: spacing of the height samples of Step 2; ``None`` = the height
+            map's cell size (as in Table I).
+        max_slope_samples: cap on height samples per segment (>= 2); longer segments are
+            sampled more coarsely.
+        contour_samples: points per closed polyline of each contour (>= 8).
+    """
+
+    n_rays: int = 16
+    levels: tuple[float, ...] = DEFAULT_LEVELS
+    ray_offset_rad: float | None = None
+    max_change_pct: float = 1.0
+    max_iterations: int = 16
+    relax_after: int = 4
+    slope_sample_spacing_m: float | None = None
+    max_slope_samples: int = 24
+    contour_samples: int = 64
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.n_rays, int | np.integer) or self.n_rays < 3:
+            raise ValueError(f"n_rays must be an integer >= 3, got {self.n_rays!r}")
+        check_levels(self.levels)
+        if self.ray_offset_rad is not None and not math.isfinite(self.ray_offset_rad):
+            raise ValueError(f"ray_offset_rad must be finite or None, got {self.ray_offset_rad}")
+        if not (math.isfinite(self.max_change_pct) and self.max_change_pct > 0):
+            raise ValueError(f"max_change_pct must be > 0, got {self.max_change_pct}")
+        if self.max_iterations < 1:
+            raise ValueError(f"max_iterations must be >= 1, got {self.max_iterations}")
+        if self.relax_after < 1:
+            raise ValueError(f"relax_after must be >= 1, got {self.relax_after}")
+        spacing = self.slope_sample_spacing_m
+        if spacing is not None and not (math.isfinite(spacing) and spacing > 0):
+            raise ValueError(f"slope_sample_spacing_m must be > 0 or None, got {spacing}")
+        if self.max_slope_samples < 2:
+            raise ValueError(f"max_slope_samples must be >= 2, got {self.max_slope_samples}")
+        if self.contour_samples < 8:
+            raise ValueError(f"contour_samples must be >= 8, got {self.contour_samples}")
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Curves:
+    """One snapshot of the isoprobability curves.
+
+    Attributes:
+        origin_m: (2,) ray origin (LKP or clue), m.
+        origin_time_s: time the person was (or is estimated to have been) at the origin, s.
+        time_s: time of the snapshot, s.
+        ray_angles_rad: (N,) ray directions.
+        levels: (K,) cumulative levels.
+        arc_m: (N, K) arc length of each control point along its ray, m.
+        stopped: (N, K) control points held by impassable slope.
+        iterations: (N, K) Steps 2-6 iterations used by the last update.
+        points_m: (N, K, 2) control-point positions after wrapping around known obstacles, m.
+    """
+
+    origin_m: NDArray[np.float64]
+    origin_time_s: float
+    time_s: float
+    ray_angles_rad: NDArray[np.float64]
+    levels: NDArray[np.float64]
+    arc_m: NDArray[np.float64]
+    stopped: NDArray[np.bool_]
+    iterations: NDArray[np.int64]
+    points_m: NDArray[np.float64]
+
+    @property
+    def n_rays(self) -> int:
+        return int(self.ray_angles_rad.shape[0])
+
+    @property
+    def n_contours(self) -> int:
+        return int(self.levels.shape[0])
+
+    @property
+    def elapsed_s(self) -> float:
+        """Time since the person was at the origin, s."""
+        return self.time_s - self.origin_time_s
+
+
+def location_moments(
+    mean_speed_mps: ArrayLike, std_speed_mps: ArrayLike, t_s: ArrayLike, r0_m: ArrayLike = 0.0
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Eqs. (1)-(4) of [M11]: mean and std of ``r = r0 + v t`` along a ray.
+
+    Returns:
+        ``(mu_r, sigma_r)`` in m, broadcast over the inputs.
+    """
+    t = np.asarray(t_s, dtype=np.float64)
+    mu = np.asarray(mean_speed_mps, dtype=np.float64) * t + np.asarray(r0_m, dtype=np.float64)
+    return mu, np.abs(t) * np.asarray(std_speed_mps, dtype=np.float64)
+
+
+def _ls_slope(heights: NDArray[np.float64], n_int: NDArray[np.int64], step: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Least-squares slope ``b`` of Eq. (5) over ``n_int + 1`` equally spaced samples.
+
+    Args:
+        heights: (A, S + 1) heights at offsets ``j * step``; entries with ``j > n_int`` ignored.
+        n_int: (A,) number of intervals (>= 1).
+        step: (A,) sample spacing, m.
+    """
+    j = np.arange(heights.shape[1], dtype=np.float64)
+    n = n_int.astype(np.float64)
+    mask = j[None, :] <= n[:, None]
+    jc = np.where(mask, j[None, :] - 0.5 * n[:, None], 0.0)
+    # sum over j=0..n of (j - n/2)^2 = n (n + 1) (n + 2) / 12
+    sxx = n * (n + 1.0) * (n + 2.0) / 12.0
+    return (jc * heights).sum(axis=1) / (sxx * step)
+
+
+def _advance(
+    heightmap: HeightMap,
+    starts_m: NDArray[np.float64],
+    dirs: NDArray[np.float64],
+    speeds_mps: NDArray[np.float64],
+    dt_s: float,
+    law: SlopeSpeedLaw,
+    cfg: PredictionConfig,
+) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.int64]]:
+    """Steps 1-6 of [M11] §III-B for many control points at once.
+
+    Each point travels from ``starts_m`` along unit ``dirs`` for ``dt_s`` at its nominal
+    speed; the average slope of the segment travelled scales the speed by Eq. (6); iterate until
+    Eq. (7) holds. A point whose slope is impassable stays at its current estimate.
+
+    Args:
+        starts_m: (A, 2) segment starts.
+        dirs: (A, 2) unit directions.
+        speeds_mps: (A,) nominal speeds (direction factor already applied).
+
+    Returns:
+        ``(distance_m, stopped, iterations)``, each (A,).
+    """
+    spacing = cfg.slope_sample_spacing_m or heightmap.cell_size_m
+    n_max = cfg.max_slope_samples - 1
+    offsets = np.arange(n_max + 1, dtype=np.float64)
+    est = speeds_mps * dt_s
+    dist = est.copy()
+    stopped = np.zeros(est.shape, dtype=bool)
+    iters = np.zeros(est.shape, dtype=np.int64)
+    active = np.flatnonzero(est > 0.0)
+    tol = cfg.max_change_pct / 100.0
+    for it in range(cfg.max_iterations):
+        if active.size == 0:
+            break
+        d = est[active]
+        n_int = np.clip(np.floor(d / spacing), 1, n_max).astype(np.int64)
+        step = np.where(d / spacing > n_max, d / n_max, np.minimum(spacing, d))
+        along = offsets[None, :] * step[:, None]  # (A, S+1)
+        pts = starts_m[active, None, :] + along[..., None] * dirs[active, None, :]
+        b = _ls_slope(heightmap.sample(pts), n_int, step)
+        q = slope_speed_factor(np.arctan(b), law)
+        iters[active] += 1
+        blocked = q == 0.0
+        new = speeds_mps[active] * q * dt_s
+        if it >= cfg.relax_after:
+            new = 0.5 * (new + d)
+        done = blocked | (np.abs(new - d) <= tol * d)
+        dist[active] = np.where(blocked, d, new)
+        stopped[active[blocked]] = True
+        est[active] = new
+        active = active[~done]
+    return dist, stopped, iters
+
+
+def wrap_rays(
+    origin_m: ArrayLike,
+    ray_angles_rad: ArrayLike,
+    arc_m: ArrayLike,
+    obstacles: Obstacles | None,
+) -> NDArray[np.float64]:
+    """Place control points on rays wrapped around circular obstacles (§III-B.2 of [M11]).
+
+    A ray that meets a circle follows its boundary along the shorter (minor) arc from the entry
+    to the exit point, then carries on in its direction. Arc lengths are preserved: the ray is
+    bent, not stretched, so a control point at arc length ``s`` stays at ``s``. Obstacles are
+    met in order along each ray; the origin must lie outside all of them.
+
+    Args:
+        origin_m: (2,) ray origin.
+        ray_angles_rad: (N,) directions.
+        arc_m: (N, K) arc lengths, m (>= 0).
+        obstacles: circles to wrap around (all of them are used), or None.
+
+    Returns:
+        (N, K, 2) positions, m.
+    """
+    o = np.asarray(origin_m, dtype=np.float64)
+    ang = np.asarray(ray_angles_rad, dtype=np.float64)
+    s = np.asarray(arc_m, dtype=np.float64)
+    u = np.stack([np.cos(ang), np.sin(ang)], axis=-1)  # (N, 2)
+    if obstacles is None or len(obstacles) == 0:
+        return o + s[..., None] * u[:, None, :]
+    w = obstacles.centers_m[None, :, :] - o  # (1, m, 2)
+    proj = (w * u[:, None, :]).sum(-1)  # (N, m)
+    perp = u[:, None, 0] * w[..., 1] - u[:, None, 1] * w[..., 0]  # >0: centre left of ray
+    r = obstacles.radii_m[None, :]
+    half = np.sqrt(np.maximum(r * r - perp * perp, 0.0))
+    hit = (np.abs(perp) < r) & (proj + half > 0.0)
+    s_in = np.where(hit, proj - half, np.inf)
+    order = np.argsort(s_in, axis=1)
+    s_in = np.where(hit, s_in, 0.0)
+    rows = np.arange(ang.shape[0])[:, None]
+    s_in, half, perp, hit = (a[rows, order] for a in (s_in, half, perp, hit))
+    radius = np.broadcast_to(r, order.shape)[rows, order]
+    centers = obstacles.centers_m[order]  # (N, m, 2)
+    central = 2.0 * np.arcsin(np.clip(half / radius, 0.0, 1.0))  # minor-arc angle
+    arc_len = radius * central
+    # Minor arc lies on the side of the chord away from the centre: clockwise if centre is left.
+    sense = np.where(perp >= 0.0, -1.0, 1.0)
+
+    line = s.copy()  # straight-line coordinate of each point after the lag so far
+    out = o + line[..., None] * u[:, None, :]
+    placed = np.zeros(s.shape, dtype=bool)
+    for i in range(order.shape[1]):
+        si = s_in[:, i : i + 1]
+        on_arc = ~placed & hit[:, i : i + 1] & (line > si) & (line - si < arc_len[:, i : i + 1])
+        entry = o + si[..., None] * u[:, None, :]  # (N, 1, 2)
+        c = centers[:, i : i + 1, :]
+        psi0 = np.arctan2(entry[..., 1] - c[..., 1], entry[..., 0] - c[..., 0])
+        psi = psi0 + sense[:, i : i + 1] * (line - si) / radius[:, i : i + 1]
+        ri = radius[:, i : i + 1, None]
+        arc_pts = c + ri * np.stack([np.cos(psi), np.sin(psi)], axis=-1)
+        out = np.where(on_arc[..., None], arc_pts, out)
+        placed |= on_arc
+        passed = ~placed & hit[:, i : i + 1] & (line >= si + arc_len[:, i : i + 1])
+        lag = arc_len[:, i : i + 1] - 2.0 * half[:, i : i + 1]
+        line = np.where(passed, line - lag, line)
+        straight = o + line[..., None] * u[:, None, :]
+        out = np.where((~placed)[..., None], straight, out)
+    return out
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class IsoprobabilityModel:
+    """Builds, propagates and relocates isoprobability curves ([M11] §III).
+
+    Attributes:
+        heightmap: terrain for the slope law.
+        contour_speeds_mps: (K,) nominal contour speeds ``V_k`` (Table III), m/s.
+        max_speed_mps: ``V_max`` for clues of unknown drop time, m/s.
+        slope_law: Eq. (6) parameters.
+        direction: likely-direction prior of Eq. (8), or None.
+        obstacles: obstacles known to the search team (rays wrap around all of them).
+        config: construction settings.
+    """
+
+    heightmap: HeightMap
+    contour_speeds_mps: NDArray[np.float64]
+    max_speed_mps: float
+    slope_law: SlopeSpeedLaw = field(default_factory=SlopeSpeedLaw)
+    direction: DirectionPrior | None = None
+    obstacles: Obstacles | None = None
+    config: PredictionConfig = field(default_factory=PredictionConfig)
+
+    def __post_init__(self) -> None:
+        speeds = np.array(self.contour_speeds_mps, dtype=np.float64)
+        if speeds.shape != (len(self.config.levels),):
+            raise ValueError(
+                f"contour_speeds_mps must have one speed per level ({len(self.config.levels)}), "
+                f"got shape {speeds.shape}"
+            )
+        if not np.all(np.isfinite(speeds)) or np.any(speeds < 0) or np.any(np.diff(speeds) < 0):
+            raise ValueError(f"contour_speeds_mps must be finite, >= 0, non-decreasing: {speeds}")
+        if not (math.isfinite(self.max_speed_mps) and self.max_speed_mps > 0):
+            raise ValueError(f"max_speed_mps must be > 0, got {self.max_speed_mps}")
+        speeds.setflags(write=False)
+        object.__setattr__(self, "contour_speeds_mps", speeds)
+
+    @classmethod
+    def from_profile(
+        cls,
+        heightmap: HeightMap,
+        profile: LostPersonProfile,
+        config: PredictionConfig | None = None,
+        *,
+        obstacles: Obstacles | None = None,
+        contour_speeds_mps: ArrayLike | None = None,
+    ) -> IsoprobabilityModel:
+        """Model for a peer-group profile; explicit contour speeds override the PDF's."""
+        cfg = config or PredictionConfig()
+        pdf: BoundedNormalSpeedPDF = profile.speed_pdf
+        speeds = pdf.contour_speeds(cfg.levels) if contour_speeds_mps is None else contour_speeds_mps
+        return cls(
+            heightmap=heightmap,
+            contour_speeds_mps=np.asarray(speeds, dtype=np.float64),
+            max_speed_mps=pdf.max_speed_mps,
+            slope_law=profile.slope_law,
+            direction=profile.direction,
+            obstacles=obstacles,
+            config=cfg,
+        )
+
+    def with_obstacles(self, obstacles: Obstacles | None) -> IsoprobabilityModel:
+        """The same model wrapping around a new set of known obstacles."""
+        return replace(self, obstacles=obstacles)
+
+    def ray_angles(self, rng: np.random.Generator | None = None) -> NDArray[np.float64]:
+        """(N,) ray directions: ``offset + 2 pi j / N``; random offset when configured so."""
+        offset = self.config.ray_offset_rad
+        if offset is None:
+            if rng is None:
+                raise ValueError("ray_offset_rad is None (random), so an rng is required")
+            offset = float(rng.uniform(0.0, TWO_PI / self.config.n_rays))
+        return offset + TWO_PI * np.arange(self.config.n_rays) / self.config.n_rays
+
+    def _speeds(self, angles: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(N, K) per-ray contour speeds, scaled by Eq. (8)."""
+        return direction_speed_factor(angles, self.direction)[:, None] * self.contour_speeds_mps[None, :]
+
+    def _step(
+        self, origin: NDArray[np.float64], angles: NDArray[np.float64], arc0: NDArray[np.float64],
+        stopped0: NDArray[np.bool_], dt_s: float,
+    ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.int64]]:
+        u = np.stack([np.cos(angles), np.sin(angles)], axis=-1)
+        n, k = arc0.shape
+        dirs = np.broadcast_to(u[:, None, :], (n, k, 2)).reshape(-1, 2)
+        starts = (origin + arc0[..., None] * u[:, None, :]).reshape(-1, 2)
+        speeds = np.where(stopped0, 0.0, self._speeds(angles)).reshape(-1)
+        dist, stop, iters = _advance(
+            self.heightmap, starts, dirs, speeds, dt_s, self.slope_law, self.config
+        )
+        arc = arc0 + dist.reshape(n, k)
+        # A faster walker on the same ray is never behind a slower one: keep contours nested.
+        arc = np.maximum.accumulate(arc, axis=1)
+        return arc, stopped0 | stop.reshape(n, k), iters.reshape(n, k)
+
+    def _snapshot(
+        self, origin: NDArray[np.float64], origin_time_s: float, t_s: float,
+        angles: NDArray[np.float64], arc: NDArray[np.float64], stopped: NDArray[np.bool_],
+        iters: NDArray[np.int64],
+    ) -> Curves:
+        return Curves(
+            origin_m=origin,
+            origin_time_s=float(origin_time_s),
+            time_s=float(t_s),
+            ray_angles_rad=angles,
+            levels=np.asarray(self.config.levels, dtype=np.float64),
+            arc_m=arc,
+            stopped=stopped,
+            iterations=iters,
+            points_m=wrap_rays(origin, angles, arc, self.obstacles),
+        )
+
+    def build(
+        self,
+        origin_m: ArrayLike,
+        t_s: float,
+        *,
+        origin_time_s: float = 0.0,
+        rng: np.random.Generator | None = None,
+        ray_angles_rad: ArrayLike | None = None,
+    ) -> Curves:
+        """Construct the curves from scratch at time ``t_s`` (Steps 1-6 from the origin).
+
+        Args:
+            origin_m: (2,) LKP or clue position, m.
+            t_s: snapshot time, s (>= ``origin_time_s``).
+            origin_time_s: time the person was at the origin, s.
+            rng: draws the ray offset when ``config.ray_offset_rad`` is None.
+            ray_angles_rad: explicit (N,) ray directions (overrides the config's).
+
+        Raises:
+            ValueError: if ``origin_m`` is not a finite (2,) point or ``t_s < origin_time_s``.
+        """
+        origin = _point("origin_m", origin_m)
+        if not (math.isfinite(t_s) and math.isfinite(origin_time_s)) or t_s < origin_time_s:
+            raise ValueError(f"t_s={t_s} must be finite and >= origin_time_s={origin_time_s}")
+        angles = (
+            self.ray_angles(rng) if ray_angles_rad is None
+            else np.asarray(ray_angles_rad, dtype=np.float64)
+        )
+        zeros = np.zeros((angles.shape[0], len(self.config.levels)))
+        arc, stopped, iters = self._step(origin, angles, zeros, zeros.astype(bool), t_s - origin_time_s)
+        return self._snapshot(origin, origin_time_s, t_s, angles, arc, stopped, iters)
+
+    def propagate(self, curves: Curves, t_s: float) -> Curves:
+        """Advance the curves to ``t_s`` (§III-B: iterate only over the added distance).
+
+        Each control point starts from its previous position; stopped points hold.
+
+        Raises:
+            ValueError: if ``t_s`` is earlier than the snapshot.
+        """
+        if not math.isfinite(t_s) or t_s < curves.time_s:
+            raise ValueError(f"t_s={t_s} must be finite and >= curves.time_s={curves.time_s}")
+        arc, stopped, iters = self._step(
+            curves.origin_m, curves.ray_angles_rad, curves.arc_m, curves.stopped, t_s - curves.time_s
+        )
+        return self._snapshot(
+            curves.origin_m, curves.origin_time_s, t_s, curves.ray_angles_rad, arc, stopped, iters
+        )
+
+    def clue_time(self, curves: Curves, clue_m: ArrayLike) -> float:
+        """``T_d,est`` of §III-D: the earliest time the person could have dropped the clue.
+
+        Straight line from the current origin at ``V_max``; never later than the snapshot.
+        """
+        d = float(np.linalg.norm(_point("clue_m", clue_m) - curves.origin_m))
+        return min(curves.origin_time_s + d / self.max_speed_mps, curves.time_s)
+
+    def relocate(
+        self, curves: Curves, clue_m: ArrayLike, t_s: float, *, drop_time_s: float | None = None
+    ) -> Curves:
+        """Rebuild the curves from a clue found at ``t_s`` (§III-D of [M11], Fig. 6).
+
+        With a known drop time the curves restart from the clue with the time since the drop;
+        without one, ``T_rem = t_s - T_d,est`` (see :meth:`clue_time`). The ray directions are
+        kept.
+        """
+        now = replace(curves, time_s=float(t_s)) if t_s > curves.time_s else curves
+        t_drop = self.clue_time(now, clue_m) if drop_time_s is None else float(drop_time_s)
+        if not math.isfinite(t_drop) or t_drop > t_s:
+            raise ValueError(f"drop_time_s={drop_time_s} must be finite and <= t_s={t_s}")
+        return self.build(clue_m, t_s, origin_time_s=t_drop, ray_angles_rad=curves.ray_angles_rad)
+
+    def relocate_uncertain(
+        self, curves: Curves, clue_m: ArrayLike, t_s: float, *, drop_time_s: float | None = None
+    ) -> tuple[Curves, Curves]:
+        """A clue that may not be the person's: both hypotheses (§III-D).
+
+        Returns:
+            ``(not_theirs, theirs)``: the old curves propagated to ``t_s`` and the relocated
+            ones. Their union (:func:`points_in_union`) is the conservative prediction.
+        """
+        return self.propagate(curves, t_s), self.relocate(curves, clue_m, t_s, drop_time_s=drop_time_s)
+
+    def control_points(
+        self, t_s: float, origin_m: ArrayLike = (0.0, 0.0), *, rng: np.random.Generator | None = None
+    ) -> NDArray[np.float64]:
+        """(N, K, 2) control points at time ``t_s`` for a person at ``origin_m`` at t = 0, m."""
+        return self.build(origin_m, t_s, rng=rng).points_m
+
+
+def _point(name: str, value: ArrayLike) -> NDArray[np.float64]:
+    p = np.asarray(value, dtype=np.float64)
+    if p.shape != (2,) or not np.all(np.isfinite(p)):
+        raise ValueError(f"{name} must be a finite (x, y) point, got {value!r}")
+    return p
+
+
+def _spline(curves: Curves) -> CubicSpline:
+    """Periodic cubic spline through each level's control points, parametrised by ray angle."""
+    tau = np.append(curves.ray_angles_rad, curves.ray_angles_rad[0] + TWO_PI)
+    pts = np.concatenate([curves.points_m, curves.points_m[:1]], axis=0)  # (N+1, K, 2)
+    return CubicSpline(tau, pts, axis=0, bc_type="periodic")
+
+
+def contour_polylines(curves: Curves, n_samples: int = 64) -> NDArray[np.float64]:
+    """(K, M, 2) closed polylines (last point not repeated) sampling each contour, m."""
+    tau = curves.ray_angles_rad[0] + TWO_PI * np.arange(n_samples) / n_samples
+    return np.ascontiguousarray(_spline(curves)(tau).transpose(1, 0, 2))
+
+
+def resample_curves(curves: Curves, n_rays: int) -> NDArray[np.float64]:
+    """(n_rays, K, 2) contour points at absolute angles ``2 pi i / n_rays`` of the spline.
+
+    Gives a fixed-size view of the curves whatever the model's ray count (observations).
+    """
+    tau = curves.ray_angles_rad[0] + (TWO_PI * np.arange(n_rays) / n_rays - curves.ray_angles_rad[0]) % TWO_PI
+    return _spline(curves)(tau)
+
+
+def points_in_contours(polylines: ArrayLike, points_m: ArrayLike, chunk: int = 4096) -> NDArray[np.bool_]:
+    """Even-odd point-in-polygon test of many points against each contour.
+
+    Args:
+        polylines: (K, M, 2) closed polylines.
+        points_m: (..., 2) query points.
+
+    Returns:
+        (..., K) True where the point lies inside contour k.
+    """
+    poly = np.asarray(polylines, dtype=np.float64)
+    pts = np.asarray(points_m, dtype=np.float64)
+    flat = pts.reshape(-1, 2)
+    a = poly  # (K, M, 2) edge starts
+    b = np.roll(poly, -1, axis=1)  # edge ends
+    ay, by = a[..., 1][None], b[..., 1][None]
+    ax, bx = a[..., 0][None], b[..., 0][None]
+    dy = np.where(by == ay, 1.0, by - ay)
+    out = np.empty((flat.shape[0], poly.shape[0]), dtype=bool)
+    for lo in range(0, flat.shape[0], chunk):
+        x = flat[lo : lo + chunk, 0][:, None, None]
+        y = flat[lo : lo + chunk, 1][:, None, None]
+        straddle = (ay > y) != (by > y)
+        x_cross = ax + (y - ay) * (bx - ax) / dy
+        out[lo : lo + chunk] = (straddle & (x < x_cross)).sum(axis=2) % 2 == 1
+    return out.reshape(*pts.shape[:-1], poly.shape[0])
+
+
+def points_in_union(curve_sets: Sequence[Curves], points_m: ArrayLike, n_samples: int = 64) -> NDArray[np.bool_]:
+    """(..., K) inside contour k of any of the hypotheses (a clue of uncertain relevance)."""
+    return np.logical_or.reduce(
+        [points_in_contours(contour_polylines(c, n_samples), points_m) for c in curve_sets]
+    )
+
+
+def _grid_fill(polylines: NDArray[np.float64], shape: tuple[int, int], cell_size_m: float,
+               origin_m: ArrayLike) -> NDArray[np.bool_]:
+    """(K, rows, cols) even-odd fill of each polyline at cell centres (scanline)."""
+    rows, cols = shape
+    ox, oy = np.asarray(origin_m, dtype=np.float64)
+    ys = oy + cell_size_m * np.arange(rows)
+    k = polylines.shape[0]
+    a = polylines
+    b = np.roll(polylines, -1, axis=1)
+    ay, by, ax, bx = a[..., 1], b[..., 1], a[..., 0], b[..., 0]
+    y = ys[None, :, None]  # (1, R, 1)
+    straddle = (ay[:, None, :] > y) != (by[:, None, :] > y)  # (K, R, M)
+    dy = np.where(by == ay, 1.0, by - ay)[:, None, :]
+    xc = ax[:, None, :] + (y - ay[:, None, :]) * (bx - ax)[:, None, :] / dy
+    col = np.clip(np.ceil((xc - ox) / cell_size_m), 0, cols).astype(np.int64)
+    toggles = np.zeros((k, rows, cols + 1), dtype=np.int64)
+    kk, rr, mm = np.nonzero(straddle)
+    np.add.at(toggles, (kk, rr, col[kk, rr, mm]), 1)
+    return (np.cumsum(toggles[..., :cols], axis=2) % 2).astype(bool)
+
+
+def density_grid(
+    curves: Curves,
+    shape: tuple[int, int],
+    cell_size_m: float,
+    origin_m: ArrayLike,
+    n_samples: int = 64,
+) -> NDArray[np.float64]:
+    """Probability per grid cell derived from the curves.
+
+    The mass between contours ``k-1`` and ``k`` (``p_k - p_{k-1}``; the innermost contour
+    holds ``p_1``) is split equally over the ``N`` ray sectors and spread uniformly over the
+    cells of each sector-band. Sector-bands too thin to hold a cell centre give their mass to
+    the rest (renormalised), so the grid sums to 1 over the cells inside the outermost contour
+    (or is all zero if none lies inside).
+
+    Args:
+        curves: snapshot.
+        shape: (rows, cols) of the grid (``[row, col] = [y, x]``).
+        cell_size_m: grid spacing, m.
+        origin_m: (x, y) of the centre of cell [0, 0], m.
+
+    Returns:
+        (rows, cols) probabilities.
+    """
+    inside = _grid_fill(contour_polylines(curves, n_samples), shape, cell_size_m, origin_m)
+    k = curves.n_contours
+    band = np.where(inside.any(axis=0), np.argmax(inside, axis=0), k)  # first containing contour
+    rows, cols = shape
+    ox, oy = np.asarray(origin_m, dtype=np.float64)
+    xs = ox + cell_size_m * np.arange(cols) - curves.origin_m[0]
+    ys = oy + cell_size_m * np.arange(rows) - curves.origin_m[1]
+    phi = np.arctan2(ys[:, None], xs[None, :])
+    n = curves.n_rays
+    sector = np.floor(((phi - curves.ray_angles_rad[0]) % TWO_PI) / (TWO_PI / n)).astype(np.int64) % n
+    mass_band = np.diff(np.concatenate([[0.0], curves.levels]))
+    ids = sector * (k + 1) + band
+    counts = np.bincount(ids.ravel(), minlength=n * (k + 1)).reshape(n, k + 1)[:, :k]
+    mass = np.where(counts > 0, mass_band[None, :] / n, 0.0)
+    total = mass.sum()
+    if total == 0.0:
+        return np.zeros(shape)
+    per_cell = np.zeros((n, k + 1))
+    per_cell[:, :k] = np.where(counts > 0, mass / np.maximum(counts, 1), 0.0) / total
+    return per_cell.ravel()[ids]
+
+
+def _ray_hits(polylines: NDArray[np.float64], origin: NDArray[np.float64], angles: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(R, K) distance to the farthest crossing of each ray with each closed polyline."""
+    a = polylines - origin  # (K, M, 2)
+    e = np.roll(a, -1, axis=1) - a
+    u = np.stack([np.cos(angles), np.sin(angles)], axis=-1)[:, None, None, :]  # (R, 1, 1, 2)
+    # Solve t u = a + s e  ->  cross products.
+    den = e[None, ..., 0] * u[..., 1] - e[None, ..., 1] * u[..., 0]
+    den = np.where(np.abs(den) < 1e-15, np.nan, den)
+    s = (a[None, ..., 1] * u[..., 0] - a[None, ..., 0] * u[..., 1]) / den
+    t = (a[None, ..., 1] * e[None, ..., 0] - a[None, ..., 0] * e[None, ..., 1]) / den
+    ok = (s >= 0.0) & (s < 1.0) & (t > 0.0)
+    return np.where(ok, t, 0.0).max(axis=2)
+
+
+def curve_fit_error(
+    approx: Curves, reference: Curves, n_samples: int = 720
+) -> NDArray[np.float64]:
+    """Curve-fit error of §V-A of [M11]: per contour, the sum over the reference rays of the
+    distance between the approximated and the reference curve where each reference ray meets
+    them.
+
+    Args:
+        approx: curves built with few rays.
+        reference: curves built with many (360 in the paper) rays from the same origin; its
+            control points are where its own rays meet the true curves.
+        n_samples: polyline resolution of the approximated spline.
+
+    Returns:
+        (K,) error per contour, m.
+    """
+    poly = contour_polylines(approx, n_samples)
+    r_approx = _ray_hits(poly, reference.origin_m, reference.ray_angles_rad)  # (R, K)
+    r_true = np.linalg.norm(reference.points_m - reference.origin_m, axis=-1)
+    return np.abs(r_approx - r_true).sum(axis=0)
+
+
+def rays_for_error(
+    model: IsoprobabilityModel,
+    origin_m: ArrayLike,
+    t_s: float,
+    max_error_m: float,
+    *,
+    rng: np.random.Generator,
+    candidates: Sequence[int] = (3, 5, 8, 10, 12, 15, 20, 25, 30, 40, 60, 90, 120, 180, 360),
+    n_offsets: int = 8,
+    n_reference: int = 360,
+) -> int:
+    """Smallest ray count whose worst total curve-fit error stays within ``max_error_m``.
+
+    For each candidate count, curves are built at ``t_s`` with ``n_offsets`` random ray-set
+    offsets; the error (summed over contours) is compared with the 360-ray reference (§V-A).
+
+    Returns:
+        The first candidate meeting the threshold, else the largest candidate.
+    """
+    ref_model = replace(model, config=replace(model.config, n_rays=n_reference, ray_offset_rad=0.0))
+    ref = ref_model.build(origin_m, t_s)
+    for n in candidates:
+        m = replace(model, config=replace(model.config, n_rays=int(n), ray_offset_rad=None))
+        worst = max(float(curve_fit_error(m.build(origin_m, t_s, rng=rng), ref).sum())
+                    for _ in range(n_offsets))
+        if worst <= max_error_m:
+            return int(n)
+    return int(candidates[-1])
