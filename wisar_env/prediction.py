@@ -69,8 +69,6 @@ class PredictionConfig:
             would otherwise oscillate on rugged terrain (a fixed point is unchanged).
         slope_sample_spacing_m: spacing of the height samples of Step 2; ``None`` = the height
             map's cell size (as in Table I).
-        max_slope_samples: cap on height samples per segment (>= 2); longer segments are
-            sampled more coarsely.
         contour_samples: points per closed polyline of each contour (>= 8).
     """
 
@@ -78,10 +76,9 @@ class PredictionConfig:
     levels: tuple[float, ...] = DEFAULT_LEVELS
     ray_offset_rad: float | None = None
     max_change_pct: float = 1.0
-    max_iterations: int = 16
-    relax_after: int = 4
+    max_iterations: int = 10
+    relax_after: int = 3
     slope_sample_spacing_m: float | None = None
-    max_slope_samples: int = 24
     contour_samples: int = 64
 
     def __post_init__(self) -> None:
@@ -99,8 +96,6 @@ class PredictionConfig:
         spacing = self.slope_sample_spacing_m
         if spacing is not None and not (math.isfinite(spacing) and spacing > 0):
             raise ValueError(f"slope_sample_spacing_m must be > 0 or None, got {spacing}")
-        if self.max_slope_samples < 2:
-            raise ValueError(f"max_slope_samples must be >= 2, got {self.max_slope_samples}")
         if self.contour_samples < 8:
             raise ValueError(f"contour_samples must be >= 8, got {self.contour_samples}")
 
@@ -158,27 +153,11 @@ def location_moments(
     return mu, np.abs(t) * np.asarray(std_speed_mps, dtype=np.float64)
 
 
-def _ls_slope(heights: NDArray[np.float64], n_int: NDArray[np.int64], step: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Least-squares slope ``b`` of Eq. (5) over ``n_int + 1`` equally spaced samples.
-
-    Args:
-        heights: (A, S + 1) heights at offsets ``j * step``; entries with ``j > n_int`` ignored.
-        n_int: (A,) number of intervals (>= 1).
-        step: (A,) sample spacing, m.
-    """
-    j = np.arange(heights.shape[1], dtype=np.float64)
-    n = n_int.astype(np.float64)
-    mask = j[None, :] <= n[:, None]
-    jc = np.where(mask, j[None, :] - 0.5 * n[:, None], 0.0)
-    # sum over j=0..n of (j - n/2)^2 = n (n + 1) (n + 2) / 12
-    sxx = n * (n + 1.0) * (n + 2.0) / 12.0
-    return (jc * heights).sum(axis=1) / (sxx * step)
-
-
 def _advance(
     heightmap: HeightMap,
     starts_m: NDArray[np.float64],
     dirs: NDArray[np.float64],
+    profile_of: NDArray[np.int64],
     speeds_mps: NDArray[np.float64],
     dt_s: float,
     law: SlopeSpeedLaw,
@@ -186,38 +165,57 @@ def _advance(
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.int64]]:
     """Steps 1-6 of [M11] §III-B for many control points at once.
 
-    Each point travels from ``starts_m`` along unit ``dirs`` for ``dt_s`` at its nominal
-    speed; the average slope of the segment travelled scales the speed by Eq. (6); iterate until
-    Eq. (7) holds. A point whose slope is impassable stays at its current estimate.
+    Each point travels from its profile's start along its unit direction for ``dt_s`` at its
+    nominal speed; the average slope (least squares, Eq. (5)) of the heights sampled every
+    ``spacing`` metres along the segment scales the speed by Eq. (6); iterate until Eq. (7)
+    holds. A point whose slope is impassable stays at its current estimate and is stopped.
+
+    Points that share a start and direction (all contours of a ray when building from the
+    origin) share one height profile. The profile is sampled once, as far as any point could
+    reach, and prefix sums make each iteration's regression O(1) per point.
 
     Args:
-        starts_m: (A, 2) segment starts.
-        dirs: (A, 2) unit directions.
+        starts_m: (P, 2) profile starts.
+        dirs: (P, 2) unit directions of the profiles.
+        profile_of: (A,) profile index of each control point.
         speeds_mps: (A,) nominal speeds (direction factor already applied).
 
     Returns:
         ``(distance_m, stopped, iterations)``, each (A,).
     """
     spacing = cfg.slope_sample_spacing_m or heightmap.cell_size_m
-    n_max = cfg.max_slope_samples - 1
-    offsets = np.arange(n_max + 1, dtype=np.float64)
     est = speeds_mps * dt_s
     dist = est.copy()
     stopped = np.zeros(est.shape, dtype=bool)
     iters = np.zeros(est.shape, dtype=np.int64)
     active = np.flatnonzero(est > 0.0)
+    if active.size == 0:
+        return dist, stopped, iters
+    q_top = max(1.0, law.q_max_incline, law.q_max_decline)
+    n_max = int(math.floor(q_top * float(est.max()) / spacing)) + 1
+    j = np.arange(n_max + 1, dtype=np.float64)
+    pts = starts_m[:, None, :] + (j * spacing)[None, :, None] * dirs[:, None, :]
+    h = heightmap.sample(pts)  # (P, n_max + 1)
+    s0 = np.cumsum(h, axis=1)
+    s1 = np.cumsum(h * j, axis=1)
     tol = cfg.max_change_pct / 100.0
     for it in range(cfg.max_iterations):
         if active.size == 0:
             break
         d = est[active]
-        n_int = np.clip(np.floor(d / spacing), 1, n_max).astype(np.int64)
-        step = np.where(d / spacing > n_max, d / n_max, np.minimum(spacing, d))
-        along = offsets[None, :] * step[:, None]  # (A, S+1)
-        pts = starts_m[active, None, :] + along[..., None] * dirs[active, None, :]
-        b = _ls_slope(heightmap.sample(pts), n_int, step)
+        prof = profile_of[active]
+        nf = np.minimum(np.floor(d / spacing), n_max)
+        short = nf < 1.0
+        nf = np.maximum(nf, 1.0)
+        nn = nf.astype(np.int64)
+        # Least squares over samples j = 0..n at r_j = j * spacing (Eq. (5)):
+        # b = sum (j - n/2) h_j / (spacing * n (n + 1) (n + 2) / 12)
+        b = (s1[prof, nn] - 0.5 * nf * s0[prof, nn]) * 12.0 / (nf * (nf + 1.0) * (nf + 2.0) * spacing)
+        if short.any():  # shorter than one spacing: the two end points
+            ps = starts_m[prof[short]] + d[short, None] * dirs[prof[short]]
+            b[short] = (heightmap.sample(ps) - h[prof[short], 0]) / d[short]
         q = slope_speed_factor(np.arctan(b), law)
-        iters[active] += 1
+        iters[active] = it + 1
         blocked = q == 0.0
         new = speeds_mps[active] * q * dt_s
         if it >= cfg.relax_after:
@@ -362,6 +360,13 @@ class IsoprobabilityModel:
         """The same model wrapping around a new set of known obstacles."""
         return replace(self, obstacles=obstacles)
 
+    def rewrap(self, curves: Curves) -> Curves:
+        """The same control points re-placed around this model's obstacles (e.g. one just
+        discovered); arc lengths are unchanged."""
+        return replace(
+            curves, points_m=wrap_rays(curves.origin_m, curves.ray_angles_rad, curves.arc_m, self.obstacles)
+        )
+
     def ray_angles(self, rng: np.random.Generator | None = None) -> NDArray[np.float64]:
         """(N,) ray directions: ``offset + 2 pi j / N``; random offset when configured so."""
         offset = self.config.ray_offset_rad
@@ -376,16 +381,27 @@ class IsoprobabilityModel:
         return direction_speed_factor(angles, self.direction)[:, None] * self.contour_speeds_mps[None, :]
 
     def _step(
-        self, origin: NDArray[np.float64], angles: NDArray[np.float64], arc0: NDArray[np.float64],
-        stopped0: NDArray[np.bool_], dt_s: float,
+        self,
+        origin: NDArray[np.float64],
+        angles: NDArray[np.float64],
+        arc0: NDArray[np.float64],
+        stopped0: NDArray[np.bool_],
+        dt_s: float,
     ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.int64]]:
+        """Advance every control point by ``dt_s`` from arc lengths ``arc0`` (N, K)."""
         u = np.stack([np.cos(angles), np.sin(angles)], axis=-1)
         n, k = arc0.shape
-        dirs = np.broadcast_to(u[:, None, :], (n, k, 2)).reshape(-1, 2)
-        starts = (origin + arc0[..., None] * u[:, None, :]).reshape(-1, 2)
         speeds = np.where(stopped0, 0.0, self._speeds(angles)).reshape(-1)
+        if not arc0.any():  # from the origin: one height profile per ray
+            starts = np.broadcast_to(origin, (n, 2))
+            dirs = u
+            profile_of = np.repeat(np.arange(n), k)
+        else:  # from each control point's previous position
+            starts = (origin + arc0[..., None] * u[:, None, :]).reshape(-1, 2)
+            dirs = np.repeat(u, k, axis=0)
+            profile_of = np.arange(n * k)
         dist, stop, iters = _advance(
-            self.heightmap, starts, dirs, speeds, dt_s, self.slope_law, self.config
+            self.heightmap, starts, dirs, profile_of, speeds, dt_s, self.slope_law, self.config
         )
         arc = arc0 + dist.reshape(n, k)
         # A faster walker on the same ray is never behind a slower one: keep contours nested.

@@ -1,0 +1,582 @@
+"""Terrain for the wilderness search area: a gridded height map and circular obstacles.
+
+Grid convention
+---------------
+``HeightMap.heights_m`` is indexed ``[row, col] = [y, x]``. Row 0 is the southernmost row
+(minimum y) and rows increase northward; columns increase eastward. The centre of cell
+``[r, c]`` lies at ``(x, y) = origin_m + (c * cell_size_m, r * cell_size_m)``. Heights are
+interpolated bilinearly between cell centres; the extent of the map is the rectangle spanned
+by the cell centres and points outside it are clamped to the edge. All lengths are metres.
+
+The default grid follows [M11] §III-B (Macwan, Nejat & Benhabib, IEEE Trans. SMC-B 2011):
+513 x 513 cells over a 3000 m x 3000 m square.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = ["DEFAULT_CELL_SIZE_M", "DEFAULT_SHAPE", "HeightMap", "Obstacles", "validate_layout"]
+
+DEFAULT_SHAPE: tuple[int, int] = (513, 513)
+DEFAULT_CELL_SIZE_M: float = 3000.0 / 513
+Pair = tuple[float, float]
+_SUFFIXES = (".npy", ".npz", ".tif", ".tiff")
+
+
+def _finite_float(value: Any, name: str, *, positive: bool = False, nonneg: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
+    out = float(value)
+    if not np.isfinite(out):
+        raise ValueError(f"{name} must be finite, got {out}")
+    if positive and out <= 0.0:
+        raise ValueError(f"{name} must be > 0, got {out}")
+    if nonneg and out < 0.0:
+        raise ValueError(f"{name} must be >= 0, got {out}")
+    return out
+
+
+def _pair(value: Any, name: str) -> Pair:
+    arr = np.asarray(value)
+    if arr.shape != (2,) or arr.dtype.kind not in "iuf":
+        raise ValueError(f"{name} must be a pair of real numbers (x, y), got {value!r}")
+    x, y = (float(v) for v in arr)
+    if not (np.isfinite(x) and np.isfinite(y)):
+        raise ValueError(f"{name} must be finite, got ({x}, {y})")
+    return x, y
+
+
+def _shape(shape: Any) -> tuple[int, int]:
+    ints = isinstance(shape, (tuple, list)) and len(shape) == 2
+    if not ints or any(isinstance(s, bool) or not isinstance(s, (int, np.integer)) for s in shape):
+        raise TypeError(f"shape must be a (rows, cols) pair of ints, got {shape!r}")
+    rows, cols = int(shape[0]), int(shape[1])
+    if rows < 2 or cols < 2:
+        raise ValueError(f"shape must be at least (2, 2), got ({rows}, {cols})")
+    return rows, cols
+
+
+def _points(points_m: ArrayLike, name: str = "points_m") -> NDArray[np.float64]:
+    pts = np.asarray(points_m, dtype=np.float64)
+    if pts.ndim == 0 or pts.shape[-1] != 2:
+        raise ValueError(f"{name} must have shape (..., 2) of (x, y), got shape {pts.shape}")
+    if not np.isfinite(pts).all():
+        bad = np.argwhere(~np.isfinite(pts))[0][:-1]
+        raise ValueError(f"{name} must be finite; first non-finite point at index {tuple(bad)}")
+    return pts
+
+
+def _fmt(p: ArrayLike) -> str:
+    return "(" + ", ".join(f"{float(v):.6g}" for v in np.ravel(p)) + ")"
+
+
+def _readonly(arr: NDArray[Any]) -> NDArray[Any]:
+    arr.flags.writeable = False
+    return arr
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class HeightMap:
+    """Terrain elevation on a regular grid, sampled bilinearly between cell centres.
+
+    Attributes:
+        heights_m: (rows, cols) elevations in metres, a read-only float64 copy; see the module
+            docstring for the axis convention.
+        cell_size_m: Spacing of cell centres in metres (square cells), finite and > 0.
+        origin_m: (x, y) position in metres of the centre of cell [0, 0] (south-west corner).
+    """
+
+    heights_m: NDArray[np.float64]
+    cell_size_m: float
+    origin_m: Pair
+    _coef: NDArray[np.float64] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        raw = np.asarray(self.heights_m)
+        if raw.dtype.kind not in "iuf":
+            raise TypeError(f"heights_m must be a real numeric array, got dtype {raw.dtype}")
+        if raw.ndim != 2:
+            raise ValueError(f"heights_m must be 2-D (rows, cols), got ndim={raw.ndim}")
+        if raw.shape[0] < 2 or raw.shape[1] < 2:
+            raise ValueError(f"heights_m must be at least 2 x 2, got shape {raw.shape}")
+        h = np.array(raw, dtype=np.float64, order="C", copy=True)
+        bad = ~np.isfinite(h)
+        if bad.any():
+            first = tuple(int(i) for i in np.argwhere(bad)[0])
+            raise ValueError(
+                f"heights_m must be finite: {int(bad.sum())} non-finite cell(s), first at {first}"
+            )
+        object.__setattr__(self, "heights_m", _readonly(h))
+        object.__setattr__(
+            self, "cell_size_m", _finite_float(self.cell_size_m, "cell_size_m", positive=True)
+        )
+        object.__setattr__(self, "origin_m", _pair(self.origin_m, "origin_m"))
+        # Per-cell bilinear coefficients h = a + b*fx + c*fy + d*fx*fy, interleaved (cells, 4)
+        # so that sampling gathers one cache line per point.
+        h00, h01, h10, h11 = h[:-1, :-1], h[:-1, 1:], h[1:, :-1], h[1:, 1:]
+        coef = np.stack([h00, h01 - h00, h10 - h00, h11 - h10 - h01 + h00], axis=-1)
+        object.__setattr__(self, "_coef", _readonly(np.ascontiguousarray(coef.reshape(-1, 4))))
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # Pickle only the defining fields (the cache is rebuilt; works on Python 3.10 too).
+        return (HeightMap, (self.heights_m, self.cell_size_m, self.origin_m))
+
+    @staticmethod
+    def _centred(shape: tuple[int, int], cell_size_m: float) -> Pair:
+        rows, cols = shape
+        return (-(cols - 1) / 2 * cell_size_m, -(rows - 1) / 2 * cell_size_m)
+
+    @classmethod
+    def from_array(
+        cls, heights_m: ArrayLike, cell_size_m: float, origin_m: Pair | None = None
+    ) -> HeightMap:
+        """Build a height map from a (rows, cols) array of elevations in metres.
+
+        Args:
+            heights_m: (rows, cols) elevations, m, row 0 southernmost.
+            cell_size_m: Cell spacing, m, > 0.
+            origin_m: (x, y) of the centre of cell [0, 0], m; None centres the map on (0, 0).
+
+        Raises:
+            ValueError, TypeError: On a bad array, cell size or origin.
+        """
+        arr = np.asarray(heights_m)
+        if origin_m is None:
+            if arr.ndim != 2:
+                raise ValueError(f"heights_m must be 2-D (rows, cols), got ndim={arr.ndim}")
+            cs = _finite_float(cell_size_m, "cell_size_m", positive=True)
+            origin_m = cls._centred((arr.shape[0], arr.shape[1]), cs)
+        return cls(arr, cell_size_m, origin_m)
+
+    @classmethod
+    def from_file(
+        cls, path: str | Path, *, cell_size_m: float | None = None, origin_m: Pair | None = None
+    ) -> HeightMap:
+        """Load a height map from ``.npy``, ``.npz`` or GeoTIFF (``.tif``/``.tiff``).
+
+        ``.npy``: a plain (rows, cols) array; needs ``cell_size_m``. ``.npz``: ``elevation`` (or
+        ``heights_m``), ``cell_size_m``, optional ``origin_m``; arguments override them. GeoTIFF
+        (needs rasterio): north-up rows are flipped to south-up; cell size and origin come from
+        the transform unless given. Without any origin the map is centred on (0, 0).
+
+        Args:
+            path: File to read.
+            cell_size_m: Cell spacing, m, > 0 (required for ``.npy``).
+            origin_m: (x, y) of the centre of cell [0, 0], m.
+
+        Raises:
+            FileNotFoundError: If ``path`` does not exist.
+            ImportError: For a GeoTIFF when rasterio is not installed.
+            ValueError: On an unknown suffix, missing keys, bad grid, nodata or non-finite cells.
+        """
+        p = Path(path)
+        if not p.is_file():
+            raise FileNotFoundError(f"heightmap file not found: {p}")
+        suffix = p.suffix.lower()
+        if suffix not in _SUFFIXES:
+            raise ValueError(f"heightmap file {p} has suffix {p.suffix!r}; allowed: {_SUFFIXES}")
+        if suffix == ".npy":
+            if cell_size_m is None:
+                raise ValueError(f"cell_size_m is required to load a .npy heightmap ({p})")
+            heights = np.load(p, allow_pickle=False)
+        elif suffix == ".npz":
+            with np.load(p, allow_pickle=False) as z:
+                key = next((k for k in ("elevation", "heights_m") if k in z.files), None)
+                if key is None:
+                    raise ValueError(f"{p} needs key 'elevation' or 'heights_m'; has {z.files}")
+                heights = z[key]
+                if cell_size_m is None:
+                    if "cell_size_m" not in z.files:
+                        raise ValueError(f"{p} has no 'cell_size_m'; pass cell_size_m=")
+                    cell_size_m = float(np.asarray(z["cell_size_m"]).reshape(()))
+                if origin_m is None and "origin_m" in z.files:
+                    origin_m = _pair(z["origin_m"], "origin_m")
+        else:
+            heights, cs_tif, origin_tif = _read_geotiff(p)
+            cell_size_m = cs_tif if cell_size_m is None else cell_size_m
+            origin_m = origin_tif if origin_m is None else origin_m
+        if np.ndim(heights) != 2:
+            raise ValueError(f"heights_m in {p} must be 2-D, got ndim={np.ndim(heights)}")
+        return cls.from_array(heights, cell_size_m, origin_m)
+
+    @classmethod
+    def generate(
+        cls,
+        rng: np.random.Generator,
+        *,
+        shape: tuple[int, int] = DEFAULT_SHAPE,
+        cell_size_m: float = DEFAULT_CELL_SIZE_M,
+        relief_m: float = 200.0,
+        roughness: float = 3.0,
+        origin_m: Pair | None = None,
+    ) -> HeightMap:
+        """Synthesise fractal, forest-like rugged terrain by spectral (FFT) filtering.
+
+        White Gaussian noise is filtered so that the power spectrum of any straight 1-D
+        transect falls as ``1/f**roughness`` (the isotropic 2-D spectrum as
+        ``1/|f|**(roughness + 1)``; Hurst exponent ``(roughness - 1) / 2``, 1.0 by default:
+        rolling forest hills, smooth at the scale of a few cells). Heights are then shifted to
+        a minimum of 0 m and scaled so that ``max - min == relief_m``. The terrain is periodic
+        (tileable).
+
+        Defaults (200 m relief over the 3000 m [M11] grid, roughness 3), measured over 30
+        seeds: the slope between the end points of random 100-500 m straight lines has a
+        per-seed median of 2.5-4.6 deg and 99th percentile of 9.6-17.3 deg (max 26.5 deg);
+        grid-scale (5.8 m) gradients have a median of 7-15 deg and a 99th percentile of 17-35
+        deg, so the person walks slowed and sped up by slope but rarely meets the +-60 deg
+        impassable bound. Slopes scale linearly with ``relief_m``; roughness 2.2 (Hurst 0.6)
+        gives much rougher ground (median grid-scale gradient ~31 deg at 250 m relief).
+
+        Args:
+            rng: Random generator (the only source of randomness).
+            shape: (rows, cols), each >= 2.
+            cell_size_m: Cell spacing, m, > 0.
+            relief_m: Max - min height, m, >= 0 (0 gives flat terrain).
+            roughness: Transect spectral exponent beta in [1, 4]; larger is smoother.
+            origin_m: (x, y) of the centre of cell [0, 0], m; None centres the map.
+
+        Raises:
+            TypeError, ValueError: On bad arguments.
+        """
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        rows, cols = _shape(shape)
+        relief = _finite_float(relief_m, "relief_m", nonneg=True)
+        beta = _finite_float(roughness, "roughness")
+        if not 1.0 <= beta <= 4.0:
+            raise ValueError(f"roughness must be in [1, 4], got {beta}")
+        f2 = np.fft.fftfreq(rows)[:, None] ** 2 + np.fft.rfftfreq(cols)[None, :] ** 2
+        f2[0, 0] = 1.0
+        amp = f2 ** (-(beta + 1.0) / 4.0)  # |F| ~ |f|**(-(beta + 1) / 2)
+        amp[0, 0] = 0.0
+        noise = rng.standard_normal((rows, cols))
+        h = np.fft.irfft2(np.fft.rfft2(noise) * amp, s=(rows, cols))
+        h -= h.min()
+        span = h.max()
+        h = h * (relief / span) if span > 0.0 and relief > 0.0 else np.zeros_like(h)
+        return cls.from_array(h, cell_size_m, origin_m)
+
+    @classmethod
+    def flat(
+        cls,
+        shape: tuple[int, int] = DEFAULT_SHAPE,
+        cell_size_m: float = DEFAULT_CELL_SIZE_M,
+        height_m: float = 0.0,
+        origin_m: Pair | None = None,
+    ) -> HeightMap:
+        """Flat terrain at ``height_m`` metres (see :meth:`from_array` for the arguments)."""
+        return cls.plane((0.0, 0.0), shape, cell_size_m, height_m, origin_m)
+
+    @classmethod
+    def plane(
+        cls,
+        slope_xy: Pair,
+        shape: tuple[int, int] = DEFAULT_SHAPE,
+        cell_size_m: float = DEFAULT_CELL_SIZE_M,
+        height_m: float = 0.0,
+        origin_m: Pair | None = None,
+    ) -> HeightMap:
+        """Inclined plane ``h = height_m + sx * x + sy * y`` (x, y in metres).
+
+        Args:
+            slope_xy: (sx, sy) = (dh/dx, dh/dy), dimensionless.
+            shape, cell_size_m, origin_m: As for :meth:`from_array`.
+            height_m: Height at (x, y) = (0, 0), m.
+        """
+        sx, sy = _pair(slope_xy, "slope_xy")
+        h0 = _finite_float(height_m, "height_m")
+        rows, cols = _shape(shape)
+        cs = _finite_float(cell_size_m, "cell_size_m", positive=True)
+        ox, oy = cls._centred((rows, cols), cs) if origin_m is None else _pair(origin_m, "origin_m")
+        x = ox + np.arange(cols) * cs
+        y = oy + np.arange(rows) * cs
+        return cls.from_array(h0 + sx * x[None, :] + sy * y[:, None], cs, (ox, oy))
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(rows, cols) of the grid."""
+        return (int(self.heights_m.shape[0]), int(self.heights_m.shape[1]))
+
+    @property
+    def extent_m(self) -> tuple[float, float, float, float]:
+        """(xmin, xmax, ymin, ymax) of the cell centres, m."""
+        rows, cols = self.shape
+        ox, oy = self.origin_m
+        return (ox, ox + (cols - 1) * self.cell_size_m, oy, oy + (rows - 1) * self.cell_size_m)
+
+    @property
+    def size_m(self) -> tuple[float, float]:
+        """(width, height) of the extent, m."""
+        rows, cols = self.shape
+        return ((cols - 1) * self.cell_size_m, (rows - 1) * self.cell_size_m)
+
+    def _locate(
+        self, points_m: ArrayLike
+    ) -> tuple[NDArray[np.intp], NDArray[np.float64], NDArray[np.float64], tuple[int, ...]]:
+        """Flat cell index, fractional offsets (fx, fy) in [0, 1] of clamped points, lead shape."""
+        pts = _points(points_m)
+        lead = pts.shape[:-1]
+        flat = pts.reshape(-1, 2)
+        rows, cols = self.heights_m.shape
+        inv = 1.0 / self.cell_size_m
+        u = flat[:, 0] - self.origin_m[0]
+        u *= inv
+        v = flat[:, 1] - self.origin_m[1]
+        v *= inv
+        np.clip(u, 0.0, cols - 1.0, out=u)
+        np.clip(v, 0.0, rows - 1.0, out=v)
+        c0 = np.floor(u)
+        r0 = np.floor(v)
+        np.minimum(c0, cols - 2.0, out=c0)  # the far edge belongs to the last cell
+        np.minimum(r0, rows - 2.0, out=r0)
+        u -= c0
+        v -= r0
+        r0 *= cols - 1.0
+        r0 += c0
+        return r0.astype(np.intp), u, v, lead
+
+    def sample(self, points_m: ArrayLike) -> NDArray[np.float64]:
+        """Bilinear height at points; points outside the extent are clamped to its edge.
+
+        Args:
+            points_m: (..., 2) array of (x, y) positions, m, finite.
+
+        Returns:
+            (...) heights, m.
+
+        Raises:
+            ValueError: If the last axis is not 2 or a point is non-finite (also for the
+                other point queries below).
+        """
+        idx, fx, fy, lead = self._locate(points_m)
+        g = self._coef.take(idx, axis=0)  # one gather of (a, b, c, d) per point
+        out = g[:, 3] * fx
+        out += g[:, 2]
+        out *= fy
+        t = g[:, 1] * fx
+        out += t
+        out += g[:, 0]
+        return out.reshape(lead)
+
+    def gradient(self, points_m: ArrayLike) -> NDArray[np.float64]:
+        """(..., 2) gradient (dh/dx, dh/dy), dimensionless, of the surface at (..., 2) points.
+
+        On a cell edge the cell to the north/east is used (the last cell on the far edges).
+        Outside the extent the surface is the clamped one: the component across the violated
+        bound is 0.
+        """
+        pts = _points(points_m)
+        idx, fx, fy, lead = self._locate(pts)
+        k = self._coef.take(idx, axis=0)
+        g = np.empty((idx.size, 2))
+        g[:, 0] = (k[:, 1] + k[:, 3] * fy) / self.cell_size_m
+        g[:, 1] = (k[:, 2] + k[:, 3] * fx) / self.cell_size_m
+        xmin, xmax, ymin, ymax = self.extent_m
+        flat = pts.reshape(-1, 2)
+        g[(flat[:, 0] < xmin) | (flat[:, 0] > xmax), 0] = 0.0
+        g[(flat[:, 1] < ymin) | (flat[:, 1] > ymax), 1] = 0.0
+        return g.reshape(*lead, 2)
+
+    def contains(self, points_m: ArrayLike) -> NDArray[np.bool_]:
+        """(...) True where (x, y) lies inside the extent (bounds inclusive)."""
+        pts = _points(points_m)
+        xmin, xmax, ymin, ymax = self.extent_m
+        x, y = pts[..., 0], pts[..., 1]
+        return np.asarray((x >= xmin) & (x <= xmax) & (y >= ymin) & (y <= ymax))
+
+
+def _read_geotiff(p: Path) -> tuple[NDArray[np.float64], float, Pair]:
+    """Read band 1 of a GeoTIFF as south-up heights, cell size and cell-[0, 0] centre."""
+    try:
+        import rasterio  # type: ignore[import-not-found, import-untyped, unused-ignore]
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise ImportError(
+            "reading GeoTIFF heightmaps needs rasterio: `pip install wisar-env[geo]`"
+        ) from exc
+    with rasterio.open(p) as ds:
+        band = ds.read(1, masked=True)
+        t = ds.transform
+        crs = ds.crs
+    if t.b != 0.0 or t.d != 0.0:
+        raise ValueError(f"GeoTIFF {p} has a rotated transform; only north-up grids are allowed")
+    if not np.isclose(abs(t.a), abs(t.e), rtol=1e-9, atol=0.0) or t.a == 0.0:
+        raise ValueError(f"GeoTIFF {p} needs square pixels, got {abs(t.a)} x {abs(t.e)}")
+    if crs is not None and crs.is_geographic:
+        raise ValueError(f"GeoTIFF {p} uses a geographic CRS; reproject to metres first")
+    n_bad = int(np.count_nonzero(np.ma.getmaskarray(band)))
+    if n_bad:
+        raise ValueError(f"GeoTIFF {p} has {n_bad} nodata cell(s); fill them first")
+    h = np.asarray(np.ma.getdata(band), dtype=np.float64)
+    rows, cols = h.shape
+    xs = (t.c + t.a * 0.5, t.c + t.a * (cols - 0.5))
+    ys = (t.f + t.e * 0.5, t.f + t.e * (rows - 0.5))
+    h = h[:: -1 if t.e < 0 else 1, :: -1 if t.a < 0 else 1]  # to south-up, east-increasing
+    return h, float(abs(t.a)), (float(min(xs)), float(min(ys)))
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Obstacles:
+    """Circular non-traversable obstacles; each is known a priori to the search team or not.
+
+    Attributes:
+        centers_m: (n, 2) circle centres (x, y), m.
+        radii_m: (n,) radii, m, > 0.
+        known: (n,) bool, True if the obstacle is on the team's a-priori map.
+    """
+
+    centers_m: NDArray[np.float64]
+    radii_m: NDArray[np.float64]
+    known: NDArray[np.bool_]
+
+    def __post_init__(self) -> None:
+        c = np.array(self.centers_m, dtype=np.float64, copy=True)
+        c = c.reshape(0, 2) if c.size == 0 else c
+        if c.ndim != 2 or c.shape[1] != 2:
+            raise ValueError(f"centers_m must have shape (n, 2), got {c.shape}")
+        r = np.array(self.radii_m, dtype=np.float64, copy=True)
+        k = np.array(self.known, copy=True)
+        if k.dtype != np.bool_:
+            raise TypeError(f"known must be a bool array, got dtype {k.dtype}")
+        for name, arr in (("radii_m", r), ("known", k)):
+            if arr.shape != (len(c),):
+                raise ValueError(
+                    f"{name} must have shape ({len(c)},) like centers_m, got {arr.shape}"
+                )
+        bad = np.flatnonzero(~np.isfinite(c).all(axis=1))
+        if bad.size:
+            raise ValueError(f"centers_m[{bad[0]}]={_fmt(c[bad[0]])} must be finite")
+        bad = np.flatnonzero(~(np.isfinite(r) & (r > 0.0)))
+        if bad.size:
+            raise ValueError(f"radii_m[{bad[0]}]={r[bad[0]]} must be finite and > 0")
+        object.__setattr__(self, "centers_m", _readonly(c))
+        object.__setattr__(self, "radii_m", _readonly(r))
+        object.__setattr__(self, "known", _readonly(k))
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (Obstacles, (self.centers_m, self.radii_m, self.known))
+
+    @classmethod
+    def empty(cls) -> Obstacles:
+        """No obstacles."""
+        return cls(np.zeros((0, 2)), np.zeros(0), np.zeros(0, dtype=bool))
+
+    @classmethod
+    def from_lists(
+        cls, centers_m: ArrayLike, radii_m: ArrayLike, known: ArrayLike | None = None
+    ) -> Obstacles:
+        """Build from sequences; a scalar radius applies to all; ``known=None`` means all known."""
+        c = np.asarray(centers_m, dtype=np.float64)
+        n = 0 if c.size == 0 else (c.shape[0] if c.ndim == 2 else -1)
+        r = np.asarray(radii_m, dtype=np.float64)
+        if r.ndim == 0 and n >= 0:
+            r = np.full(n, float(r))
+        k = np.ones(max(n, 0), dtype=bool) if known is None else np.asarray(known)
+        return cls(c, r, k)
+
+    def __len__(self) -> int:
+        return int(self.radii_m.shape[0])
+
+    def _selector(self, sel: ArrayLike, name: str) -> NDArray[Any]:
+        s = np.asarray(sel)
+        n = len(self)
+        if s.dtype == np.bool_:
+            if s.shape != (n,):
+                raise ValueError(f"{name} bool mask must have shape ({n},), got {s.shape}")
+            return s
+        if s.dtype.kind not in "iu" or s.ndim > 1:
+            raise TypeError(f"{name} must be an int index/array or a bool mask, got {s.dtype}")
+        if s.size and (s.min() < -n or s.max() >= n):
+            raise ValueError(f"{name} indices must be in [{-n}, {n - 1}], got {s.tolist()}")
+        return s
+
+    def select(self, mask: ArrayLike) -> Obstacles:
+        """Subset by bool mask (n,) or integer indices, e.g. ``obs.select(obs.known)``."""
+        s = np.atleast_1d(self._selector(mask, "mask"))
+        return Obstacles(self.centers_m[s], self.radii_m[s], self.known[s])
+
+    def mark_known(self, index_or_mask: ArrayLike) -> Obstacles:
+        """Copy with the selected obstacles (int, int array or bool mask) marked known."""
+        k = self.known.copy()
+        k[self._selector(index_or_mask, "index_or_mask")] = True
+        return Obstacles(self.centers_m, self.radii_m, k)
+
+    def signed_distance(self, points_m: ArrayLike) -> NDArray[np.float64]:
+        """(..., n) distance, m, from (..., 2) points (x, y) to each circle (negative inside)."""
+        pts = _points(points_m)[..., None, :]
+        c = self.centers_m
+        return np.hypot(pts[..., 0] - c[:, 0], pts[..., 1] - c[:, 1]) - self.radii_m
+
+    def contains(self, points_m: ArrayLike, margin_m: float = 0.0) -> NDArray[np.bool_]:
+        """(...) True where a point is strictly inside any circle grown by ``margin_m`` (>= 0) m."""
+        margin = _finite_float(margin_m, "margin_m", nonneg=True)
+        pts = _points(points_m)
+        if len(self) == 0:
+            return np.zeros(pts.shape[:-1], dtype=bool)
+        dx = pts[..., None, 0] - self.centers_m[:, 0]
+        dy = pts[..., None, 1] - self.centers_m[:, 1]
+        rr = (self.radii_m + margin) ** 2
+        return np.asarray((dx * dx + dy * dy < rr).any(axis=-1))
+
+
+def validate_layout(
+    heightmap: HeightMap, obstacles: Obstacles, shelters_m: ArrayLike, lkp_m: ArrayLike
+) -> NDArray[np.float64]:
+    """Check a scenario's features against the map and the obstacles.
+
+    Obstacle centres, the last known position (LKP) and the shelters must lie inside the map
+    extent; the LKP must not lie inside or on the edge of any obstacle, and shelters must not
+    lie strictly inside one.
+
+    Args:
+        heightmap: The terrain.
+        obstacles: All obstacles (known or not).
+        shelters_m: (m, 2) shelter positions (x, y), m (m may be 0).
+        lkp_m: (2,) last known position of the lost person, m.
+
+    Returns:
+        (m, 2) float64 array of the shelters.
+
+    Raises:
+        TypeError: If ``heightmap`` or ``obstacles`` has the wrong type.
+        ValueError: Naming the offending field and the allowed range.
+    """
+    if not isinstance(heightmap, HeightMap):
+        raise TypeError(f"heightmap must be a HeightMap, got {type(heightmap).__name__}")
+    if not isinstance(obstacles, Obstacles):
+        raise TypeError(f"obstacles must be an Obstacles, got {type(obstacles).__name__}")
+    xmin, xmax, ymin, ymax = heightmap.extent_m
+    ext = f"the map extent x in [{xmin:.6g}, {xmax:.6g}], y in [{ymin:.6g}, {ymax:.6g}]"
+    shel = np.array(shelters_m, dtype=np.float64, copy=True)
+    if shel.size == 0:
+        shel = shel.reshape(0, 2)
+    if shel.ndim != 2 or shel.shape[1] != 2:
+        raise ValueError(f"shelters_m must have shape (m, 2), got {shel.shape}")
+    lkp = np.asarray(lkp_m, dtype=np.float64)
+    if lkp.shape != (2,):
+        raise ValueError(f"lkp_m must have shape (2,), got {lkp.shape}")
+    if not np.isfinite(lkp).all():
+        raise ValueError(f"lkp_m={_fmt(lkp)} must be finite")
+    bad = np.flatnonzero(~np.isfinite(shel).all(axis=1))
+    if bad.size:
+        raise ValueError(f"shelters_m[{bad[0]}]={_fmt(shel[bad[0]])} must be finite")
+    for name, pts in (("obstacles.centers_m", obstacles.centers_m), ("shelters_m", shel)):
+        out = np.flatnonzero(~heightmap.contains(pts))
+        if out.size:
+            raise ValueError(f"{name}[{out[0]}]={_fmt(pts[out[0]])} lies outside {ext}")
+    if not heightmap.contains(lkp):
+        raise ValueError(f"lkp_m={_fmt(lkp)} lies outside {ext}")
+
+    sd = obstacles.signed_distance(np.vstack([lkp, shel]))  # (1 + m, n)
+    hits = np.argwhere(np.vstack([sd[:1] <= 0.0, sd[1:] < 0.0]))
+    if hits.size:
+        i, j = (int(v) for v in hits[0])
+        c, r = obstacles.centers_m[j], obstacles.radii_m[j]
+        what = f"lkp_m={_fmt(lkp)}" if i == 0 else f"shelters_m[{i - 1}]={_fmt(shel[i - 1])}"
+        raise ValueError(f"{what} lies inside obstacle {j} (centre {_fmt(c)}, radius {r:.6g})")
+    return shel
