@@ -41,16 +41,24 @@ def best_us(fn: Callable[[], object], repeats: int) -> tuple[float, float]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--repeats", type=int, default=200, help="timed calls per case (default 200)")
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--repeats", type=int, default=200, help="timed calls per case (default 200)"
+    )
     parser.add_argument("--seed", type=int, default=0, help="terrain seed (default 0)")
     args = parser.parse_args()
 
     terrain = HeightMap.generate(np.random.default_rng(args.seed))
-    obstacles = Obstacles.from_lists([[150.0, 80.0], [-200.0, -260.0], [60.0, -330.0]], [25.0, 40.0, 30.0])
+    obstacles = Obstacles.from_lists(
+        [[150.0, 80.0], [-200.0, -260.0], [60.0, -330.0]], [25.0, 40.0, 30.0]
+    )
     rng = np.random.default_rng(args.seed)
-    print(f"python {platform.python_version()}, numpy {np.__version__}, {platform.machine()}, "
-          f"{os.cpu_count()} cpus; terrain {terrain.shape} cells of {terrain.cell_size_m:.3f} m")
+    print(
+        f"python {platform.python_version()}, numpy {np.__version__}, {platform.machine()}, "
+        f"{os.cpu_count()} cpus; terrain {terrain.shape} cells of {terrain.cell_size_m:.3f} m"
+    )
     print(f"{'case':44s} {'median us':>10s} {'best us':>10s}")
     for n_rays in (16, 360):
         for obs in (None, obstacles):

@@ -93,10 +93,14 @@ class BoundedNormalSpeedPDF:
         if hi <= lo:
             raise ValueError(f"upper_mps must be > lower_mps={lo}, got {hi}")
         if not lo <= mean <= hi:
-            raise ValueError(f"mean_mps must lie in [lower_mps, upper_mps] = [{lo}, {hi}], got {mean}")
+            raise ValueError(
+                f"mean_mps must lie in [lower_mps, upper_mps] = [{lo}, {hi}], got {mean}"
+            )
 
     @classmethod
-    def from_three_sigma(cls, mean_mps: float, lower_mps: float, upper_mps: float) -> BoundedNormalSpeedPDF:
+    def from_three_sigma(
+        cls, mean_mps: float, lower_mps: float, upper_mps: float
+    ) -> BoundedNormalSpeedPDF:
         """PDF whose ``mean ± 3 sigma`` spans ``[lower, upper]`` ([M11] §VI-B: 0.14 m/s, 0-0.28)."""
         half = min(mean_mps - lower_mps, upper_mps - mean_mps)
         return cls(mean_mps=mean_mps, std_mps=half / 3.0, lower_mps=lower_mps, upper_mps=upper_mps)
@@ -133,7 +137,9 @@ class BoundedNormalSpeedPDF:
         p = check_levels(levels)
         return np.asarray(self._dist.ppf(p), dtype=np.float64)
 
-    def sample(self, rng: np.random.Generator, size: int | tuple[int, ...] = 1) -> NDArray[np.float64]:
+    def sample(
+        self, rng: np.random.Generator, size: int | tuple[int, ...] = 1
+    ) -> NDArray[np.float64]:
         """Draw mean speeds (m/s) with ``rng`` by inverse-CDF sampling."""
         return np.asarray(self._dist.ppf(rng.random(size)), dtype=np.float64)
 
@@ -225,7 +231,9 @@ class SlopeSpeedLaw:
             raise ValueError(f"q_max_decline must be > 0, got {self.q_max_decline}")
 
 
-def slope_speed_factor(gamma_rad: ArrayLike, law: SlopeSpeedLaw = SlopeSpeedLaw()) -> NDArray[np.float64]:
+def slope_speed_factor(
+    gamma_rad: ArrayLike, law: SlopeSpeedLaw = SlopeSpeedLaw()
+) -> NDArray[np.float64]:
     """Eq. (6) of [M11]: speed factor for average slope angle ``gamma`` (positive = uphill).
 
     Args:
@@ -279,7 +287,9 @@ class DirectionPrior:
         a = np.asarray(alpha_rad, dtype=np.float64)
         arc_ccw = float(_wrap(self.low_rad - self.high_rad)) % (2.0 * np.pi)  # hi -> lo, ccw
         offset = (a - self.high_rad) % (2.0 * np.pi)  # ccw angle from hi, [0, 2pi)
-        frac = np.where(offset <= arc_ccw, offset / arc_ccw, (2.0 * np.pi - offset) / (2.0 * np.pi - arc_ccw))
+        frac = np.where(
+            offset <= arc_ccw, offset / arc_ccw, (2.0 * np.pi - offset) / (2.0 * np.pi - arc_ccw)
+        )
         return 1.0 - (1.0 - 1.0 / self.ratio) * frac
 
     def density(self, alpha_rad: ArrayLike) -> NDArray[np.float64]:
@@ -289,7 +299,9 @@ class DirectionPrior:
         return self.relative(alpha_rad) / norm
 
 
-def direction_speed_factor(ray_angles_rad: ArrayLike, prior: DirectionPrior | None) -> NDArray[np.float64]:
+def direction_speed_factor(
+    ray_angles_rad: ArrayLike, prior: DirectionPrior | None
+) -> NDArray[np.float64]:
     """Per-ray factor of Eq. (8) applied to every contour speed on the ray (ones if no prior)."""
     angles = np.asarray(ray_angles_rad, dtype=np.float64)
     if prior is None:

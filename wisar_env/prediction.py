@@ -21,8 +21,15 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import CubicSpline
 
+from wisar_env.contours import (
+    contour_polylines,
+    curve_fit_error,
+    density_grid,
+    points_in_contours,
+    points_in_union,
+    resample_curves,
+)
 from wisar_env.lost_person import (
     DEFAULT_LEVELS,
     BoundedNormalSpeedPDF,
@@ -177,7 +184,7 @@ def _advance(
     Args:
         starts_m: (P, 2) profile starts.
         dirs: (P, 2) unit directions of the profiles.
-        profile_of: (A,) profile index of each control point.
+        profile_of: (A,) profile index of each control point: sorted, every profile used.
         speeds_mps: (A,) nominal speeds (direction factor already applied).
 
     Returns:
@@ -191,29 +198,38 @@ def _advance(
     active = np.flatnonzero(est > 0.0)
     if active.size == 0:
         return dist, stopped, iters
+    # Ragged height profiles: profile p holds samples j = 0..c_p - 1 at r_j = j * spacing,
+    # as far as its fastest point could reach; stored flat from offset off[p].
     q_top = max(1.0, law.q_max_incline, law.q_max_decline)
-    n_max = int(math.floor(q_top * float(est.max()) / spacing)) + 1
-    j = np.arange(n_max + 1, dtype=np.float64)
-    pts = starts_m[:, None, :] + (j * spacing)[None, :, None] * dirs[:, None, :]
-    h = heightmap.sample(pts)  # (P, n_max + 1)
-    s0 = np.cumsum(h, axis=1)
-    s1 = np.cumsum(h * j, axis=1)
+    first = np.flatnonzero(np.r_[True, profile_of[1:] != profile_of[:-1]])
+    reach = np.maximum.reduceat(q_top * est, first)
+    count = np.floor(reach / spacing).astype(np.int64) + 2
+    off = np.concatenate([[0], np.cumsum(count)[:-1]])
+    owner = np.repeat(np.arange(count.shape[0]), count)
+    j = (np.arange(owner.shape[0]) - off[owner]).astype(np.float64)
+    pts = starts_m[owner] + (j * spacing)[:, None] * dirs[owner]
+    h = heightmap.sample(pts)
+    cs0 = np.concatenate([[0.0], np.cumsum(h)])
+    cs1 = np.concatenate([[0.0], np.cumsum(h * j)])
     tol = cfg.max_change_pct / 100.0
     for it in range(cfg.max_iterations):
         if active.size == 0:
             break
         d = est[active]
         prof = profile_of[active]
-        nf = np.minimum(np.floor(d / spacing), n_max)
+        nf = np.minimum(np.floor(d / spacing), count[prof] - 1)
         short = nf < 1.0
         nf = np.maximum(nf, 1.0)
-        nn = nf.astype(np.int64)
+        lo = off[prof]
+        hi = lo + nf.astype(np.int64) + 1
         # Least squares over samples j = 0..n at r_j = j * spacing (Eq. (5)):
         # b = sum (j - n/2) h_j / (spacing * n (n + 1) (n + 2) / 12)
-        b = (s1[prof, nn] - 0.5 * nf * s0[prof, nn]) * 12.0 / (nf * (nf + 1.0) * (nf + 2.0) * spacing)
+        s0 = cs0[hi] - cs0[lo]
+        s1 = cs1[hi] - cs1[lo]
+        b = (s1 - 0.5 * nf * s0) * 12.0 / (nf * (nf + 1.0) * (nf + 2.0) * spacing)
         if short.any():  # shorter than one spacing: the two end points
             ps = starts_m[prof[short]] + d[short, None] * dirs[prof[short]]
-            b[short] = (heightmap.sample(ps) - h[prof[short], 0]) / d[short]
+            b[short] = (heightmap.sample(ps) - h[lo[short]]) / d[short]
         q = slope_speed_factor(np.arctan(b), law)
         iters[active] = it + 1
         blocked = q == 0.0
@@ -262,6 +278,9 @@ def wrap_rays(
     r = obstacles.radii_m[None, :]
     half = np.sqrt(np.maximum(r * r - perp * perp, 0.0))
     hit = (np.abs(perp) < r) & (proj + half > 0.0)
+    n_loop = int(hit.sum(axis=1).max())
+    if n_loop == 0:
+        return o + s[..., None] * u[:, None, :]
     s_in = np.where(hit, proj - half, np.inf)
     order = np.argsort(s_in, axis=1)
     s_in = np.where(hit, s_in, 0.0)
@@ -277,7 +296,7 @@ def wrap_rays(
     line = s.copy()  # straight-line coordinate of each point after the lag so far
     out = o + line[..., None] * u[:, None, :]
     placed = np.zeros(s.shape, dtype=bool)
-    for i in range(order.shape[1]):
+    for i in range(n_loop):
         si = s_in[:, i : i + 1]
         on_arc = ~placed & hit[:, i : i + 1] & (line > si) & (line - si < arc_len[:, i : i + 1])
         entry = o + si[..., None] * u[:, None, :]  # (N, 1, 2)
@@ -345,7 +364,9 @@ class IsoprobabilityModel:
         """Model for a peer-group profile; explicit contour speeds override the PDF's."""
         cfg = config or PredictionConfig()
         pdf: BoundedNormalSpeedPDF = profile.speed_pdf
-        speeds = pdf.contour_speeds(cfg.levels) if contour_speeds_mps is None else contour_speeds_mps
+        speeds = (
+            pdf.contour_speeds(cfg.levels) if contour_speeds_mps is None else contour_speeds_mps
+        )
         return cls(
             heightmap=heightmap,
             contour_speeds_mps=np.asarray(speeds, dtype=np.float64),
@@ -364,7 +385,10 @@ class IsoprobabilityModel:
         """The same control points re-placed around this model's obstacles (e.g. one just
         discovered); arc lengths are unchanged."""
         return replace(
-            curves, points_m=wrap_rays(curves.origin_m, curves.ray_angles_rad, curves.arc_m, self.obstacles)
+            curves,
+            points_m=wrap_rays(
+                curves.origin_m, curves.ray_angles_rad, curves.arc_m, self.obstacles
+            ),
         )
 
     def ray_angles(self, rng: np.random.Generator | None = None) -> NDArray[np.float64]:
@@ -378,7 +402,10 @@ class IsoprobabilityModel:
 
     def _speeds(self, angles: NDArray[np.float64]) -> NDArray[np.float64]:
         """(N, K) per-ray contour speeds, scaled by Eq. (8)."""
-        return direction_speed_factor(angles, self.direction)[:, None] * self.contour_speeds_mps[None, :]
+        return (
+            direction_speed_factor(angles, self.direction)[:, None]
+            * self.contour_speeds_mps[None, :]
+        )
 
     def _step(
         self,
@@ -409,8 +436,13 @@ class IsoprobabilityModel:
         return arc, stopped0 | stop.reshape(n, k), iters.reshape(n, k)
 
     def _snapshot(
-        self, origin: NDArray[np.float64], origin_time_s: float, t_s: float,
-        angles: NDArray[np.float64], arc: NDArray[np.float64], stopped: NDArray[np.bool_],
+        self,
+        origin: NDArray[np.float64],
+        origin_time_s: float,
+        t_s: float,
+        angles: NDArray[np.float64],
+        arc: NDArray[np.float64],
+        stopped: NDArray[np.bool_],
         iters: NDArray[np.int64],
     ) -> Curves:
         return Curves(
@@ -450,11 +482,14 @@ class IsoprobabilityModel:
         if not (math.isfinite(t_s) and math.isfinite(origin_time_s)) or t_s < origin_time_s:
             raise ValueError(f"t_s={t_s} must be finite and >= origin_time_s={origin_time_s}")
         angles = (
-            self.ray_angles(rng) if ray_angles_rad is None
+            self.ray_angles(rng)
+            if ray_angles_rad is None
             else np.asarray(ray_angles_rad, dtype=np.float64)
         )
         zeros = np.zeros((angles.shape[0], len(self.config.levels)))
-        arc, stopped, iters = self._step(origin, angles, zeros, zeros.astype(bool), t_s - origin_time_s)
+        arc, stopped, iters = self._step(
+            origin, angles, zeros, zeros.astype(bool), t_s - origin_time_s
+        )
         return self._snapshot(origin, origin_time_s, t_s, angles, arc, stopped, iters)
 
     def propagate(self, curves: Curves, t_s: float) -> Curves:
@@ -468,7 +503,11 @@ class IsoprobabilityModel:
         if not math.isfinite(t_s) or t_s < curves.time_s:
             raise ValueError(f"t_s={t_s} must be finite and >= curves.time_s={curves.time_s}")
         arc, stopped, iters = self._step(
-            curves.origin_m, curves.ray_angles_rad, curves.arc_m, curves.stopped, t_s - curves.time_s
+            curves.origin_m,
+            curves.ray_angles_rad,
+            curves.arc_m,
+            curves.stopped,
+            t_s - curves.time_s,
         )
         return self._snapshot(
             curves.origin_m, curves.origin_time_s, t_s, curves.ray_angles_rad, arc, stopped, iters
@@ -506,10 +545,16 @@ class IsoprobabilityModel:
             ``(not_theirs, theirs)``: the old curves propagated to ``t_s`` and the relocated
             ones. Their union (:func:`points_in_union`) is the conservative prediction.
         """
-        return self.propagate(curves, t_s), self.relocate(curves, clue_m, t_s, drop_time_s=drop_time_s)
+        return self.propagate(curves, t_s), self.relocate(
+            curves, clue_m, t_s, drop_time_s=drop_time_s
+        )
 
     def control_points(
-        self, t_s: float, origin_m: ArrayLike = (0.0, 0.0), *, rng: np.random.Generator | None = None
+        self,
+        t_s: float,
+        origin_m: ArrayLike = (0.0, 0.0),
+        *,
+        rng: np.random.Generator | None = None,
     ) -> NDArray[np.float64]:
         """(N, K, 2) control points at time ``t_s`` for a person at ``origin_m`` at t = 0, m."""
         return self.build(origin_m, t_s, rng=rng).points_m
@@ -520,166 +565,6 @@ def _point(name: str, value: ArrayLike) -> NDArray[np.float64]:
     if p.shape != (2,) or not np.all(np.isfinite(p)):
         raise ValueError(f"{name} must be a finite (x, y) point, got {value!r}")
     return p
-
-
-def _spline(curves: Curves) -> CubicSpline:
-    """Periodic cubic spline through each level's control points, parametrised by ray angle."""
-    tau = np.append(curves.ray_angles_rad, curves.ray_angles_rad[0] + TWO_PI)
-    pts = np.concatenate([curves.points_m, curves.points_m[:1]], axis=0)  # (N+1, K, 2)
-    return CubicSpline(tau, pts, axis=0, bc_type="periodic")
-
-
-def contour_polylines(curves: Curves, n_samples: int = 64) -> NDArray[np.float64]:
-    """(K, M, 2) closed polylines (last point not repeated) sampling each contour, m."""
-    tau = curves.ray_angles_rad[0] + TWO_PI * np.arange(n_samples) / n_samples
-    return np.ascontiguousarray(_spline(curves)(tau).transpose(1, 0, 2))
-
-
-def resample_curves(curves: Curves, n_rays: int) -> NDArray[np.float64]:
-    """(n_rays, K, 2) contour points at absolute angles ``2 pi i / n_rays`` of the spline.
-
-    Gives a fixed-size view of the curves whatever the model's ray count (observations).
-    """
-    tau = curves.ray_angles_rad[0] + (TWO_PI * np.arange(n_rays) / n_rays - curves.ray_angles_rad[0]) % TWO_PI
-    return _spline(curves)(tau)
-
-
-def points_in_contours(polylines: ArrayLike, points_m: ArrayLike, chunk: int = 4096) -> NDArray[np.bool_]:
-    """Even-odd point-in-polygon test of many points against each contour.
-
-    Args:
-        polylines: (K, M, 2) closed polylines.
-        points_m: (..., 2) query points.
-
-    Returns:
-        (..., K) True where the point lies inside contour k.
-    """
-    poly = np.asarray(polylines, dtype=np.float64)
-    pts = np.asarray(points_m, dtype=np.float64)
-    flat = pts.reshape(-1, 2)
-    a = poly  # (K, M, 2) edge starts
-    b = np.roll(poly, -1, axis=1)  # edge ends
-    ay, by = a[..., 1][None], b[..., 1][None]
-    ax, bx = a[..., 0][None], b[..., 0][None]
-    dy = np.where(by == ay, 1.0, by - ay)
-    out = np.empty((flat.shape[0], poly.shape[0]), dtype=bool)
-    for lo in range(0, flat.shape[0], chunk):
-        x = flat[lo : lo + chunk, 0][:, None, None]
-        y = flat[lo : lo + chunk, 1][:, None, None]
-        straddle = (ay > y) != (by > y)
-        x_cross = ax + (y - ay) * (bx - ax) / dy
-        out[lo : lo + chunk] = (straddle & (x < x_cross)).sum(axis=2) % 2 == 1
-    return out.reshape(*pts.shape[:-1], poly.shape[0])
-
-
-def points_in_union(curve_sets: Sequence[Curves], points_m: ArrayLike, n_samples: int = 64) -> NDArray[np.bool_]:
-    """(..., K) inside contour k of any of the hypotheses (a clue of uncertain relevance)."""
-    return np.logical_or.reduce(
-        [points_in_contours(contour_polylines(c, n_samples), points_m) for c in curve_sets]
-    )
-
-
-def _grid_fill(polylines: NDArray[np.float64], shape: tuple[int, int], cell_size_m: float,
-               origin_m: ArrayLike) -> NDArray[np.bool_]:
-    """(K, rows, cols) even-odd fill of each polyline at cell centres (scanline)."""
-    rows, cols = shape
-    ox, oy = np.asarray(origin_m, dtype=np.float64)
-    ys = oy + cell_size_m * np.arange(rows)
-    k = polylines.shape[0]
-    a = polylines
-    b = np.roll(polylines, -1, axis=1)
-    ay, by, ax, bx = a[..., 1], b[..., 1], a[..., 0], b[..., 0]
-    y = ys[None, :, None]  # (1, R, 1)
-    straddle = (ay[:, None, :] > y) != (by[:, None, :] > y)  # (K, R, M)
-    dy = np.where(by == ay, 1.0, by - ay)[:, None, :]
-    xc = ax[:, None, :] + (y - ay[:, None, :]) * (bx - ax)[:, None, :] / dy
-    col = np.clip(np.ceil((xc - ox) / cell_size_m), 0, cols).astype(np.int64)
-    toggles = np.zeros((k, rows, cols + 1), dtype=np.int64)
-    kk, rr, mm = np.nonzero(straddle)
-    np.add.at(toggles, (kk, rr, col[kk, rr, mm]), 1)
-    return (np.cumsum(toggles[..., :cols], axis=2) % 2).astype(bool)
-
-
-def density_grid(
-    curves: Curves,
-    shape: tuple[int, int],
-    cell_size_m: float,
-    origin_m: ArrayLike,
-    n_samples: int = 64,
-) -> NDArray[np.float64]:
-    """Probability per grid cell derived from the curves.
-
-    The mass between contours ``k-1`` and ``k`` (``p_k - p_{k-1}``; the innermost contour
-    holds ``p_1``) is split equally over the ``N`` ray sectors and spread uniformly over the
-    cells of each sector-band. Sector-bands too thin to hold a cell centre give their mass to
-    the rest (renormalised), so the grid sums to 1 over the cells inside the outermost contour
-    (or is all zero if none lies inside).
-
-    Args:
-        curves: snapshot.
-        shape: (rows, cols) of the grid (``[row, col] = [y, x]``).
-        cell_size_m: grid spacing, m.
-        origin_m: (x, y) of the centre of cell [0, 0], m.
-
-    Returns:
-        (rows, cols) probabilities.
-    """
-    inside = _grid_fill(contour_polylines(curves, n_samples), shape, cell_size_m, origin_m)
-    k = curves.n_contours
-    band = np.where(inside.any(axis=0), np.argmax(inside, axis=0), k)  # first containing contour
-    rows, cols = shape
-    ox, oy = np.asarray(origin_m, dtype=np.float64)
-    xs = ox + cell_size_m * np.arange(cols) - curves.origin_m[0]
-    ys = oy + cell_size_m * np.arange(rows) - curves.origin_m[1]
-    phi = np.arctan2(ys[:, None], xs[None, :])
-    n = curves.n_rays
-    sector = np.floor(((phi - curves.ray_angles_rad[0]) % TWO_PI) / (TWO_PI / n)).astype(np.int64) % n
-    mass_band = np.diff(np.concatenate([[0.0], curves.levels]))
-    ids = sector * (k + 1) + band
-    counts = np.bincount(ids.ravel(), minlength=n * (k + 1)).reshape(n, k + 1)[:, :k]
-    mass = np.where(counts > 0, mass_band[None, :] / n, 0.0)
-    total = mass.sum()
-    if total == 0.0:
-        return np.zeros(shape)
-    per_cell = np.zeros((n, k + 1))
-    per_cell[:, :k] = np.where(counts > 0, mass / np.maximum(counts, 1), 0.0) / total
-    return per_cell.ravel()[ids]
-
-
-def _ray_hits(polylines: NDArray[np.float64], origin: NDArray[np.float64], angles: NDArray[np.float64]) -> NDArray[np.float64]:
-    """(R, K) distance to the farthest crossing of each ray with each closed polyline."""
-    a = polylines - origin  # (K, M, 2)
-    e = np.roll(a, -1, axis=1) - a
-    u = np.stack([np.cos(angles), np.sin(angles)], axis=-1)[:, None, None, :]  # (R, 1, 1, 2)
-    # Solve t u = a + s e  ->  cross products.
-    den = e[None, ..., 0] * u[..., 1] - e[None, ..., 1] * u[..., 0]
-    den = np.where(np.abs(den) < 1e-15, np.nan, den)
-    s = (a[None, ..., 1] * u[..., 0] - a[None, ..., 0] * u[..., 1]) / den
-    t = (a[None, ..., 1] * e[None, ..., 0] - a[None, ..., 0] * e[None, ..., 1]) / den
-    ok = (s >= 0.0) & (s < 1.0) & (t > 0.0)
-    return np.where(ok, t, 0.0).max(axis=2)
-
-
-def curve_fit_error(
-    approx: Curves, reference: Curves, n_samples: int = 720
-) -> NDArray[np.float64]:
-    """Curve-fit error of §V-A of [M11]: per contour, the sum over the reference rays of the
-    distance between the approximated and the reference curve where each reference ray meets
-    them.
-
-    Args:
-        approx: curves built with few rays.
-        reference: curves built with many (360 in the paper) rays from the same origin; its
-            control points are where its own rays meet the true curves.
-        n_samples: polyline resolution of the approximated spline.
-
-    Returns:
-        (K,) error per contour, m.
-    """
-    poly = contour_polylines(approx, n_samples)
-    r_approx = _ray_hits(poly, reference.origin_m, reference.ray_angles_rad)  # (R, K)
-    r_true = np.linalg.norm(reference.points_m - reference.origin_m, axis=-1)
-    return np.abs(r_approx - r_true).sum(axis=0)
 
 
 def rays_for_error(
@@ -705,8 +590,10 @@ def rays_for_error(
     ref = ref_model.build(origin_m, t_s)
     for n in candidates:
         m = replace(model, config=replace(model.config, n_rays=int(n), ray_offset_rad=None))
-        worst = max(float(curve_fit_error(m.build(origin_m, t_s, rng=rng), ref).sum())
-                    for _ in range(n_offsets))
+        worst = max(
+            float(curve_fit_error(m.build(origin_m, t_s, rng=rng), ref).sum())
+            for _ in range(n_offsets)
+        )
         if worst <= max_error_m:
             return int(n)
     return int(candidates[-1])
