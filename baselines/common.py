@@ -1,0 +1,111 @@
+"""What a scripted search team may know, and the policy interface the evaluator drives.
+
+Scripted policies never see the lost person's true state or the obstacles nobody has met yet.
+:class:`TeamView` copies exactly the team's knowledge out of the env's world state: time,
+robot poses, the current prediction, the LKP, known obstacles, shelters and the clues found.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from wisar_env.prediction import Curves, contour_polylines
+
+__all__ = ["Policy", "TeamView", "velocity_towards"]
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class TeamView:
+    """The search team's knowledge at one decision time.
+
+    Attributes:
+        t_s: simulation time (0 at the LKP), s.
+        head_start_s: time the search started, s.
+        dt_s: decision interval, s.
+        speed_mps: robots' maximum speed, m/s.
+        target_radius_m: target detection radius, m.
+        max_speed_mps: ``V_max`` of the lost-person profile's speed PDF, m/s.
+        robots_m: (n, 2) robot positions.
+        lkp_m: (2,) original LKP.
+        curves: current prediction (its origin is the latest clue, or the LKP).
+        prediction_version: increments whenever the curves change.
+        known_centers_m: (m, 2) centres of obstacles known to the team.
+        known_radii_m: (m,) their radii.
+        shelters_m: (s, 2) shelters.
+        clues_found_m: (c, 2) clues found so far.
+    """
+
+    t_s: float
+    head_start_s: float
+    dt_s: float
+    speed_mps: float
+    target_radius_m: float
+    max_speed_mps: float
+    robots_m: NDArray[np.float64]
+    lkp_m: NDArray[np.float64]
+    curves: Curves
+    prediction_version: int
+    known_centers_m: NDArray[np.float64]
+    known_radii_m: NDArray[np.float64]
+    shelters_m: NDArray[np.float64]
+    clues_found_m: NDArray[np.float64]
+
+    @classmethod
+    def from_env(cls, env: Any) -> TeamView:
+        """Read the team's knowledge from a ``wisar_env`` env (parallel or AEC, any wrapper)."""
+        raw = env.unwrapped
+        state = raw.world_state
+        cfg = raw.config
+        known = np.asarray(state.obstacles.known, dtype=bool)
+        return cls(
+            t_s=float(state.t_s),
+            head_start_s=float(state.head_start_s),
+            dt_s=float(cfg.episode.decision_dt_s),
+            speed_mps=float(cfg.robots.robot_speed_mps),
+            target_radius_m=float(cfg.robots.target_detection_radius_m),
+            max_speed_mps=float(cfg.target.profile.speed_pdf.max_speed_mps),
+            robots_m=np.array(state.robots_m, dtype=np.float64),
+            lkp_m=np.array(state.lkp_m, dtype=np.float64),
+            curves=state.curves,
+            prediction_version=int(state.prediction_version),
+            known_centers_m=np.array(state.obstacles.centers_m[known], dtype=np.float64).reshape(
+                -1, 2
+            ),
+            known_radii_m=np.array(state.obstacles.radii_m[known], dtype=np.float64),
+            shelters_m=np.array(state.shelters_m, dtype=np.float64).reshape(-1, 2),
+            clues_found_m=np.array(state.clues_m[state.clue_found], dtype=np.float64).reshape(
+                -1, 2
+            ),
+        )
+
+    def polylines(self, n_samples: int = 128) -> NDArray[np.float64]:
+        """(K, M, 2) the current contours as closed polylines."""
+        return contour_polylines(self.curves, n_samples)
+
+
+def velocity_towards(
+    positions_m: NDArray[np.float64], goals_m: NDArray[np.float64], speed_mps: float, dt_s: float
+) -> NDArray[np.float64]:
+    """(n, 2) actions (fractions of max speed) reaching each goal in one step if possible."""
+    delta = goals_m - positions_m
+    dist = np.linalg.norm(delta, axis=-1, keepdims=True)
+    frac = np.minimum(1.0, dist / (speed_mps * dt_s))
+    return np.where(dist > 1e-9, delta / np.maximum(dist, 1e-12) * frac, 0.0)
+
+
+class Policy(Protocol):
+    """What the evaluator drives: reset once per episode, then act once per env step."""
+
+    name: str
+
+    def reset(self, env: Any, seed: int) -> None:
+        """Prepare for a new episode of ``env`` (already reset)."""
+
+    def act(
+        self, observations: dict[str, NDArray[np.float32]], env: Any
+    ) -> dict[str, NDArray[np.float32]]:
+        """Actions for every live agent."""

@@ -1,0 +1,127 @@
+"""Obstacle detours of the basic motion strategy ([M11] §IV-C), as pure geometry.
+
+A robot whose straight course meets a circular obstacle goes round its boundary from where the
+course enters the circle to where the extended course emerges on the far side, then carries
+on. For an obstacle known a priori the side is the shorter one and the whole detour is planned
+before the robot reaches the obstacle; for an obstacle discovered on contact the emergence
+point is found by extrapolating the course through the circle, and the boundary is traced from
+the contact point to it.
+
+The route is returned as waypoints on a circle slightly larger than the obstacle, spaced so
+that the straight chords between consecutive waypoints never cut into the obstacle.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = ["arc_waypoints", "first_hit", "segment_circle_entry"]
+
+
+def segment_circle_entry(
+    start_m: ArrayLike, end_m: ArrayLike, centers_m: ArrayLike, radii_m: ArrayLike
+) -> NDArray[np.float64]:
+    """Fraction along the segment ``start -> end`` where it first enters each circle.
+
+    Args:
+        start_m: (2,) segment start.
+        end_m: (2,) segment end.
+        centers_m: (m, 2) circle centres.
+        radii_m: (m,) radii.
+
+    Returns:
+        (m,) entry fraction in [0, 1]; ``inf`` where the segment misses the circle. A start
+        inside a circle gives 0.
+    """
+    p = np.asarray(start_m, dtype=np.float64)
+    d = np.asarray(end_m, dtype=np.float64) - p
+    c = np.asarray(centers_m, dtype=np.float64).reshape(-1, 2)
+    r = np.asarray(radii_m, dtype=np.float64).reshape(-1)
+    f = p - c
+    a = float(d @ d)
+    if a == 0.0:
+        return np.where((f * f).sum(-1) < r * r, 0.0, np.inf)
+    b = 2.0 * (f @ d)
+    cc = (f * f).sum(-1) - r * r
+    disc = b * b - 4.0 * a * cc
+    root = np.sqrt(np.maximum(disc, 0.0))
+    t0 = (-b - root) / (2.0 * a)
+    t1 = (-b + root) / (2.0 * a)
+    inside = cc < 0.0
+    hit = (disc > 0.0) & (t0 <= 1.0) & (t1 >= 0.0)
+    return np.where(inside, 0.0, np.where(hit, np.maximum(t0, 0.0), np.inf))
+
+
+def first_hit(
+    start_m: ArrayLike, end_m: ArrayLike, centers_m: ArrayLike, radii_m: ArrayLike
+) -> int | None:
+    """Index of the first circle the segment enters, or None."""
+    t = segment_circle_entry(start_m, end_m, centers_m, radii_m)
+    if t.size == 0 or not np.isfinite(t.min()):
+        return None
+    return int(np.argmin(t))
+
+
+def _angle_of(center: NDArray[np.float64], p: NDArray[np.float64]) -> float:
+    return math.atan2(float(p[1] - center[1]), float(p[0] - center[0]))
+
+
+def arc_waypoints(
+    center_m: ArrayLike,
+    radius_m: float,
+    start_m: ArrayLike,
+    heading: ArrayLike,
+    *,
+    clearance_m: float = 2.0,
+    side: str = "shorter",
+) -> NDArray[np.float64]:
+    """Waypoints round a circle from near ``start`` to where the course emerges.
+
+    The course is the line through ``start`` along ``heading``; its far intersection with the
+    circle is the emergence point. Waypoints lie on the circle grown by ``clearance_m``, from
+    the angle of ``start`` to the angle of the emergence point, on the shorter side
+    (``side="shorter"``) or the clockwise / counter-clockwise one (``"cw"`` / ``"ccw"``). The
+    angular step keeps every chord outside the obstacle itself. The last waypoint is the
+    emergence point pushed out to the grown circle.
+
+    Args:
+        center_m: (2,) obstacle centre.
+        radius_m: obstacle radius (> 0).
+        start_m: (2,) current position (near or on the boundary).
+        heading: (2,) course direction (need not be unit).
+        clearance_m: distance kept from the boundary (> 0).
+        side: "shorter", "cw" or "ccw".
+
+    Returns:
+        (w, 2) waypoints, w >= 1.
+    """
+    c = np.asarray(center_m, dtype=np.float64)
+    p = np.asarray(start_m, dtype=np.float64)
+    h = np.asarray(heading, dtype=np.float64)
+    h = h / max(float(np.linalg.norm(h)), 1e-12)
+    if clearance_m <= 0 or radius_m <= 0:
+        raise ValueError("radius_m and clearance_m must be > 0")
+    # Far intersection of the course line with the circle (exists when it passes through it;
+    # otherwise use the tangent point nearest the line).
+    f = p - c
+    proj = -float(f @ h)
+    perp2 = float(f @ f) - proj * proj
+    chord = math.sqrt(max(radius_m * radius_m - perp2, 0.0))
+    exit_pt = p + (proj + chord) * h
+    a0 = _angle_of(c, p)
+    a1 = _angle_of(c, exit_pt)
+    delta = (a1 - a0 + math.pi) % (2.0 * math.pi) - math.pi  # shortest signed sweep
+    if side == "cw" and delta > 0:
+        delta -= 2.0 * math.pi
+    elif side == "ccw" and delta < 0:
+        delta += 2.0 * math.pi
+    elif side not in ("shorter", "cw", "ccw"):
+        raise ValueError(f"side must be 'shorter', 'cw' or 'ccw', got {side!r}")
+    grown = radius_m + clearance_m
+    max_step = 2.0 * math.acos(radius_m / grown) * 0.9
+    n = max(1, math.ceil(abs(delta) / max_step))
+    ang = a0 + delta * np.arange(1, n + 1) / n
+    return c + grown * np.stack([np.cos(ang), np.sin(ang)], axis=-1)

@@ -1,0 +1,79 @@
+"""PNG plots of evaluation results (matplotlib, Agg; imported lazily by the evaluator)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["plot_paths", "plot_success_vs_rays", "plot_time_cdf"]
+
+
+def _figure(size: tuple[float, float] = (6.4, 4.2)) -> tuple[Any, Any]:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=size, dpi=110, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig, fig.add_subplot()
+
+
+def plot_time_cdf(results: Sequence[Any], path: Path, *, time_limit_s: float) -> Path:
+    """Share of episodes whose target was found by each search time, one line per policy/rays."""
+    fig, ax = _figure()
+    groups: dict[str, list[Any]] = {}
+    for r in results:
+        groups.setdefault(f"{r.policy} ({r.n_rays} rays)", []).append(r)
+    for label, rs in groups.items():
+        t = np.sort([r.time_to_find_s for r in rs if r.time_to_find_s is not None])
+        x = np.concatenate([[0.0], t, [time_limit_s]])
+        y = np.concatenate([[0.0], np.arange(1, t.size + 1), [t.size]]) / len(rs)
+        ax.step(x / 60.0, 100.0 * y, where="post", label=label)
+    ax.set(
+        xlabel="search time (min)",
+        ylabel="targets found (%)",
+        xlim=(0, time_limit_s / 60.0),
+        ylim=(0, 100),
+        title="Time to find (empirical CDF)",
+    )
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.savefig(path)
+    return path
+
+
+def plot_success_vs_rays(rows: Sequence[dict[str, Any]], path: Path) -> Path:
+    """Success rate with Wilson 95 % intervals against the number of rays (Table II)."""
+    fig, ax = _figure()
+    for policy in sorted({r["policy"] for r in rows}):
+        rs = sorted((r for r in rows if r["policy"] == policy), key=lambda r: r["n_rays"])
+        n = np.array([r["n_rays"] for r in rs])
+        p = np.array([100 * r["success_rate"] for r in rs])
+        lo = p - np.array([100 * r["ci95"][0] for r in rs])
+        hi = np.array([100 * r["ci95"][1] for r in rs]) - p
+        ax.errorbar(n, p, yerr=[lo, hi], marker="o", capsize=3, label=policy)
+    paper = {3: 45, 5: 59, 10: 65, 15: 90, 25: 97, 40: 100}
+    ax.plot(list(paper), list(paper.values()), "k--", marker="s", label="[M11] Table II")
+    ax.set(
+        xlabel="number of rays",
+        ylabel="search success (%)",
+        ylim=(0, 105),
+        title="Success rate vs ray count",
+    )
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.savefig(path)
+    return path
+
+
+def plot_paths(state: Any, path: Path) -> Path:
+    """The final frame of one episode with robot and target paths (cf. [M11] Fig. 13)."""
+    from PIL import Image
+
+    from wisar_env.render import render_frame
+
+    frame = render_frame(state, size_px=(800, 800), view="auto", trails=True)
+    Image.fromarray(frame).save(path)
+    return path

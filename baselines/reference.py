@@ -1,0 +1,95 @@
+"""Reference policies that use no prediction: uniform random motion and a parallel-track sweep.
+
+* :class:`RandomPolicy` - each robot draws a uniformly random velocity in the unit disk every
+  decision interval (a floor any search strategy should clear).
+* :class:`ParallelSweepPolicy` - the classic SAR parallel-track ("lawnmower") pattern over the
+  square centred on the LKP that the person could have reached by the end of the search at
+  ``V_max``; the square is cut into one vertical strip per robot and each robot sweeps its strip
+  in east-west tracks spaced two detection radii apart, starting from the track nearest the LKP.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from baselines.common import TeamView, velocity_towards
+
+__all__ = ["ParallelSweepPolicy", "RandomPolicy", "sweep_waypoints"]
+
+
+@dataclass
+class RandomPolicy:
+    """Uniform random velocities in the unit disk, seeded per episode."""
+
+    name: str = "random"
+    _rng: np.random.Generator = field(default_factory=np.random.default_rng, repr=False)
+
+    def reset(self, env: Any, seed: int) -> None:
+        self._rng = np.random.default_rng([seed, 0xA11])
+
+    def act(self, observations: dict[str, Any], env: Any) -> dict[str, NDArray[np.float32]]:
+        out = {}
+        for agent in observations:
+            r = np.sqrt(self._rng.random())
+            a = self._rng.uniform(0.0, 2.0 * np.pi)
+            out[agent] = np.array([r * np.cos(a), r * np.sin(a)], dtype=np.float32)
+        return out
+
+
+def sweep_waypoints(
+    center_m: NDArray[np.float64], half_width_m: float, n_strips: int, spacing_m: float, strip: int
+) -> NDArray[np.float64]:
+    """(w, 2) boustrophedon waypoints covering vertical strip ``strip`` of the square.
+
+    The square is ``center +- half_width``; strips are equal and numbered west to east; tracks
+    run east-west, ``spacing_m`` apart, ordered outward from the centre's latitude.
+    """
+    x0 = center_m[0] - half_width_m + 2.0 * half_width_m * strip / n_strips
+    x1 = x0 + 2.0 * half_width_m / n_strips
+    n_tracks = max(1, int(np.ceil(2.0 * half_width_m / spacing_m)))
+    ys = center_m[1] - half_width_m + spacing_m * (np.arange(n_tracks) + 0.5)
+    ys = ys[np.argsort(np.abs(ys - center_m[1]), kind="stable")]
+    pts = []
+    for i, y in enumerate(ys):
+        a, b = (x0, x1) if i % 2 == 0 else (x1, x0)
+        pts += [(a, y), (b, y)]
+    return np.asarray(pts, dtype=np.float64)
+
+
+@dataclass
+class ParallelSweepPolicy:
+    """Parallel-track sweep of the reachable square, one strip per robot."""
+
+    name: str = "sweep"
+    _routes: list[NDArray[np.float64]] = field(default_factory=list, repr=False)
+    _next: NDArray[np.int64] = field(
+        default_factory=lambda: np.zeros(0, dtype=np.int64), repr=False
+    )
+
+    def reset(self, env: Any, seed: int) -> None:
+        view = TeamView.from_env(env)
+        cfg = env.unwrapped.config
+        half = view.max_speed_mps * (view.head_start_s + float(cfg.episode.time_limit_s))
+        n = view.robots_m.shape[0]
+        spacing = 2.0 * view.target_radius_m
+        self._routes = [sweep_waypoints(view.lkp_m, half, n, spacing, i) for i in range(n)]
+        self._next = np.zeros(n, dtype=np.int64)
+
+    def act(self, observations: dict[str, Any], env: Any) -> dict[str, NDArray[np.float32]]:
+        view = TeamView.from_env(env)
+        pos = view.robots_m
+        goals = np.empty_like(pos)
+        for i, route in enumerate(self._routes):
+            while (
+                self._next[i] < len(route) - 1
+                and np.linalg.norm(route[self._next[i]] - pos[i]) < 0.5
+            ):
+                self._next[i] += 1
+            goals[i] = route[self._next[i]]
+        vel = velocity_towards(pos, goals, view.speed_mps, view.dt_s)
+        agents = env.unwrapped.possible_agents
+        return {a: vel[i].astype(np.float32) for i, a in enumerate(agents) if a in observations}
