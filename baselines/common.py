@@ -58,7 +58,7 @@ class TeamView:
     def from_env(cls, env: Any) -> TeamView:
         """Read the team's knowledge from a ``wisar_env`` env (parallel or AEC, any wrapper)."""
         raw = env.unwrapped
-        state = raw.world_state
+        state = raw.world.state
         cfg = raw.config
         known = np.asarray(state.obstacles.known, dtype=bool)
         return cls(

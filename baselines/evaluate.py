@@ -123,15 +123,15 @@ def run_episode(
     info: dict[str, Any] = next(iter(infos.values()))
     while env.agents:
         actions = policy.act(obs, env)
-        before = raw.world_state.robots_m.copy()
+        before = raw.world.state.robots_m.copy()
         obs, _, _, _, infos = env.step(actions)
-        mass.update(before, raw.world_state.robots_m)
+        mass.update(before, raw.world.state.robots_m)
         steps += 1
         if infos:
             info = next(iter(infos.values()))
     found = bool(info["found"])
     t_end = float(info["time_s"])
-    head = float(raw.world_state.head_start_s)
+    head = float(raw.world.state.head_start_s)
     result = EpisodeResult(
         policy=policy.name,
         n_rays=int(raw.config.prediction.n_rays),
@@ -146,7 +146,7 @@ def run_episode(
         mass_swept=float(mass.total),
         steps=steps,
     )
-    return result, (raw.world_state if record else None)
+    return result, (raw.world.state if record else None)
 
 
 # ------------------------------------------------------------------------------ workers

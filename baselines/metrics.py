@@ -71,21 +71,21 @@ class SweptMass:
     """Accumulates the mean per-epoch probability mass swept by the robots of one episode."""
 
     def __init__(self, raw_env: Any) -> None:
-        state = raw_env.world_state
+        state = raw_env.world.state
         hm = state.heightmap
         self._radius = float(raw_env.config.robots.target_detection_radius_m)
         self._cell = max(self._radius, hm.cell_size_m)
         width, height = hm.size_m
         self._shape = (int(height // self._cell) + 1, int(width // self._cell) + 1)
         self._origin = np.asarray(hm.origin_m, dtype=np.float64)
-        self._state = state
+        self._world = raw_env.world
         self._version = -1
         self._epochs: list[float] = []
         self._density: NDArray[np.float64] = np.zeros(self._shape)
 
     def _refresh(self) -> None:
-        self._version = int(self._state.prediction_version)
-        self._density = density_grid(self._state.curves, self._shape, self._cell, self._origin)
+        self._version = int(self._world.state.prediction_version)
+        self._density = density_grid(self._world.state.curves, self._shape, self._cell, self._origin)
         self._epochs.append(0.0)
 
     def update(self, before_m: NDArray[np.float64], after_m: NDArray[np.float64]) -> None:
@@ -97,7 +97,7 @@ class SweptMass:
         flat = self._density.reshape(-1)
         self._epochs[-1] += float(flat[cells].sum())
         flat[cells] = 0.0
-        if int(self._state.prediction_version) != self._version:
+        if int(self._world.state.prediction_version) != self._version:
             self._refresh()
 
     @property

@@ -218,7 +218,7 @@ def _ray_hits(
     den = np.where(np.abs(den) < 1e-15, np.nan, den)
     s = (a[None, ..., 1] * u[..., 0] - a[None, ..., 0] * u[..., 1]) / den
     t = (a[None, ..., 1] * e[None, ..., 0] - a[None, ..., 0] * e[None, ..., 1]) / den
-    ok = (s >= 0.0) & (s < 1.0) & (t > 0.0)
+    ok = (s >= -1e-9) & (s <= 1.0 + 1e-9) & (t > 0.0)  # vertices count on both edges
     return np.where(ok, t, 0.0).max(axis=2)
 
 

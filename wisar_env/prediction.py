@@ -290,8 +290,10 @@ def wrap_rays(
     centers = obstacles.centers_m[order]  # (N, m, 2)
     central = 2.0 * np.arcsin(np.clip(half / radius, 0.0, 1.0))  # minor-arc angle
     arc_len = radius * central
-    # Minor arc lies on the side of the chord away from the centre: clockwise if centre is left.
-    sense = np.where(perp >= 0.0, -1.0, 1.0)
+    # The minor arc lies on the side of the chord away from the centre: for a centre on the
+    # ray's left it runs counter-clockwise about the centre from the entry point (passing on
+    # the ray's right), and clockwise for a centre on the right.
+    sense = np.where(perp >= 0.0, 1.0, -1.0)
 
     line = s.copy()  # straight-line coordinate of each point after the lag so far
     out = o + line[..., None] * u[:, None, :]
