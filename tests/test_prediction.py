@@ -1119,3 +1119,23 @@ def test_random_ray_offset() -> None:
     offs = np.array([m.ray_angles(np.random.default_rng(s))[0] for s in range(200)])
     assert offs.min() >= 0.0 and offs.max() < 2 * math.pi / 10
     assert offs.std() == pytest.approx((2 * math.pi / 10) / math.sqrt(12.0), rel=0.15)
+
+
+@pytest.mark.parametrize("n_rays", [3, 5, 16, 40])
+def test_contour_spline_matches_scipy_periodic_cubic_spline(n_rays: int) -> None:
+    """§III-A: contours are periodic cubic splines through the control points. Our cached
+    linear operator must equal SciPy's periodic ``CubicSpline`` parametrised by ray angle, for
+    the polylines and for the resampling at absolute angles."""
+    from scipy.interpolate import CubicSpline
+
+    hm = HeightMap.generate(np.random.default_rng(3), shape=(129, 161), cell_size_m=8.0)
+    model = IsoprobabilityModel.from_profile(hm, CHILD_1_6, PredictionConfig(n_rays=n_rays))
+    c = model.build((0.0, 0.0), 1800.0, rng=np.random.default_rng(n_rays))
+    tau = np.append(c.ray_angles_rad, c.ray_angles_rad[0] + 2 * np.pi)
+    ref = CubicSpline(tau, np.concatenate([c.points_m, c.points_m[:1]]), axis=0, bc_type="periodic")
+    t_poly = c.ray_angles_rad[0] + 2 * np.pi * np.arange(64) / 64
+    np.testing.assert_allclose(contour_polylines(c, 64), ref(t_poly).transpose(1, 0, 2), atol=1e-9)
+    t_obs = c.ray_angles_rad[0] + (2 * np.pi * np.arange(16) / 16 - c.ray_angles_rad[0]) % (
+        2 * np.pi
+    )
+    np.testing.assert_allclose(resample_curves(c, 16), ref(t_obs), atol=1e-9)
