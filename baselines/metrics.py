@@ -85,7 +85,9 @@ class SweptMass:
 
     def _refresh(self) -> None:
         self._version = int(self._world.state.prediction_version)
-        self._density = density_grid(self._world.state.curves, self._shape, self._cell, self._origin)
+        self._density = density_grid(
+            self._world.state.curves, self._shape, self._cell, self._origin
+        )
         self._epochs.append(0.0)
 
     def update(self, before_m: NDArray[np.float64], after_m: NDArray[np.float64]) -> None:
