@@ -92,15 +92,15 @@ class BasicMotionPolicy:
     Attributes:
         shelter_radius_m: robots farther than this from a shelter are not sent to it.
         shelter_revisit_s: a shelter is inspected again after this long.
-        inner_fraction: the inner robot circles at this fraction of the innermost curve's mean
-            radius.
+        inner_fraction: the inner robot sweeps out to this fraction of the innermost curve's
+            mean radius.
         clearance_m: distance kept from obstacle boundaries on a detour.
         n_polyline: samples per contour polyline used for the geometry.
     """
 
     shelter_radius_m: float = 500.0
     shelter_revisit_s: float = 1800.0
-    inner_fraction: float = 0.5
+    inner_fraction: float = 0.9
     clearance_m: float = 2.0
     n_polyline: int = 128
     name: str = "basic_motion"
@@ -116,6 +116,7 @@ class BasicMotionPolicy:
     _poly: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0, 2)), repr=False)
     _inspected: dict[int, float] = field(default_factory=dict, repr=False)
     _n_known: int = 0
+    _inner_r: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0), repr=False)
 
     # -- hooks -------------------------------------------------------------------------------
     def curves_for(self, view: TeamView) -> Curves:
@@ -138,6 +139,7 @@ class BasicMotionPolicy:
         self._version = -1
         self._inspected = {}
         self._n_known = view.known_radii_m.shape[0]
+        self._inner_r = np.full(int((self._assign < 0).sum()), view.target_radius_m)
 
     def _prepare(self, view: TeamView, seed: int) -> None:
         """Per-episode set-up for subclasses (e.g. drawing random circles)."""
@@ -183,7 +185,7 @@ class BasicMotionPolicy:
         vel[goto] = velocity_towards(pos[goto], self._goal[goto], view.speed_mps, view.dt_s)
         inner = m == INNER
         if inner.any():
-            vel[inner] = self._inner_velocity(pos[inner], origin, circle[inner], view)
+            vel[inner] = self._inner_velocity(pos[inner], origin, view)
 
         # Mode transitions that take effect from the next decision on.
         arrived = np.linalg.norm(self._goal - pos, axis=-1) <= step
@@ -240,18 +242,26 @@ class BasicMotionPolicy:
         self,
         pos: NDArray[np.float64],
         origin: NDArray[np.float64],
-        circle: NDArray[np.float64],
         view: TeamView,
     ) -> NDArray[np.float64]:
-        """Circle about the LKP inside the innermost curve, pulled back to the set radius."""
-        radius = self.inner_fraction * float(np.linalg.norm(self._poly[0] - origin, axis=-1).mean())
+        """Sweep the inside of the innermost curve in a clockwise spiral about the LKP.
+
+        The spiral's radius grows by two detection radii per lap, from one detection radius up
+        to ``inner_fraction`` of the innermost curve's mean radius, then starts again. Each
+        step aims at the next spiral point at most 60 deg further round, so the chords stay
+        close to the spiral even on small circles.
+        """
+        step = view.speed_mps * view.dt_s
+        r_max = self.inner_fraction * float(np.linalg.norm(self._poly[0] - origin, axis=-1).mean())
+        r_min = view.target_radius_m
         rel = pos - origin
-        r = np.linalg.norm(rel, axis=-1, keepdims=True)
-        radial = (
-            -rel / np.maximum(r, 1e-9) * np.clip((r - radius) / (view.speed_mps * view.dt_s), -1, 1)
-        )
-        v = circle + radial
-        return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1.0)
+        phi = np.arctan2(rel[:, 1], rel[:, 0])
+        dphi = np.minimum(np.pi / 3.0, step / np.maximum(self._inner_r, r_min))
+        nxt = self._inner_r + 2.0 * r_min * dphi / (2.0 * np.pi)
+        nxt = np.where(nxt > max(r_max, r_min), r_min, nxt)
+        goal = origin + nxt[:, None] * np.stack([np.cos(phi - dphi), np.sin(phi - dphi)], axis=-1)
+        self._inner_r = nxt
+        return velocity_towards(pos, goal, view.speed_mps, view.dt_s)
 
     def _detour(
         self, view: TeamView, pos: NDArray[np.float64], vel: NDArray[np.float64]
