@@ -1,6 +1,7 @@
 # Two commands on a fresh machine; each creates and fills its own venv.
-#   make demo   the main job (torch-free)
+#   make demo   the main job: scripted-baseline evaluation of paper_example (torch-free)
 #   make test   the test suite
+#   make figures / bench / lint   extras
 # TORCH_SPEC picks the torch wheel installed before the [train] extra (CI sets it to the CPU build).
 PYTHON ?= python3
 VENV ?= .venv
@@ -9,7 +10,7 @@ BIN := $(VENV)/bin
 STAMP_RUN := $(VENV)/.installed-run
 STAMP_DEV := $(VENV)/.installed-dev
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test figures lint bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -25,7 +26,10 @@ $(STAMP_DEV): pyproject.toml | $(BIN)/python
 	touch $(STAMP_RUN) $@
 
 demo: $(STAMP_RUN)
-	$(BIN)/python -m wisar_env.demo
+	$(BIN)/python -m baselines.evaluate --out results/demo
+
+figures: $(STAMP_RUN)
+	$(BIN)/python docs/make_figures.py --out docs/figures
 
 test: $(STAMP_DEV)
 	$(BIN)/python -m pytest -q
@@ -35,6 +39,8 @@ lint: $(STAMP_DEV)
 
 bench: $(STAMP_RUN)
 	$(BIN)/python bench/bench_prediction.py
+	$(BIN)/python bench/bench_env.py
+	$(BIN)/python bench/bench_evaluate.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info

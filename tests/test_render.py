@@ -197,7 +197,7 @@ def test_write_episode_mp4_names_the_missing_extra(tmp_path: Path) -> None:
 
 def test_import_does_not_load_matplotlib() -> None:
     code = (
-        "import sys, wisar_env.render, wisar_env.figures, wisar_env.demo\n"
+        "import sys, wisar_env.render, wisar_env.figures\n"
         "bad = [m for m in ('matplotlib', 'PIL') if m in sys.modules]\n"
         "assert not bad, bad\n"
     )
@@ -219,13 +219,11 @@ def test_figures_on_quick_settings(tmp_path: Path) -> None:
         make_figures(tmp_path, FigureSettings.quick(), ["fig99"])
 
 
-def test_demo_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from wisar_env import demo
-
+def test_figures_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as exc:
-        demo.main(["--help"])
+        main(["--help"])
     assert exc.value.code == 0 and "--out" in capsys.readouterr().out
-    out = tmp_path / "demo"
+    out = tmp_path / "figs"
     assert main(["--quick", "--out", str(out), "--only", "fig2b_rays_flat"]) == 0
     assert (out / "fig2b_rays_flat.png").is_file()
     assert "fig2b_rays_flat.png: Fig. 2(b)" in capsys.readouterr().out

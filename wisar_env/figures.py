@@ -2,7 +2,7 @@
 
 Each ``fig_*`` function takes a :class:`FigureSettings` and returns a matplotlib ``Figure``
 (no pyplot); :func:`make_figures` saves them as PNGs and returns a caption per file.
-``python -m wisar_env.demo`` and ``docs/make_figures.py`` are thin command lines over
+``python -m wisar_env.figures`` and ``docs/make_figures.py`` are thin command lines over
 :func:`main`. Matplotlib is imported inside the functions only.
 """
 
@@ -483,7 +483,7 @@ def make_figures(
 
 
 def build_parser(prog: str, description: str, default_out: str) -> argparse.ArgumentParser:
-    """Command line shared by ``wisar_env.demo`` and ``docs/make_figures.py``."""
+    """Command line shared by ``python -m wisar_env.figures`` and ``docs/make_figures.py``."""
     p = argparse.ArgumentParser(prog=prog, description=description)
     p.add_argument("--out", default=default_out, help=f"output folder (default: {default_out})")
     p.add_argument(
@@ -522,3 +522,7 @@ def main(
         f"{time.perf_counter() - t0:.1f} s"
     )
     return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(prog="python -m wisar_env.figures"))
