@@ -121,7 +121,9 @@ def test_contour_speeds_increase_with_level(
     stay in the bounds and invert the CDF."""
     v = pdf.contour_speeds(levels)
     assert v.shape == (len(levels),)
-    assert np.all(np.diff(v) > 0.0)
+    assert np.all(np.diff(v) >= 0.0)
+    apart = np.diff(levels) > 1e-6  # quantiles of levels an ulp apart may coincide
+    assert np.all(np.diff(v)[apart] > 0.0)
     assert np.all((v >= pdf.lower_mps) & (v <= pdf.upper_mps))
     np.testing.assert_allclose(pdf.cdf(v), levels, atol=1e-9)
     if levels[-1] == 1.0:

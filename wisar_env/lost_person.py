@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -107,9 +108,7 @@ class BoundedNormalSpeedPDF:
 
     @property
     def _dist(self) -> stats.rv_continuous:
-        a = (self.lower_mps - self.mean_mps) / self.std_mps
-        b = (self.upper_mps - self.mean_mps) / self.std_mps
-        return stats.truncnorm(a, b, loc=self.mean_mps, scale=self.std_mps)
+        return _truncnorm(self.mean_mps, self.std_mps, self.lower_mps, self.upper_mps)
 
     @property
     def max_speed_mps(self) -> float:
@@ -135,13 +134,20 @@ class BoundedNormalSpeedPDF:
             (K,) contour speeds, m/s.
         """
         p = check_levels(levels)
-        return np.asarray(self._dist.ppf(p), dtype=np.float64)
+        v = np.clip(np.asarray(self._dist.ppf(p), dtype=np.float64), self.lower_mps, self.upper_mps)
+        return np.where(p == 1.0, self.upper_mps, v)
 
     def sample(
         self, rng: np.random.Generator, size: int | tuple[int, ...] = 1
     ) -> NDArray[np.float64]:
         """Draw mean speeds (m/s) with ``rng`` by inverse-CDF sampling."""
         return np.asarray(self._dist.ppf(rng.random(size)), dtype=np.float64)
+
+
+@lru_cache(maxsize=256)
+def _truncnorm(mean: float, std: float, lo: float, hi: float) -> stats.rv_continuous:
+    """The frozen SciPy truncated normal (cached: building one costs ~0.5 ms)."""
+    return stats.truncnorm((lo - mean) / std, (hi - mean) / std, loc=mean, scale=std)
 
 
 def speed_pdf_from_distance_percentiles(

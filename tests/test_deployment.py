@@ -1,0 +1,93 @@
+"""Tests for wisar_env.deployment: allocation to the curves and positions on them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from wisar_env.deployment import INNER, allocate_robots, deployment_positions
+from wisar_env.lost_person import CHILD_1_6
+from wisar_env.prediction import IsoprobabilityModel, PredictionConfig, contour_polylines
+from wisar_env.terrain import HeightMap
+
+TABLE_III = (0.08, 0.10, 0.11, 0.13, 0.14, 0.15, 0.16, 0.18, 0.20, 0.28)
+
+
+def test_table_iii_allocation() -> None:
+    """§VI-A of [M11]: 18 robots on the curves by proportional distance + 1 inside the 10 %
+    curve. The paper prints 1-1-1-2-2-2-2-2-3 (nine numbers, 16 robots), a typo; largest
+    remainder over the ten Table III distances gives 1-1-1-2-2-2-2-2-2-3."""
+    alloc = allocate_robots(19, np.asarray(TABLE_III) * 1800.0)
+    assert alloc[-1] == INNER and (alloc == INNER).sum() == 1
+    counts = np.bincount(alloc[alloc >= 0], minlength=10)
+    assert counts.tolist() == [1, 1, 1, 2, 2, 2, 2, 2, 2, 3]
+    assert (np.diff(alloc[:-1]) >= 0).all()
+
+
+@given(
+    n=st.integers(1, 60),
+    d=st.lists(st.floats(0.0, 1e4, allow_nan=False), min_size=1, max_size=12),
+)
+def test_allocation_invariants(n: int, d: list[float]) -> None:
+    alloc = allocate_robots(n, d)
+    k = len(d)
+    assert alloc.shape == (n,)
+    inner = n - 1 >= k
+    assert (alloc == INNER).sum() == int(inner)
+    on = alloc[alloc >= 0]
+    assert on.size == (n - 1 if inner else n)
+    assert (on < k).all() and (np.diff(on) >= 0).all()
+    if on.size >= k:
+        assert (np.bincount(on, minlength=k) >= 1).all()
+
+
+def test_equal_distances_share_equally_and_zero_distances() -> None:
+    assert np.bincount(allocate_robots(13, [5.0] * 4)[:-1]).tolist() == [3, 3, 3, 3]
+    assert np.bincount(allocate_robots(9, [0.0] * 4)[:-1]).tolist() == [2, 2, 2, 2]
+
+
+@pytest.mark.parametrize("bad", [0, -3, 2.0, True])
+def test_allocation_rejects_bad_count(bad: object) -> None:
+    with pytest.raises(ValueError, match="n_robots"):
+        allocate_robots(bad, TABLE_III)  # type: ignore[arg-type]
+
+
+def test_allocation_rejects_bad_distances() -> None:
+    for d in ([], [1.0, -2.0], [np.nan], [[1.0]]):
+        with pytest.raises(ValueError, match="contour_distances_m"):
+            allocate_robots(5, d)
+
+
+def test_positions_on_circular_curves() -> None:
+    """Flat map: the curves are circles; robots sit on their curve, evenly spread by arc."""
+    hm = HeightMap.flat((65, 97), 20.0)
+    model = IsoprobabilityModel.from_profile(
+        hm, CHILD_1_6, PredictionConfig(n_rays=16, ray_offset_rad=0.3)
+    )
+    curves = model.build((10.0, -20.0), 1800.0)
+    poly = contour_polylines(curves, 256)
+    alloc = allocate_robots(19, curves.arc_m.mean(axis=0))
+    pos = deployment_positions(curves, alloc, poly)
+    r = np.hypot(*(pos - curves.origin_m).T)
+    radii = curves.arc_m.mean(axis=0)
+    inner = alloc == INNER
+    np.testing.assert_allclose(pos[inner], curves.origin_m[None])
+    np.testing.assert_allclose(r[~inner], radii[alloc[~inner]], rtol=2e-3)
+    k = 9  # the outermost curve holds 3 robots: 120 deg apart
+    ang = np.sort(np.arctan2(*(pos[alloc == k] - curves.origin_m).T[::-1]))
+    gaps = np.diff(np.append(ang, ang[0] + 2 * np.pi))
+    np.testing.assert_allclose(gaps, 2 * np.pi / 3, atol=1e-2)
+
+
+def test_positions_reject_bad_allocation() -> None:
+    hm = HeightMap.flat((9, 9), 10.0)
+    curves = IsoprobabilityModel.from_profile(hm, CHILD_1_6).build(
+        (0.0, 0.0), 100.0, rng=np.random.default_rng(0)
+    )
+    poly = contour_polylines(curves, 32)
+    with pytest.raises(ValueError, match="allocation"):
+        deployment_positions(curves, [0, 10], poly)
+    with pytest.raises(ValueError, match="polylines"):
+        deployment_positions(curves, [0], poly[:, :1])

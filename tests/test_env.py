@@ -1,0 +1,297 @@
+"""Tests for wisar_env.env: PettingZoo API, spaces, determinism, episode logic, errors."""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from pettingzoo.test import api_test, parallel_api_test
+
+import wisar_env
+from wisar_env.terrain import HeightMap
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def rollout(env: Any, steps: int, seed: int, act_seed: int = 0) -> list[tuple[Any, ...]]:
+    """(obs, rewards, terms, truncs, infos) of ``steps`` steps with seeded random actions."""
+    rng = np.random.default_rng(act_seed)
+    out = [env.reset(seed=seed)]
+    for _ in range(steps):
+        if not env.agents:
+            break
+        acts = {a: rng.uniform(-1.0, 1.0, 2).astype(np.float32) for a in env.agents}
+        out.append(env.step(acts))
+    return out
+
+
+def assert_same(a: list[tuple[Any, ...]], b: list[tuple[Any, ...]]) -> None:
+    assert len(a) == len(b)
+    for ra, rb in zip(a, b, strict=True):
+        for da, db in zip(ra, rb, strict=True):
+            assert da.keys() == db.keys()
+            for k in da:
+                if isinstance(da[k], np.ndarray):
+                    np.testing.assert_array_equal(da[k], db[k])
+                else:
+                    assert da[k] == db[k]
+
+
+# ------------------------------------------------------------------ PettingZoo API
+@pytest.mark.parametrize("kw", [{}, {"action_type": "discrete"}, {"n_robots": 1}])
+def test_parallel_api_tiny(kw: dict[str, Any]) -> None:
+    parallel_api_test(wisar_env.parallel_env("tiny", **kw), num_cycles=200)
+
+
+def test_parallel_api_flat_and_paper() -> None:
+    parallel_api_test(wisar_env.parallel_env("flat", n_robots=5), num_cycles=25)
+    parallel_api_test(wisar_env.parallel_env("paper_example"), num_cycles=12)
+
+
+def test_aec_api() -> None:
+    api_test(wisar_env.env("tiny"), num_cycles=200)
+    api_test(wisar_env.env("tiny", action_type="discrete"), num_cycles=100)
+
+
+def test_metadata_agents_and_spaces() -> None:
+    env = wisar_env.parallel_env("tiny")
+    assert env.metadata["name"] == "wisar_v0"
+    assert env.metadata["render_modes"] == ["human", "rgb_array"]
+    assert env.possible_agents == ["robot_0", "robot_1", "robot_2", "robot_3"]
+    assert env.observation_space("robot_2") is env.observation_space("robot_2")
+    assert env.action_space("robot_2") is env.action_space("robot_2")
+    assert env.action_space("robot_0").shape == (2,)
+    with pytest.raises(ValueError, match="robot_9"):
+        env.observation_space("robot_9")
+    sl = env.observation_slices
+    covered = np.zeros(env.observation_space("robot_0").shape[0], int)
+    for s in sl.values():
+        covered[s] += 1
+    assert (covered == 1).all()
+    assert wisar_env.raw_env is type(env)
+    assert wisar_env.__version__ == "0.1.0"
+
+
+def test_observation_size_independent_of_rays() -> None:
+    a = wisar_env.parallel_env("tiny", n_rays=5).observation_space("robot_0")
+    b = wisar_env.parallel_env("tiny", n_rays=23).observation_space("robot_0")
+    assert a.shape == b.shape
+
+
+@pytest.mark.parametrize("action_type", ["continuous", "discrete"])
+def test_observations_in_space_over_long_rollouts(action_type: str) -> None:
+    env = wisar_env.parallel_env("tiny", action_type=action_type, time_limit_s=3000.0)
+    env.reset(seed=1)
+    space = env.observation_space("robot_0")
+    episodes = 0
+    for _ in range(1500):
+        if not env.agents:
+            obs, _ = env.reset()
+            episodes += 1
+        acts = {a: env.action_space(a).sample() for a in env.agents}
+        obs, *_ = env.step(acts)
+        for o in obs.values():
+            assert o.dtype == np.float32 and space.contains(o)
+        assert env.state_space.contains(env.state())
+    assert episodes >= 1
+
+
+def test_quiet_observations_are_well_scaled() -> None:
+    env = wisar_env.parallel_env("paper_example")
+    obs, _ = env.reset(seed=0)
+    o = np.stack(list(obs.values()))
+    assert np.abs(o).max() < 3.0  # the clip at 10 is a guard, not the scaling
+    pos = o[:, env.observation_slices["position"]]
+    assert np.abs(pos).max() <= 1.0
+
+
+# ------------------------------------------------------------------ determinism
+def test_full_episode_determinism() -> None:
+    """Same seed + actions: identical everything over a whole 120-step episode; other seeds
+    differ (our own test: PettingZoo's seed test checks one step)."""
+    mk = lambda: wisar_env.parallel_env("tiny", time_limit_s=3600.0)  # noqa: E731
+    a = rollout(mk(), 200, seed=3)
+    b = rollout(mk(), 200, seed=3)
+    assert len(a) > 100
+    assert_same(a, b)
+    c = rollout(mk(), 200, seed=4)
+    assert not np.array_equal(a[0][0]["robot_0"], c[0][0]["robot_0"]) or not np.array_equal(
+        a[-1][0]["robot_0"], c[-1][0]["robot_0"]
+    )
+
+
+def test_gymnasium_reset_pattern() -> None:
+    """reset(seed=s), reset(), reset(seed=s), reset() repeat; the two unseeded ones differ
+    from the seeded ones."""
+    env = wisar_env.parallel_env("tiny", terrain_seed=None)
+    o1, _ = env.reset(seed=11)
+    o2, _ = env.reset()
+    o3, _ = env.reset(seed=11)
+    o4, _ = env.reset()
+    for k in env.possible_agents:
+        np.testing.assert_array_equal(o1[k], o3[k])
+        np.testing.assert_array_equal(o2[k], o4[k])
+    assert not np.array_equal(o1["robot_0"], o2["robot_0"])
+
+
+def test_action_spaces_are_seeded() -> None:
+    env = wisar_env.parallel_env("tiny")
+    env.reset(seed=5)
+    x = env.action_space("robot_1").sample()
+    env.reset(seed=5)
+    np.testing.assert_array_equal(x, env.action_space("robot_1").sample())
+
+
+# ------------------------------------------------------------------ episode logic
+def test_termination_on_find() -> None:
+    env = wisar_env.parallel_env("tiny", target_speed_mps=0.0, initial_deployment="lkp")
+    env.reset(seed=0)
+    _, rew, term, trunc, info = env.step({a: np.zeros(2, np.float32) for a in env.agents})
+    assert all(term.values()) and not any(trunc.values())
+    assert env.agents == []
+    assert info["robot_0"]["found"] is True
+    cfg = env.config.reward
+    assert rew["robot_3"] == pytest.approx(
+        cfg.w_find - cfg.w_time + cfg.w_clue * info["robot_0"]["clues_found"]
+    )
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step({})
+
+
+def test_truncation_at_time_limit() -> None:
+    env = wisar_env.parallel_env("tiny", time_limit_s=75.0)
+    env.reset(seed=0)
+    far = {a: np.zeros(2, np.float32) for a in env.agents}
+    env.world.state.robots_m = np.full((4, 2), -470.0)  # type: ignore[union-attr]
+    for k in range(3):
+        _, rew, term, trunc, info = env.step(far)
+        assert not any(term.values())
+        assert all(trunc.values()) is (k == 2)
+        assert rew["robot_0"] == pytest.approx(-0.01)
+    assert info["robot_0"]["time_s"] == pytest.approx(600.0 + 75.0)  # partial last step
+    assert env.agents == []
+
+
+def test_options_set_the_target() -> None:
+    env = wisar_env.parallel_env("tiny")
+    env.reset(seed=0, options={"target_speed_mps": 0.05, "target_heading_rad": 1.0})
+    assert env.world.state.target.nominal_speed_mps == 0.05  # type: ignore[union-attr]
+    with pytest.raises(ValueError, match="target_speed_mps"):
+        env.reset(seed=0, options={"target_speed_mps": -1.0})
+
+
+def test_a_clue_find_changes_curves_and_observations() -> None:
+    env = wisar_env.parallel_env("tiny", shelters_m=())
+    env.reset(seed=2)
+    s = env.world.state
+    assert s is not None and len(s.clues_m) >= 1
+    zero = {a: np.zeros(2, np.float32) for a in env.agents}
+    robots = np.full((4, 2), -470.0)
+    robots[0] = s.clues_m[0]
+    s.robots_m = robots
+    old_origin = s.curves.origin_m.copy()
+    obs, rew, *_, info = env.step(zero)
+    assert info["robot_0"]["clues_found"] == 1 and info["robot_0"]["prediction_version"] == 1
+    assert rew["robot_0"] == pytest.approx(1.0 - 0.01)
+    assert not np.allclose(s.curves.origin_m, old_origin)
+    sl = env.observation_slices
+    o = obs["robot_1"]
+    np.testing.assert_allclose(
+        o[sl["origin"]], (s.clues_m[0] - s.robots_m[1]) / env.config.obs_scale_m, rtol=1e-5
+    )
+    assert o[sl["clues"]][0] == pytest.approx(0.1) and o[sl["clues"]][-1] == 1.0
+    obs2, *_ = env.step(zero)  # curves hold between updates
+    np.testing.assert_allclose(obs2["robot_1"][sl["curves"]], o[sl["curves"]], rtol=1e-6)
+
+
+def test_user_heightmap() -> None:
+    hm = HeightMap.plane((0.05, -0.02), (40, 70), 12.0)
+    env = wisar_env.parallel_env("tiny", heightmap=hm, obstacle_centers_m=(), obstacle_radii_m=(),
+                                 obstacle_known=(), shelters_m=())  # fmt: skip
+    rollout(env, 5, seed=0)
+    assert env.world.state.heightmap is hm  # type: ignore[union-attr]
+
+
+# ------------------------------------------------------------------ errors
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_actions_name_the_agent(bad: float) -> None:
+    env = wisar_env.parallel_env("tiny")
+    env.reset(seed=0)
+    acts = {a: np.zeros(2, np.float32) for a in env.agents}
+    acts["robot_2"] = np.array([0.1, bad], np.float32)
+    with pytest.raises(ValueError, match="robot_2"):
+        env.step(acts)
+
+
+def test_malformed_actions() -> None:
+    env = wisar_env.parallel_env("tiny")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="robot_7"):
+        env.step({"robot_7": np.zeros(2)})
+    with pytest.raises(ValueError, match="robot_1"):
+        env.step({"robot_1": np.zeros(3)})
+    denv = wisar_env.parallel_env("tiny", action_type="discrete")
+    denv.reset(seed=0)
+    with pytest.raises(ValueError, match="robot_0"):
+        denv.step({"robot_0": 9})
+    denv.step({"robot_0": 3, "robot_1": None})  # None and missing mean stay
+
+
+def test_invalid_config_names_it() -> None:
+    with pytest.raises(ValueError, match="n_robots"):
+        wisar_env.parallel_env("tiny", n_robots=-1)
+    with pytest.raises(ValueError, match="did you mean 'n_rays'"):
+        wisar_env.parallel_env("tiny", n_ray=5)
+    with pytest.raises(ValueError, match="render_mode"):
+        wisar_env.parallel_env("tiny", render_mode="ascii")
+
+
+def test_continuous_actions_are_clipped_to_the_unit_disk() -> None:
+    env = wisar_env.parallel_env("tiny", n_robots=1, obstacle_centers_m=(), obstacle_radii_m=(),
+                                 obstacle_known=(), shelters_m=())  # fmt: skip
+    env.reset(seed=0)
+    env.world.state.robots_m = np.array([[-300.0, -200.0]])  # type: ignore[union-attr]
+    obs, *_ = env.step({"robot_0": np.array([1.0, 1.0], np.float32)})
+    v = obs["robot_0"][env.observation_slices["velocity"]]
+    assert np.hypot(*v) == pytest.approx(1.0, abs=1e-6)
+    assert v[0] == pytest.approx(math.sqrt(0.5), abs=1e-6)
+
+
+# ------------------------------------------------------------------ packaging and docs
+def test_import_needs_no_matplotlib() -> None:
+    code = (
+        "import sys, wisar_env\n"
+        "assert 'matplotlib' not in sys.modules and 'torch' not in sys.modules"
+    )
+    subprocess.run(
+        [sys.executable, "-c", code], check=True, env=os.environ | {"PYTHONPATH": str(ROOT)}
+    )
+
+
+def test_docs_quick_start_runs() -> None:
+    text = (ROOT / "docs" / "env.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    assert blocks
+    exec(compile(blocks[0], "docs/env.md", "exec"), {})
+
+
+@pytest.mark.skipif(not (ROOT / "wisar_env" / "render.py").exists(), reason="no renderer")
+def test_render_api() -> None:
+    """PettingZoo's render_test on the AEC env (human mode on the Agg backend)."""
+    code = (
+        "import wisar_env\n"
+        "from pettingzoo.test import render_test\n"
+        "render_test(lambda render_mode=None: wisar_env.env('tiny', render_mode=render_mode))\n"
+        "e = wisar_env.parallel_env('tiny', render_mode='rgb_array'); e.reset(seed=0)\n"
+        "f = e.render(); assert f.ndim == 3 and f.shape[2] == 3 and f.dtype.name == 'uint8'\n"
+        "e.close()\n"
+    )
+    envvars = os.environ | {"MPLBACKEND": "Agg", "PYTHONPATH": str(ROOT)}
+    subprocess.run([sys.executable, "-c", code], check=True, env=envvars, timeout=120)

@@ -1,0 +1,24 @@
+"""wisar_env: multi-robot wilderness search and rescue as a PettingZoo environment.
+
+After Macwan, Nejat & Benhabib, "Target-Motion Prediction for Robotic Search and Rescue in
+Wilderness Environments", IEEE Trans. SMC-B 41(5), 2011 ([M11]).
+
+Quick start::
+
+    import wisar_env
+
+    env = wisar_env.parallel_env()  # the paper's example, 19 robots
+    obs, infos = env.reset(seed=0)
+
+The package imports without matplotlib, torch or a display.
+"""
+
+from __future__ import annotations
+
+from wisar_env.config import EnvConfig
+from wisar_env.env import env, parallel_env, raw_env
+from wisar_env.scenarios import SCENARIOS, make_config
+
+__version__ = "0.1.0"
+
+__all__ = ["SCENARIOS", "EnvConfig", "__version__", "env", "make_config", "parallel_env", "raw_env"]

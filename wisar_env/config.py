@@ -1,0 +1,529 @@
+"""Frozen, validated configuration of a search scenario ([M11] §IV, §VI-A).
+
+One ``@dataclass(frozen=True, slots=True, kw_only=True)`` per subsystem, all inside
+:class:`EnvConfig`. Every field name is unique across the sub-configs, so a flat override such
+as ``n_robots=5`` or ``n_rays=16`` names exactly one field (:meth:`EnvConfig.replace`). The
+prediction sub-config is :class:`~wisar_env.prediction.PredictionConfig` itself.
+
+Everything is checked at construction: a bad value raises ``ValueError`` naming the field and
+the allowed range, an unknown override name raises ``ValueError`` suggesting close names.
+Positions are map coordinates in metres (x east, y north); the procedural maps are centred on
+(0, 0). Named presets live in :mod:`wisar_env.scenarios` (``wisar_env.SCENARIOS``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from wisar_env._checks import (
+    check_choice,
+    check_int,
+    check_optional,
+    check_points,
+    check_real,
+    set_field,
+)
+from wisar_env.lost_person import CHILD_1_6, PROFILES, LostPersonProfile
+from wisar_env.prediction import PredictionConfig
+from wisar_env.terrain import DEFAULT_CELL_SIZE_M, DEFAULT_SHAPE, HeightMap, Obstacles
+
+__all__ = [
+    "EnvConfig",
+    "EpisodeConfig",
+    "LayoutConfig",
+    "ObservationConfig",
+    "RewardConfig",
+    "RobotConfig",
+    "TargetConfig",
+    "TerrainConfig",
+    "override_names",
+]
+
+ActionType = Literal["continuous", "discrete"]
+Deployment = Literal["curves", "lkp"]
+
+
+# --------------------------------------------------------------------------- sub-configs
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TerrainConfig:
+    """The height map: procedural ([M11] §III-B grid) or the user's own.
+
+    Attributes:
+        grid_shape: (rows, cols) of the procedural grid, each >= 2 (rows are y).
+        cell_size_m: Cell spacing of the procedural grid, m (> 0). The defaults give the
+            paper's 513 x 513 cells over 3000 m.
+        relief_m: Max - min height of the procedural terrain, m (>= 0; 0 is flat).
+        roughness: Spectral exponent of the procedural terrain, in [1, 4].
+        terrain_seed: Seed of the procedural terrain; the same map every episode. ``None``
+            draws a new map from the episode's terrain stream at every reset.
+        heightmap: The user's own map (e.g. ``HeightMap.from_file(dem)``); overrides the four
+            procedural fields above.
+    """
+
+    grid_shape: tuple[int, int] = DEFAULT_SHAPE
+    cell_size_m: float = DEFAULT_CELL_SIZE_M
+    relief_m: float = 250.0
+    roughness: float = 2.2
+    terrain_seed: int | None = 0
+    heightmap: HeightMap | None = None
+
+    def __post_init__(self) -> None:
+        shape = self.grid_shape
+        if not (isinstance(shape, tuple | list) and len(shape) == 2):
+            raise ValueError(f"grid_shape={shape!r} is invalid: must be a (rows, cols) pair")
+        rows = check_int("grid_shape[0]", shape[0], lo=2)
+        cols = check_int("grid_shape[1]", shape[1], lo=2)
+        set_field(self, "grid_shape", (rows, cols))
+        set_field(
+            self, "cell_size_m", check_real("cell_size_m", self.cell_size_m, lo=0.0, lo_open=True)
+        )
+        set_field(self, "relief_m", check_real("relief_m", self.relief_m, lo=0.0))
+        set_field(self, "roughness", check_real("roughness", self.roughness, lo=1.0, hi=4.0))
+        if self.terrain_seed is not None:
+            set_field(self, "terrain_seed", check_int("terrain_seed", self.terrain_seed, lo=0))
+        if self.heightmap is not None and not isinstance(self.heightmap, HeightMap):
+            raise ValueError(
+                f"heightmap is invalid: must be a wisar_env.terrain.HeightMap or None, "
+                f"got {type(self.heightmap).__name__}"
+            )
+
+    @property
+    def extent_m(self) -> tuple[float, float, float, float]:
+        """(xmin, xmax, ymin, ymax) of the map, m, without generating it."""
+        if self.heightmap is not None:
+            return self.heightmap.extent_m
+        rows, cols = self.grid_shape
+        hx, hy = (cols - 1) * self.cell_size_m / 2.0, (rows - 1) * self.cell_size_m / 2.0
+        return (-hx, hx, -hy, hy)
+
+    def extent_proxy(self) -> HeightMap:
+        """The user's map, or a coarse flat map with exactly the procedural extent (cheap
+        layout checks without generating the terrain)."""
+        if self.heightmap is not None:
+            return self.heightmap
+        rows, cols = self.grid_shape
+        g = math.gcd(rows - 1, cols - 1)
+        shape = ((rows - 1) // g + 1, (cols - 1) // g + 1)
+        return HeightMap.flat(shape, self.cell_size_m * g)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class LayoutConfig:
+    """Where things are: LKP, circular obstacles (known or not), shelters.
+
+    Attributes:
+        lkp_m: Last known position (x, y), m; ``None`` = the centre of the map ([M11] §VI).
+        obstacle_centers_m: Obstacle centres, m.
+        obstacle_radii_m: Obstacle radii, m (> 0), one per centre.
+        obstacle_known: Whether each obstacle is on the team's a-priori map; empty = all known.
+        shelters_m: Shelter positions, m ([M11] §IV-E).
+    """
+
+    lkp_m: tuple[float, float] | None = None
+    obstacle_centers_m: tuple[tuple[float, float], ...] = ()
+    obstacle_radii_m: tuple[float, ...] = ()
+    obstacle_known: tuple[bool, ...] = ()
+    shelters_m: tuple[tuple[float, float], ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.lkp_m is not None:
+            lkp = check_points("lkp_m", [self.lkp_m]) if np.size(self.lkp_m) == 2 else None
+            if not lkp:
+                raise ValueError(f"lkp_m={self.lkp_m!r} is invalid: must be an (x, y) pair")
+            set_field(self, "lkp_m", lkp[0])
+        centers = check_points("obstacle_centers_m", self.obstacle_centers_m)
+        n = len(centers)
+        radii = tuple(np.atleast_1d(np.asarray(self.obstacle_radii_m, dtype=object)).tolist())
+        if len(radii) != n:
+            raise ValueError(
+                f"obstacle_radii_m is invalid: needs one radius per obstacle centre ({n}), "
+                f"got {len(radii)}"
+            )
+        radii = tuple(
+            check_real(f"obstacle_radii_m[{i}]", r, lo=0.0, lo_open=True)
+            for i, r in enumerate(radii)
+        )
+        known = tuple(self.obstacle_known) if len(self.obstacle_known) else (True,) * n
+        if len(known) != n or not all(isinstance(k, bool | np.bool_) for k in known):
+            raise ValueError(
+                f"obstacle_known is invalid: needs one bool per obstacle centre ({n}), "
+                f"got {self.obstacle_known!r}"
+            )
+        set_field(self, "obstacle_centers_m", centers)
+        set_field(self, "obstacle_radii_m", radii)
+        set_field(self, "obstacle_known", tuple(bool(k) for k in known))
+        set_field(self, "shelters_m", check_points("shelters_m", self.shelters_m))
+
+    @property
+    def obstacles(self) -> Obstacles:
+        """All obstacles with their a-priori known flags."""
+        if not self.obstacle_centers_m:
+            return Obstacles.empty()
+        return Obstacles(
+            np.asarray(self.obstacle_centers_m),
+            np.asarray(self.obstacle_radii_m),
+            np.asarray(self.obstacle_known, dtype=bool),
+        )
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TargetConfig:
+    """The simulated lost person ([M11] §VI-A/B).
+
+    Attributes:
+        profile: Peer-group profile (speed PDF, Eq. (6) slope law) or its name in ``PROFILES``.
+        head_start_s: Time from the LKP to the start of the search, s (> 0).
+        clue_period_s: A clue is dropped every this many seconds (first at this time), s;
+            ``None`` = no clues.
+        shelter_after_s: Shelter seeking starts at this time, s; ``None`` = never.
+        shelter_perception_m: A shelter this close is seen and walked to, m (>= 0).
+        perturbation_period_s: Speed and heading are perturbed every this many seconds, s.
+        speed_jitter_3sigma: 3 sigma of the speed perturbation as a fraction of the nominal
+            speed (the paper's 10 %: N(v, (0.1 v / 3)^2)).
+        heading_jitter_3sigma_rad: 3 sigma of the heading shift, rad (the paper's 15 deg).
+        target_speed_mps: Nominal speed, m/s; ``None`` draws it from the profile's PDF.
+        target_heading_rad: Initial heading, rad (0 = east); ``None`` draws it uniformly.
+    """
+
+    profile: LostPersonProfile = CHILD_1_6
+    head_start_s: float = 1800.0
+    clue_period_s: float | None = 300.0
+    shelter_after_s: float | None = 900.0
+    shelter_perception_m: float = 250.0
+    perturbation_period_s: float = 120.0
+    speed_jitter_3sigma: float = 0.10
+    heading_jitter_3sigma_rad: float = math.radians(15.0)
+    target_speed_mps: float | None = None
+    target_heading_rad: float | None = None
+
+    def __post_init__(self) -> None:
+        prof = self.profile
+        if isinstance(prof, str):
+            if prof not in PROFILES:
+                raise ValueError(f"profile={prof!r} is invalid: must be one of {tuple(PROFILES)}")
+            set_field(self, "profile", PROFILES[prof])
+        elif not isinstance(prof, LostPersonProfile):
+            raise ValueError(
+                f"profile is invalid: must be a LostPersonProfile or one of {tuple(PROFILES)}"
+            )
+        pos: dict[str, Any] = {"lo": 0.0, "lo_open": True}
+        set_field(self, "head_start_s", check_real("head_start_s", self.head_start_s, **pos))
+        set_field(self, "clue_period_s", check_optional("clue_period_s", self.clue_period_s, **pos))
+        set_field(
+            self, "shelter_after_s", check_optional("shelter_after_s", self.shelter_after_s, lo=0.0)
+        )
+        set_field(
+            self,
+            "shelter_perception_m",
+            check_real("shelter_perception_m", self.shelter_perception_m, lo=0.0),
+        )
+        set_field(
+            self,
+            "perturbation_period_s",
+            check_real("perturbation_period_s", self.perturbation_period_s, **pos),
+        )
+        set_field(
+            self,
+            "speed_jitter_3sigma",
+            check_real("speed_jitter_3sigma", self.speed_jitter_3sigma, lo=0.0, hi=3.0),
+        )
+        set_field(
+            self,
+            "heading_jitter_3sigma_rad",
+            check_real(
+                "heading_jitter_3sigma_rad", self.heading_jitter_3sigma_rad, lo=0.0, hi=math.pi
+            ),
+        )
+        set_field(
+            self,
+            "target_speed_mps",
+            check_optional("target_speed_mps", self.target_speed_mps, lo=0.0),
+        )
+        set_field(
+            self,
+            "target_heading_rad",
+            check_optional("target_heading_rad", self.target_heading_rad),
+        )
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RobotConfig:
+    """The search team ([M11] §IV-A, §VI-A/B).
+
+    Attributes:
+        n_robots: Team size (>= 1); agents ``robot_0 ... robot_{n-1}``.
+        robot_speed_mps: Maximum speed, m/s (> 0).
+        target_detection_radius_m: The target is detected within this range, m (> 0).
+        clue_detection_radius_m: A clue is found within this range, m (> 0).
+        obstacle_contact_m: An unknown obstacle becomes known to the whole team when a robot
+            passes within this distance of its boundary, m (>= 0).
+        action_type: ``"continuous"`` (velocity fraction) or ``"discrete"`` (8 headings +
+            stay).
+        initial_deployment: ``"curves"`` (§IV-A, :mod:`wisar_env.deployment`) or ``"lkp"``.
+    """
+
+    n_robots: int = 19
+    robot_speed_mps: float = 1.4
+    target_detection_radius_m: float = 10.0
+    clue_detection_radius_m: float = 3.0
+    obstacle_contact_m: float = 1.0
+    action_type: ActionType = "continuous"
+    initial_deployment: Deployment = "curves"
+
+    def __post_init__(self) -> None:
+        pos: dict[str, Any] = {"lo": 0.0, "lo_open": True}
+        set_field(self, "n_robots", check_int("n_robots", self.n_robots, lo=1, hi=1000))
+        set_field(
+            self, "robot_speed_mps", check_real("robot_speed_mps", self.robot_speed_mps, **pos)
+        )
+        for name in ("target_detection_radius_m", "clue_detection_radius_m"):
+            set_field(self, name, check_real(name, getattr(self, name), **pos))
+        set_field(
+            self,
+            "obstacle_contact_m",
+            check_real("obstacle_contact_m", self.obstacle_contact_m, lo=0.0),
+        )
+        check_choice("action_type", self.action_type, ("continuous", "discrete"))
+        check_choice("initial_deployment", self.initial_deployment, ("curves", "lkp"))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class EpisodeConfig:
+    """Time keeping of the search.
+
+    Attributes:
+        decision_dt_s: One env step, s (> 0); the paper's heading-update period.
+        time_limit_s: Search duration from the head start, s (> 0); truncation at
+            ``head_start_s + time_limit_s``.
+        propagation_period_s: The curves are propagated every this many seconds after the
+            head start (at the first step end at or after each multiple), s (> 0).
+        clue_drop_time_known: Whether a found clue tells its drop time (§III-D).
+    """
+
+    decision_dt_s: float = 30.0
+    time_limit_s: float = 7200.0
+    propagation_period_s: float = 300.0
+    clue_drop_time_known: bool = False
+
+    def __post_init__(self) -> None:
+        pos: dict[str, Any] = {"lo": 0.0, "lo_open": True}
+        set_field(self, "decision_dt_s", check_real("decision_dt_s", self.decision_dt_s, **pos))
+        set_field(self, "time_limit_s", check_real("time_limit_s", self.time_limit_s, **pos))
+        set_field(
+            self,
+            "propagation_period_s",
+            check_real("propagation_period_s", self.propagation_period_s, **pos),
+        )
+        if not isinstance(self.clue_drop_time_known, bool | np.bool_):
+            raise ValueError(
+                f"clue_drop_time_known={self.clue_drop_time_known!r} is invalid: must be a bool"
+            )
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ObservationConfig:
+    """Shape and scaling of the observations (see docs/env.md).
+
+    Attributes:
+        n_obs_rays: Angles at which each curve is resampled for the observation (>= 3).
+        n_obs_obstacles: Nearest known obstacles observed (>= 0).
+        obs_clip: Every observation entry is clipped to ``[-obs_clip, obs_clip]`` (> 1).
+    """
+
+    n_obs_rays: int = 16
+    n_obs_obstacles: int = 4
+    obs_clip: float = 10.0
+
+    def __post_init__(self) -> None:
+        set_field(self, "n_obs_rays", check_int("n_obs_rays", self.n_obs_rays, lo=3, hi=4096))
+        set_field(
+            self,
+            "n_obs_obstacles",
+            check_int("n_obs_obstacles", self.n_obs_obstacles, lo=0, hi=256),
+        )
+        set_field(self, "obs_clip", check_real("obs_clip", self.obs_clip, lo=1.0, lo_open=True))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RewardConfig:
+    """Weights of the shared team reward (:mod:`wisar_env.rewards`).
+
+    Attributes:
+        w_find: Reward when the target is detected.
+        w_clue: Reward per newly found clue.
+        w_time: Cost per step.
+        w_coverage: Weight of the coverage shaping term; 0 skips its computation.
+        coverage_cell_m: Cell size of the coverage density grid, m (> 0).
+        coverage_decay: At each prediction change the swept fraction of every cell is
+            multiplied by this, in [0, 1] (negative information fades as the person moves).
+    """
+
+    w_find: float = 10.0
+    w_clue: float = 1.0
+    w_time: float = 0.01
+    w_coverage: float = 0.0
+    coverage_cell_m: float = 30.0
+    coverage_decay: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name in ("w_find", "w_clue", "w_time", "w_coverage"):
+            set_field(self, name, check_real(name, getattr(self, name)))
+        set_field(
+            self,
+            "coverage_cell_m",
+            check_real("coverage_cell_m", self.coverage_cell_m, lo=0.0, lo_open=True),
+        )
+        set_field(
+            self,
+            "coverage_decay",
+            check_real("coverage_decay", self.coverage_decay, lo=0.0, hi=1.0),
+        )
+
+
+# --------------------------------------------------------------------------- the whole
+_SUBCONFIGS: dict[str, type] = {
+    "terrain": TerrainConfig,
+    "layout": LayoutConfig,
+    "target": TargetConfig,
+    "robots": RobotConfig,
+    "episode": EpisodeConfig,
+    "prediction": PredictionConfig,
+    "observation": ObservationConfig,
+    "reward": RewardConfig,
+}
+
+
+def _owners() -> dict[str, str]:
+    owners: dict[str, str] = {}
+    for sub, cls in _SUBCONFIGS.items():
+        for f in dataclasses.fields(cls):
+            if f.name in owners or f.name in _SUBCONFIGS:
+                raise RuntimeError(
+                    f"config field name {f.name!r} is not unique"
+                )  # pragma: no cover
+            owners[f.name] = sub
+    return owners
+
+
+_OWNER: dict[str, str] = _owners()
+
+
+def override_names() -> tuple[str, ...]:
+    """Every name :meth:`EnvConfig.replace` accepts: sub-config names and their fields."""
+    return (*_SUBCONFIGS, *_OWNER)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class EnvConfig:
+    """A whole search scenario. Build variants with :meth:`replace`.
+
+    Attributes:
+        terrain, layout, target, robots, episode, prediction, observation, reward: The
+            sub-configs (see each class).
+    """
+
+    terrain: TerrainConfig = field(default_factory=TerrainConfig)
+    layout: LayoutConfig = field(default_factory=LayoutConfig)
+    target: TargetConfig = field(default_factory=TargetConfig)
+    robots: RobotConfig = field(default_factory=RobotConfig)
+    episode: EpisodeConfig = field(default_factory=EpisodeConfig)
+    prediction: PredictionConfig = field(default_factory=PredictionConfig)
+    observation: ObservationConfig = field(default_factory=ObservationConfig)
+    reward: RewardConfig = field(default_factory=RewardConfig)
+
+    def __post_init__(self) -> None:
+        for name, cls in _SUBCONFIGS.items():
+            if not isinstance(getattr(self, name), cls):
+                raise ValueError(
+                    f"{name} is invalid: must be a {cls.__name__}, "
+                    f"got {type(getattr(self, name)).__name__}"
+                )
+        from wisar_env.terrain import validate_layout
+
+        hm = self.terrain.extent_proxy()
+        try:
+            validate_layout(hm, self.layout.obstacles, np.asarray(self.layout.shelters_m), self.lkp)
+        except ValueError as exc:
+            raise ValueError(f"layout is invalid: {exc}") from None
+        if self.robots.target_detection_radius_m < self.robots.clue_detection_radius_m:
+            raise ValueError(
+                "target_detection_radius_m is invalid: must be >= clue_detection_radius_m "
+                f"({self.robots.clue_detection_radius_m})"
+            )
+
+    # ----------------------------------------------------------------- derived values
+    @property
+    def lkp(self) -> tuple[float, float]:
+        """The LKP, m: the layout's, or the centre of the map."""
+        if self.layout.lkp_m is not None:
+            return self.layout.lkp_m
+        xmin, xmax, ymin, ymax = self.terrain.extent_m
+        return (0.5 * (xmin + xmax), 0.5 * (ymin + ymax))
+
+    @property
+    def obs_scale_m(self) -> float:
+        """Length scale of relative positions in observations: half the map diagonal, m."""
+        xmin, xmax, ymin, ymax = self.terrain.extent_m
+        return 0.5 * math.hypot(xmax - xmin, ymax - ymin)
+
+    @property
+    def search_end_s(self) -> float:
+        """Truncation time ``head_start_s + time_limit_s``, s (t = 0 at the LKP)."""
+        return self.target.head_start_s + self.episode.time_limit_s
+
+    @property
+    def max_steps(self) -> int:
+        """Env steps of a full (truncated) episode."""
+        return math.ceil(self.episode.time_limit_s / self.episode.decision_dt_s - 1e-9)
+
+    @property
+    def max_clues(self) -> int:
+        """Most clues an episode can drop (capacity of the clue arrays)."""
+        period = self.target.clue_period_s
+        return 0 if period is None else math.floor(self.search_end_s / period + 1e-9)
+
+    # ----------------------------------------------------------------- variants
+    def replace(self, **overrides: Any) -> EnvConfig:
+        """A copy with fields replaced by flat name (``n_robots=5``) or whole sub-config.
+
+        Raises:
+            ValueError: On an unknown name (close names suggested) or an invalid value.
+        """
+        per_sub: dict[str, dict[str, Any]] = {}
+        whole: dict[str, Any] = {}
+        for name, value in overrides.items():
+            if name in _SUBCONFIGS:
+                whole[name] = value
+            elif name in _OWNER:
+                per_sub.setdefault(_OWNER[name], {})[name] = value
+            else:
+                close = difflib.get_close_matches(name, override_names(), n=3, cutoff=0.6)
+                hint = f"; did you mean {' or '.join(map(repr, close))}?" if close else ""
+                raise ValueError(f"unknown config field {name!r}{hint}")
+        for sub, vals in per_sub.items():
+            base: Any = whole.get(sub, getattr(self, sub))
+            if not isinstance(base, _SUBCONFIGS[sub]):
+                raise ValueError(f"{sub} is invalid: must be a {_SUBCONFIGS[sub].__name__}")
+            whole[sub] = dataclasses.replace(base, **vals)  # type: ignore[type-var]
+        return dataclasses.replace(self, **whole)
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain nested dict of the configuration (for logs); arrays summarised."""
+        out: dict[str, Any] = {}
+        for sub in _SUBCONFIGS:
+            d = {}
+            for f in dataclasses.fields(getattr(self, sub)):
+                v = getattr(getattr(self, sub), f.name)
+                if isinstance(v, HeightMap):
+                    v = f"HeightMap(shape={v.shape}, cell_size_m={v.cell_size_m})"
+                elif isinstance(v, LostPersonProfile):
+                    v = v.name
+                d[f.name] = v
+            out[sub] = d
+        return out

@@ -1,0 +1,122 @@
+"""Initial robot deployment on the isoprobability curves ([M11] §IV-A, §VI-A).
+
+The team is spread over the curves in proportion to the curves' distances from the LKP, so
+that the density of curves (not a bias towards any one of them) sets the search effort; every
+curve gets at least one robot, and one robot stays inside the innermost curve.
+
+Allocation rule (:func:`allocate_robots`), for ``n`` robots and ``K`` curves:
+
+1. If ``n - 1 >= K``, the last robot is the *inner* robot (index ``-1``) and ``n - 1`` robots
+   go on the curves; otherwise (``n <= K``) all ``n`` go on the curves and there is no inner
+   robot.
+2. The curve robots are apportioned by largest remainder (Hamilton's method) to quotas
+   ``n_c d_k / sum(d)``; ties go to the inner curve. All-zero distances share equally.
+3. If there are at least as many curve robots as curves, every empty curve takes one robot
+   from the curve with the largest surplus ``count - quota`` (among curves with two or more).
+
+With 19 robots and the Table III speeds this gives ``1-1-1-2-2-2-2-2-2-3`` plus the inner
+robot. The paper prints ``1-1-1-2-2-2-2-2-3`` (nine numbers summing to 16), a typo.
+
+Robots are ordered by curve (innermost first) and the inner robot is last.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from wisar_env.prediction import Curves
+
+__all__ = ["INNER", "allocate_robots", "deployment_positions"]
+
+#: Allocation index of the robot kept inside the innermost curve.
+INNER = -1
+
+
+def _largest_remainder(total: int, weights: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Hamilton apportionment of ``total`` seats to ``weights`` (ties: lower index)."""
+    w = weights if weights.sum() > 0.0 else np.ones_like(weights)
+    quota = total * w / w.sum()
+    counts = np.floor(quota).astype(np.int64)
+    short = total - int(counts.sum())
+    order = np.argsort(-(quota - counts), kind="stable")
+    counts[order[:short]] += 1
+    return counts
+
+
+def allocate_robots(n_robots: int, contour_distances_m: ArrayLike) -> NDArray[np.int64]:
+    """Assign each robot a curve index (``-1`` = kept inside the innermost curve).
+
+    Args:
+        n_robots: Team size, >= 1.
+        contour_distances_m: (K,) distances of the curves from the LKP, m, finite, >= 0
+            (e.g. the contour speeds of Table III times the elapsed time).
+
+    Returns:
+        (n_robots,) int64 curve indices in ``[0, K)`` sorted ascending, then ``-1`` for the
+        inner robot when ``n_robots - 1 >= K``.
+
+    Raises:
+        ValueError: If ``n_robots < 1`` or the distances are not a finite, >= 0 1-D array.
+    """
+    if isinstance(n_robots, bool) or not isinstance(n_robots, int | np.integer) or n_robots < 1:
+        raise ValueError(f"n_robots={n_robots!r} is invalid: must be an integer >= 1")
+    d = np.asarray(contour_distances_m, dtype=np.float64)
+    if d.ndim != 1 or d.size == 0 or not np.isfinite(d).all() or (d < 0.0).any():
+        raise ValueError(
+            f"contour_distances_m must be a non-empty 1-D array of finite values >= 0, got {d}"
+        )
+    k = d.size
+    inner = n_robots - 1 >= k
+    n_curve = n_robots - 1 if inner else n_robots
+    counts = _largest_remainder(n_curve, d)
+    if n_curve >= k:
+        w = d if d.sum() > 0.0 else np.ones_like(d)
+        quota = n_curve * w / w.sum()
+        while (counts == 0).any():
+            surplus = np.where(counts >= 2, counts - quota, -np.inf)
+            counts[int(np.argmax(surplus))] -= 1
+            counts[int(np.flatnonzero(counts == 0)[0])] += 1
+    alloc = np.repeat(np.arange(k, dtype=np.int64), counts)
+    return np.append(alloc, INNER) if inner else alloc
+
+
+def deployment_positions(
+    curves: Curves, allocation: ArrayLike, polylines: ArrayLike
+) -> NDArray[np.float64]:
+    """Start positions: robots on a curve spread evenly by arc length along it.
+
+    The ``m`` robots of curve ``k`` sit at arc-length fractions ``(j + k / K) / m``,
+    ``j = 0 .. m-1``, of the closed polyline measured from its first point (the spline at the
+    angle of ray 0); the phase ``k / K`` staggers single robots of successive curves around
+    the LKP. The inner robot (``-1``) starts at the curves' origin.
+
+    Args:
+        curves: Current curves (for the origin).
+        allocation: (n,) curve indices from :func:`allocate_robots`.
+        polylines: (K, M, 2) closed polylines of the curves (``contour_polylines``), m.
+
+    Returns:
+        (n, 2) positions, m.
+
+    Raises:
+        ValueError: If an index is outside ``[-1, K)`` or the polylines are malformed.
+    """
+    alloc = np.asarray(allocation, dtype=np.int64)
+    poly = np.asarray(polylines, dtype=np.float64)
+    if poly.ndim != 3 or poly.shape[2] != 2 or poly.shape[1] < 2:
+        raise ValueError(f"polylines must have shape (K, M >= 2, 2), got {poly.shape}")
+    k = poly.shape[0]
+    if alloc.ndim != 1 or (alloc < INNER).any() or (alloc >= k).any():
+        raise ValueError(f"allocation must be 1-D with indices in [-1, {k}), got {alloc}")
+    out = np.empty((alloc.size, 2))
+    out[alloc == INNER] = curves.origin_m
+    closed = np.concatenate([poly, poly[:, :1]], axis=1)  # (K, M+1, 2)
+    seg = np.linalg.norm(np.diff(closed, axis=1), axis=-1)  # (K, M)
+    cum = np.concatenate([np.zeros((k, 1)), np.cumsum(seg, axis=1)], axis=1)  # (K, M+1)
+    for c in np.unique(alloc[alloc != INNER]):
+        idx = np.flatnonzero(alloc == c)
+        s = (np.arange(idx.size) + c / k) / idx.size * cum[c, -1]
+        out[idx, 0] = np.interp(s, cum[c], closed[c, :, 0])
+        out[idx, 1] = np.interp(s, cum[c], closed[c, :, 1])
+    return out

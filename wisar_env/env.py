@@ -1,0 +1,330 @@
+"""The PettingZoo ParallelEnv ``wisar_v0``: a thin shell over :mod:`wisar_env.world`.
+
+Multi-robot wilderness search and rescue after Macwan, Nejat & Benhabib (2011) [M11]: a team of
+holonomic robots searches a forested height map for a lost child who keeps walking, guided by
+isoprobability curves that predict where the child may be.
+
+=====================  =============================================================
+Import                 ``wisar_env.parallel_env()`` / ``wisar_env.env()`` (AEC)
+Agents                 ``robot_0 ... robot_{n-1}`` (n = ``n_robots``, 19 by default)
+Action space           ``Box(-1, 1, (2,), float32)`` or ``Discrete(9)``
+Observation space      ``Box(-10, 10, (D,), float32)``, D = 388 for ``paper_example``
+State space            ``Box(-10, 10, (S,), float32)`` (team knowledge, no target)
+Parallel / AEC         native parallel; AEC by ``parallel_to_aec``
+=====================  =============================================================
+
+**Actions.** ``continuous``: the commanded velocity as a fraction of ``robot_speed_mps``
+(1.4 m/s), clipped to the unit disk. ``discrete``: 0 = stay, ``k`` = 1..8 = full speed at
+heading ``(k - 1) * 45 deg`` (0 = east, counter-clockwise). A missing or ``None`` action means
+stay; an action for an unknown agent, of the wrong shape, or with NaN/inf raises
+``ValueError`` naming the agent. Robots never enter obstacles (they stop on the boundary and
+slide along it) and are clamped to the map.
+
+**Observations.** See :mod:`wisar_env.observations` (table of slices, units and scaling) and
+``env.observation_slices`` (name -> slice).
+
+**Rewards** (shared by all agents, :mod:`wisar_env.rewards`): ``+w_find`` (10) when the target
+is detected, ``+w_clue`` (1) per clue found, ``-w_time`` (0.01) per step, optional
+``w_coverage`` (0) x newly swept probability mass.
+
+**Episode end.** One step = ``decision_dt_s`` (30 s). Termination (all agents) when any
+robot passes within ``target_detection_radius_m`` (10 m) of the person, detected exactly over
+the swept motion; truncation at ``head_start_s + time_limit_s`` (1800 s + 2 h of search).
+After either, ``agents`` is empty. ``infos[agent]`` = ``{"found", "time_s",
+"prediction_version", "clues_found"}``.
+
+**Arguments.** ``parallel_env(scenario="paper_example", render_mode=None, **overrides)``:
+``scenario`` is a name in ``wisar_env.SCENARIOS`` or an ``EnvConfig``; ``overrides`` are any
+config field by name (e.g. ``n_robots=5, n_rays=16, time_limit_s=3600, heightmap=hm``).
+``reset(seed, options)`` accepts ``options={"target_speed_mps": v, "target_heading_rad": a}``
+(other keys are ignored).
+
+**Version history.** ``wisar_v0`` (0.1.0): first release.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+from pettingzoo import AECEnv, ParallelEnv
+from pettingzoo.utils.conversions import parallel_to_aec
+
+from wisar_env.config import EnvConfig
+from wisar_env.observations import ObservationLayout, global_state, observe
+from wisar_env.prediction import resample_curves
+from wisar_env.rewards import team_reward
+from wisar_env.scenarios import make_config
+from wisar_env.world import World, WorldState, make_streams
+
+__all__ = ["WisarEnv", "env", "parallel_env", "raw_env"]
+
+_ANGLES = np.arange(8) * np.pi / 4
+_HEADINGS = np.vstack([np.zeros(2), np.column_stack([np.cos(_ANGLES), np.sin(_ANGLES)])])
+_OPTION_KEYS = ("target_speed_mps", "target_heading_rad")
+
+
+class WisarEnv(ParallelEnv[str, NDArray[np.float32], Any]):
+    """``wisar_v0`` parallel env (see the module docstring for spaces, rewards, arguments).
+
+    Attributes:
+        config: The frozen scenario configuration.
+        world: The simulator (``world.state`` is the :class:`~wisar_env.world.WorldState`).
+        observation_slices: Name -> slice of the observation vector.
+        state_space: Box of :meth:`state`.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {
+        "name": "wisar_v0",
+        "render_modes": ["human", "rgb_array"],
+        "render_fps": 10,
+        "is_parallelizable": True,
+    }
+
+    def __init__(
+        self,
+        scenario: str | EnvConfig = "paper_example",
+        render_mode: str | None = None,
+        **overrides: Any,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode={render_mode!r} is invalid: must be None or one of "
+                f"{self.metadata['render_modes']}"
+            )
+        self.config = make_config(scenario, **overrides)
+        self.render_mode = render_mode
+        self.world = World(self.config)
+        self._layout = ObservationLayout.from_config(self.config)
+        self.observation_slices: dict[str, slice] = dict(self._layout.slices)
+        n = self.config.robots.n_robots
+        self.possible_agents = [f"robot_{i}" for i in range(n)]
+        self.agents: list[str] = []
+        self._agent_set = frozenset(self.possible_agents)
+        self._obs_spaces = {a: self._layout.observation_space() for a in self.possible_agents}
+        discrete = self.config.robots.action_type == "discrete"
+        self._act_spaces: dict[str, spaces.Space[Any]] = {
+            a: spaces.Discrete(9) if discrete else spaces.Box(-1.0, 1.0, (2,), np.float32)
+            for a in self.possible_agents
+        }
+        self.state_space = self._layout.state_space()
+        self._seed_seq: np.random.SeedSequence | None = None
+        self._streams = None
+        self._renderer: Any = None
+        self._version = -1
+        self._curve_obs: NDArray[np.float64] = np.zeros((0, 0, 2))
+
+    # ----------------------------------------------------------------- spaces
+    def observation_space(self, agent: str) -> spaces.Space[Any]:
+        """The (cached) observation space of ``agent``."""
+        try:
+            return self._obs_spaces[agent]
+        except KeyError:
+            raise ValueError(
+                f"unknown agent {agent!r}; agents are {self.possible_agents}"
+            ) from None
+
+    def action_space(self, agent: str) -> spaces.Space[Any]:
+        """The (cached) action space of ``agent``."""
+        try:
+            return self._act_spaces[agent]
+        except KeyError:
+            raise ValueError(
+                f"unknown agent {agent!r}; agents are {self.possible_agents}"
+            ) from None
+
+    # ----------------------------------------------------------------- episode
+    def reset(
+        self, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, NDArray[np.float32]], dict[str, dict[str, Any]]]:
+        """Start an episode.
+
+        Args:
+            seed: Seeds the env's generator (split into terrain, target, clue/feature and
+                robot/prediction streams) and the action and observation spaces. ``None``
+                continues the current streams (fresh OS entropy on the first reset).
+            options: Optional ``target_speed_mps`` (>= 0) and ``target_heading_rad``
+                overriding the config for this episode; other keys are ignored.
+
+        Returns:
+            ``(observations, infos)`` for every agent.
+        """
+        opts = {k: (options or {}).get(k) for k in _OPTION_KEYS}
+        for k, v in opts.items():
+            lo = 0.0 if k == "target_speed_mps" else -math.inf
+            if v is not None and not (isinstance(v, int | float) and math.isfinite(v) and v >= lo):
+                raise ValueError(
+                    f"options[{k!r}]={v!r} is invalid: must be a finite number >= {lo}"
+                )
+        if seed is not None or self._streams is None:
+            kids = np.random.SeedSequence(seed).spawn(5)
+            self._streams = make_streams(kids[0])  # type: ignore[assignment]
+            space_seeds = kids[4].generate_state(2 * len(self.possible_agents))
+            for i, a in enumerate(self.possible_agents):
+                self._act_spaces[a].seed(int(space_seeds[2 * i]))
+                self._obs_spaces[a].seed(int(space_seeds[2 * i + 1]))
+        state = self.world.reset(self._streams, **opts)  # type: ignore[arg-type]
+        self._version = -1
+        self.agents = self.possible_agents[:]
+        obs = self._observe(state)
+        info = self._info(state)
+        return dict(zip(self.agents, obs, strict=True)), {a: dict(info) for a in self.agents}
+
+    def step(
+        self, actions: dict[str, Any]
+    ) -> tuple[
+        dict[str, NDArray[np.float32]], dict[str, float], dict[str, bool], dict[str, bool],
+        dict[str, dict[str, Any]],
+    ]:  # fmt: skip
+        """Advance one decision interval with every live agent's action.
+
+        Raises:
+            RuntimeError: If no agent is live (call :meth:`reset`).
+            ValueError: On an action for an unknown or finished agent, or a malformed one.
+        """
+        if not self.agents:
+            raise RuntimeError("step() called with no live agents; call reset() first")
+        vel = self._velocities(actions)
+        events = self.world.step(vel)
+        state = self.world.state
+        assert state is not None
+        reward = team_reward(events, self.config.reward)
+        term = events.found
+        trunc = (not term) and state.t_s >= self.config.search_end_s - 1e-9
+        agents = self.agents
+        obs = dict(zip(agents, self._observe(state), strict=True))
+        info = self._info(state)
+        out = (
+            obs,
+            dict.fromkeys(agents, reward),
+            dict.fromkeys(agents, term),
+            dict.fromkeys(agents, trunc),
+            {a: dict(info) for a in agents},
+        )
+        if term or trunc:
+            self.agents = []
+        return out
+
+    # ----------------------------------------------------------------- helpers
+    def _velocities(self, actions: dict[str, Any]) -> NDArray[np.float64]:
+        if not self._agent_set.issuperset(actions) or len(actions) > len(self.agents):
+            bad = [a for a in actions if a not in self.agents]
+            raise ValueError(f"actions given for unknown or finished agent(s) {bad}")
+        speed = self.config.robots.robot_speed_mps
+        if self.config.robots.action_type == "discrete":
+            raw = [actions.get(a) for a in self.agents]
+            idx = np.zeros(len(raw), dtype=np.intp)
+            for i, v in enumerate(raw):
+                if v is None:
+                    continue
+                if not (np.ndim(v) == 0 and float(v) == int(v) and 0 <= int(v) <= 8):
+                    raise ValueError(
+                        f"action {v!r} of {self.agents[i]} is invalid: must be an int in [0, 8]"
+                    )
+                idx[i] = int(v)
+            return _HEADINGS[idx] * speed
+        zero = (0.0, 0.0)
+        raw = [zero if (v := actions.get(a)) is None else v for a in self.agents]
+        try:
+            arr = np.asarray(raw, dtype=np.float64)
+        except (TypeError, ValueError):
+            arr = np.zeros(0)
+        if arr.shape != (len(raw), 2):
+            for a, v in zip(self.agents, raw, strict=True):
+                if np.shape(v) != (2,):  # type: ignore[arg-type]
+                    raise ValueError(f"action of {a} is invalid: must have shape (2,), got {v!r}")
+            raise ValueError("actions are invalid: each must be 2 real numbers")  # pragma: no cover
+        finite = np.isfinite(arr).all(axis=1)
+        if not finite.all():
+            i = int(np.flatnonzero(~finite)[0])
+            raise ValueError(f"action of {self.agents[i]} is invalid: non-finite {arr[i].tolist()}")
+        norm = np.hypot(arr[:, 0], arr[:, 1])
+        return arr * (speed / np.maximum(norm, 1.0))[:, None]
+
+    def _curve_points(self, state: WorldState) -> NDArray[np.float64]:
+        if state.prediction_version != self._version:
+            self._curve_obs = resample_curves(state.curves, self._layout.n_obs_rays)
+            known = state.obstacles.known
+            self._known_c = state.obstacles.centers_m[known]
+            self._known_r = state.obstacles.radii_m[known]
+            self._version = state.prediction_version
+        return self._curve_obs
+
+    def _time(self, state: WorldState) -> NDArray[np.float64]:
+        return self._layout.time_features(
+            state.t_s, self.world.next_propagation_s, state.curves.origin_time_s
+        )
+
+    def _observe(self, state: WorldState) -> NDArray[np.float32]:
+        pts = self._curve_points(state)
+        return observe(
+            self._layout, state.robots_m, state.robot_vel_mps, pts, state.curves.origin_m,
+            self._known_c, self._known_r, state.shelters_m, self._time(state), state.clues_found,
+            state.last_clue_m,
+        )  # fmt: skip
+
+    @staticmethod
+    def _info(state: WorldState) -> dict[str, Any]:
+        return {
+            "found": bool(state.target_found),
+            "time_s": float(state.t_s),
+            "prediction_version": int(state.prediction_version),
+            "clues_found": state.clues_found,
+        }
+
+    # ----------------------------------------------------------------- extras
+    def state(self) -> NDArray[np.float32]:
+        """Global state of the team's knowledge (:func:`~wisar_env.observations.global_state`)."""
+        s = self.world.state
+        if s is None:
+            raise RuntimeError("state() called before reset()")
+        pts = self._curve_points(s)
+        obst = s.obstacles
+        o = np.column_stack([obst.centers_m, obst.radii_m, obst.known.astype(np.float64)])
+        clues = np.zeros((self._layout.max_clues, 3))
+        found = np.flatnonzero(s.clue_found)
+        clues[found, :2] = s.clues_m[found]
+        clues[found, 2] = 1.0
+        return global_state(self._layout, s.robots_m, s.robot_vel_mps, pts, s.curves.origin_m,
+                            o.reshape(-1, 4), s.shelters_m, clues, self._time(s))  # fmt: skip
+
+    def render(self) -> NDArray[np.uint8] | None:
+        """Draw the world (``rgb_array``: an (H, W, 3) uint8 frame; ``human``: a window)."""
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() called without a render_mode; returning None")
+            return None
+        if self.world.state is None:
+            raise RuntimeError("render() called before reset()")
+        if self._renderer is None:
+            from wisar_env.render import Renderer
+
+            self._renderer = Renderer(self.render_mode)  # type: ignore[arg-type]
+        return self._renderer.render(self.world.state)  # type: ignore[no-any-return]
+
+    def close(self) -> None:
+        """Release the renderer's window, if any."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+#: PettingZoo convention: the raw (unwrapped) env class.
+raw_env = WisarEnv
+
+
+def parallel_env(
+    scenario: str | EnvConfig = "paper_example", render_mode: str | None = None, **overrides: Any
+) -> WisarEnv:
+    """The parallel env (see :class:`WisarEnv`); ``overrides`` are config fields by name."""
+    return WisarEnv(scenario, render_mode, **overrides)
+
+
+def env(
+    scenario: str | EnvConfig = "paper_example", render_mode: str | None = None, **overrides: Any
+) -> AECEnv[str, NDArray[np.float32], Any]:
+    """The AEC version (``parallel_to_aec`` of :func:`parallel_env`, order-enforced)."""
+    return parallel_to_aec(parallel_env(scenario, render_mode, **overrides))

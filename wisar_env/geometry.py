@@ -1,0 +1,161 @@
+"""Exact geometry of piecewise-linear motion: swept detection and circle contact.
+
+Within one env step every mover (robot, target) moves along straight pieces at constant
+velocity, so the closest approach of two movers over a common time window has a closed form
+(minimise ``|dp + tau dv|`` over ``tau``) and no step size can skip a detection
+([M11] §VI-B detection radii). Static things (clues, obstacle centres) are movers with zero
+velocity.
+
+A *piece* is ``(t_start, t_end, p_start, p_end)``; an empty time window is written
+``t_start = NEVER, t_end = -NEVER`` (finite, so no inf - inf arithmetic). All lengths are m,
+times s, arrays float64.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "NEVER",
+    "circle_entry",
+    "clamp_to_extent",
+    "first_contact_times",
+    "push_out_of_circles",
+]
+
+#: Sentinel time for "never" (finite so that products stay finite).
+NEVER = 1e18
+
+F64 = NDArray[np.float64]
+
+
+def first_contact_times(
+    a_t0: F64,
+    a_t1: F64,
+    a_p0: F64,
+    a_p1: F64,
+    b_t0: F64,
+    b_t1: F64,
+    b_p0: F64,
+    b_p1: F64,
+    radius_m: F64 | float,
+) -> F64:
+    """Earliest time each A mover comes within ``radius_m`` of each B mover.
+
+    Both move linearly on each of their pieces; the pair is tested on every overlap of an A
+    piece with a B piece, exactly (closed-form closest approach, then the first root of
+    ``|dp + tau dv| = R``).
+
+    Args:
+        a_t0, a_t1: (n, P) start / end times of the A pieces, s.
+        a_p0, a_p1: (n, P, 2) start / end positions of the A pieces, m.
+        b_t0, b_t1: (S,) start / end times of the B pieces (``NEVER, -NEVER``: absent), s.
+        b_p0, b_p1: (S, 2) start / end positions of the B pieces, m.
+        radius_m: Scalar or (S,) contact radius per B piece, m.
+
+    Returns:
+        (n, S) earliest contact time, s, or ``inf`` where there is none.
+    """
+    lo = np.maximum(a_t0[:, :, None], b_t0)  # (n, P, S)
+    hi = np.minimum(a_t1[:, :, None], b_t1)
+    dur_a = a_t1 - a_t0
+    inv_a = np.divide(1.0, dur_a, out=np.zeros_like(dur_a), where=dur_a > 0.0)
+    dur_b = b_t1 - b_t0
+    inv_b = np.divide(1.0, dur_b, out=np.zeros_like(dur_b), where=(dur_b > 0.0) & (dur_b < NEVER))
+    va = (a_p1 - a_p0) * inv_a[..., None]  # (n, P, 2)
+    vb = (b_p1 - b_p0) * inv_b[:, None]  # (S, 2)
+    sa = lo - a_t0[:, :, None]
+    sb = lo - b_t0
+    dpx = a_p0[:, :, None, 0] + va[:, :, None, 0] * sa - b_p0[:, 0] - vb[:, 0] * sb
+    dpy = a_p0[:, :, None, 1] + va[:, :, None, 1] * sa - b_p0[:, 1] - vb[:, 1] * sb
+    dvx = va[:, :, None, 0] - vb[:, 0]
+    dvy = va[:, :, None, 1] - vb[:, 1]
+    a = dvx * dvx + dvy * dvy
+    b = dpx * dvx + dpy * dvy
+    c = dpx * dpx + dpy * dpy - np.square(radius_m)
+    safe_a = np.where(a > 0.0, a, 1.0)
+    span = hi - lo
+    tau_min = np.clip(-b / safe_a, 0.0, np.maximum(span, 0.0))
+    hit = (span >= 0.0) & (c + tau_min * (2.0 * b + a * tau_min) <= 0.0)  # closest approach
+    if not hit.any():
+        return np.full((a.shape[0], a.shape[2]), np.inf)
+    disc = np.maximum(b * b - a * c, 0.0)
+    tau = np.where(c <= 0.0, 0.0, np.minimum((-b - np.sqrt(disc)) / safe_a, tau_min))
+    return np.where(hit, lo + tau, np.inf).min(axis=1)
+
+
+def circle_entry(
+    p0: F64, d: F64, centers_m: F64, radii_m: F64, tol_m: float = 1e-7
+) -> tuple[F64, NDArray[np.intp]]:
+    """First circle each segment ``p0 + tau d``, ``tau in [0, 1]``, enters.
+
+    A segment enters a circle when it gets closer than ``radius - tol_m`` to its centre while
+    moving inwards; one that starts on a boundary and moves along or away does not.
+
+    Args:
+        p0: (n, 2) segment starts, m (outside every circle).
+        d: (n, 2) segment displacements, m.
+        centers_m: (m, 2) circle centres, m.
+        radii_m: (m,) radii, m.
+        tol_m: Penetration tolerated before a contact counts, m.
+
+    Returns:
+        ``(tau, index)``: (n,) entry fraction in ``[0, 1]`` (``inf`` if none) and (n,) index
+        of the circle entered (0 where none).
+    """
+    if centers_m.shape[0] == 0:
+        return np.full(p0.shape[0], np.inf), np.zeros(p0.shape[0], dtype=np.intp)
+    wx = p0[:, None, 0] - centers_m[:, 0]  # (n, m)
+    wy = p0[:, None, 1] - centers_m[:, 1]
+    dx, dy = d[:, None, 0], d[:, None, 1]
+    a = dx * dx + dy * dy
+    b = wx * dx + wy * dy
+    c = wx * wx + wy * wy - radii_m * radii_m
+    safe_a = np.where(a > 0.0, a, 1.0)
+    tau_min = np.clip(-b / safe_a, 0.0, 1.0)
+    mx, my = wx + tau_min * dx, wy + tau_min * dy
+    deep = mx * mx + my * my < (radii_m - tol_m) ** 2
+    enters = deep & (b < 0.0)
+    if not enters.any():
+        return np.full(p0.shape[0], np.inf), np.zeros(p0.shape[0], dtype=np.intp)
+    root = (-b - np.sqrt(np.maximum(b * b - a * c, 0.0))) / safe_a
+    tau = np.where(enters, np.maximum(root, 0.0), np.inf)
+    idx = np.argmin(tau, axis=1)
+    return tau[np.arange(p0.shape[0]), idx], idx
+
+
+def clamp_to_extent(points_m: F64, extent_m: tuple[float, float, float, float]) -> F64:
+    """(..., 2) points clamped into the rectangle ``(xmin, xmax, ymin, ymax)``."""
+    xmin, xmax, ymin, ymax = extent_m
+    out = np.empty_like(points_m)
+    np.clip(points_m[..., 0], xmin, xmax, out=out[..., 0])
+    np.clip(points_m[..., 1], ymin, ymax, out=out[..., 1])
+    return out
+
+
+def push_out_of_circles(
+    points_m: F64, centers_m: F64, radii_m: F64, margin_m: float = 0.0, passes: int = 4
+) -> F64:
+    """(n, 2) points moved radially out of any circle grown by ``margin_m`` (deployment).
+
+    Each pass moves every point inside a circle to that circle's grown boundary; a few passes
+    settle points between overlapping circles.
+    """
+    p = np.array(points_m, dtype=np.float64, copy=True)
+    if centers_m.shape[0] == 0:
+        return p
+    for _ in range(passes):
+        w = p[:, None, :] - centers_m[None]  # (n, m, 2)
+        dist = np.linalg.norm(w, axis=-1)
+        grown = radii_m + margin_m
+        inside = dist < grown
+        if not inside.any():
+            break
+        i, j = np.nonzero(inside)
+        i, first = np.unique(i, return_index=True)
+        j = j[first]
+        u = w[i, j] / np.maximum(dist[i, j], 1e-12)[:, None]
+        u[dist[i, j] < 1e-12] = (1.0, 0.0)
+        p[i] = centers_m[j] + u * (grown[j] * (1.0 + 1e-9) + 1e-6)[:, None]
+    return p

@@ -1,0 +1,284 @@
+"""Per-agent observation vectors, the global state, and their spaces.
+
+Every agent observes one flat float32 vector; all agents are computed in one vectorised call
+(:func:`observe`) and the env splits the (n, D) array into its dict. The policy sees only what
+a real team knows (robot poses, curves, LKP / clue origin, known obstacles, shelters, clues
+found, time), never the target or the unknown obstacles.
+
+Normalisation (``L`` = ``obs_scale_m`` = half the map diagonal; relative = other minus own):
+
+=============  ==========================  =================================================
+slice          entries                     scaling
+=============  ==========================  =================================================
+position       own (x, y)                  (p - map centre) / (map width / 2, height / 2)
+velocity       own mean velocity           v / robot_speed_mps
+curves         R x K x (x, y)              (curve point - p) / L; R = n_obs_rays angles
+                                           ``2 pi i / R`` (absolute), K contours, inner first
+origin         (x, y)                      (curve origin - p) / L (LKP, or the last clue)
+teammates      (n - 1) x (x, y)            (p_j - p) / L, j in index order without self
+obstacles      n_o x (x, y, r, present)    nearest known, by boundary distance; / L; 0 pad
+shelter        (x, y, present)             nearest shelter, / L
+time           3                           search time / time_limit_s; time to next
+                                           propagation / propagation_period_s; time since
+                                           the origin time / time_limit_s
+clues          (count, x, y, present)      clues found / 10; last found clue (- p) / L
+=============  ==========================  =================================================
+
+Everything is finally clipped to ``[-obs_clip, obs_clip]`` (10 by default), the bounds of the
+Box, so an observation always lies in its space (values stay well inside in practice).
+The size does not depend on the model's ray count.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from types import MappingProxyType
+
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from wisar_env.config import EnvConfig
+
+__all__ = ["ObservationLayout", "global_state", "observe"]
+
+F64 = NDArray[np.float64]
+_N_TIME = 3
+_ROWS = np.arange(4096)[:, None]  # row indices for per-row gathers (n_robots <= 1000)
+
+
+def _teammates(n: int) -> NDArray[np.intp]:
+    """(n, n - 1) indices of every robot's teammates in index order."""
+    idx = np.arange(n)
+    return np.array([np.delete(idx, i) for i in range(n)], dtype=np.intp).reshape(n, n - 1)
+
+
+def _slices(parts: list[tuple[str, int]]) -> tuple[MappingProxyType[str, slice], int]:
+    out: dict[str, slice] = {}
+    i = 0
+    for name, size in parts:
+        out[name] = slice(i, i + size)
+        i += size
+    return MappingProxyType(out), i
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class ObservationLayout:
+    """Constants of the observation and state vectors of one scenario.
+
+    Attributes:
+        slices: Name -> slice of the per-agent vector (see the module table).
+        size: Length D of the per-agent vector.
+        state_slices: Name -> slice of the global state vector.
+        state_size: Its length.
+        n_robots, n_obs_rays, n_contours, n_obs_obstacles, max_clues: Shape constants.
+        clip: Bound of every entry.
+        scale_m: ``L``, half the map diagonal, m.
+        centre_m, half_size_m: (2,) map centre and half extent, m.
+        speed_mps, time_limit_s, period_s, head_start_s: Scaling constants.
+        n_all_obstacles: All obstacles of the layout (state slots).
+        n_shelters: Shelters of the layout.
+    """
+
+    slices: MappingProxyType[str, slice]
+    size: int
+    state_slices: MappingProxyType[str, slice]
+    state_size: int
+    n_robots: int
+    n_obs_rays: int
+    n_contours: int
+    n_obs_obstacles: int
+    max_clues: int
+    clip: float
+    scale_m: float
+    centre_m: F64
+    half_size_m: F64
+    speed_mps: float
+    time_limit_s: float
+    period_s: float
+    head_start_s: float
+    n_all_obstacles: int
+    n_shelters: int
+    _mates: NDArray[np.intp]
+
+    @classmethod
+    def from_config(cls, cfg: EnvConfig) -> ObservationLayout:
+        """The layout of a scenario (shapes from the config alone)."""
+        n = cfg.robots.n_robots
+        r, k, n_o = (
+            cfg.observation.n_obs_rays,
+            len(cfg.prediction.levels),
+            cfg.observation.n_obs_obstacles,
+        )
+        sl, size = _slices([
+            ("position", 2), ("velocity", 2), ("curves", r * k * 2), ("origin", 2),
+            ("teammates", 2 * (n - 1)), ("obstacles", 4 * n_o), ("shelter", 3), ("time", _N_TIME),
+            ("clues", 4),
+        ])  # fmt: skip
+        m, s_n = len(cfg.layout.obstacle_radii_m), len(cfg.layout.shelters_m)
+        ssl, ssize = _slices([
+            ("positions", 2 * n), ("velocities", 2 * n), ("curves", r * k * 2), ("origin", 2),
+            ("obstacles", 4 * m), ("shelters", 2 * s_n), ("clues", 3 * cfg.max_clues),
+            ("time", _N_TIME),
+        ])  # fmt: skip
+        xmin, xmax, ymin, ymax = cfg.terrain.extent_m
+        return cls(
+            slices=sl, size=size, state_slices=ssl, state_size=ssize, n_robots=n,
+            n_obs_rays=r, n_contours=k, n_obs_obstacles=n_o, max_clues=cfg.max_clues,
+            clip=cfg.observation.obs_clip, scale_m=cfg.obs_scale_m,
+            centre_m=np.array([(xmin + xmax) / 2, (ymin + ymax) / 2]),
+            half_size_m=np.array([max((xmax - xmin) / 2, 1e-9), max((ymax - ymin) / 2, 1e-9)]),
+            speed_mps=cfg.robots.robot_speed_mps, time_limit_s=cfg.episode.time_limit_s,
+            period_s=cfg.episode.propagation_period_s, head_start_s=cfg.target.head_start_s,
+            n_all_obstacles=m, n_shelters=s_n,
+            _mates=_teammates(n),
+        )  # fmt: skip
+
+    def observation_space(self) -> spaces.Box:
+        """``Box(-clip, clip, (D,), float32)``."""
+        return spaces.Box(-self.clip, self.clip, (self.size,), np.float32)
+
+    def state_space(self) -> spaces.Box:
+        """``Box(-clip, clip, (state_size,), float32)``."""
+        return spaces.Box(-self.clip, self.clip, (self.state_size,), np.float32)
+
+    def time_features(self, t_s: float, next_prop_s: float, origin_time_s: float) -> F64:
+        """(3,) search-time fraction, time to next propagation fraction, time since origin."""
+        return np.array([
+            (t_s - self.head_start_s) / self.time_limit_s,
+            (next_prop_s - t_s) / self.period_s,
+            (t_s - origin_time_s) / self.time_limit_s,
+        ])  # fmt: skip
+
+
+def _nearest(
+    zp: NDArray[np.complex128], items: NDArray[np.complex128], radii: F64 | None, count: int,
+    out: NDArray[np.float32],
+) -> None:  # fmt: skip
+    """Fill ``out`` (n, count, 3 or 4) with the nearest items to each point: rel x, rel y,
+    [radius], present; positions as complex, already scaled."""
+    if items.shape[0] == 0 or count == 0:
+        out[...] = 0.0
+        return
+    rel = items - zp[:, None]  # (n, m)
+    dist = np.abs(rel) if radii is None else np.abs(rel) - radii
+    take = min(count, items.shape[0])
+    order = dist.argmin(axis=1)[:, None] if take == 1 else np.argsort(dist, axis=1)[:, :take]
+    sel = rel[_ROWS[: zp.shape[0]], order]
+    out[:, :take, 0] = sel.real
+    out[:, :take, 1] = sel.imag
+    if radii is not None:
+        out[:, :take, 2] = radii[order]
+    out[:, :take, -1] = 1.0
+    if take < count:
+        out[:, take:] = 0.0
+
+
+def observe(
+    layout: ObservationLayout,
+    robots_m: F64,
+    vel_mps: F64,
+    curve_points_m: F64,
+    origin_m: F64,
+    known_centers_m: F64,
+    known_radii_m: F64,
+    shelters_m: F64,
+    time_features: F64,
+    clues_found: int,
+    last_clue_m: F64 | None,
+) -> NDArray[np.float32]:
+    """All agents' observations in one call.
+
+    Args:
+        layout: Constants of the scenario.
+        robots_m, vel_mps: (n, 2) positions, m, and mean velocities, m/s.
+        curve_points_m: (R, K, 2) curves resampled at the observation angles, m.
+        origin_m: (2,) curve origin, m.
+        known_centers_m, known_radii_m: (mk, 2), (mk,) known obstacles, m.
+        shelters_m: (s, 2) shelters, m.
+        time_features: (3,) from :meth:`ObservationLayout.time_features`.
+        clues_found: Clues found so far.
+        last_clue_m: (2,) last found clue, m, or None.
+
+    Returns:
+        (n, D) float32, each row inside the observation space.
+    """
+    sl, inv = layout.slices, 1.0 / layout.scale_m
+    n = robots_m.shape[0]
+    rs = np.ascontiguousarray(robots_m * inv, dtype=np.float64)
+    zp = rs.view(np.complex128).ravel()
+    out = np.empty((n, layout.size), dtype=np.float32)
+    out[:, sl["position"]] = (robots_m - layout.centre_m) / layout.half_size_m
+    out[:, sl["velocity"]] = vel_mps * (1.0 / layout.speed_mps)
+    # relative block [curves | origin]: interleaved (x, y) absolute points minus own position
+    block = out[:, sl["curves"].start : sl["origin"].stop]
+    pts = np.concatenate([curve_points_m.reshape(-1, 2), origin_m[None]]) * inv
+    rs32 = rs.astype(np.float32)
+    np.subtract(pts[:, 0].astype(np.float32), rs32[:, 0:1], out=block[:, 0::2])
+    np.subtract(pts[:, 1].astype(np.float32), rs32[:, 1:2], out=block[:, 1::2])
+    mates = out[:, sl["teammates"]].reshape(n, n - 1, 2)
+    np.subtract(rs32[layout._mates], rs32[:, None, :], out=mates)
+    known = np.ascontiguousarray(known_centers_m * inv).view(np.complex128).ravel()
+    _nearest(zp, known, known_radii_m * inv, layout.n_obs_obstacles,
+             out[:, sl["obstacles"]].reshape(n, layout.n_obs_obstacles, 4))  # fmt: skip
+    shel = np.ascontiguousarray(shelters_m * inv).view(np.complex128).ravel()
+    _nearest(zp, shel, None, 1, out[:, sl["shelter"]].reshape(n, 1, 3))
+    out[:, sl["time"]] = time_features
+    c = sl["clues"]
+    out[:, c.start] = clues_found / 10.0
+    if last_clue_m is None:
+        out[:, c.start + 1 : c.stop] = 0.0
+    else:
+        out[:, c.start + 1 : c.start + 3] = (last_clue_m * inv) - rs
+        out[:, c.stop - 1] = 1.0
+    np.clip(out, -layout.clip, layout.clip, out=out)
+    return out
+
+
+def global_state(
+    layout: ObservationLayout,
+    robots_m: F64,
+    vel_mps: F64,
+    curve_points_m: F64,
+    origin_m: F64,
+    obstacles_xy_r_known: F64,
+    shelters_m: F64,
+    clues_xy_found: F64,
+    time_features: F64,
+) -> NDArray[np.float32]:
+    """The team's knowledge as one vector (centralised critics); never the true target.
+
+    Positions are relative to the map centre over ``L``; obstacles are (x, y, r, known) with
+    unknown ones zeroed; clues are (x, y, found) slots, zero until found.
+
+    Args:
+        layout: Constants of the scenario.
+        robots_m, vel_mps: (n, 2).
+        curve_points_m: (R, K, 2).
+        origin_m: (2,).
+        obstacles_xy_r_known: (m, 4) all obstacles as (x, y, r, known).
+        shelters_m: (s, 2).
+        clues_xy_found: (max_clues, 3) found clues (x, y, 1), zero rows otherwise.
+        time_features: (3,).
+
+    Returns:
+        (state_size,) float32 inside the state space.
+    """
+    sl, inv, c = layout.state_slices, 1.0 / layout.scale_m, layout.centre_m
+    out = np.zeros(layout.state_size, dtype=np.float32)
+    out[sl["positions"]] = ((robots_m - c) * inv).ravel()
+    out[sl["velocities"]] = (vel_mps / layout.speed_mps).ravel()
+    out[sl["curves"]] = ((curve_points_m - c) * inv).ravel()
+    out[sl["origin"]] = (origin_m - c) * inv
+    obs = obstacles_xy_r_known.copy()
+    obs[:, :2] = (obs[:, :2] - c) * inv
+    obs[:, 2] *= inv
+    obs[obs[:, 3] == 0.0] = 0.0
+    out[sl["obstacles"]] = obs.ravel()
+    out[sl["shelters"]] = ((shelters_m - c) * inv).ravel()
+    cl = clues_xy_found.copy()
+    cl[:, :2] = np.where(cl[:, 2:3] > 0.0, (cl[:, :2] - c) * inv, 0.0)
+    out[sl["clues"]] = cl.ravel()
+    out[sl["time"]] = time_features
+    np.clip(out, -layout.clip, layout.clip, out=out)
+    return out

@@ -1,0 +1,103 @@
+"""Named scenario presets (``wisar_env.SCENARIOS``) and :func:`make_config`.
+
+* ``paper_example`` - §VI-A/B of [M11] as written: 3000 m x 3000 m, 513 x 513 procedural
+  forest-like terrain (fixed, ``terrain_seed=0``), LKP at the centre, 16 rays, 10 curves
+  (10 ... 100 %), the child of ages 1-6 (mean 0.14 m/s, sigma 0.046 m/s on 0-0.28 m/s),
+  1800 s head start, a clue every 300 s, shelter seeking after 900 s, 19 robots at 1.4 m/s
+  (18 on the curves, one inside the 10 % curve), detection 3 m (clues) / 10 m (target),
+  decisions every 30 s, propagation every 300 s, perturbations every 120 s, 2 h of search.
+  The obstacles and shelters are ours (the paper's figures show but do not list them): known
+  and unknown circles and shelters near the LKP and across the likely paths of the first hour.
+* ``flat`` - the same without relief, obstacles or shelters.
+* ``tiny`` - a small, fast, non-square (65 x 97 cells) world for tests.
+"""
+
+from __future__ import annotations
+
+from types import MappingProxyType
+from typing import Any
+
+from wisar_env.config import (
+    EnvConfig,
+    EpisodeConfig,
+    LayoutConfig,
+    ObservationConfig,
+    RobotConfig,
+    TargetConfig,
+    TerrainConfig,
+)
+from wisar_env.prediction import PredictionConfig
+
+__all__ = ["SCENARIOS", "make_config"]
+
+_PAPER_LAYOUT = LayoutConfig(
+    lkp_m=(0.0, 0.0),
+    obstacle_centers_m=(
+        (160.0, 90.0),  # known, close to the LKP
+        (-210.0, -250.0),
+        (380.0, -140.0),
+        (-90.0, 430.0),
+        (70.0, -190.0),  # unknown
+        (-330.0, 60.0),
+        (520.0, 340.0),
+        (-620.0, -470.0),
+    ),
+    obstacle_radii_m=(30.0, 45.0, 25.0, 35.0, 20.0, 30.0, 40.0, 50.0),
+    obstacle_known=(True, True, True, True, False, False, False, False),
+    shelters_m=((-380.0, -220.0), (90.0, 260.0), (-150.0, 640.0), (650.0, -430.0)),
+)
+
+_PAPER = EnvConfig(
+    terrain=TerrainConfig(),
+    layout=_PAPER_LAYOUT,
+    target=TargetConfig(),
+    robots=RobotConfig(),
+    episode=EpisodeConfig(),
+    prediction=PredictionConfig(n_rays=16),
+    observation=ObservationConfig(),
+)
+
+_FLAT = _PAPER.replace(layout=LayoutConfig(lkp_m=(0.0, 0.0)), relief_m=0.0)
+
+_TINY = EnvConfig(
+    terrain=TerrainConfig(grid_shape=(65, 97), cell_size_m=10.0, relief_m=30.0, terrain_seed=3),
+    layout=LayoutConfig(
+        lkp_m=(0.0, 0.0),
+        obstacle_centers_m=((60.0, 40.0), (-90.0, -30.0), (30.0, -70.0), (-40.0, 95.0)),
+        obstacle_radii_m=(12.0, 15.0, 10.0, 14.0),
+        obstacle_known=(True, True, False, False),
+        shelters_m=((-150.0, 120.0), (200.0, -90.0)),
+    ),
+    target=TargetConfig(head_start_s=600.0, shelter_after_s=900.0, shelter_perception_m=150.0),
+    robots=RobotConfig(n_robots=4),
+    episode=EpisodeConfig(time_limit_s=1800.0),
+    prediction=PredictionConfig(n_rays=8, levels=(0.25, 0.5, 0.75, 1.0), contour_samples=32),
+    observation=ObservationConfig(n_obs_rays=8, n_obs_obstacles=2),
+)
+
+#: Preset scenarios by name (read-only mapping).
+SCENARIOS: MappingProxyType[str, EnvConfig] = MappingProxyType(
+    {"paper_example": _PAPER, "flat": _FLAT, "tiny": _TINY}
+)
+
+
+def make_config(scenario: str | EnvConfig = "paper_example", **overrides: Any) -> EnvConfig:
+    """A preset (by name) or a given config, with flat overrides applied.
+
+    Args:
+        scenario: A name in :data:`SCENARIOS` or an :class:`EnvConfig`.
+        **overrides: Config fields by name (``n_robots=5``), whole sub-configs
+            (``prediction=PredictionConfig(...)``), or ``heightmap=HeightMap(...)``.
+
+    Raises:
+        ValueError: On an unknown scenario or field name, or an invalid value.
+    """
+    if isinstance(scenario, EnvConfig):
+        base = scenario
+    elif isinstance(scenario, str) and scenario in SCENARIOS:
+        base = SCENARIOS[scenario]
+    else:
+        raise ValueError(
+            f"scenario={scenario!r} is invalid: must be an EnvConfig or one of {tuple(SCENARIOS)}"
+        )
+    return base.replace(**overrides) if overrides else base

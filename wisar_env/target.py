@@ -1,0 +1,439 @@
+"""The simulated lost person of [M11] §VI-A/B.
+
+Behaviour, in the order it is applied on each sub-interval ``[a, b]`` of the motion:
+
+* **Nominal speed and direction** are drawn once per episode (speed from the profile's
+  nominal mean-target-speed PDF, heading uniform), or given (the evaluator sets them). Both
+  are always drawn, so giving one does not shift the rest of the target's random stream.
+* **Perturbations** at every multiple of ``perturbation_period_s`` (120 s): the speed is
+  redrawn from ``N(v, (0.1 v / 3)^2)`` around the nominal ``v`` (clipped at 0) and the heading
+  shifted by ``N(0, (15 deg / 3)^2)`` ([M11] §VI-B). The paper's "variance of 0.0056 m/s" for
+  v = 0.17 m/s is the standard deviation 0.1 x 0.17 / 3 = 0.0057 m/s (its unit says so), not
+  a variance.
+* **Shelter seeking**: from ``shelter_after_s`` (900 s) on, if a shelter lies within
+  ``shelter_perception_m`` at the start of a sub-interval, the heading points straight at the
+  nearest one; the person stops on reaching it (an unobstructed straight final approach) and
+  stays there, dropping no more clues.
+* **Slope**: the local slope along the heading, ``atan(grad h . u)``, scales the speed by the
+  Eq. (6) law the prediction assumes. Where that factor is 0 (impassable) the person stands
+  still for the sub-interval and, at the next perturbation, turns to the nearest passable
+  heading (steps of 15 deg, alternately left and right).
+* **Obstacles** (known or not) are never entered: a move that would enter a circle stops on
+  its boundary and continues, for the rest of its length, along the boundary tangent on the
+  side closer to the heading; the heading itself is kept, so the person works around.
+* **Map edge**: the heading component that would leave the map is reflected (the person turns
+  back in, like a walker following the boundary of the search area).
+* **Clues** are dropped at the person's position at every multiple of ``clue_period_s``.
+
+Motion is piecewise linear in time; the knots returned make detection exact
+(:mod:`wisar_env.geometry`). Scalars are Python floats; angles radians, lengths m, times s.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from wisar_env.config import TargetConfig
+from wisar_env.geometry import circle_entry
+from wisar_env.lost_person import SlopeSpeedLaw, slope_speed_factor
+from wisar_env.terrain import HeightMap
+
+__all__ = [
+    "TargetMove",
+    "TargetState",
+    "TargetWorld",
+    "advance_target",
+    "gradient_at",
+    "init_target",
+    "slope_factor_scalar",
+    "speed_quantile_table",
+]
+
+_EPS_M = 1e-6  # stand-off from a circle boundary after a contact, m
+_MAX_CONTACTS = 8  # contacts (obstacles or edges) handled per sub-interval
+_TURN_STEP_RAD = math.radians(15.0)
+_NO_TIMES = np.zeros(0)
+_NO_POINTS = np.zeros((0, 2))
+_NO_TIMES.flags.writeable = False
+_NO_POINTS.flags.writeable = False
+
+
+@dataclass(frozen=True, slots=True)
+class TargetState:
+    """The person at one instant.
+
+    Attributes:
+        x_m, y_m: Position, m.
+        heading_rad: Walking direction, rad (0 = east, counter-clockwise).
+        nominal_speed_mps: The episode's nominal mean speed, m/s.
+        speed_mps: Current (perturbed) speed on flat ground, m/s.
+        sheltered: In a shelter (stays for good).
+        blocked: The last sub-interval was impassable; turn at the next perturbation.
+    """
+
+    x_m: float
+    y_m: float
+    heading_rad: float
+    nominal_speed_mps: float
+    speed_mps: float
+    sheltered: bool = False
+    blocked: bool = False
+
+    @property
+    def position_m(self) -> NDArray[np.float64]:
+        """(2,) position, m."""
+        return np.array([self.x_m, self.y_m])
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class TargetWorld:
+    """What the person walks in (static over an episode).
+
+    Attributes:
+        heightmap: Terrain.
+        centers_m: (m, 2) centres of all obstacles, known or not, m.
+        radii_m: (m,) their radii, m.
+        shelters_m: (s, 2) shelters, m.
+        config: The target's settings.
+        circles, shelters: Derived Python tuples for the scalar code.
+    """
+
+    heightmap: HeightMap
+    centers_m: NDArray[np.float64]
+    radii_m: NDArray[np.float64]
+    shelters_m: NDArray[np.float64]
+    config: TargetConfig
+    circles: tuple[tuple[float, float, float], ...] = field(init=False, repr=False)
+    shelters: tuple[tuple[float, float], ...] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        pairs = zip(self.centers_m.tolist(), self.radii_m.tolist(), strict=True)
+        object.__setattr__(self, "circles", tuple((c[0], c[1], r) for c, r in pairs))
+        object.__setattr__(self, "shelters", tuple((p[0], p[1]) for p in self.shelters_m.tolist()))
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class TargetMove:
+    """Result of :func:`advance_target` over ``[t0, t1]``.
+
+    Attributes:
+        state: The person at ``t1``.
+        knot_t: (k,) knot times from ``t0`` to ``t1`` (non-decreasing), s.
+        knot_m: (k, 2) positions at the knots; straight lines in between, m.
+        clue_t: (c,) drop times of the clues dropped in ``(t0, t1]``, s.
+        clue_m: (c, 2) their positions, m.
+    """
+
+    state: TargetState
+    knot_t: NDArray[np.float64]
+    knot_m: NDArray[np.float64]
+    clue_t: NDArray[np.float64]
+    clue_m: NDArray[np.float64]
+
+
+def init_target(
+    config: TargetConfig,
+    lkp_m: tuple[float, float],
+    rng: np.random.Generator,
+    *,
+    speed_mps: float | None = None,
+    heading_rad: float | None = None,
+    quantiles: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
+) -> TargetState:
+    """The person at the LKP at t = 0 ([M11] §VI-A).
+
+    Args:
+        config: Target settings; its ``target_speed_mps`` / ``target_heading_rad`` apply when
+            the arguments are None.
+        lkp_m: (x, y) of the LKP, m.
+        rng: The target stream (speed and heading are always drawn, then overridden).
+        speed_mps: Nominal speed, m/s (>= 0), overrides the config and the draw.
+        heading_rad: Initial heading, rad, overrides the config and the draw.
+        quantiles: Optional ``(u, v)`` table of the speed PDF's inverse CDF (see
+            :func:`speed_quantile_table`): the same inverse-CDF draw from one uniform,
+            interpolated (error < 1e-6 m/s) instead of SciPy's (0.5 ms) per episode.
+
+    Returns:
+        The initial state.
+    """
+    if quantiles is None:
+        drawn_speed = float(config.profile.speed_pdf.sample(rng, 1)[0])
+    else:
+        drawn_speed = float(np.interp(rng.random(), *quantiles))
+    drawn_heading = float(rng.uniform(-math.pi, math.pi))
+    speed = speed_mps if speed_mps is not None else config.target_speed_mps
+    heading = heading_rad if heading_rad is not None else config.target_heading_rad
+    v = drawn_speed if speed is None else float(speed)
+    return TargetState(
+        x_m=float(lkp_m[0]),
+        y_m=float(lkp_m[1]),
+        heading_rad=drawn_heading if heading is None else float(heading),
+        nominal_speed_mps=v,
+        speed_mps=v,
+    )
+
+
+def speed_quantile_table(
+    config: TargetConfig, n: int = 4097
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``(u, v)``: the speed PDF's inverse CDF at ``n`` uniform levels (u = 0 gives the lower
+    bound), for :func:`init_target`."""
+    pdf = config.profile.speed_pdf
+    u = np.linspace(0.0, 1.0, n)
+    return u, np.concatenate([[pdf.lower_mps], pdf.contour_speeds(u[1:])])
+
+
+def _multiples(period: float | None, lo: float, hi: float, *, closed_hi: bool) -> list[float]:
+    """Positive multiples ``k * period`` in ``[lo, hi)`` (or ``(lo, hi]``), snapped to the
+    ends when within rounding of them."""
+    if period is None:
+        return []
+    tol = 1e-9 * max(1.0, abs(hi))
+    if closed_hi:
+        k0, k1 = math.floor((lo + tol) / period) + 1, math.floor((hi + tol) / period)
+    else:
+        k0, k1 = math.ceil((lo - tol) / period), math.ceil((hi - tol) / period) - 1
+    out = []
+    for k in range(max(k0, 1), k1 + 1):
+        t = k * period
+        out.append(lo if abs(t - lo) <= tol else hi if abs(t - hi) <= tol else t)
+    return out
+
+
+def gradient_at(hm: HeightMap, x: float, y: float) -> tuple[float, float]:
+    """Scalar fast path of :meth:`HeightMap.gradient` at one point (same bilinear surface,
+    clamping and edge rule); ~10x faster for the single point the person stands on."""
+    rows, cols = hm.heights_m.shape
+    cs = hm.cell_size_m
+    u = (x - hm.origin_m[0]) / cs
+    v = (y - hm.origin_m[1]) / cs
+    out_x, out_y = u < 0.0 or u > cols - 1.0, v < 0.0 or v > rows - 1.0
+    u, v = min(max(u, 0.0), cols - 1.0), min(max(v, 0.0), rows - 1.0)
+    c0, r0 = min(int(u), cols - 2), min(int(v), rows - 2)
+    fx, fy = u - c0, v - r0
+    h = hm.heights_m
+    h00, h01 = float(h[r0, c0]), float(h[r0, c0 + 1])
+    h10, h11 = float(h[r0 + 1, c0]), float(h[r0 + 1, c0 + 1])
+    d = h11 - h10 - h01 + h00
+    gx = 0.0 if out_x else (h01 - h00 + d * fy) / cs
+    gy = 0.0 if out_y else (h10 - h00 + d * fx) / cs
+    return gx, gy
+
+
+def _edge_fraction(
+    x: float, y: float, dx: float, dy: float, ext: tuple[float, ...]
+) -> tuple[float, int]:
+    """Fraction of ``(dx, dy)`` after which the point leaves the extent, and the axis (0/1)."""
+    xmin, xmax, ymin, ymax = ext
+    best, axis = math.inf, -1
+    if dx > 0.0:
+        best, axis = (xmax - x) / dx, 0
+    elif dx < 0.0:
+        best, axis = (xmin - x) / dx, 0
+    if dy > 0.0 and (ymax - y) / dy < best:
+        best, axis = (ymax - y) / dy, 1
+    elif dy < 0.0 and (ymin - y) / dy < best:
+        best, axis = (ymin - y) / dy, 1
+    return max(best, 0.0), axis
+
+
+def _first_obstacle(
+    x: float, y: float, dx: float, dy: float, length: float, world: TargetWorld
+) -> tuple[float, int]:
+    """Entry fraction and index of the first obstacle on a segment (``inf`` if none);
+    obstacles out of reach are skipped before the exact test."""
+    near = [
+        k for k, (cx, cy, r) in enumerate(world.circles)
+        if (x - cx) ** 2 + (y - cy) ** 2 <= (r + length) ** 2
+    ]  # fmt: skip
+    if not near:
+        return math.inf, 0
+    idx = np.asarray(near)
+    tau, j = circle_entry(
+        np.array([[x, y]]), np.array([[dx, dy]]), world.centers_m[idx], world.radii_m[idx]
+    )
+    return float(tau[0]), int(idx[j[0]])
+
+
+def _walk(
+    x: float, y: float, heading: float, length: float, world: TargetWorld
+) -> tuple[list[float], list[tuple[float, float]], float]:
+    """Walk ``length`` m from ``(x, y)``: slide along obstacles, reflect at the map edge.
+
+    Returns:
+        ``(fractions, points, heading)``: path-length fractions in (0, 1] and positions of the
+        knots after the start, and the heading at the end (reflections change it).
+    """
+    ext = world.heightmap.extent_m
+    ux, uy = math.cos(heading), math.sin(heading)
+    mx, my = ux, uy  # current move direction (differs from the heading while sliding)
+    fracs: list[float] = []
+    pts: list[tuple[float, float]] = []
+    left = length
+    for _ in range(_MAX_CONTACTS):
+        dx, dy = mx * left, my * left
+        tau_o, j = _first_obstacle(x, y, dx, dy, left, world)
+        tau_e, axis = _edge_fraction(x, y, dx, dy, ext)
+        if min(tau_o, tau_e) >= 1.0:
+            x, y, left = x + dx, y + dy, 0.0
+            break
+        if tau_o <= tau_e:
+            tau = max(tau_o - _EPS_M / left, 0.0)
+            x, y = x + tau * dx, y + tau * dy
+            cx, cy = world.centers_m[j]
+            nx, ny = x - cx, y - cy
+            norm = math.hypot(nx, ny)
+            tx, ty = -ny / norm, nx / norm
+            if tx * ux + ty * uy < 0.0:
+                tx, ty = -tx, -ty
+            mx, my = tx, ty
+        else:
+            tau = tau_e
+            x, y = x + tau * dx, y + tau * dy
+            xmin, xmax, ymin, ymax = ext
+            x, y = min(max(x, xmin), xmax), min(max(y, ymin), ymax)
+            if axis == 0:
+                ux, mx = -ux, -mx
+            else:
+                uy, my = -uy, -my
+        left -= tau * left
+        fracs.append(1.0 - left / length)
+        pts.append((x, y))
+    if not fracs or fracs[-1] < 1.0:
+        fracs.append(1.0)
+        pts.append((x, y))
+    return fracs, pts, math.atan2(uy, ux)
+
+
+def _speed_factor(gx: float, gy: float, heading: float, world: TargetWorld) -> float:
+    """Eq. (6) factor for the local slope ``atan(grad h . u)`` along ``heading``."""
+    if gx == 0.0 and gy == 0.0:
+        return 1.0  # q(0) = 1 by definition of Eq. (6)
+    return slope_factor_scalar(
+        math.atan(gx * math.cos(heading) + gy * math.sin(heading)), world.config.profile.slope_law
+    )
+
+
+def slope_factor_scalar(gamma_rad: float, law: SlopeSpeedLaw) -> float:
+    """Scalar fast path of :func:`~wisar_env.lost_person.slope_speed_factor` (Eq. (6)),
+    equal to it for every slope (tested); 0 where impassable."""
+    if not law.max_decline_rad <= gamma_rad <= law.max_incline_rad:
+        return 0.0
+    if gamma_rad >= 0.0:
+        return 1.0 + (law.q_max_incline - 1.0) / law.max_incline_rad * gamma_rad
+    return 1.0 + (law.q_max_decline - 1.0) / law.max_decline_rad * gamma_rad
+
+
+def _passable_heading(gx: float, gy: float, heading: float, world: TargetWorld) -> float:
+    """The passable heading nearest to ``heading`` (15 deg steps, left first), or itself."""
+    k = np.arange(1, 13)
+    cand = heading + np.concatenate([[0.0], np.ravel(np.column_stack([k, -k])) * _TURN_STEP_RAD])
+    slope = np.arctan(gx * np.cos(cand) + gy * np.sin(cand))
+    ok = np.flatnonzero(slope_speed_factor(slope, world.config.profile.slope_law) > 0.0)
+    return float(cand[ok[0]]) if ok.size else heading
+
+
+def _nearest_shelter(x: float, y: float, world: TargetWorld) -> tuple[float, float, float]:
+    """(distance, sx, sy) of the nearest shelter (``inf`` if none)."""
+    best = (math.inf, x, y)
+    for sx, sy in world.shelters:
+        d = math.hypot(sx - x, sy - y)
+        if d < best[0]:
+            best = (d, sx, sy)
+    return best
+
+
+def advance_target(
+    state: TargetState,
+    t0_s: float,
+    t1_s: float,
+    world: TargetWorld,
+    rng: np.random.Generator,
+    max_dt_s: float | None = None,
+) -> TargetMove:
+    """Move the person from ``t0_s`` to ``t1_s`` (see the module docstring for the rules).
+
+    Args:
+        state: The person at ``t0_s``.
+        t0_s, t1_s: Interval, s, ``t1_s >= t0_s`` (t = 0 at the LKP).
+        world: Terrain, obstacles, shelters and settings.
+        rng: The target stream (perturbations).
+        max_dt_s: Also cut at the multiples of this (the decision interval), so that one call
+            over many steps equals one call per step.
+
+    Returns:
+        The state at ``t1_s``, the knots of the piecewise-linear path and the clues dropped.
+    """
+    cfg = world.config
+    perturb = _multiples(cfg.perturbation_period_s, t0_s, t1_s, closed_hi=False)
+    drops = _multiples(cfg.clue_period_s, t0_s, t1_s, closed_hi=True)
+    cuts = {t0_s, t1_s, *perturb, *drops}
+    if max_dt_s is not None:
+        cuts.update(_multiples(max_dt_s, t0_s, t1_s, closed_hi=True))
+    t_seek = cfg.shelter_after_s
+    if t_seek is not None and t0_s < t_seek < t1_s:
+        cuts.add(t_seek)
+    bounds = sorted(cuts) if len(cuts) > 2 else [t0_s, t1_s]
+    x, y, heading = state.x_m, state.y_m, state.heading_rad
+    speed, sheltered, blocked = state.speed_mps, state.sheltered, state.blocked
+    knot_t, knot_m = [t0_s], [(x, y)]
+    clue_t: list[float] = []
+    clue_m: list[tuple[float, float]] = []
+    for a, b in itertools.pairwise(bounds):
+        h = b - a
+        if not sheltered:
+            gx, gy = gradient_at(world.heightmap, x, y)
+            if a in perturb:
+                v = state.nominal_speed_mps
+                speed = max(float(rng.normal(v, cfg.speed_jitter_3sigma * v / 3.0)), 0.0)
+                heading += float(rng.normal(0.0, cfg.heading_jitter_3sigma_rad / 3.0))
+                if blocked:
+                    heading = _passable_heading(gx, gy, heading, world)
+            seek_d = math.inf
+            if t_seek is not None and a >= t_seek - 1e-9 and world.shelters:
+                d, sx, sy = _nearest_shelter(x, y, world)
+                if d <= cfg.shelter_perception_m:
+                    seek_d = d
+                    heading = math.atan2(sy - y, sx - x) if d > 0.0 else heading
+            q = _speed_factor(gx, gy, heading, world)
+            if q == 0.0 and math.isfinite(seek_d):  # on the way to a shelter: detour now
+                heading = _passable_heading(gx, gy, heading, world)
+                q = _speed_factor(gx, gy, heading, world)
+            blocked = q == 0.0
+            reach = speed * q * h
+            if blocked or reach <= 0.0:
+                pass
+            elif seek_d <= reach + 1e-9 and not math.isfinite(
+                _first_obstacle(x, y, sx - x, sy - y, seek_d, world)[0]
+            ):
+                t_arr = min(a + h * seek_d / reach, b)
+                x, y, sheltered = sx, sy, True
+                if t_arr < b:
+                    knot_t.append(t_arr)
+                    knot_m.append((x, y))
+            else:
+                fracs, pts, heading = _walk(x, y, heading, reach, world)
+                knot_t.extend(a + f * h for f in fracs[:-1])
+                knot_m.extend(pts[:-1])
+                x, y = pts[-1]
+        knot_t.append(b)
+        knot_m.append((x, y))
+        if b in drops and not sheltered:
+            clue_t.append(b)
+            clue_m.append((x, y))
+    new = TargetState(
+        x_m=x, y_m=y, heading_rad=heading, nominal_speed_mps=state.nominal_speed_mps,
+        speed_mps=speed, sheltered=sheltered, blocked=blocked,
+    )  # fmt: skip
+    return TargetMove(
+        state=new,
+        knot_t=np.array(knot_t),
+        knot_m=np.array(knot_m),
+        clue_t=np.array(clue_t) if clue_t else _NO_TIMES,
+        clue_m=np.array(clue_m) if clue_m else _NO_POINTS,
+    )
