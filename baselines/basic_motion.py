@@ -124,6 +124,10 @@ class BasicMotionPolicy:
         return view.curves
 
     # -- policy interface -------------------------------------------------------------------
+    def deployment(self, config: Any, seed: int) -> NDArray[np.float64] | None:
+        """None: start where the env deploys, spread over the curves (§IV-A)."""
+        return None
+
     def reset(self, env: Any, seed: int) -> None:
         view = TeamView.from_env(env)
         if env.unwrapped.config.robots.action_type != "continuous":

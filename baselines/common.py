@@ -102,6 +102,10 @@ class Policy(Protocol):
 
     name: str
 
+    def deployment(self, config: Any, seed: int) -> NDArray[np.float64] | None:
+        """(n, 2) start positions for the episode, or None for the env's own deployment on
+        the isoprobability curves. Called before ``env.reset`` (passed as ``robots_m``)."""
+
     def reset(self, env: Any, seed: int) -> None:
         """Prepare for a new episode of ``env`` (already reset)."""
 

@@ -111,10 +111,14 @@ def run_episode(
     env: Any, policy: Any, spec: EpisodeSpec, *, record: bool = False
 ) -> tuple[EpisodeResult, Any]:
     """Play one episode; return its result (and, with ``record``, the final world state)."""
-    options = {
+    options: dict[str, Any] = {
         "target_speed_mps": spec.target_speed_mps,
         "target_heading_rad": spec.target_heading_rad,
     }
+    deploy = getattr(policy, "deployment", None)
+    start = deploy(env.unwrapped.config, spec.seed) if deploy is not None else None
+    if start is not None:
+        options["robots_m"] = start
     obs, infos = env.reset(seed=spec.seed, options=options)
     policy.reset(env, spec.seed)
     raw = env.unwrapped

@@ -13,12 +13,14 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from baselines.basic_motion import BasicMotionPolicy
 from baselines.common import TeamView
+from wisar_env.deployment import allocate_robots
 from wisar_env.prediction import Curves
 
 __all__ = ["NonProbabilisticPolicy", "random_circle_curves"]
@@ -56,9 +58,32 @@ class NonProbabilisticPolicy(BasicMotionPolicy):
     name: str = "nonprobabilistic"
     _speeds: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0), repr=False)
 
-    def _prepare(self, view: TeamView, seed: int) -> None:
+    @staticmethod
+    def circle_speeds(v_max_mps: float, n_circles: int, seed: int) -> NDArray[np.float64]:
+        """The episode's (K,) sorted circle speeds ~ U(0, V_max)."""
         rng = np.random.default_rng([seed, 0x5EB])
-        self._speeds = np.sort(rng.uniform(0.0, view.max_speed_mps, size=view.curves.n_contours))
+        return np.sort(rng.uniform(0.0, v_max_mps, size=n_circles))
+
+    def deployment(self, config: Any, seed: int) -> NDArray[np.float64]:
+        """Robots start on their random circles at the head start (allocated in proportion to
+        the radii, spread evenly round each circle, one robot at the LKP), mirroring the
+        curve deployment of the probabilistic strategy."""
+        speeds = self.circle_speeds(
+            config.target.profile.speed_pdf.max_speed_mps, len(config.prediction.levels), seed
+        )
+        radii = speeds * config.target.head_start_s
+        alloc = allocate_robots(config.robots.n_robots, radii)
+        lkp = np.asarray(config.lkp, dtype=np.float64)
+        out = np.repeat(lkp[None], alloc.size, axis=0)
+        k = radii.size
+        for c in np.unique(alloc[alloc >= 0]):
+            idx = np.flatnonzero(alloc == c)
+            ang = 2.0 * np.pi * (np.arange(idx.size) + c / k) / idx.size
+            out[idx] = lkp + radii[c] * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+        return out
+
+    def _prepare(self, view: TeamView, seed: int) -> None:
+        self._speeds = self.circle_speeds(view.max_speed_mps, view.curves.n_contours, seed)
 
     def curves_for(self, view: TeamView) -> Curves:
         return random_circle_curves(view.curves, self._speeds, view.lkp_m)

@@ -28,6 +28,10 @@ class RandomPolicy:
     name: str = "random"
     _rng: np.random.Generator = field(default_factory=np.random.default_rng, repr=False)
 
+    def deployment(self, config: Any, seed: int) -> NDArray[np.float64]:
+        """All robots start at the LKP (no prediction to deploy on)."""
+        return np.repeat(np.asarray(config.lkp, dtype=np.float64)[None], config.robots.n_robots, 0)
+
     def reset(self, env: Any, seed: int) -> None:
         self._rng = np.random.default_rng([seed, 0xA11])
 
@@ -70,14 +74,23 @@ class ParallelSweepPolicy:
         default_factory=lambda: np.zeros(0, dtype=np.int64), repr=False
     )
 
+    @staticmethod
+    def routes(config: Any) -> list[NDArray[np.float64]]:
+        """Each robot's boustrophedon route over its strip of the reachable square."""
+        v_max = config.target.profile.speed_pdf.max_speed_mps
+        half = v_max * config.search_end_s
+        n = config.robots.n_robots
+        spacing = 2.0 * config.robots.target_detection_radius_m
+        lkp = np.asarray(config.lkp, dtype=np.float64)
+        return [sweep_waypoints(lkp, half, n, spacing, i) for i in range(n)]
+
+    def deployment(self, config: Any, seed: int) -> NDArray[np.float64]:
+        """Each robot starts at the first waypoint of its strip (teams dropped at sectors)."""
+        return np.array([r[0] for r in self.routes(config)])
+
     def reset(self, env: Any, seed: int) -> None:
-        view = TeamView.from_env(env)
-        cfg = env.unwrapped.config
-        half = view.max_speed_mps * (view.head_start_s + float(cfg.episode.time_limit_s))
-        n = view.robots_m.shape[0]
-        spacing = 2.0 * view.target_radius_m
-        self._routes = [sweep_waypoints(view.lkp_m, half, n, spacing, i) for i in range(n)]
-        self._next = np.zeros(n, dtype=np.int64)
+        self._routes = self.routes(env.unwrapped.config)
+        self._next = np.zeros(len(self._routes), dtype=np.int64)
 
     def act(self, observations: dict[str, Any], env: Any) -> dict[str, NDArray[np.float32]]:
         view = TeamView.from_env(env)

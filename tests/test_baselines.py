@@ -227,3 +227,29 @@ def test_allocate_robots_used_by_policy_is_the_deployment_function() -> None:
     assert allocate_robots(
         19, [0.08, 0.10, 0.11, 0.13, 0.14, 0.15, 0.16, 0.18, 0.20, 0.28]
     ).tolist() == [0, 1, 2, 3, 3, 4, 4, 5, 5, 6, 6, 7, 7, 8, 8, 9, 9, 9, -1]
+
+
+def test_policies_deploy_their_own_way() -> None:
+    """The evaluator passes each policy's deployment as ``robots_m``: the §V-B team starts on
+    its random circles (radius v_k T_hs about the LKP), the sweep team at its strip starts."""
+    env = wisar_env.parallel_env("paper_example")
+    cfg = env.unwrapped.config
+    policy = NonProbabilisticPolicy()
+    start = policy.deployment(cfg, 11)
+    env.reset(seed=11, options={"robots_m": start})
+    np.testing.assert_allclose(env.unwrapped.world.state.robots_m, start, atol=1e-9)
+    radii = NonProbabilisticPolicy.circle_speeds(0.28, 10, 11) * cfg.target.head_start_s
+    r = np.linalg.norm(start - np.asarray(cfg.lkp), axis=-1)
+    assert np.all(np.min(np.abs(r[:-1, None] - radii[None]), axis=1) < 1e-9) and r[-1] == 0.0
+    sweep = make_policy("sweep").deployment(cfg, 0)
+    half = 0.28 * cfg.search_end_s  # the square reachable at V_max by the end of the search
+    np.testing.assert_allclose(sweep[:, 0], -half + 2 * half * np.arange(19) / 19)
+    np.testing.assert_allclose(np.abs(sweep[:, 1]), 10.0)  # the track nearest the LKP
+
+
+def test_reset_rejects_bad_robot_positions() -> None:
+    env = wisar_env.parallel_env("tiny")
+    with pytest.raises(ValueError, match=r"options\['robots_m'\] must be a finite \(4, 2\)"):
+        env.reset(seed=0, options={"robots_m": np.zeros((3, 2))})
+    with pytest.raises(ValueError, match="robots_m"):
+        env.reset(seed=0, options={"robots_m": np.full((4, 2), np.nan)})

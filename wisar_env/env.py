@@ -148,7 +148,8 @@ class WisarEnv(ParallelEnv[str, NDArray[np.float32], Any]):
                 robot/prediction streams) and the action and observation spaces. ``None``
                 continues the current streams (fresh OS entropy on the first reset).
             options: Optional ``target_speed_mps`` (>= 0) and ``target_heading_rad``
-                overriding the config for this episode; other keys are ignored.
+                overriding the config for this episode, and ``robots_m`` ((n, 2) start
+                positions replacing the configured deployment); other keys are ignored.
 
         Returns:
             ``(observations, infos)`` for every agent.
@@ -160,6 +161,16 @@ class WisarEnv(ParallelEnv[str, NDArray[np.float32], Any]):
                 raise ValueError(
                     f"options[{k!r}]={v!r} is invalid: must be a finite number >= {lo}"
                 )
+        robots = (options or {}).get("robots_m")
+        if robots is not None:
+            arr = np.asarray(robots, dtype=np.float64)
+            n = len(self.possible_agents)
+            if arr.shape != (n, 2) or not np.isfinite(arr).all():
+                raise ValueError(
+                    f"options['robots_m'] must be a finite ({n}, 2) array of start positions, "
+                    f"got shape {arr.shape}"
+                )
+            opts["robots_m"] = arr
         if seed is not None or self._streams is None:
             kids = np.random.SeedSequence(seed).spawn(5)
             self._streams = make_streams(kids[0])  # type: ignore[assignment]

@@ -212,6 +212,7 @@ class World:
         *,
         target_speed_mps: float | None = None,
         target_heading_rad: float | None = None,
+        robots_m: F64 | None = None,
     ) -> WorldState:
         """Start an episode: head start, curves at ``T_hs``, deployment.
 
@@ -219,6 +220,8 @@ class World:
             streams: The episode's random streams.
             target_speed_mps, target_heading_rad: Optional nominal speed / heading of the
                 person (override the config; None = the config's or drawn).
+            robots_m: Optional (n, 2) start positions replacing the configured deployment
+                (a policy that deploys its own way); pushed out of obstacles, clamped to the map.
 
         Returns:
             The new state (also ``self.state``).
@@ -249,7 +252,14 @@ class World:
         self._drop_clues(mv.clue_t, mv.clue_m)
         curves = self.model.build(lkp, t_hs, rng=streams.robots)
         n = cfg.robots.n_robots
-        if cfg.robots.initial_deployment == "curves":
+        if robots_m is not None:
+            robots = clamp_to_extent(
+                push_out_of_circles(
+                    np.asarray(robots_m, dtype=np.float64), self._centers, self._radii, 0.5
+                ),
+                self._extent,
+            )
+        elif cfg.robots.initial_deployment == "curves":
             alloc = allocate_robots(n, curves.arc_m.mean(axis=0))
             poly = contour_polylines(curves, cfg.prediction.contour_samples)
             robots = deployment_positions(curves, alloc, poly)
