@@ -188,11 +188,11 @@ def test_generate_default_grid_and_slopes() -> None:
     assert hm.shape == (513, 513)
     assert hm.cell_size_m == pytest.approx(3000.0 / 513)
     assert hm.heights_m.min() == 0.0
-    assert hm.heights_m.max() - hm.heights_m.min() == pytest.approx(200.0, abs=1e-9)
+    assert hm.heights_m.max() - hm.heights_m.min() == pytest.approx(250.0, abs=1e-9)
     slopes = slope_stats_deg(hm, np.random.default_rng(0))
-    # Measured over 30 seeds: per-seed median 2.5-4.6 deg, 99th percentile 9.6-17.3 deg.
-    assert 1.5 < np.median(slopes) < 7.0
-    assert 6.0 < np.percentile(slopes, 99) < 26.0
+    # Measured over 60 seeds: per-seed median 3.5-6.2 deg, 99th percentile 14-24 deg.
+    assert 2.5 < np.median(slopes) < 9.0
+    assert 8.0 < np.percentile(slopes, 99) < 35.0
     assert slopes.max() < 60.0
 
 

@@ -212,26 +212,26 @@ class HeightMap:
         *,
         shape: tuple[int, int] = DEFAULT_SHAPE,
         cell_size_m: float = DEFAULT_CELL_SIZE_M,
-        relief_m: float = 200.0,
-        roughness: float = 3.0,
+        relief_m: float = 250.0,
+        roughness: float = 2.2,
         origin_m: Pair | None = None,
     ) -> HeightMap:
         """Synthesise fractal, forest-like rugged terrain by spectral (FFT) filtering.
 
         White Gaussian noise is filtered so that the power spectrum of any straight 1-D
         transect falls as ``1/f**roughness`` (the isotropic 2-D spectrum as
-        ``1/|f|**(roughness + 1)``; Hurst exponent ``(roughness - 1) / 2``, 1.0 by default:
-        rolling forest hills, smooth at the scale of a few cells). Heights are then shifted to
-        a minimum of 0 m and scaled so that ``max - min == relief_m``. The terrain is periodic
-        (tileable).
+        ``1/|f|**(roughness + 1)``; Hurst exponent ``(roughness - 1) / 2``, 0.6 by default, as
+        for natural terrain). Heights are then shifted to a minimum of 0 m and scaled so that
+        ``max - min == relief_m``. The terrain is periodic (tileable).
 
-        Defaults (200 m relief over the 3000 m [M11] grid, roughness 3), measured over 30
-        seeds: the slope between the end points of random 100-500 m straight lines has a
-        per-seed median of 2.5-4.6 deg and 99th percentile of 9.6-17.3 deg (max 26.5 deg);
-        grid-scale (5.8 m) gradients have a median of 7-15 deg and a 99th percentile of 17-35
-        deg, so the person walks slowed and sped up by slope but rarely meets the +-60 deg
-        impassable bound. Slopes scale linearly with ``relief_m``; roughness 2.2 (Hurst 0.6)
-        gives much rougher ground (median grid-scale gradient ~31 deg at 250 m relief).
+        Default relief (250 m over the 3000 m [M11] grid), measured over 20 seeds: the slope
+        between the end points of random 100-500 m straight lines has median 4.7 deg, 10th /
+        90th / 99th percentiles 0.9 / 11.8 / 19.8 deg, exceeds 30 deg for 0.03 % of lines and
+        never 60 deg (rugged forest hills). Grid-scale (5.8 m) gradients are steeper: median
+        31 deg, 99th percentile 59 deg -- rugged at the scale of a few metres, like the
+        paper's worked example (Table I: -23 deg over 24 m). Slopes scale linearly with
+        ``relief_m``; ``roughness=3`` (Hurst 1) gives smooth rolling hills instead (grid-scale
+        median ~10 deg at 200 m relief).
 
         Args:
             rng: Random generator (the only source of randomness).
