@@ -66,8 +66,13 @@ def unit(a: float) -> np.ndarray:
 
 @lru_cache(maxsize=8)
 def rugged(seed: int) -> HeightMap:
+    # Rolling hills (roughness 3): the claims below were measured on this terrain.
     return HeightMap.generate(
-        np.random.default_rng(seed), shape=RUGGED_SHAPE, cell_size_m=RUGGED_CELL, relief_m=250.0
+        np.random.default_rng(seed),
+        shape=RUGGED_SHAPE,
+        cell_size_m=RUGGED_CELL,
+        relief_m=250.0,
+        roughness=3.0,
     )
 
 
