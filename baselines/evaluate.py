@@ -181,6 +181,7 @@ def evaluate(
     seed: int = 0,
     workers: int = 1,
     progress: bool = True,
+    fixed_target: tuple[float, float] | None = None,
 ) -> list[EpisodeResult]:
     """Run every policy (and ray count) on the same episode grid.
 
@@ -194,18 +195,22 @@ def evaluate(
         seed: base seed.
         workers: processes (1 runs in this process).
         progress: show a progress bar.
+        fixed_target: ``(speed_mps, heading_rad)`` for every episode instead of the grid
+            (e.g. the §VI example, 0.17 m/s at -150 deg, over many seeds); ``episodes``
+            episodes (default 100) with seeds ``seed + i``.
 
     Returns:
         Results ordered by (policy, rays, episode index); identical for any worker count.
     """
     overrides = dict(overrides or {})
     probe = wisar_env.parallel_env(scenario=scenario, **overrides)
-    specs = episode_grid(
-        probe.unwrapped.config.target.profile.speed_pdf, n_speeds, n_directions, seed
-    )
+    pdf = probe.unwrapped.config.target.profile.speed_pdf
     probe.close()
-    if episodes is not None:
-        specs = specs[:episodes]
+    if fixed_target is not None:
+        v, h = fixed_target
+        specs = [EpisodeSpec(i, seed + i, float(v), float(h)) for i in range(episodes or 100)]
+    else:
+        specs = episode_grid(pdf, n_speeds, n_directions, seed)[:episodes]
     ray_list: list[int | None] = list(rays) if rays else [None]
     tasks = []
     for p in policies:
@@ -341,6 +346,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, help="run only the first N episodes of the grid")
     parser.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
     parser.add_argument(
+        "--target-speed",
+        type=float,
+        metavar="MPS",
+        help="fixed nominal target speed for every episode (with --target-heading-deg)",
+    )
+    parser.add_argument(
+        "--target-heading-deg",
+        type=float,
+        default=0.0,
+        metavar="DEG",
+        help="fixed initial target heading, degrees (default 0)",
+    )
+    parser.add_argument(
         "--workers",
         type=int,
         default=min(2, os.cpu_count() or 1),
@@ -374,6 +392,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             seed=args.seed,
             workers=args.workers,
             progress=not args.no_progress,
+            fixed_target=None
+            if args.target_speed is None
+            else (args.target_speed, math.radians(args.target_heading_deg)),
         )
     except ValueError as exc:
         parser.error(str(exc))
