@@ -33,8 +33,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from baselines.common import TeamView, velocity_towards
-from baselines.detours import arc_waypoints, first_hit, segment_circle_entry
+from baselines.detours import arc_waypoints
 from wisar_env.deployment import allocate_robots
+from wisar_env.geometry import circle_entry
 from wisar_env.prediction import Curves, contour_polylines, points_in_contours
 
 __all__ = ["BasicMotionPolicy", "nearest_on_polyline"]
@@ -275,31 +276,20 @@ class BasicMotionPolicy:
             return vel
         step = view.speed_mps * view.dt_s
         centers, radii = view.known_centers_m, view.known_radii_m
+        tau, hit = circle_entry(pos, vel * step, centers, radii)
         for i in range(pos.shape[0]):
             route = self._route[i]
             while route and np.linalg.norm(route[0] - pos[i]) < 0.5:
                 route.pop(0)
             if not route:
-                end = pos[i] + vel[i] * step
-                j = first_hit(pos[i], end, centers, radii)
-                if j is None:
+                if not np.isfinite(tau[i]):
                     continue
-                heading = vel[i] if np.linalg.norm(vel[i]) > 0 else centers[j] - pos[i]
-                t = float(
-                    segment_circle_entry(pos[i], end, centers[j : j + 1], radii[j : j + 1])[0]
-                )
-                entry = pos[i] + t * (end - pos[i])
-                start = centers[j] + (entry - centers[j]) * (radii[j] + self.clearance_m) / max(
-                    float(np.linalg.norm(entry - centers[j])), 1e-9
-                )
-                route.extend(
-                    [
-                        start,
-                        *arc_waypoints(
-                            centers[j], radii[j], start, heading, clearance_m=self.clearance_m
-                        ),
-                    ]
-                )
+                c, r = centers[hit[i]], radii[hit[i]]
+                entry = pos[i] + tau[i] * step * vel[i]
+                out = entry - c
+                start = c + out * (r + self.clearance_m) / max(float(np.linalg.norm(out)), 1e-9)
+                route.append(start)
+                route.extend(arc_waypoints(c, r, start, vel[i], clearance_m=self.clearance_m))
             vel[i] = velocity_towards(pos[i][None], route[0][None], view.speed_mps, view.dt_s)[0]
         return vel
 

@@ -8,7 +8,8 @@ point is found by extrapolating the course through the circle, and the boundary 
 the contact point to it.
 
 The route is returned as waypoints on a circle slightly larger than the obstacle, spaced so
-that the straight chords between consecutive waypoints never cut into the obstacle.
+that the straight chords between consecutive waypoints never cut into the obstacle. Where a
+course first enters a circle is :func:`wisar_env.geometry.circle_entry`.
 """
 
 from __future__ import annotations
@@ -18,51 +19,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["arc_waypoints", "first_hit", "segment_circle_entry"]
-
-
-def segment_circle_entry(
-    start_m: ArrayLike, end_m: ArrayLike, centers_m: ArrayLike, radii_m: ArrayLike
-) -> NDArray[np.float64]:
-    """Fraction along the segment ``start -> end`` where it first enters each circle.
-
-    Args:
-        start_m: (2,) segment start.
-        end_m: (2,) segment end.
-        centers_m: (m, 2) circle centres.
-        radii_m: (m,) radii.
-
-    Returns:
-        (m,) entry fraction in [0, 1]; ``inf`` where the segment misses the circle. A start
-        inside a circle gives 0.
-    """
-    p = np.asarray(start_m, dtype=np.float64)
-    d = np.asarray(end_m, dtype=np.float64) - p
-    c = np.asarray(centers_m, dtype=np.float64).reshape(-1, 2)
-    r = np.asarray(radii_m, dtype=np.float64).reshape(-1)
-    f = p - c
-    a = float(d @ d)
-    if a == 0.0:
-        return np.where((f * f).sum(-1) < r * r, 0.0, np.inf)
-    b = 2.0 * (f @ d)
-    cc = (f * f).sum(-1) - r * r
-    disc = b * b - 4.0 * a * cc
-    root = np.sqrt(np.maximum(disc, 0.0))
-    t0 = (-b - root) / (2.0 * a)
-    t1 = (-b + root) / (2.0 * a)
-    inside = cc < 0.0
-    hit = (disc > 0.0) & (t0 <= 1.0) & (t1 >= 0.0)
-    return np.where(inside, 0.0, np.where(hit, np.maximum(t0, 0.0), np.inf))
-
-
-def first_hit(
-    start_m: ArrayLike, end_m: ArrayLike, centers_m: ArrayLike, radii_m: ArrayLike
-) -> int | None:
-    """Index of the first circle the segment enters, or None."""
-    t = segment_circle_entry(start_m, end_m, centers_m, radii_m)
-    if t.size == 0 or not np.isfinite(t.min()):
-        return None
-    return int(np.argmin(t))
+__all__ = ["arc_waypoints"]
 
 
 def _angle_of(center: NDArray[np.float64], p: NDArray[np.float64]) -> float:

@@ -18,7 +18,7 @@ from baselines.basic_motion import (
     nearest_on_polyline,
 )
 from baselines.common import TeamView
-from baselines.detours import arc_waypoints, first_hit, segment_circle_entry
+from baselines.detours import arc_waypoints
 from baselines.evaluate import EpisodeSpec, run_episode
 from baselines.nonprobabilistic import NonProbabilisticPolicy, random_circle_curves
 from baselines.reference import sweep_waypoints
@@ -26,15 +26,6 @@ from wisar_env.deployment import allocate_robots
 
 
 # ------------------------------------------------------------------------ detour geometry
-def test_segment_circle_entry_closed_form() -> None:
-    """A segment along +x from (0, 0) to (100, 0) enters the circle (50, 6) r 10 at
-    x = 50 - 8 (fraction 0.42); misses a circle 11 m off the line; a start inside gives 0."""
-    t = segment_circle_entry([0, 0], [100, 0], [[50, 6], [50, 11], [0, 0]], [10, 10, 5])
-    np.testing.assert_allclose(t[:2], [0.42, np.inf])
-    assert t[2] == 0.0
-    assert first_hit([0, 0], [30, 0], [[50, 6]], [10]) is None
-
-
 @given(
     cy=st.floats(-9.0, 9.0).filter(lambda v: abs(v) > 1e-3),
     r=st.floats(5.0, 40.0),
