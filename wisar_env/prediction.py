@@ -212,35 +212,46 @@ def _advance(
     cs0 = np.concatenate([[0.0], np.cumsum(h)])
     cs1 = np.concatenate([[0.0], np.cumsum(h * j)])
     tol = cfg.max_change_pct / 100.0
+    # Work on the still-active points only (compressed arrays).
+    idx = active
+    d = est[idx]
+    v = speeds_mps[idx] * dt_s
+    lo = off[profile_of[idx]]
+    cap = (count[profile_of[idx]] - 1).astype(np.float64)
     for it in range(cfg.max_iterations):
-        if active.size == 0:
+        if idx.size == 0:
             break
-        d = est[active]
-        prof = profile_of[active]
-        nf = np.minimum(np.floor(d / spacing), count[prof] - 1)
+        nf = np.minimum(np.floor(d / spacing), cap)
         short = nf < 1.0
         nf = np.maximum(nf, 1.0)
-        lo = off[prof]
         hi = lo + nf.astype(np.int64) + 1
         # Least squares over samples j = 0..n at r_j = j * spacing (Eq. (5)):
         # b = sum (j - n/2) h_j / (spacing * n (n + 1) (n + 2) / 12)
-        s0 = cs0[hi] - cs0[lo]
-        s1 = cs1[hi] - cs1[lo]
-        b = (s1 - 0.5 * nf * s0) * 12.0 / (nf * (nf + 1.0) * (nf + 2.0) * spacing)
+        b = ((cs1[hi] - cs1[lo]) - 0.5 * nf * (cs0[hi] - cs0[lo])) * (
+            12.0 / (nf * (nf + 1.0) * (nf + 2.0) * spacing)
+        )
         if short.any():  # shorter than one spacing: the two end points
-            ps = starts_m[prof[short]] + d[short, None] * dirs[prof[short]]
-            b[short] = (heightmap.sample(ps) - h[lo[short]]) / d[short]
-        q = slope_speed_factor(np.arctan(b), law)
-        iters[active] = it + 1
+            i_s = np.flatnonzero(short)
+            ps = starts_m[profile_of[idx[i_s]]] + d[i_s, None] * dirs[profile_of[idx[i_s]]]
+            b[i_s] = (heightmap.sample(ps) - h[lo[i_s]]) / d[i_s]
+        q = slope_speed_factor(np.arctan(b), law)  # Eq. (6); 0 where impassable
         blocked = q == 0.0
-        new = speeds_mps[active] * q * dt_s
-        if it >= cfg.relax_after:
-            new = 0.5 * (new + d)
-        done = blocked | (np.abs(new - d) <= tol * d)
-        dist[active] = np.where(blocked, d, new)
-        stopped[active[blocked]] = True
-        est[active] = new
-        active = active[~done]
+        f = v * q
+        new = 0.5 * (f + d) if it >= cfg.relax_after else f
+        conv = np.abs(new - d) <= tol * d
+        # f depends on d only through the sample count n = floor(d / spacing); if f has the
+        # same count it is an exact fixed point: the next pass of Steps 2-6 would return f
+        # unchanged, so accept it now and count that confirming pass.
+        exact = ~short & ~conv & (np.minimum(np.floor(f / spacing), cap) == nf)
+        done = blocked | conv | exact
+        out = np.where(blocked, d, np.where(exact, f, new))
+        dist[idx[done]] = out[done]
+        iters[idx[done]] = np.minimum(it + 1 + (exact & ~blocked)[done], cfg.max_iterations)
+        stopped[idx[blocked]] = True
+        keep = ~done
+        idx, d, v, lo, cap = idx[keep], new[keep], v[keep], lo[keep], cap[keep]
+    dist[idx] = d
+    iters[idx] = cfg.max_iterations
     return dist, stopped, iters
 
 
