@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import wisar_env
-from wisar_env import render
+from wisar_env import draw, render
 from wisar_env.figures import FIGURES, FigureSettings, main, make_figures
 from wisar_env.prediction import contour_polylines
 from wisar_env.terrain import HeightMap
@@ -110,13 +110,13 @@ def test_options_change_the_image(state: Any) -> None:
 def test_terrain_shading_is_cached(monkeypatch: pytest.MonkeyPatch, state: Any) -> None:
     hm = HeightMap.generate(np.random.default_rng(5), shape=(33, 49), cell_size_m=20.0)
     calls: list[HeightMap] = []
-    real = render._shade
+    real = draw._shade
 
     def counting(m: HeightMap) -> Any:
         calls.append(m)
         return real(m)
 
-    monkeypatch.setattr(render, "_shade", counting)
+    monkeypatch.setattr(draw, "_shade", counting)
     assert render.shaded_terrain(hm) is render.shaded_terrain(hm)
     other = dataclasses.replace(state, heightmap=hm)
     render.render_frame(other)

@@ -19,6 +19,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from wisar_env.draw import (
+    plot_curves,
+    plot_marker,
+    plot_obstacles,
+    plot_terrain,
+)
 from wisar_env.lost_person import CHILD_1_6, DirectionPrior, LostPersonProfile
 from wisar_env.prediction import (
     Curves,
@@ -26,12 +32,6 @@ from wisar_env.prediction import (
     PredictionConfig,
     contour_polylines,
     curve_fit_error,
-)
-from wisar_env.render import (
-    plot_curves,
-    plot_marker,
-    plot_obstacles,
-    plot_terrain,
 )
 from wisar_env.terrain import DEFAULT_CELL_SIZE_M, DEFAULT_SHAPE, HeightMap, Obstacles
 
