@@ -1,0 +1,315 @@
+"""PPO training: the vec-env adapter's contract, the SuperSuit route, SB3's env checker, and a
+train -> save -> load -> evaluate round trip (a longer smoke run is marked ``slow``)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+pytest.importorskip("torch")
+
+from training.env_spec import EnvSpec
+from training.vec_env import WisarVecEnv
+
+# Short episodes (20 steps) so that episode ends happen within a few steps.
+SPEC = EnvSpec("tiny", {"time_limit_s": 600.0})
+
+
+def _random_actions(vec: object, steps: int, seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-1.0, 1.0, (steps, vec.num_envs, 2)).astype(np.float32)  # type: ignore[attr-defined]
+
+
+def _rollout(vec: object, actions: np.ndarray) -> tuple[list[np.ndarray], list[list[dict]]]:
+    obs = [vec.reset()]  # type: ignore[attr-defined]
+    infos = []
+    for a in actions:
+        o, _, _, i = vec.step(a)  # type: ignore[attr-defined]
+        obs.append(o)
+        infos.append(i)
+    return obs, infos
+
+
+# ----------------------------------------------------------------------------- our adapter
+def test_vec_env_shapes_and_spaces() -> None:
+    vec = WisarVecEnv(SPEC, 3, seed=0)
+    n = vec.n_agents
+    assert vec.num_envs == 3 * n == 12
+    obs = vec.reset()
+    assert obs.shape == (12, *vec.observation_space.shape) and obs.dtype == np.float32
+    assert all(vec.observation_space.contains(o) for o in obs)
+    o, r, d, infos = vec.step(np.zeros((12, 2), np.float32))
+    assert o.shape == obs.shape and r.shape == (12,) and d.shape == (12,) and len(infos) == 12
+    assert r.dtype == np.float32 and d.dtype == bool
+    # the team reward is shared inside a copy
+    np.testing.assert_array_equal(r.reshape(3, n), r.reshape(3, n)[:, :1].repeat(n, 1))
+    vec.close()
+
+
+def test_vec_env_auto_reset_terminal_observation_and_episode_info() -> None:
+    vec = WisarVecEnv(SPEC, 2, seed=1)
+    n, steps = vec.n_agents, 45
+    obs, infos = _rollout(vec, _random_actions(vec, steps))
+    ended = 0
+    for t, step_infos in enumerate(infos):
+        for c in range(2):
+            block = step_infos[c * n : (c + 1) * n]
+            if "terminal_observation" not in block[0]:
+                assert all("episode" not in i for i in block)
+                continue
+            ended += 1
+            assert all("terminal_observation" in i for i in block)
+            ep = block[0]["episode"]
+            assert set(ep) == {"r", "l", "t"} and 1 <= ep["l"] <= 20
+            assert all("episode" not in i for i in block[1:])  # once per episode, not per robot
+            assert block[0]["is_success"] == block[0]["found"]
+            assert block[0]["TimeLimit.truncated"] == (not block[0]["found"])
+            assert block[0]["TimeLimit.truncated"] == (ep["l"] == 20)
+            # the returned observation is the new episode's: a fresh reset's time feature is 0
+            term = block[0]["terminal_observation"]
+            assert not np.array_equal(term, obs[t + 1][c * n])
+    assert ended >= 2
+    vec.close()
+
+
+def test_vec_env_episode_return_matches_rewards() -> None:
+    vec = WisarVecEnv(SPEC, 1, seed=2)
+    vec.reset()
+    total = 0.0
+    for a in _random_actions(vec, 60, seed=3):
+        _, r, d, infos = vec.step(a)
+        total += float(r[0])
+        if d[0]:
+            assert infos[0]["episode"]["r"] == pytest.approx(total, rel=1e-5, abs=1e-5)
+            total = 0.0
+    vec.close()
+
+
+def test_vec_env_deterministic_for_a_seed() -> None:
+    def run(seed: int) -> list[np.ndarray]:
+        vec = WisarVecEnv(SPEC, 2, seed=seed)
+        obs, _ = _rollout(vec, _random_actions(vec, 50))
+        vec.close()
+        return obs
+
+    a, b, c = run(7), run(7), run(8)
+    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+    assert not all(np.array_equal(x, y) for x, y in zip(a, c, strict=True))
+    # copies get seeds seed + i: copy 1 of seed 7 starts like copy 0 of seed 8
+    n = len(a[0]) // 2
+    np.testing.assert_array_equal(a[0][n:], c[0][:n])
+
+
+def test_vec_env_attribute_methods() -> None:
+    vec = WisarVecEnv(SPEC, 2, seed=0)
+    n = vec.n_agents
+    assert vec.get_attr("render_mode") == [None] * vec.num_envs
+    assert vec.get_attr("config", indices=[0, n])[0].robots.n_robots == n
+    vec.set_attr("marker", 5, indices=[n])
+    assert vec.get_attr("marker", indices=n) == [5] and not hasattr(vec.envs[0], "marker")
+    vec.reset()
+    states = vec.env_method("state", indices=[0, 1])
+    assert len(states) == 2 and np.array_equal(states[0], states[1])
+    assert vec.env_is_wrapped(object) == [False] * vec.num_envs
+    assert vec.seed(10) == [10, 11]
+    with pytest.raises(ValueError, match="n_envs"):
+        WisarVecEnv(SPEC, 0)
+    vec.close()
+
+
+def test_vec_env_monitor_csv(tmp_path: Path) -> None:
+    path = tmp_path / "episodes.csv"
+    vec = WisarVecEnv(SPEC, 1, seed=0, monitor_path=path)
+    _rollout(vec, _random_actions(vec, 45))
+    vec.close()
+    lines = path.read_text().splitlines()
+    assert lines[0] == "r,l,t,found,time_to_find_s,copy" and len(lines) >= 3
+
+
+# ----------------------------------------------------------------------------- SuperSuit
+def test_supersuit_raw_route_steps_but_lacks_seed() -> None:
+    """As users write it, the route steps but ``seed`` (hence ``PPO(seed=...)``) is broken."""
+    pytest.importorskip("supersuit")
+    from training.supersuit_route import raw_supersuit_vec_env
+
+    vec = raw_supersuit_vec_env(SPEC, 2)
+    assert vec.num_envs == 8
+    vec.reset()
+    saw_end = False
+    for a in _random_actions(vec, 25):
+        _, _, d, infos = vec.step(a)
+        if d.any():
+            k = int(np.flatnonzero(d)[0])
+            # the final infos are clobbered by the reset's: found is never True at an end
+            assert infos[k]["found"] is False and "TimeLimit.truncated" not in infos[k]
+            saw_end = True
+    assert saw_end
+    with pytest.raises(AttributeError, match="seed"):
+        vec.seed(0)
+
+
+def test_supersuit_fixed_route_matches_ours() -> None:
+    pytest.importorskip("supersuit")
+    from training.supersuit_route import make_supersuit_vec_env
+
+    ours, theirs = WisarVecEnv(SPEC, 2, seed=4), make_supersuit_vec_env(SPEC, 2, seed=4)
+    actions = _random_actions(ours, 45, seed=5)
+    o1, i1 = _rollout(ours, actions)
+    o2, i2 = _rollout(theirs, actions)
+    assert all(np.array_equal(x, y) for x, y in zip(o1, o2, strict=True))
+    for a, b in zip(i1, i2, strict=True):
+        for x, y in zip(a, b, strict=True):
+            for key in ("episode", "is_success", "TimeLimit.truncated"):
+                assert (key in x) == (key in y)
+                if key in x and key != "episode":
+                    assert x[key] == y[key]
+    assert theirs.get_attr("config", indices=0)[0] == ours.get_attr("config", indices=0)[0]
+    ours.close()
+    theirs.close()
+
+
+# ----------------------------------------------------------------------------- single agent
+def test_single_agent_view_passes_sb3_check_env() -> None:
+    from stable_baselines3.common.env_checker import check_env
+
+    from training.single_agent import SingleAgentView
+
+    for others in ("zero", "same"):
+        check_env(SingleAgentView(SPEC, others=others), warn=True)
+    disc = EnvSpec("tiny", {"action_type": "discrete", "time_limit_s": 600.0})
+    check_env(SingleAgentView(disc), warn=True)
+    with pytest.raises(ValueError, match="agent"):
+        SingleAgentView(SPEC, agent="robot_99")
+
+
+# ----------------------------------------------------------------------------- CLI round trip
+_TEST_CONFIG = """
+[run]
+scenario = "tiny"
+n_envs = 1
+checkpoint_every = 256
+[env]
+time_limit_s = 600.0
+w_coverage = 5.0
+[ppo]
+n_steps = 32
+batch_size = 64
+n_epochs = 2
+[policy]
+net_arch = [32, 32]
+"""
+
+
+def _train(tmp_path: Path, *extra: str) -> Path:
+    """A 512-step run on the tiny scenario from a test config (not the shipped default)."""
+    from training.ppo import main
+
+    config = tmp_path / "test.toml"
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    config.write_text(_TEST_CONFIG)
+    out = tmp_path / "run"
+    argv = ["--config", str(config), "--out", str(out), "--timesteps", "512", "--no-progress"]
+    assert main([*argv, "--seed", "0", *extra]) == 0
+    return out
+
+
+def test_train_save_load_evaluate(tmp_path: Path) -> None:
+    from baselines import make_policy
+    from baselines.evaluate import evaluate
+
+    out = _train(tmp_path)
+    assert (out / "model.zip").is_file() and (out / "progress.csv").is_file()
+    assert list((out / "checkpoints").glob("ppo_*_steps.zip"))
+    assert list(out.glob("events.out.tfevents.*"))
+    record = json.loads((out / "env_config.json").read_text())
+    assert record["scenario"] == "tiny" and record["overrides"]["w_coverage"] == 5.0
+    assert record["config"]["robots"]["n_robots"] == 4
+    policy = make_policy(f"ppo:{out / 'model.zip'}")
+    assert policy.name.startswith("ppo:") and policy.env_spec == EnvSpec.from_dict(record)
+    results = evaluate(
+        [f"ppo:{out / 'model.zip'}", "basic_motion"],
+        scenario="tiny",
+        overrides={"time_limit_s": 600.0},
+        n_speeds=1,
+        n_directions=2,
+        progress=False,
+    )
+    assert [r.policy for r in results] == [policy.name] * 2 + ["basic_motion"] * 2
+    assert all(1 <= r.steps <= 20 for r in results)
+    # resume continues the step count from the checkpoint
+    ckpt = sorted((out / "checkpoints").glob("ppo_*_steps.zip"))[0]
+    from training.ppo import main
+
+    res = tmp_path / "resumed"
+    argv = ["--resume", str(ckpt), "--config", str(tmp_path / "test.toml"), "--out", str(res)]
+    assert main([*argv, "--timesteps", "768", "--no-progress"]) == 0
+    steps = [int(x) for x in _column(res / "progress.csv", "time/total_timesteps")]
+    assert steps[-1] >= 768 and steps[0] > 256
+
+
+def _column(path: Path, name: str) -> list[str]:
+    import csv
+
+    return [row[name] for row in csv.DictReader(path.open())]
+
+
+def test_policy_rejects_a_different_env(tmp_path: Path) -> None:
+    import wisar_env
+    from training.policy import PPOPolicy
+
+    out = _train(tmp_path)
+    policy = PPOPolicy.load(out)
+    env = wisar_env.parallel_env("tiny", n_obs_rays=16)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="observation shape"):
+        policy.reset(env, 0)
+
+
+def test_settings_parsing() -> None:
+    from training.ppo import load_settings, parse_set
+
+    assert parse_set("ppo.learning_rate=1e-4") == ("ppo", "learning_rate", 1e-4)
+    assert parse_set("policy.net_arch=[64, 64]") == ("policy", "net_arch", [64, 64])
+    assert parse_set("run.scenario=flat") == ("run", "scenario", "flat")
+    s = load_settings(None, ["env.w_coverage=2", "run.n_envs=3"])
+    assert s["env"] == {"w_coverage": 2} and s["run"]["n_envs"] == 3
+    with pytest.raises(ValueError, match="TABLE"):
+        parse_set("learning_rate=1")
+    with pytest.raises(ValueError, match="unknown setting"):
+        load_settings(None, ["run.n_env=3"])
+    with pytest.raises(ValueError, match="vec"):
+        load_settings(None, ["run.vec=fast"])
+
+
+def test_shipped_config_loads() -> None:
+    from training.ppo import DEFAULT_CONFIG, load_settings
+
+    s = load_settings(DEFAULT_CONFIG)
+    assert s["run"]["scenario"] == "paper_example" and s["run"]["vec"] == "ours"
+    EnvSpec(s["run"]["scenario"], s["env"]).make()  # the env overrides are valid
+
+
+def test_no_torch_at_import() -> None:
+    import subprocess
+    import sys
+
+    code = "import sys, wisar_env, baselines, training; print('torch' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
+@pytest.mark.slow
+def test_longer_smoke_run_with_supersuit_route(tmp_path: Path) -> None:
+    """A few thousand steps through each route; the reward stays finite and the model loads."""
+    pytest.importorskip("supersuit")
+    from training.policy import PPOPolicy
+
+    for vec in ("ours", "supersuit"):
+        out = _train(tmp_path / vec, "--timesteps", "6000", "--vec", vec, "--n-envs", "2")
+        rows = _column(out / "progress.csv", "rollout/ep_rew_mean")
+        assert rows and all(np.isfinite(float(r)) for r in rows if r)
+        assert PPOPolicy.load(out / "model.zip").model.num_timesteps >= 6000

@@ -1,0 +1,123 @@
+"""Draw a run's learning curve (team return and success rate vs agent-steps) as a PNG.
+
+Reads ``episodes.csv`` (one row per finished episode, written by the vec env) when present,
+else SB3's ``progress.csv`` (``rollout/ep_rew_mean`` and ``rollout/success_rate``, the
+100-episode means). Optional horizontal reference lines mark the scripted baselines' success
+rates (e.g. from ``wisar-eval``). Run::
+
+    python -m training.plot_curve runs/main --out docs/figures/learning_curve.png \
+        --ref basic_motion=0.95 --ref nonprobabilistic=0.925
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["load_curve", "main", "plot_curve"]
+
+F64 = NDArray[np.float64]
+
+
+def _rows(path: Path) -> list[dict[str, str]]:
+    with path.open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def load_curve(run: str | Path, window: int = 200) -> dict[str, F64]:
+    """``steps``, ``return`` and ``success`` arrays of a run folder (running means).
+
+    Args:
+        run: The run folder (with ``episodes.csv`` and/or ``progress.csv``).
+        window: Episodes in the running mean (``episodes.csv`` only).
+
+    Raises:
+        FileNotFoundError: If neither log exists.
+    """
+    run = Path(run)
+    episodes, progress = run / "episodes.csv", run / "progress.csv"
+    if episodes.is_file() and len(rows := _rows(episodes)) > 1:
+        config = run / "env_config.json"
+        n_agents = 1
+        if config.is_file():
+            import json
+
+            n_agents = int(json.loads(config.read_text())["config"]["robots"]["n_robots"])
+        lengths = np.array([float(r["l"]) for r in rows])
+        ret = np.array([float(r["r"]) for r in rows])
+        found = np.array([float(r["found"]) for r in rows])
+        # episodes of the copies finish interleaved: cumulative agent-steps ~ steps so far
+        steps = np.cumsum(lengths) * n_agents
+        k = np.ones(min(window, len(rows))) / min(window, len(rows))
+        valid = slice(len(k) - 1, None)
+        return {
+            "steps": steps[valid],
+            "return": np.convolve(ret, k, "full")[: len(ret)][valid],
+            "success": np.convolve(found, k, "full")[: len(found)][valid],
+        }
+    if not progress.is_file():
+        raise FileNotFoundError(f"no episodes.csv or progress.csv in {run}")
+    rows = [r for r in _rows(progress) if r.get("rollout/ep_rew_mean")]
+    get = lambda key: np.array([float(r.get(key) or "nan") for r in rows])  # noqa: E731
+    return {
+        "steps": get("time/total_timesteps"),
+        "return": get("rollout/ep_rew_mean"),
+        "success": get("rollout/success_rate"),
+    }
+
+
+def plot_curve(
+    run: str | Path, out: str | Path, refs: dict[str, float] | None = None, window: int = 200
+) -> Path:
+    """Write the two-panel learning-curve PNG; return its path."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    c = load_curve(run, window)
+    fig, (ax_r, ax_s) = plt.subplots(1, 2, figsize=(10, 3.6), constrained_layout=True)
+    ax_r.plot(c["steps"] / 1e6, c["return"], color="C0")
+    ax_r.set(xlabel="agent-steps (millions)", ylabel="team return per episode", title="Return")
+    ax_s.plot(c["steps"] / 1e6, 100 * c["success"], color="C0", label="PPO (training episodes)")
+    for i, (name, value) in enumerate((refs or {}).items()):
+        ax_s.axhline(100 * value, color=f"C{i + 1}", ls="--", label=name)
+    ax_s.set(xlabel="agent-steps (millions)", ylabel="target found (%)", title="Success rate")
+    ax_s.set_ylim(0, 100)
+    ax_s.legend(loc="lower right", fontsize=8)
+    for ax in (ax_r, ax_s):
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"{Path(run).name}: running mean over {window} episodes", fontsize=10)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """CLI entry point."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run", type=Path, help="run folder (episodes.csv / progress.csv)")
+    parser.add_argument("--out", type=Path, default=Path("docs/figures/learning_curve.png"))
+    parser.add_argument("--window", type=int, default=200, help="episodes in the running mean")
+    parser.add_argument(
+        "--ref", action="append", default=[], metavar="NAME=RATE", help="baseline success rate"
+    )
+    args = parser.parse_args(argv)
+    refs = {}
+    for item in args.ref:
+        name, _, value = item.partition("=")
+        refs[name] = float(value)
+    print(plot_curve(args.run, args.out, refs, args.window))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

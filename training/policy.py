@@ -1,0 +1,121 @@
+"""A trained PPO checkpoint as an evaluator policy (``make_policy("ppo:PATH")``).
+
+The evaluator (:mod:`baselines.evaluate`) calls ``policy.reset(env, seed)`` after each
+``env.reset`` and ``policy.act(observations, env)`` every step. All live robots share the one
+network (parameter sharing), so their observations go through ``model.predict`` as one batch.
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from training.env_spec import EnvSpec, find_env_config
+
+__all__ = ["PPOPolicy"]
+
+
+class PPOPolicy:
+    """Deterministic actions of a stable-baselines3 PPO model for every robot.
+
+    Attributes:
+        name: ``"ppo:<path>"`` (the evaluator's table label).
+        model: The loaded ``stable_baselines3.PPO``.
+        env_spec: The env the model was trained on (None if ``env_config.json`` is missing).
+        deterministic: Use the mean action (True) or sample.
+    """
+
+    def __init__(
+        self,
+        model: Any,
+        name: str = "ppo",
+        env_spec: EnvSpec | None = None,
+        deterministic: bool = True,
+    ) -> None:
+        self.model = model
+        self.name = name
+        self.env_spec = env_spec
+        self.deterministic = deterministic
+        self._checked: int | None = None
+
+    @classmethod
+    def load(cls, path: str | Path, *, threads: int | None = 1) -> PPOPolicy:
+        """Load ``model.zip`` (or a run folder holding one) and its ``env_config.json``.
+
+        Args:
+            path: A ``.zip`` checkpoint, or a run folder with ``model.zip``.
+            threads: ``torch.set_num_threads`` (1 by default: evaluation batches are small and
+                the evaluator runs one process per core); None leaves torch's setting.
+
+        Raises:
+            FileNotFoundError: If there is no checkpoint at ``path``.
+        """
+        import torch
+        from stable_baselines3 import PPO
+
+        p = Path(path)
+        if p.is_dir():
+            p = p / "model.zip"
+        if not p.is_file() and p.with_suffix(".zip").is_file():
+            p = p.with_suffix(".zip")
+        if not p.is_file():
+            raise FileNotFoundError(f"no PPO checkpoint at {str(path)!r}")
+        if threads is not None:
+            torch.set_num_threads(threads)
+        model = PPO.load(p, device="cpu")
+        cfg = find_env_config(p)
+        spec = EnvSpec.load(cfg) if cfg is not None else None
+        if spec is None:
+            warnings.warn(f"no env_config.json beside {p}; cannot check the env", stacklevel=2)
+        return cls(model, name=f"ppo:{path}", env_spec=spec)
+
+    def reset(self, env: Any, seed: int) -> None:
+        """Check (once per env) that the env matches the model's spaces and training env.
+
+        Raises:
+            ValueError: If the observation or action shape differs from the model's.
+        """
+        raw = env.unwrapped
+        if self._checked == id(raw):
+            return
+        agent = raw.possible_agents[0]
+        obs_shape = raw.observation_space(agent).shape
+        act_space = raw.action_space(agent)
+        if obs_shape != self.model.observation_space.shape:
+            raise ValueError(
+                f"{self.name}: observation shape {obs_shape} of the env differs from the model's "
+                f"{self.model.observation_space.shape}; evaluate on the training env "
+                f"({self.env_spec})"
+            )
+        if type(act_space) is not type(self.model.action_space):
+            raise ValueError(f"{self.name}: action space {act_space} differs from the model's")
+        if self.env_spec is not None:
+            trained = self.env_spec.make().unwrapped.config.as_dict()
+            here = raw.config.as_dict()
+            diff = sorted(
+                f"{sub}.{k}"
+                for sub in trained
+                for k in trained[sub]
+                if sub != "reward" and str(trained[sub][k]) != str(here[sub].get(k))
+            )
+            if diff:
+                warnings.warn(
+                    f"{self.name}: the env differs from the training env in {diff}",
+                    stacklevel=2,
+                )
+        self._checked = id(raw)
+
+    def act(
+        self, observations: dict[str, NDArray[np.float32]], env: Any
+    ) -> dict[str, NDArray[Any]]:
+        """Actions of every live agent, predicted as one batch."""
+        agents = [a for a in env.agents if a in observations]
+        if not agents:
+            return {}
+        batch = np.stack([observations[a] for a in agents])
+        actions, _ = self.model.predict(batch, deterministic=self.deterministic)
+        return dict(zip(agents, actions, strict=True))
