@@ -36,8 +36,8 @@ After either, ``agents`` is empty. ``infos[agent]`` = ``{"found", "time_s",
 **Arguments.** ``parallel_env(scenario="paper_example", render_mode=None, **overrides)``:
 ``scenario`` is a name in ``wisar_env.SCENARIOS`` or an ``EnvConfig``; ``overrides`` are any
 config field by name (e.g. ``n_robots=5, n_rays=16, time_limit_s=3600, heightmap=hm``).
-``reset(seed, options)`` accepts ``options={"target_speed_mps": v, "target_heading_rad": a}``
-(other keys are ignored).
+``reset(seed, options)`` accepts ``options={"target_speed_mps": v, "target_heading_rad": a,
+"robots_m": (n, 2) start positions}`` (other keys are ignored).
 
 **Version history.** ``wisar_v0`` (0.1.0): first release.
 """
