@@ -35,7 +35,9 @@ test: $(STAMP_DEV)
 	$(BIN)/python -m pytest -q
 
 lint: $(STAMP_DEV)
-	$(BIN)/ruff check . && $(BIN)/ruff format --check .
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(BIN)/mypy wisar_env baselines training
 
 bench: $(STAMP_RUN)
 	$(BIN)/python bench/bench_prediction.py

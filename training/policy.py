@@ -73,6 +73,10 @@ class PPOPolicy:
             warnings.warn(f"no env_config.json beside {p}; cannot check the env", stacklevel=2)
         return cls(model, name=f"ppo:{path}", env_spec=spec)
 
+    def deployment(self, config: Any, seed: int) -> None:
+        """None: the learned team starts where the env deploys it, as in training."""
+        return None
+
     def reset(self, env: Any, seed: int) -> None:
         """Check (once per env) that the env matches the model's spaces and training env.
 

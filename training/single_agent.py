@@ -7,7 +7,7 @@ those of the controlled robot (the reward is the shared team reward).
 
 from __future__ import annotations
 
-from typing import Any, ClassVar, Literal
+from typing import Any, Literal
 
 import gymnasium
 import numpy as np
@@ -30,7 +30,7 @@ class SingleAgentView(gymnasium.Env[NDArray[np.float32], Any]):
         ValueError: On an unknown agent or rule.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}  # noqa: RUF012
 
     def __init__(
         self,
@@ -38,10 +38,10 @@ class SingleAgentView(gymnasium.Env[NDArray[np.float32], Any]):
         agent: str = "robot_0",
         others: Literal["zero", "same"] = "zero",
     ) -> None:
-        self.spec = EnvSpec(spec) if isinstance(spec, str) else spec
+        self.env_spec = EnvSpec(spec) if isinstance(spec, str) else spec
         if others not in ("zero", "same"):
             raise ValueError(f"others={others!r} is invalid: must be 'zero' or 'same'")
-        self.par_env = self.spec.make()
+        self.par_env: Any = self.env_spec.make()
         if agent not in self.par_env.possible_agents:
             raise ValueError(
                 f"agent={agent!r} is invalid: agents are {self.par_env.possible_agents}"

@@ -94,7 +94,7 @@ class SuperSuitCompat(VecEnvWrapper):
         if self._seeded_obs is not None:
             obs, self._seeded_obs = self._seeded_obs, None
             return obs
-        return self.venv.reset()  # type: ignore[no-any-return]
+        return self.venv.reset()  # type: ignore[return-value]
 
     def step_wait(self) -> VecEnvStepReturn:
         """Step; restore ``TimeLimit.truncated`` and add the episode statistics."""

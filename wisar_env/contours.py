@@ -40,7 +40,7 @@ def _second_derivative_operator(n: int) -> NDArray[np.float64]:
     eye = np.eye(n)
     a = 4.0 * eye + np.roll(eye, 1, axis=1) + np.roll(eye, -1, axis=1)
     d2 = np.roll(eye, 1, axis=1) - 2.0 * eye + np.roll(eye, -1, axis=1)
-    c = np.linalg.solve(a, 6.0 * d2)
+    c = np.asarray(np.linalg.solve(a, 6.0 * d2), dtype=np.float64)
     c.setflags(write=False)
     return c
 
@@ -65,7 +65,7 @@ def _spline_weights(n: int, u: NDArray[np.float64]) -> NDArray[np.float64]:
 
 @lru_cache(maxsize=64)
 def _polyline_weights(n: int, m: int) -> NDArray[np.float64]:
-    w = _spline_weights(n, np.arange(m) * (n / m))
+    w = _spline_weights(n, np.arange(m, dtype=np.float64) * (n / m))
     w.setflags(write=False)
     return w
 
