@@ -275,11 +275,13 @@ def test_import_needs_no_matplotlib() -> None:
     )
 
 
-def test_docs_quick_start_runs() -> None:
-    text = (ROOT / "docs" / "env.md").read_text()
+@pytest.mark.parametrize("doc", ["docs/env.md", "README.md"])
+def test_docs_quick_start_runs(doc: str) -> None:
+    """The first python block of the page runs as written."""
+    text = (ROOT / doc).read_text()
     blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
     assert blocks
-    exec(compile(blocks[0], "docs/env.md", "exec"), {})
+    exec(compile(blocks[0], doc, "exec"), {})
 
 
 @pytest.mark.skipif(not (ROOT / "wisar_env" / "render.py").exists(), reason="no renderer")
