@@ -218,6 +218,8 @@ def _advance(
     v = speeds_mps[idx] * dt_s
     lo = off[profile_of[idx]]
     cap = (count[profile_of[idx]] - 1).astype(np.float64)
+    prev_n = np.full(idx.shape, -1.0)  # sample counts of d and f on the previous pass
+    prev_fn = np.full(idx.shape, -1.0)
     for it in range(cfg.max_iterations):
         if idx.size == 0:
             break
@@ -242,14 +244,20 @@ def _advance(
         # f depends on d only through the sample count n = floor(d / spacing); if f has the
         # same count it is an exact fixed point: the next pass of Steps 2-6 would return f
         # unchanged, so accept it now and count that confirming pass.
-        exact = ~short & ~conv & (np.minimum(np.floor(f / spacing), cap) == nf)
-        done = blocked | conv | exact
-        out = np.where(blocked, d, np.where(exact, f, new))
+        fn = np.minimum(np.floor(f / spacing), cap)
+        exact = ~short & ~conv & (fn == nf)
+        # Two adjacent sample counts that send the estimate to each other hold no fixed
+        # point: settle where the count switches (the limit of ever smaller relaxed steps).
+        cycle = ~short & ~conv & ~exact & (fn == prev_n) & (prev_fn == nf) & (np.abs(fn - nf) == 1)
+        done = blocked | conv | exact | cycle
+        switch = np.maximum(nf, fn) * spacing
+        out = np.where(blocked, d, np.where(exact, f, np.where(cycle, switch, new)))
         dist[idx[done]] = out[done]
         iters[idx[done]] = np.minimum(it + 1 + (exact & ~blocked)[done], cfg.max_iterations)
         stopped[idx[blocked]] = True
         keep = ~done
         idx, d, v, lo, cap = idx[keep], new[keep], v[keep], lo[keep], cap[keep]
+        prev_n, prev_fn = nf[keep], fn[keep]
     dist[idx] = d
     iters[idx] = cfg.max_iterations
     return dist, stopped, iters
