@@ -201,7 +201,7 @@ def _advance(
     # Ragged height profiles: profile p holds samples j = 0..c_p - 1 at r_j = j * spacing,
     # as far as its fastest point could reach; stored flat from offset off[p].
     q_top = max(1.0, law.q_max_incline, law.q_max_decline)
-    first = np.flatnonzero(np.r_[True, profile_of[1:] != profile_of[:-1]])
+    first = np.flatnonzero(np.concatenate(([True], profile_of[1:] != profile_of[:-1])))
     reach = np.maximum.reduceat(q_top * est, first)
     count = np.floor(reach / spacing).astype(np.int64) + 2
     off = np.concatenate([[0], np.cumsum(count)[:-1]])
