@@ -59,7 +59,7 @@ def main() -> None:
         f"python {platform.python_version()}, numpy {np.__version__}, {platform.machine()}, "
         f"{os.cpu_count()} cpus; terrain {terrain.shape} cells of {terrain.cell_size_m:.3f} m"
     )
-    print(f"{'case':44s} {'median us':>10s} {'best us':>10s}")
+    print(f"{'case':52s} {'median us':>10s} {'best us':>10s}")
     for n_rays in (16, 360):
         for obs in (None, obstacles):
             model = IsoprobabilityModel.from_profile(
@@ -73,7 +73,7 @@ def main() -> None:
             }
             for name, fn in cases.items():
                 med, best = best_us(fn, args.repeats)
-                print(f"{name:44s} {med:10.1f} {best:10.1f}")
+                print(f"{name:52s} {med:10.1f} {best:10.1f}")
     model = IsoprobabilityModel.from_profile(terrain, CHILD_1_6, PredictionConfig(n_rays=16))
     curves = model.build((0.0, 0.0), 1800.0, rng=rng)
     poly = contour_polylines(curves)
@@ -85,7 +85,7 @@ def main() -> None:
     }
     for name, fn in extra.items():
         med, best = best_us(fn, args.repeats)
-        print(f"{name:44s} {med:10.1f} {best:10.1f}")
+        print(f"{name:52s} {med:10.1f} {best:10.1f}")
 
 
 if __name__ == "__main__":
