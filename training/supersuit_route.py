@@ -38,10 +38,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 from stable_baselines3.common.vec_env import VecEnvWrapper
-from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from training.env_spec import EnvSpec
-from training.vec_env import EpisodeBook
+from training.vec_env import CopyAttributes, EpisodeBook
 
 __all__ = ["SuperSuitCompat", "make_supersuit_vec_env", "raw_supersuit_vec_env"]
 
@@ -54,7 +54,7 @@ def raw_supersuit_vec_env(spec: EnvSpec, n_envs: int) -> Any:
     return ss.concat_vec_envs_v1(vec, n_envs, num_cpus=0, base_class="stable_baselines3")
 
 
-class SuperSuitCompat(VecEnvWrapper):
+class SuperSuitCompat(CopyAttributes, VecEnvWrapper):
     """Fixes for SuperSuit's ``SB3VecEnvWrapper`` (see the module docstring).
 
     Args:
@@ -68,6 +68,7 @@ class SuperSuitCompat(VecEnvWrapper):
     ) -> None:
         self._concat = venv.venv  # SuperSuit's gymnasium ConcatVecEnv
         self._par_envs = [m.par_env for m in self._concat.vec_envs]
+        self.copies = self._par_envs
         self.n_envs = len(self._par_envs)
         self.n_agents = venv.num_envs // self.n_envs
         super().__init__(venv)
@@ -113,38 +114,6 @@ class SuperSuitCompat(VecEnvWrapper):
         """Close the envs and the episode CSV."""
         self.venv.close()
         self.book.close()
-
-    # ----------------------------------------------------------------- attributes
-    def _copies(self, indices: VecEnvIndices) -> list[int]:
-        return [k // self.n_agents for k in self._get_indices(indices)]
-
-    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        """``getattr`` on the parallel env behind each sub-environment."""
-        return [getattr(self._par_envs[c], attr_name) for c in self._copies(indices)]
-
-    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-        """``setattr`` on the parallel env behind each sub-environment (once per copy)."""
-        for c in dict.fromkeys(self._copies(indices)):
-            setattr(self._par_envs[c], attr_name, value)
-
-    def env_method(
-        self,
-        method_name: str,
-        *method_args: Any,
-        indices: VecEnvIndices = None,
-        **method_kwargs: Any,
-    ) -> list[Any]:
-        """Call a method of each copy once; the result is repeated for each of its robots."""
-        copies = self._copies(indices)
-        results = {
-            c: getattr(self._par_envs[c], method_name)(*method_args, **method_kwargs)
-            for c in dict.fromkeys(copies)
-        }
-        return [results[c] for c in copies]
-
-    def env_is_wrapped(self, wrapper_class: type[Any], indices: VecEnvIndices = None) -> list[bool]:
-        """Always False (PettingZoo agents, not Gymnasium envs)."""
-        return [False for _ in self._get_indices(indices)]
 
 
 def make_supersuit_vec_env(

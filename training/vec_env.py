@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import csv
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -116,7 +116,50 @@ class EpisodeBook:
             self._file = None
 
 
-class WisarVecEnv(VecEnv):
+class CopyAttributes:
+    """SB3 ``VecEnv`` attribute access for sub-environments that are robots of env copies.
+
+    Sub-environment ``k`` is robot ``k % n_agents`` of copy ``k // n_agents``; attribute and
+    method calls go to the copy (``self.copies``, the parallel envs), once per copy.
+    """
+
+    n_agents: int
+    copies: Sequence[Any]
+    _get_indices: Callable[[VecEnvIndices], Iterable[int]]  # provided by VecEnv
+
+    def _copies(self, indices: VecEnvIndices) -> list[int]:
+        return [k // self.n_agents for k in self._get_indices(indices)]
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        """``getattr`` on the parallel env behind each sub-environment (one per robot)."""
+        return [getattr(self.copies[c], attr_name) for c in self._copies(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        """``setattr`` on the parallel env behind each sub-environment (once per copy)."""
+        for c in dict.fromkeys(self._copies(indices)):
+            setattr(self.copies[c], attr_name, value)
+
+    def env_method(
+        self,
+        method_name: str,
+        *method_args: Any,
+        indices: VecEnvIndices = None,
+        **method_kwargs: Any,
+    ) -> list[Any]:
+        """Call a method of each copy once; the result is repeated for each of its robots."""
+        copies = self._copies(indices)
+        results = {
+            c: getattr(self.copies[c], method_name)(*method_args, **method_kwargs)
+            for c in dict.fromkeys(copies)
+        }
+        return [results[c] for c in copies]
+
+    def env_is_wrapped(self, wrapper_class: type[Any], indices: VecEnvIndices = None) -> list[bool]:
+        """Always False: the sub-environments are PettingZoo agents, not Gymnasium envs."""
+        return [False for _ in self._get_indices(indices)]
+
+
+class WisarVecEnv(CopyAttributes, VecEnv):
     """SB3 vectorised view of ``n_envs`` ``wisar_env`` parallel envs (see the module docstring).
 
     Args:
@@ -141,6 +184,7 @@ class WisarVecEnv(VecEnv):
             raise ValueError(f"n_envs={n_envs!r} is invalid: must be an int >= 1")
         self.spec = EnvSpec(spec) if isinstance(spec, str) else spec
         self.envs = [self.spec.make() for _ in range(n_envs)]
+        self.copies = self.envs
         first = self.envs[0]
         self.agents: list[str] = list(first.possible_agents)
         obs_space = first.observation_space(self.agents[0])
@@ -225,38 +269,6 @@ class WisarVecEnv(VecEnv):
         for env in self.envs:
             env.close()
         self.book.close()
-
-    # ----------------------------------------------------------------- attributes
-    def _copies(self, indices: VecEnvIndices) -> list[int]:
-        return [k // self.n_agents for k in self._get_indices(indices)]
-
-    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        """``getattr`` on the parallel env behind each sub-environment (one per robot)."""
-        return [getattr(self.envs[c], attr_name) for c in self._copies(indices)]
-
-    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-        """``setattr`` on the parallel env behind each sub-environment (once per copy)."""
-        for c in dict.fromkeys(self._copies(indices)):
-            setattr(self.envs[c], attr_name, value)
-
-    def env_method(
-        self,
-        method_name: str,
-        *method_args: Any,
-        indices: VecEnvIndices = None,
-        **method_kwargs: Any,
-    ) -> list[Any]:
-        """Call a method of each copy once; the result is repeated for each of its robots."""
-        copies = self._copies(indices)
-        results = {
-            c: getattr(self.envs[c], method_name)(*method_args, **method_kwargs)
-            for c in dict.fromkeys(copies)
-        }
-        return [results[c] for c in copies]
-
-    def env_is_wrapped(self, wrapper_class: type[Any], indices: VecEnvIndices = None) -> list[bool]:
-        """Always False: the sub-environments are PettingZoo agents, not Gymnasium envs."""
-        return [False for _ in self._get_indices(indices)]
 
     def get_images(self) -> Sequence[NDArray[np.uint8] | None]:
         """One ``rgb_array`` frame per sub-environment (each copy drawn once)."""
