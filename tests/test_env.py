@@ -12,6 +12,8 @@ from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from pettingzoo.test import api_test, parallel_api_test
 
 import wisar_env
@@ -297,3 +299,28 @@ def test_render_api() -> None:
     )
     envvars = os.environ | {"MPLBACKEND": "Agg", "PYTHONPATH": str(ROOT)}
     subprocess.run([sys.executable, "-c", code], check=True, env=envvars, timeout=120)
+
+
+@given(
+    n_robots=st.integers(1, 7),
+    n_rays=st.integers(3, 24),
+    n_obs_rays=st.integers(3, 20),
+    action_type=st.sampled_from(["continuous", "discrete"]),
+    seed=st.integers(0, 2**16),
+)
+@settings(max_examples=15)
+def test_observations_in_space_for_random_configs(
+    n_robots: int, n_rays: int, n_obs_rays: int, action_type: str, seed: int
+) -> None:
+    """STYLE §3: obs stay in their space for random valid configs, not just the presets."""
+    env = wisar_env.parallel_env(
+        "tiny", n_robots=n_robots, n_rays=n_rays, n_obs_rays=n_obs_rays, action_type=action_type
+    )
+    obs, _ = env.reset(seed=seed)
+    for _ in range(25):
+        for agent, o in obs.items():
+            assert env.observation_space(agent).contains(o), agent
+        if not env.agents:
+            break
+        obs, *_ = env.step({a: env.action_space(a).sample() for a in env.agents})
+    assert env.state_space.contains(env.state())
