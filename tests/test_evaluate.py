@@ -92,3 +92,19 @@ def test_cli_rejects_unknown_policy(capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit):
         main(["--scenario", "tiny", "--policy", "nope", "--episodes", "1", "--no-progress"])
     assert "unknown policy 'nope'" in capsys.readouterr().err
+
+
+def test_evaluator_needs_no_torch() -> None:
+    """The main job (scripted-baseline evaluation) must run without the training extra."""
+    import os
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    code = (
+        "import sys, baselines.evaluate, baselines\n"
+        "assert 'torch' not in sys.modules and 'stable_baselines3' not in sys.modules"
+    )
+    subprocess.run(
+        [sys.executable, "-c", code], check=True, env=os.environ | {"PYTHONPATH": str(root)}
+    )
