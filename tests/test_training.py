@@ -313,3 +313,18 @@ def test_longer_smoke_run_with_supersuit_route(tmp_path: Path) -> None:
         rows = _column(out / "progress.csv", "rollout/ep_rew_mean")
         assert rows and all(np.isfinite(float(r)) for r in rows if r)
         assert PPOPolicy.load(out / "model.zip").model.num_timesteps >= 6000
+
+
+@pytest.mark.parametrize("name", ["ppo_paper6_8M", "ppo_paper6"])
+def test_shipped_checkpoints_load_and_play(name: str) -> None:
+    """The committed checkpoints load through ``wisar-eval``'s route and play an episode of
+    the env they were trained on (paper_example, 6 robots)."""
+    import wisar_env
+    from baselines import make_policy
+    from baselines.evaluate import EpisodeSpec, run_episode
+
+    root = Path(__file__).resolve().parents[1]
+    policy = make_policy(f"ppo:{root / 'training' / 'checkpoints' / name / 'model.zip'}")
+    env = wisar_env.parallel_env("paper_example", n_robots=6, time_limit_s=600.0)
+    result, _ = run_episode(env, policy, EpisodeSpec(0, 0, 0.14, 1.0))
+    assert result.steps >= 1 and result.policy.startswith("ppo:")
