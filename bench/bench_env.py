@@ -7,7 +7,7 @@ included in the time) and are timed with ``time.perf_counter``. Run::
 
     python bench/bench_env.py [--steps 20000] [--peer-steps 600]
 
-MPE2 is optional (``pip install mpe2``); without it the peer is reported as unavailable.
+MPE2 is optional (``pip install wisar-env[bench]``); without it the peer is reported as unavailable.
 """
 
 from __future__ import annotations
