@@ -174,12 +174,10 @@ class BasicMotionPolicy:
         # Positions on each robot's own curve.
         near = pos.copy()
         seg = np.zeros(pos.shape[0], dtype=np.int64)
-        for k in np.unique(self._assign[on_curve]):
-            idx = np.flatnonzero(self._assign == k)
-            near[idx], seg[idx] = nearest_on_polyline(pos[idx], self._poly[k])
         tangent = np.zeros_like(pos)
         for k in np.unique(self._assign[on_curve]):
             idx = np.flatnonzero(self._assign == k)
+            near[idx], seg[idx] = nearest_on_polyline(pos[idx], self._poly[k])
             tangent[idx] = clockwise_tangent(self._poly[k], seg[idx])
         circle = circle_tangent_cw(pos, origin)
 
