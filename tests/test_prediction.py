@@ -214,8 +214,9 @@ def test_table_i_with_the_papers_heights() -> None:
 
 def test_impassable_slope_holds_point_at_estimate() -> None:
     """Eq. (6) / Step 4: beyond +-60 deg the terrain is impassable; the iteration stops and the
-    control point stays at its current estimate P_k,est (the nominal V_k t on iteration 1), and
-    is held on later propagations. Plane dh/dx = 2.5 (68 deg) on a 61 x 83 grid: rays at 0,
+    control point stays at its current estimate P_k,est (the nominal V_k t on iteration 1). The
+    stop ends with that update: a later propagation starts from there afresh (on this uniform
+    plane it meets the same slope, so it stops at the new estimate again). Plane dh/dx = 2.5 (68 deg) on a 61 x 83 grid: rays at 0,
     45 deg (60.5 deg slope) and 180 deg stop; 90 deg (flat) and 60 deg (51.3 deg) move."""
     hm = HeightMap.plane((2.5, 0.0), (61, 83), 10.0)
     m = IsoprobabilityModel.from_profile(
@@ -233,9 +234,31 @@ def test_impassable_slope_holds_point_at_estimate() -> None:
     q60 = q_eq6(math.atan(2.5 * math.cos(math.radians(60.0))))
     np.testing.assert_allclose(c.arc_m[i60], q60 * V_CHILD * 300.0, rtol=1e-9)
     later = m.propagate(c, 600.0)
-    np.testing.assert_array_equal(later.arc_m[c.stopped], c.arc_m[c.stopped])
+    for i in (i0, i45, i180):
+        np.testing.assert_allclose(later.arc_m[i], c.arc_m[i] + V_CHILD * 300.0, rtol=1e-12)
     assert later.stopped[c.stopped].all()
     np.testing.assert_allclose(later.arc_m[i90], V_CHILD * 600.0, rtol=1e-12)
+
+
+def test_stopped_points_move_again() -> None:
+    """Step 4 of [M11] ends one update's iteration at an impassable slope, not the point's
+    motion. On rugged terrain (1000 m relief, roughness 2.2, seed 0; 40 rays) propagated every
+    300 s from 1800 s to 9000 s, holding stopped points for good froze 396 of 400 points and
+    left the 50 % curve at a mean radius of 413 m where a fresh build at 9000 s gives 1225 m.
+    Propagation must track the fresh build (it averages slopes per period, so not exactly)."""
+    hm = HeightMap.generate(np.random.default_rng(0), relief_m=1000.0, roughness=2.2)
+    m = IsoprobabilityModel.from_profile(
+        hm, CHILD_1_6, PredictionConfig(n_rays=40, ray_offset_rad=0.0)
+    )
+    c = m.build((0.0, 0.0), 1800.0)
+    ever = c.stopped.copy()
+    for t in range(2100, 9001, 300):
+        c = m.propagate(c, float(t))
+        ever |= c.stopped
+    fresh = m.build((0.0, 0.0), 9000.0)
+    assert ever.mean() > 0.5  # the terrain does stop most points at some update
+    assert c.stopped.mean() < 0.5  # ... but they are not held there
+    np.testing.assert_allclose(c.arc_m[:, 4].mean(), fresh.arc_m[:, 4].mean(), rtol=0.05)
 
 
 # ================================================================= flat terrain, Eqs. (1)-(4)

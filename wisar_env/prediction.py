@@ -118,7 +118,8 @@ class Curves:
         ray_angles_rad: (N,) ray directions.
         levels: (K,) cumulative levels.
         arc_m: (N, K) arc length of each control point along its ray, m.
-        stopped: (N, K) control points held by impassable slope.
+        stopped: (N, K) control points held by an impassable slope in the last update; the
+            hold ends with that update (Step 4 of [M11] stops one iteration, not the point).
         iterations: (N, K) Steps 2-6 iterations used by the last update.
         points_m: (N, K, 2) control-point positions after wrapping around known obstacles, m.
     """
@@ -175,7 +176,8 @@ def _advance(
     Each point travels from its profile's start along its unit direction for ``dt_s`` at its
     nominal speed; the average slope (least squares, Eq. (5)) of the heights sampled every
     ``spacing`` metres along the segment scales the speed by Eq. (6); iterate until Eq. (7)
-    holds. A point whose slope is impassable stays at its current estimate and is stopped.
+    holds. A point whose slope is impassable stays at its current estimate and is flagged
+    stopped for this update only.
 
     Points that share a start and direction (all contours of a ray when building from the
     origin) share one height profile. The profile is sampled once, as far as any point could
@@ -433,13 +435,17 @@ class IsoprobabilityModel:
         origin: NDArray[np.float64],
         angles: NDArray[np.float64],
         arc0: NDArray[np.float64],
-        stopped0: NDArray[np.bool_],
         dt_s: float,
     ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.int64]]:
-        """Advance every control point by ``dt_s`` from arc lengths ``arc0`` (N, K)."""
+        """Advance every control point by ``dt_s`` from arc lengths ``arc0`` (N, K).
+
+        Every point moves at its nominal speed scaled by the slope ahead of it: a point held
+        by an impassable slope in an earlier update starts afresh (Step 4 of [M11] ends that
+        update's iteration only).
+        """
         u = np.stack([np.cos(angles), np.sin(angles)], axis=-1)
         n, k = arc0.shape
-        speeds = np.where(stopped0, 0.0, self._speeds(angles)).reshape(-1)
+        speeds = self._speeds(angles).reshape(-1)
         if not arc0.any():  # from the origin: one height profile per ray
             starts = np.broadcast_to(origin, (n, 2))
             dirs = u
@@ -454,7 +460,7 @@ class IsoprobabilityModel:
         arc = arc0 + dist.reshape(n, k)
         # A faster walker on the same ray is never behind a slower one: keep contours nested.
         arc = np.maximum.accumulate(arc, axis=1)
-        return arc, stopped0 | stop.reshape(n, k), iters.reshape(n, k)
+        return arc, stop.reshape(n, k), iters.reshape(n, k)
 
     def _snapshot(
         self,
@@ -508,15 +514,15 @@ class IsoprobabilityModel:
             else np.asarray(ray_angles_rad, dtype=np.float64)
         )
         zeros = np.zeros((angles.shape[0], len(self.config.levels)))
-        arc, stopped, iters = self._step(
-            origin, angles, zeros, zeros.astype(bool), t_s - origin_time_s
-        )
+        arc, stopped, iters = self._step(origin, angles, zeros, t_s - origin_time_s)
         return self._snapshot(origin, origin_time_s, t_s, angles, arc, stopped, iters)
 
     def propagate(self, curves: Curves, t_s: float) -> Curves:
         """Advance the curves to ``t_s`` (§III-B: iterate only over the added distance).
 
-        Each control point starts from its previous position; stopped points hold.
+        Each control point starts from its previous position and covers the added distance
+        with the slope of the terrain ahead of it; a point stopped by an impassable slope in
+        an earlier update is not held for good.
 
         Raises:
             ValueError: if ``t_s`` is earlier than the snapshot.
@@ -527,7 +533,6 @@ class IsoprobabilityModel:
             curves.origin_m,
             curves.ray_angles_rad,
             curves.arc_m,
-            curves.stopped,
             t_s - curves.time_s,
         )
         return self._snapshot(
