@@ -2,8 +2,9 @@
 
 Each robot owns one isoprobability curve (allocated in proportion to the curves' distances
 from the LKP, `wisar_env.deployment.allocate_robots`, the same allocation the env deploys
-with); one extra robot stays inside the innermost curve. Per decision interval (the heading
-period, 30 s in [M11]) a robot
+with; a team smaller than the number of curves searches fewer curves, so that every curve it
+searches has a robot); one extra robot stays inside the innermost curve searched. Per
+decision interval (the heading period, 30 s in [M11]) a robot
 
 1. after every change of the curves (a propagation or a clue relocation) returns to its curve
    by the shortest path (nearest point of the curve);
@@ -18,6 +19,9 @@ with detours layered on top:
   arc planned before moving (`baselines.detours`);
 * robots on the two curves nearest a shelter, within ``shelter_radius_m`` of it, go and
   inspect it (the nearest such robot of each curve), then return to their curves (§IV-E).
+  A trip once started is finished even if the curves change meanwhile, unless the shelter
+  is no longer inside the new 100 % curve (v0.1 recalled every robot at each change while
+  the shelter stayed marked inspected, aborting half of the trips).
 
 The policy reads only :class:`~baselines.common.TeamView` (no true target, no undiscovered
 obstacles) and emits continuous actions (velocity as a fraction of the maximum speed).
@@ -116,6 +120,9 @@ class BasicMotionPolicy:
     _version: int = -1
     _poly: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0, 2)), repr=False)
     _inspected: dict[int, float] = field(default_factory=dict, repr=False)
+    _shelter_of: NDArray[np.int64] = field(
+        default_factory=lambda: np.zeros(0, dtype=np.int64), repr=False
+    )
     _n_known: int = 0
     _inner_r: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0), repr=False)
 
@@ -143,6 +150,7 @@ class BasicMotionPolicy:
         self._route = [[] for _ in range(n)]
         self._version = -1
         self._inspected = {}
+        self._shelter_of = np.full(n, -1, dtype=np.int64)
         self._n_known = view.known_radii_m.shape[0]
         self._inner_r = np.full(int((self._assign < 0).sum()), view.target_radius_m)
 
@@ -198,16 +206,28 @@ class BasicMotionPolicy:
         if back.any():
             self._mode[back] = RETURN
             self._goal[back] = near[back]
+            self._shelter_of[back] = -1
         return self._detour(view, pos, vel)
 
     def _on_new_curves(self, view: TeamView, curves: Curves) -> None:
         self._version = view.prediction_version
         self._poly = contour_polylines(curves, self.n_polyline)
         pos = view.robots_m
+        # Robots on a shelter trip keep going while the shelter is inside the new 100 % curve;
+        # everyone else returns to their curve (§IV-D).
+        trip = self._shelter_of >= 0
+        for r in np.flatnonzero(trip):
+            s_idx = int(self._shelter_of[r])
+            if not _inside(self._poly[-1], view.shelters_m[s_idx]):
+                trip[r] = False
+                self._shelter_of[r] = -1
+                self._inspected.pop(s_idx, None)  # not inspected after all
         for k in np.unique(self._assign[self._assign >= 0]):
-            idx = np.flatnonzero(self._assign == k)
+            idx = np.flatnonzero((self._assign == k) & ~trip)
             self._goal[idx] = nearest_on_polyline(pos[idx], self._poly[k])[0]
-        self._mode = np.where(self._assign >= 0, RETURN, INNER).astype(np.int64)
+        self._mode = np.where(
+            trip, SHELTER, np.where(self._assign >= 0, RETURN, INNER)
+        ).astype(np.int64)
         self._send_to_shelters(view)
 
     def _send_to_shelters(self, view: TeamView) -> None:
@@ -237,6 +257,7 @@ class BasicMotionPolicy:
                 r = cand[np.argmin(dist)]
                 self._mode[r] = SHELTER
                 self._goal[r] = shelter
+                self._shelter_of[r] = s_idx
                 sent = True
             if sent:
                 self._inspected[s_idx] = view.t_s
@@ -255,7 +276,8 @@ class BasicMotionPolicy:
         close to the spiral even on small circles.
         """
         step = view.speed_mps * view.dt_s
-        r_max = self.inner_fraction * float(np.linalg.norm(self._poly[0] - origin, axis=-1).mean())
+        innermost = self._poly[int(self._assign[self._assign >= 0].min())]
+        r_max = self.inner_fraction * float(np.linalg.norm(innermost - origin, axis=-1).mean())
         r_min = view.target_radius_m
         rel = pos - origin
         phi = np.arctan2(rel[:, 1], rel[:, 0])

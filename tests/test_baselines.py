@@ -244,3 +244,44 @@ def test_reset_rejects_bad_robot_positions() -> None:
         env.reset(seed=0, options={"robots_m": np.zeros((3, 2))})
     with pytest.raises(ValueError, match="robots_m"):
         env.reset(seed=0, options={"robots_m": np.full((4, 2), np.nan)})
+
+
+def _shelter_trips(seeds: range) -> tuple[int, int, int, int]:
+    """Play basic motion on ``paper_example`` and follow every shelter trip: (started,
+    finished at the shelter, ended because the shelter left the 100 % curve, still under way
+    when the episode ended)."""
+    from baselines.basic_motion import SHELTER, _inside
+
+    env = wisar_env.parallel_env()
+    policy = BasicMotionPolicy()
+    started = finished = dropped = ongoing = 0
+    for seed in seeds:
+        obs, _ = env.reset(seed=seed)
+        policy.reset(env, seed)
+        goal = np.zeros((len(env.possible_agents), 2))
+        while env.agents:
+            view = TeamView.from_env(env)
+            before = policy._mode.copy()
+            actions = policy.act(obs, env)  # mode changes take effect here
+            going = (policy._mode == SHELTER) & (before != SHELTER)
+            ended = (before == SHELTER) & (policy._mode != SHELTER)
+            started += int(going.sum())
+            goal[going] = policy._goal[going]
+            for r in np.flatnonzero(ended):
+                if np.linalg.norm(view.robots_m[r] - goal[r]) <= view.speed_mps * view.dt_s:
+                    finished += 1
+                elif not _inside(policy._poly[-1], goal[r]):
+                    dropped += 1
+            obs, *_ = env.step(actions)
+        ongoing += int((policy._mode == SHELTER).sum())
+    return started, finished, dropped, ongoing
+
+
+def test_started_shelter_trips_are_finished() -> None:
+    """§IV-E: a robot sent to inspect a shelter gets there. v0.1 recalled every robot to its
+    curve at each curve change while the shelter stayed marked inspected (76 of 150 trips in
+    9 traced episodes were aborted, some 57 m short). Now a trip ends either at the shelter or
+    because the shelter is no longer inside the 100 % curve."""
+    started, finished, dropped, ongoing = _shelter_trips(range(6))
+    assert started >= 10
+    assert finished + dropped + ongoing == started

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from wisar_env.deployment import INNER, allocate_robots, deployment_positions
+from wisar_env.deployment import INNER, allocate_robots, deployment_positions, search_curves
 from wisar_env.lost_person import CHILD_1_6
 from wisar_env.prediction import IsoprobabilityModel, PredictionConfig, contour_polylines
 from wisar_env.terrain import HeightMap
@@ -34,13 +34,48 @@ def test_allocation_invariants(n: int, d: list[float]) -> None:
     alloc = allocate_robots(n, d)
     k = len(d)
     assert alloc.shape == (n,)
-    inner = n - 1 >= k
-    assert (alloc == INNER).sum() == int(inner)
+    assert (alloc == INNER).sum() == int(n >= 2)
     on = alloc[alloc >= 0]
-    assert on.size == (n - 1 if inner else n)
+    assert on.size == (n - 1 if n >= 2 else 1)
     assert (on < k).all() and (np.diff(on) >= 0).all()
-    if on.size >= k:
-        assert (np.bincount(on, minlength=k) >= 1).all()
+    staffed = np.unique(on)
+    np.testing.assert_array_equal(staffed, search_curves(n, k))
+    assert staffed[-1] == k - 1  # the outermost curve is always searched
+
+
+# Hand-computed: which of ten curves (10 ... 100 %) a team of n searches ([M11] §IV-A: the
+# number of curves follows the team size, one inner robot, every searched curve staffed):
+# the j-th of n_c = n - 1 searched curves is the lowest level >= j / n_c.
+_SEARCHED = {
+    2: [9],
+    3: [4, 9],
+    4: [3, 6, 9],
+    5: [2, 4, 7, 9],
+    6: [1, 3, 5, 7, 9],
+    7: [1, 3, 4, 6, 8, 9],
+    10: [1, 2, 3, 4, 5, 6, 7, 8, 9],
+    11: list(range(10)),
+}
+
+
+@pytest.mark.parametrize("n", range(3, 20))
+def test_every_searched_curve_staffed(n: int) -> None:
+    """Regression: v0.1 put n <= 10 robots on the outer curves only (six robots on 50-100 %)
+    and kept no inner robot. Now each team of 3 ... 19 robots has its inner robot and a robot
+    on every curve it searches: n - 1 curves evenly spread up to 100 % while n - 1 < 10, all
+    ten from n = 11 on."""
+    alloc = allocate_robots(n, np.asarray(TABLE_III) * 1800.0)
+    assert alloc[-1] == INNER and (alloc == INNER).sum() == 1
+    staffed = sorted(set(alloc[:-1].tolist()))
+    expected = _SEARCHED.get(n, list(range(10)) if n >= 11 else None)
+    if expected is not None:
+        assert staffed == expected
+    assert len(staffed) == min(n - 1, 10)
+    assert staffed[-1] == 9
+
+
+def test_single_robot_searches_the_outer_curve() -> None:
+    assert allocate_robots(1, TABLE_III).tolist() == [9]
 
 
 def test_equal_distances_share_equally_and_zero_distances() -> None:

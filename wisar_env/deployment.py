@@ -4,15 +4,18 @@ The team is spread over the curves in proportion to the curves' distances from t
 that the density of curves (not a bias towards any one of them) sets the search effort; every
 curve gets at least one robot, and one robot stays inside the innermost curve.
 
-Allocation rule (:func:`allocate_robots`), for ``n`` robots and ``K`` curves:
+Allocation rule (:func:`allocate_robots`), for ``n`` robots and ``K`` curves. [M11] §IV-A
+sets the number of curves from the team size so that every curve searched has a robot:
 
 1. If ``n - 1 >= K``, the last robot is the *inner* robot (index ``-1``) and ``n - 1`` robots
-   go on the curves; otherwise (``n <= K``) all ``n`` go on the curves and there is no inner
-   robot.
-2. The curve robots are apportioned by largest remainder (Hamilton's method) to quotas
-   ``n_c d_k / sum(d)``; ties go to the inner curve. All-zero distances share equally.
-3. If there are at least as many curve robots as curves, every empty curve takes one robot
-   from the curve with the largest surplus ``count - quota`` (among curves with two or more).
+   go on all ``K`` curves, apportioned by largest remainder (Hamilton's method) to quotas
+   ``(n - 1) d_k / sum(d)``; ties go to the inner curve; all-zero distances share equally.
+   Every empty curve then takes one robot from the curve with the largest surplus
+   ``count - quota`` (among curves with two or more).
+2. Otherwise the team searches ``n_c = max(n - 1, 1)`` of the curves (:func:`search_curves`):
+   evenly spaced in probability and ending at the outermost, e.g. 20-40-60-80-100 % for six
+   robots; one robot each, plus the inner robot when ``n >= 2``. (v0.1 put all ``n`` robots
+   on the outer curves and kept no inner robot, so small teams never searched near the LKP.)
 
 With 19 robots and the Table III speeds this gives ``1-1-1-2-2-2-2-2-2-3`` plus the inner
 robot. The paper prints ``1-1-1-2-2-2-2-2-3`` (nine numbers summing to 16), a typo.
@@ -27,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from wisar_env.prediction import Curves
 
-__all__ = ["INNER", "allocate_robots", "deployment_positions"]
+__all__ = ["INNER", "allocate_robots", "deployment_positions", "search_curves"]
 
 #: Allocation index of the robot kept inside the innermost curve.
 INNER = -1
@@ -44,8 +47,23 @@ def _largest_remainder(total: int, weights: NDArray[np.float64]) -> NDArray[np.i
     return counts
 
 
+def search_curves(n_robots: int, n_curves: int) -> NDArray[np.int64]:
+    """Indices of the curves a team of ``n_robots`` searches among ``n_curves`` ([M11] §IV-A).
+
+    All of them when ``n_robots - 1 >= n_curves``; otherwise ``n_c = max(n_robots - 1, 1)``
+    curves at cumulative levels ``j / n_c`` (``j = 1 .. n_c``) of the ``n_curves`` levels,
+    i.e. indices ``ceil(j n_curves / n_c) - 1``: evenly spaced, the outermost always included.
+
+    Returns:
+        (n_c,) strictly increasing int64 indices in ``[0, n_curves)``.
+    """
+    n_c = n_curves if n_robots - 1 >= n_curves else max(n_robots - 1, 1)
+    j = np.arange(1, n_c + 1)
+    return (-(-(j * n_curves) // n_c) - 1).astype(np.int64)
+
+
 def allocate_robots(n_robots: int, contour_distances_m: ArrayLike) -> NDArray[np.int64]:
-    """Assign each robot a curve index (``-1`` = kept inside the innermost curve).
+    """Assign each robot a curve index (``-1`` = kept inside the innermost searched curve).
 
     Args:
         n_robots: Team size, >= 1.
@@ -54,7 +72,8 @@ def allocate_robots(n_robots: int, contour_distances_m: ArrayLike) -> NDArray[np
 
     Returns:
         (n_robots,) int64 curve indices in ``[0, K)`` sorted ascending, then ``-1`` for the
-        inner robot when ``n_robots - 1 >= K``.
+        inner robot when ``n_robots >= 2``. Every curve of :func:`search_curves` holds at
+        least one robot.
 
     Raises:
         ValueError: If ``n_robots < 1`` or the distances are not a finite, >= 0 1-D array.
@@ -67,18 +86,19 @@ def allocate_robots(n_robots: int, contour_distances_m: ArrayLike) -> NDArray[np
             f"contour_distances_m must be a non-empty 1-D array of finite values >= 0, got {d}"
         )
     k = d.size
-    inner = n_robots - 1 >= k
-    n_curve = n_robots - 1 if inner else n_robots
+    inner = n_robots >= 2
+    if n_robots - 1 < k:
+        alloc = search_curves(n_robots, k)
+        return np.append(alloc, INNER) if inner else alloc
+    n_curve = n_robots - 1
     counts = _largest_remainder(n_curve, d)
-    if n_curve >= k:
-        w = d if d.sum() > 0.0 else np.ones_like(d)
-        quota = n_curve * w / w.sum()
-        while (counts == 0).any():
-            surplus = np.where(counts >= 2, counts - quota, -np.inf)
-            counts[int(np.argmax(surplus))] -= 1
-            counts[int(np.flatnonzero(counts == 0)[0])] += 1
-    alloc = np.repeat(np.arange(k, dtype=np.int64), counts)
-    return np.append(alloc, INNER) if inner else alloc
+    w = d if d.sum() > 0.0 else np.ones_like(d)
+    quota = n_curve * w / w.sum()
+    while (counts == 0).any():
+        surplus = np.where(counts >= 2, counts - quota, -np.inf)
+        counts[int(np.argmax(surplus))] -= 1
+        counts[int(np.flatnonzero(counts == 0)[0])] += 1
+    return np.append(np.repeat(np.arange(k, dtype=np.int64), counts), INNER)
 
 
 def deployment_positions(
