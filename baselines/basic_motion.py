@@ -225,9 +225,9 @@ class BasicMotionPolicy:
         for k in np.unique(self._assign[self._assign >= 0]):
             idx = np.flatnonzero((self._assign == k) & ~trip)
             self._goal[idx] = nearest_on_polyline(pos[idx], self._poly[k])[0]
-        self._mode = np.where(
-            trip, SHELTER, np.where(self._assign >= 0, RETURN, INNER)
-        ).astype(np.int64)
+        self._mode = np.where(trip, SHELTER, np.where(self._assign >= 0, RETURN, INNER)).astype(
+            np.int64
+        )
         self._send_to_shelters(view)
 
     def _send_to_shelters(self, view: TeamView) -> None:

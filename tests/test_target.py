@@ -15,8 +15,8 @@ from wisar_env.target import (
     TargetState,
     TargetWorld,
     advance_target,
-    gradient_at,
     init_target,
+    slope_ahead,
     slope_factor_scalar,
 )
 from wisar_env.terrain import HeightMap
@@ -192,17 +192,53 @@ def test_shelter_out_of_perception_is_ignored() -> None:
     np.testing.assert_allclose(mv.knot_m[:, 1], 0.0, atol=1e-9)
 
 
-def test_scalar_fast_paths_equal_the_vector_functions() -> None:
-    hm = HeightMap.generate(np.random.default_rng(0), shape=(33, 47), cell_size_m=7.0)
-    pts = np.random.default_rng(1).uniform(-220.0, 220.0, (500, 2))
-    pts[:4] = [hm.extent_m[0], hm.extent_m[2]], [hm.extent_m[1], hm.extent_m[3]], [0, 0], [1e4, 0]
-    g = hm.gradient(pts)
-    np.testing.assert_allclose([gradient_at(hm, *p) for p in pts], g, rtol=1e-12, atol=1e-12)
+def test_slope_factor_scalar_equals_the_vector_function() -> None:
     law = SlopeSpeedLaw()
     gam = np.linspace(-1.2, 1.2, 2001)
     gam = np.concatenate([gam, [law.max_decline_rad, law.max_incline_rad, 0.0]])
     np.testing.assert_allclose([slope_factor_scalar(float(x), law) for x in gam],
                                slope_speed_factor(gam, law), rtol=1e-12, atol=1e-15)  # fmt: skip
+
+
+@pytest.mark.parametrize("length", [5.0, 40.0, 123.0])
+def test_slope_ahead_is_the_least_squares_slope(length: float) -> None:
+    """The person's slope is Eq. (5)'s least-squares slope over ``slope_length_m`` ahead
+    (checked against numpy's polyfit on the same bilinear heights)."""
+    hm = HeightMap.generate(np.random.default_rng(0), shape=(33, 47), cell_size_m=7.0)
+    w = world(hm, slope_length_m=length)
+    rng = np.random.default_rng(1)
+    for x, y, a in zip(*rng.uniform(-100.0, 100.0, (2, 20)), rng.uniform(-4, 4, 20), strict=True):
+        n = max(1, round(length / 7.0))
+        r = np.linspace(0.0, length, n + 1)
+        h = hm.sample(np.array([x, y]) + r[:, None] * [math.cos(a), math.sin(a)])
+        want = math.atan(np.polyfit(r, h, 1)[0])
+        got = slope_ahead(x, y, np.array([a]), w)[0]
+        assert got == pytest.approx(want, abs=1e-12)
+
+
+def test_person_keeps_the_paper_speed_band_on_paper_example() -> None:
+    """§VI-B of [M11]: the 0.17 m/s child's speed stays within 0.15-0.18 m/s. On
+    ``paper_example``'s terrain the slope factor moves it a little: over 200 two-hour walks
+    (random headings) the median ground speed is within 3 % of nominal and 90 % of the time
+    within +-15 %. v0.1's grid-scale slopes (median 31 deg) gave a median near 0.8 v."""
+    import wisar_env
+    from wisar_env.world import World, make_streams
+
+    cfg = wisar_env.make_config("paper_example", shelter_after_s=None, clue_period_s=None)
+    wld = World(cfg)
+    ratios = []
+    for seed in range(200):
+        wld.reset(make_streams(np.random.SeedSequence(seed)), target_speed_mps=0.17)
+        tw, tgt = wld._tworld, wld.state.target  # type: ignore[union-attr]
+        rng = np.random.default_rng(seed)
+        mv = advance_target(tgt, 1800.0, 1800.0 + 600.0, tw, rng, max_dt_s=30.0)
+        seg = np.linalg.norm(np.diff(mv.knot_m, axis=0), axis=1)
+        dt = np.diff(mv.knot_t)
+        ok = dt > 0
+        ratios.extend((seg[ok] / dt[ok]) / 0.17)
+    ratios = np.asarray(ratios)
+    assert abs(np.median(ratios) - 1.0) < 0.03
+    assert np.mean(np.abs(ratios - 1.0) <= 0.15) >= 0.9
 
 
 def test_quantile_table_draw_matches_the_pdf() -> None:

@@ -69,7 +69,7 @@ class TerrainConfig:
     grid_shape: tuple[int, int] = DEFAULT_SHAPE
     cell_size_m: float = DEFAULT_CELL_SIZE_M
     relief_m: float = 250.0
-    roughness: float = 2.2
+    roughness: float = 3.0
     terrain_seed: int | None = 0
     heightmap: HeightMap | None = None
 
@@ -189,6 +189,9 @@ class TargetConfig:
         heading_jitter_3sigma_rad: 3 sigma of the heading shift, rad (the paper's 15 deg).
         target_speed_mps: Nominal speed, m/s; ``None`` draws it from the profile's PDF.
         target_heading_rad: Initial heading, rad (0 = east); ``None`` draws it uniformly.
+        slope_length_m: The person's speed follows the Eq. (6) law for the least-squares
+            slope of the terrain over this distance ahead, m (in [1, 1000]); 40 m matches
+            what the prediction averages over per propagation at the median speed.
     """
 
     profile: LostPersonProfile = CHILD_1_6
@@ -201,6 +204,7 @@ class TargetConfig:
     heading_jitter_3sigma_rad: float = math.radians(15.0)
     target_speed_mps: float | None = None
     target_heading_rad: float | None = None
+    slope_length_m: float = 40.0
 
     def __post_init__(self) -> None:
         prof = self.profile
@@ -214,6 +218,11 @@ class TargetConfig:
             )
         pos: dict[str, Any] = {"lo": 0.0, "lo_open": True}
         set_field(self, "head_start_s", check_real("head_start_s", self.head_start_s, **pos))
+        set_field(
+            self,
+            "slope_length_m",
+            check_real("slope_length_m", self.slope_length_m, lo=1.0, hi=1e3),
+        )
         set_field(self, "clue_period_s", check_optional("clue_period_s", self.clue_period_s, **pos))
         set_field(
             self, "shelter_after_s", check_optional("shelter_after_s", self.shelter_after_s, lo=0.0)

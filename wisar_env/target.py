@@ -14,10 +14,16 @@ Behaviour, in the order it is applied on each sub-interval ``[a, b]`` of the mot
   ``shelter_perception_m`` at the start of a sub-interval, the heading points straight at the
   nearest one; the person stops on reaching it (an unobstructed straight final approach) and
   stays there, dropping no more clues.
-* **Slope**: the local slope along the heading, ``atan(grad h . u)``, scales the speed by the
-  Eq. (6) law the prediction assumes. Where that factor is 0 (impassable) the person stands
-  still for the sub-interval and, at the next perturbation, turns to the nearest passable
-  heading (steps of 15 deg, alternately left and right).
+* **Slope**: the slope of the terrain ahead along the heading scales the speed by the Eq. (6)
+  law the prediction assumes, measured the way the prediction measures it: the least-squares
+  slope (Eq. (5)) of heights sampled about one cell apart over the next ``slope_length_m``
+  (40 m by default, the distance the prediction averages over per propagation at the median
+  speed: 0.14 m/s x 300 s). v0.1 used the gradient at the person's cell instead, a length
+  scale of a few metres at which the procedural terrain was far steeper (median 31 deg) than
+  the ray slopes of the curves (~5 deg), so the simulated child walked much slower than the
+  prediction assumed. Where the factor is 0 (impassable) the person stands still for the
+  sub-interval and, at the next perturbation, turns to the nearest passable heading (steps of
+  15 deg, alternately left and right).
 * **Obstacles** (known or not) are never entered: a move that would enter a circle stops on
   its boundary and continues, for the rest of its length, along the boundary tangent on the
   side closer to the heading; the heading itself is kept, so the person works around.
@@ -48,8 +54,8 @@ __all__ = [
     "TargetState",
     "TargetWorld",
     "advance_target",
-    "gradient_at",
     "init_target",
+    "slope_ahead",
     "slope_factor_scalar",
     "speed_quantile_table",
 ]
@@ -101,6 +107,8 @@ class TargetWorld:
         shelters_m: (s, 2) shelters, m.
         config: The target's settings.
         circles, shelters: Derived Python tuples for the scalar code.
+        ahead_r, ahead_w: Derived sample offsets (m) along the heading and least-squares
+            weights (1/m) of the slope ahead: ``b = sum(ahead_w * h(p + ahead_r u))``.
     """
 
     heightmap: HeightMap
@@ -110,11 +118,21 @@ class TargetWorld:
     config: TargetConfig
     circles: tuple[tuple[float, float, float], ...] = field(init=False, repr=False)
     shelters: tuple[tuple[float, float], ...] = field(init=False, repr=False)
+    ahead_r: NDArray[np.float64] = field(init=False, repr=False)
+    ahead_w: NDArray[np.float64] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         pairs = zip(self.centers_m.tolist(), self.radii_m.tolist(), strict=True)
         object.__setattr__(self, "circles", tuple((c[0], c[1], r) for c, r in pairs))
         object.__setattr__(self, "shelters", tuple((p[0], p[1]) for p in self.shelters_m.tolist()))
+        length = self.config.slope_length_m
+        n = max(1, round(length / self.heightmap.cell_size_m))
+        j = np.arange(n + 1, dtype=np.float64)
+        spacing = length / n
+        object.__setattr__(self, "ahead_r", j * spacing)
+        object.__setattr__(
+            self, "ahead_w", (j - 0.5 * n) * 12.0 / (spacing * n * (n + 1.0) * (n + 2.0))
+        )
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -205,26 +223,6 @@ def _multiples(period: float | None, lo: float, hi: float, *, closed_hi: bool) -
     return out
 
 
-def gradient_at(hm: HeightMap, x: float, y: float) -> tuple[float, float]:
-    """Scalar fast path of :meth:`HeightMap.gradient` at one point (same bilinear surface,
-    clamping and edge rule); ~10x faster for the single point the person stands on."""
-    rows, cols = hm.heights_m.shape
-    cs = hm.cell_size_m
-    u = (x - hm.origin_m[0]) / cs
-    v = (y - hm.origin_m[1]) / cs
-    out_x, out_y = u < 0.0 or u > cols - 1.0, v < 0.0 or v > rows - 1.0
-    u, v = min(max(u, 0.0), cols - 1.0), min(max(v, 0.0), rows - 1.0)
-    c0, r0 = min(int(u), cols - 2), min(int(v), rows - 2)
-    fx, fy = u - c0, v - r0
-    h = hm.heights_m
-    h00, h01 = float(h[r0, c0]), float(h[r0, c0 + 1])
-    h10, h11 = float(h[r0 + 1, c0]), float(h[r0 + 1, c0 + 1])
-    d = h11 - h10 - h01 + h00
-    gx = 0.0 if out_x else (h01 - h00 + d * fy) / cs
-    gy = 0.0 if out_y else (h10 - h00 + d * fx) / cs
-    return gx, gy
-
-
 def _edge_fraction(
     x: float, y: float, dx: float, dy: float, ext: tuple[float, ...]
 ) -> tuple[float, int]:
@@ -310,13 +308,20 @@ def _walk(
     return fracs, pts, math.atan2(uy, ux)
 
 
-def _speed_factor(gx: float, gy: float, heading: float, world: TargetWorld) -> float:
-    """Eq. (6) factor for the local slope ``atan(grad h . u)`` along ``heading``."""
-    if gx == 0.0 and gy == 0.0:
-        return 1.0  # q(0) = 1 by definition of Eq. (6)
-    return slope_factor_scalar(
-        math.atan(gx * math.cos(heading) + gy * math.sin(heading)), world.config.profile.slope_law
-    )
+def slope_ahead(
+    x: float, y: float, headings_rad: NDArray[np.float64], world: TargetWorld
+) -> NDArray[np.float64]:
+    """(H,) slope angles, rad, of the terrain ahead of ``(x, y)`` along each heading: the
+    least-squares slope (Eq. (5) of [M11]) over the next ``slope_length_m``."""
+    u = np.stack([np.cos(headings_rad), np.sin(headings_rad)], axis=-1)  # (H, 2)
+    pts = np.array([x, y]) + world.ahead_r[None, :, None] * u[:, None, :]
+    return np.arctan(world.heightmap.sample(pts) @ world.ahead_w)
+
+
+def _speed_factor(x: float, y: float, heading: float, world: TargetWorld) -> float:
+    """Eq. (6) factor for the slope ahead along ``heading``."""
+    gamma = float(slope_ahead(x, y, np.array([heading]), world)[0])
+    return slope_factor_scalar(gamma, world.config.profile.slope_law)
 
 
 def slope_factor_scalar(gamma_rad: float, law: SlopeSpeedLaw) -> float:
@@ -329,11 +334,11 @@ def slope_factor_scalar(gamma_rad: float, law: SlopeSpeedLaw) -> float:
     return 1.0 + (law.q_max_decline - 1.0) / law.max_decline_rad * gamma_rad
 
 
-def _passable_heading(gx: float, gy: float, heading: float, world: TargetWorld) -> float:
+def _passable_heading(x: float, y: float, heading: float, world: TargetWorld) -> float:
     """The passable heading nearest to ``heading`` (15 deg steps, left first), or itself."""
     k = np.arange(1, 13)
     cand = heading + np.concatenate([[0.0], np.ravel(np.column_stack([k, -k])) * _TURN_STEP_RAD])
-    slope = np.arctan(gx * np.cos(cand) + gy * np.sin(cand))
+    slope = slope_ahead(x, y, cand, world)
     ok = np.flatnonzero(slope_speed_factor(slope, world.config.profile.slope_law) > 0.0)
     return float(cand[ok[0]]) if ok.size else heading
 
@@ -387,23 +392,22 @@ def advance_target(
     for a, b in itertools.pairwise(bounds):
         h = b - a
         if not sheltered:
-            gx, gy = gradient_at(world.heightmap, x, y)
             if a in perturb:
                 v = state.nominal_speed_mps
                 speed = max(float(rng.normal(v, cfg.speed_jitter_3sigma * v / 3.0)), 0.0)
                 heading += float(rng.normal(0.0, cfg.heading_jitter_3sigma_rad / 3.0))
                 if blocked:
-                    heading = _passable_heading(gx, gy, heading, world)
+                    heading = _passable_heading(x, y, heading, world)
             seek_d = math.inf
             if t_seek is not None and a >= t_seek - 1e-9 and world.shelters:
                 d, sx, sy = _nearest_shelter(x, y, world)
                 if d <= cfg.shelter_perception_m:
                     seek_d = d
                     heading = math.atan2(sy - y, sx - x) if d > 0.0 else heading
-            q = _speed_factor(gx, gy, heading, world)
+            q = _speed_factor(x, y, heading, world)
             if q == 0.0 and math.isfinite(seek_d):  # on the way to a shelter: detour now
-                heading = _passable_heading(gx, gy, heading, world)
-                q = _speed_factor(gx, gy, heading, world)
+                heading = _passable_heading(x, y, heading, world)
+                q = _speed_factor(x, y, heading, world)
             blocked = q == 0.0
             reach = speed * q * h
             if blocked or reach <= 0.0:

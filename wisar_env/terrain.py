@@ -213,7 +213,7 @@ class HeightMap:
         shape: tuple[int, int] = DEFAULT_SHAPE,
         cell_size_m: float = DEFAULT_CELL_SIZE_M,
         relief_m: float = 250.0,
-        roughness: float = 2.2,
+        roughness: float = 3.0,
         origin_m: Pair | None = None,
     ) -> HeightMap:
         """Synthesise fractal, forest-like rugged terrain by spectral (FFT) filtering.
@@ -224,14 +224,13 @@ class HeightMap:
         for natural terrain). Heights are then shifted to a minimum of 0 m and scaled so that
         ``max - min == relief_m``. The terrain is periodic (tileable).
 
-        Default relief (250 m over the 3000 m [M11] grid), measured over 20 seeds: the slope
-        between the end points of random 100-500 m straight lines has median 4.7 deg, 10th /
-        90th / 99th percentiles 0.9 / 11.8 / 19.8 deg, exceeds 30 deg for 0.03 % of lines and
-        never 60 deg (rugged forest hills). Grid-scale (5.8 m) gradients are steeper: median
-        31 deg, 99th percentile 59 deg -- rugged at the scale of a few metres, like the
-        paper's worked example (Table I: -23 deg over 24 m). Slopes scale linearly with
-        ``relief_m``; ``roughness=3`` (Hurst 1) gives smooth rolling hills instead (grid-scale
-        median ~10 deg at 200 m relief).
+        Defaults (250 m relief over the 3000 m [M11] grid, roughness 3, i.e. Hurst 1): forested
+        hills. On ``paper_example``'s map (seed 0) the grid-scale (5.8 m) slope has median
+        13.8 deg and 95th percentile 27.0 deg; block-averaged to 82 m cells, 8.7 / 16.8 deg,
+        a little gentler than a real forested ridge landscape at that scale (the USGS
+        Jacksboro fault DEM shipped with matplotlib, 74 m x 93 m cells: 13.3 / 24.9 deg;
+        ``bench/terrain_slopes.py`` prints the table). v0.1's roughness 2.2 gave 31.9 / 52.5
+        deg at grid scale, steeper than real hills. Slopes scale linearly with ``relief_m``.
 
         Args:
             rng: Random generator (the only source of randomness).
