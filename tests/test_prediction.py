@@ -216,8 +216,9 @@ def test_impassable_slope_holds_point_at_estimate() -> None:
     """Eq. (6) / Step 4: beyond +-60 deg the terrain is impassable; the iteration stops and the
     control point stays at its current estimate P_k,est (the nominal V_k t on iteration 1). The
     stop ends with that update: a later propagation starts from there afresh (on this uniform
-    plane it meets the same slope, so it stops at the new estimate again). Plane dh/dx = 2.5 (68 deg) on a 61 x 83 grid: rays at 0,
-    45 deg (60.5 deg slope) and 180 deg stop; 90 deg (flat) and 60 deg (51.3 deg) move."""
+    plane it meets the same slope, so it stops at the new estimate again). Plane dh/dx = 2.5
+    (68 deg) on a 61 x 83 grid: rays at 0, 45 deg (60.5 deg slope) and 180 deg stop; 90 deg
+    (flat) and 60 deg (51.3 deg) move."""
     hm = HeightMap.plane((2.5, 0.0), (61, 83), 10.0)
     m = IsoprobabilityModel.from_profile(
         hm, CHILD_1_6, PredictionConfig(n_rays=24, ray_offset_rad=0.0)
