@@ -43,6 +43,7 @@ __all__ = [
     "evaluate",
     "main",
     "run_episode",
+    "stratified_slice",
     "summarise",
     "wilson_interval",
 ]
@@ -96,6 +97,31 @@ def episode_grid(
     return specs
 
 
+def stratified_slice(
+    specs: Sequence[EpisodeSpec], n_speeds: int, n_directions: int, episodes: int | None
+) -> list[EpisodeSpec]:
+    """``episodes`` episodes of a speed-major grid spread over both speeds and directions.
+
+    Episode ``k`` of the slice is grid cell (speed ``k mod n_speeds``, direction
+    ``floor(k n_directions / episodes)``): every speed recurs as evenly as the count allows
+    and the directions are spread evenly round the circle (50 episodes of the 10 x 50 grid
+    take each direction once, each speed five times). The whole grid when ``episodes`` is
+    None or at least its size. The episodes keep their grid index and seed, so a slice
+    episode equals the same episode of the full run.
+
+    Raises:
+        ValueError: If ``episodes < 1``.
+    """
+    total = n_speeds * n_directions
+    if episodes is None or episodes >= total:
+        return list(specs)
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"episodes={episodes!r} is invalid: must be an integer >= 1")
+    k = np.arange(episodes)
+    cells = (k % n_speeds) * n_directions + (k * n_directions) // episodes
+    return [specs[int(c)] for c in cells]
+
+
 def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
     """Wilson score interval for a binomial proportion (95 % by default)."""
     if n == 0:
@@ -134,7 +160,7 @@ def run_episode(
         if infos:
             info = next(iter(infos.values()))
     found = bool(info["found"])
-    t_end = float(info["time_s"])
+    t_found = float(raw.world.state.found_time_s)  # the contact time, not the step's end
     head = float(raw.world.state.head_start_s)
     result = EpisodeResult(
         policy=policy.name,
@@ -144,8 +170,8 @@ def run_episode(
         target_speed_mps=spec.target_speed_mps,
         target_heading_rad=spec.target_heading_rad,
         found=found,
-        found_at_s=t_end if found else None,
-        time_to_find_s=t_end - head if found else None,
+        found_at_s=t_found if found else None,
+        time_to_find_s=t_found - head if found else None,
         clues_found=int(info["clues_found"]),
         mass_swept=float(mass.total),
         steps=steps,
@@ -191,7 +217,8 @@ def evaluate(
         rays: ray counts to sweep (None: the scenario's).
         overrides: further config overrides by field name.
         n_speeds, n_directions: grid size.
-        episodes: run only the first ``episodes`` of the grid (quick looks).
+        episodes: run only ``episodes`` of the grid, stratified over speeds and directions
+            (:func:`stratified_slice`).
         seed: base seed.
         workers: processes (1 runs in this process).
         progress: show a progress bar.
@@ -210,7 +237,8 @@ def evaluate(
         v, h = fixed_target
         specs = [EpisodeSpec(i, seed + i, float(v), float(h)) for i in range(episodes or 100)]
     else:
-        specs = episode_grid(pdf, n_speeds, n_directions, seed)[:episodes]
+        grid = episode_grid(pdf, n_speeds, n_directions, seed)
+        specs = stratified_slice(grid, n_speeds, n_directions, episodes)
     ray_list: list[int | None] = list(rays) if rays else [None]
     tasks = []
     for p in policies:
@@ -343,7 +371,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--directions", type=int, default=50, help="target directions in the grid (default 50)"
     )
-    parser.add_argument("--episodes", type=int, help="run only the first N episodes of the grid")
+    parser.add_argument(
+        "--episodes",
+        type=_positive_int,
+        metavar="N",
+        help="run only N episodes of the grid, stratified over speeds x directions (each "
+        "speed as often as N allows, directions spread round the circle); with "
+        "--target-speed, the number of seeds (default 100)",
+    )
     parser.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
     parser.add_argument(
         "--target-speed",
@@ -426,6 +461,16 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _spec_of(r: EpisodeResult) -> EpisodeSpec:
     return EpisodeSpec(r.index, r.seed, r.target_speed_mps, r.target_heading_rad)
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
+    return value
 
 
 def _parse_set(text: str) -> tuple[str, Any]:

@@ -9,7 +9,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from baselines.evaluate import episode_grid, evaluate, main, summarise, wilson_interval
+import wisar_env
+from baselines import make_policy
+from baselines.evaluate import (
+    EpisodeSpec,
+    episode_grid,
+    evaluate,
+    main,
+    run_episode,
+    summarise,
+    wilson_interval,
+)
 from wisar_env.lost_person import CHILD_1_6
 
 RECORD_KEYS = {
@@ -108,3 +118,48 @@ def test_evaluator_needs_no_torch() -> None:
     subprocess.run(
         [sys.executable, "-c", code], check=True, env=os.environ | {"PYTHONPATH": str(root)}
     )
+
+
+def test_short_runs_are_stratified_over_speeds_and_directions() -> None:
+    """v0.1 took the first N of the speed-major grid: 50 episodes were the slowest 5 % of
+    walkers, all heading differently. A slice now covers every speed (evenly) and spreads the
+    directions round the circle, and keeps each episode's grid index and seed."""
+    from baselines.evaluate import stratified_slice
+
+    pdf = wisar_env.SCENARIOS["paper_example"].target.profile.speed_pdf
+    grid = episode_grid(pdf, 10, 50)
+    for n in (10, 50, 100, 137, 499):
+        part = stratified_slice(grid, 10, 50, n)
+        assert len(part) == n and len({s.index for s in part}) == n
+        speed_idx = np.array([s.index // 50 for s in part])
+        dir_idx = np.array([s.index % 50 for s in part])
+        counts = np.bincount(speed_idx, minlength=10)
+        assert counts.max() - counts.min() <= 1
+        if n >= 50:
+            assert len(set(dir_idx.tolist())) == 50
+        for s in part:
+            assert s == grid[s.index]
+    assert stratified_slice(grid, 10, 50, None) == grid
+    assert stratified_slice(grid, 10, 50, 900) == grid
+
+
+@pytest.mark.parametrize("bad", ["0", "-3", "x"])
+def test_episodes_must_be_positive(bad: str, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["--episodes", bad, "--no-progress"])
+    assert exc.value.code == 2
+    assert "--episodes" in capsys.readouterr().err
+
+
+def test_time_to_find_is_the_contact_time() -> None:
+    """The recorded find time is the world's exact contact time, not the end of the step."""
+    env = wisar_env.parallel_env("tiny")
+    for seed in range(20):
+        res, state = run_episode(
+            env, make_policy("basic_motion"), EpisodeSpec(seed, seed, 0.05, 0.3), record=True
+        )
+        if res.found:
+            assert res.found_at_s == state.found_time_s
+            assert res.time_to_find_s == pytest.approx(state.found_time_s - state.head_start_s)
+            return
+    pytest.fail("no episode of the tiny scenario found the person")
