@@ -1,13 +1,15 @@
 """Scripted search policies for ``wisar_env`` and the evaluator that compares them.
 
 Policies: ``basic_motion`` ([M11] §IV), ``nonprobabilistic`` (§V-B), ``random`` and ``sweep``
-(parallel-track). ``make_policy("ppo:PATH")`` loads a trained checkpoint (needs the ``train``
-extra).
+(parallel-track); ``basic_motion_no_shelters`` / ``nonprobabilistic_no_shelters`` are the
+same without the shelter trips of §IV-E. ``make_policy("ppo:PATH")`` loads a trained
+checkpoint (needs the ``train`` extra).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 from typing import Any
 
 from baselines.basic_motion import BasicMotionPolicy
@@ -28,7 +30,13 @@ __all__ = [
 
 POLICIES: dict[str, Callable[[], Any]] = {
     "basic_motion": BasicMotionPolicy,
+    "basic_motion_no_shelters": partial(
+        BasicMotionPolicy, shelter_radius_m=0.0, name="basic_motion_no_shelters"
+    ),
     "nonprobabilistic": NonProbabilisticPolicy,
+    "nonprobabilistic_no_shelters": partial(
+        NonProbabilisticPolicy, shelter_radius_m=0.0, name="nonprobabilistic_no_shelters"
+    ),
     "random": RandomPolicy,
     "sweep": ParallelSweepPolicy,
 }

@@ -8,15 +8,21 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["plot_paths", "plot_success_vs_rays", "plot_time_cdf"]
+__all__ = ["new_figure", "plot_paths", "plot_success_vs_rays", "plot_time_cdf"]
 
 
-def _figure(size: tuple[float, float] = (6.4, 4.2)) -> tuple[Any, Any]:
+def new_figure(size: tuple[float, float] = (6.4, 4.2)) -> Any:
+    """A matplotlib Figure on the Agg canvas (no display, no global pyplot state)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=size, dpi=110, layout="constrained")
     FigureCanvasAgg(fig)
+    return fig
+
+
+def _figure(size: tuple[float, float] = (6.4, 4.2)) -> tuple[Any, Any]:
+    fig = new_figure(size)
     return fig, fig.add_subplot()
 
 

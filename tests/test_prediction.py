@@ -516,6 +516,28 @@ def test_closer_clue_gives_larger_curves() -> None:
     )
 
 
+def test_out_of_order_clues_keep_the_person_inside_with_the_lkp() -> None:
+    """§III-D claims the 100 % curve holds the person whatever order clues without drop time
+    are found in. A walker heads east at 0.9 V_max from the LKP, dropping clues at 300 s and
+    1500 s; the 1500 s clue is found first (t = 1600 s), the 300 s one later (t = 1700 s).
+    From the latest origin alone (the paper's literal rule) the older clue's drop estimate
+    lands after the newer one's (here past the find time, so the curves collapse onto the
+    clue) and the person is left outside; with the original LKP as a
+    second anchor (the env's setting) it stays inside."""
+    m = flat_model(16, 0.0)
+    v = 0.9 * V_MAX
+    c0 = m.build((0.0, 0.0), 1200.0)
+    newer = m.relocate(c0, (v * 1500.0, 0.0), 1600.0, lkp_m=(0.0, 0.0))
+    person = np.array([[v * 1700.0, 0.0]])
+    literal = m.relocate(newer, (v * 300.0, 0.0), 1700.0)
+    # newer.origin_time_s + 1200 v / V_max is past the find time: clamped, the curves collapse
+    assert literal.origin_time_s == 1700.0
+    assert not points_in_contours(contour_polylines(literal, 256)[-1:], person)[0, 0]
+    anchored = m.relocate(newer, (v * 300.0, 0.0), 1700.0, lkp_m=(0.0, 0.0))
+    assert anchored.origin_time_s == pytest.approx(v * 300.0 / V_MAX)
+    assert points_in_contours(contour_polylines(anchored, 256)[-1:], person)[0, 0]
+
+
 def test_relocate_rejects_drop_after_find() -> None:
     """§III-D: a clue cannot have been dropped after it was found (T_d <= T_1)."""
     m = flat_model(8, 0.0)

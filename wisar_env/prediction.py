@@ -539,25 +539,44 @@ class IsoprobabilityModel:
             curves.origin_m, curves.origin_time_s, t_s, curves.ray_angles_rad, arc, stopped, iters
         )
 
-    def clue_time(self, curves: Curves, clue_m: ArrayLike) -> float:
+    def clue_time(
+        self, curves: Curves, clue_m: ArrayLike, *, lkp_m: ArrayLike | None = None
+    ) -> float:
         """``T_d,est`` of §III-D: the earliest time the person could have dropped the clue.
 
-        Straight line from the current origin at ``V_max``; never later than the snapshot.
+        Straight line from the current origin at ``V_max`` ([M11]); with ``lkp_m`` (the
+        original LKP, where the person was at t = 0) also from there, and the earlier of the
+        two is taken. The paper argues that a clue found nearer the LKP gets a larger
+        ``T_rem``, so the 100 % curve still holds the person whatever order the clues are
+        found in; measured from the latest origin alone that fails when an older clue is found
+        after a newer one (its estimate lands after the newer clue's). Never later than the
+        snapshot.
         """
-        d = float(np.linalg.norm(_point("clue_m", clue_m) - curves.origin_m))
-        return min(curves.origin_time_s + d / self.max_speed_mps, curves.time_s)
+        c = _point("clue_m", clue_m)
+        t = curves.origin_time_s + float(np.linalg.norm(c - curves.origin_m)) / self.max_speed_mps
+        if lkp_m is not None:
+            t = min(t, float(np.linalg.norm(c - _point("lkp_m", lkp_m))) / self.max_speed_mps)
+        return min(t, curves.time_s)
 
     def relocate(
-        self, curves: Curves, clue_m: ArrayLike, t_s: float, *, drop_time_s: float | None = None
+        self,
+        curves: Curves,
+        clue_m: ArrayLike,
+        t_s: float,
+        *,
+        drop_time_s: float | None = None,
+        lkp_m: ArrayLike | None = None,
     ) -> Curves:
         """Rebuild the curves from a clue found at ``t_s`` (§III-D of [M11], Fig. 6).
 
         With a known drop time the curves restart from the clue with the time since the drop;
-        without one, ``T_rem = t_s - T_d,est`` (see :meth:`clue_time`). The ray directions are
-        kept.
+        without one, ``T_rem = t_s - T_d,est`` (see :meth:`clue_time`, which ``lkp_m`` is
+        passed to). The ray directions are kept.
         """
         now = replace(curves, time_s=float(t_s)) if t_s > curves.time_s else curves
-        t_drop = self.clue_time(now, clue_m) if drop_time_s is None else float(drop_time_s)
+        t_drop = (
+            self.clue_time(now, clue_m, lkp_m=lkp_m) if drop_time_s is None else float(drop_time_s)
+        )
         if not math.isfinite(t_drop) or t_drop > t_s:
             raise ValueError(f"drop_time_s={drop_time_s} must be finite and <= t_s={t_s}")
         return self.build(clue_m, t_s, origin_time_s=t_drop, ray_angles_rad=curves.ray_angles_rad)

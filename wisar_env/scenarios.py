@@ -9,11 +9,21 @@
   The obstacles and shelters are ours (the paper's figures show but do not list them): known
   and unknown circles and shelters near the LKP and across the likely paths of the first hour.
 * ``flat`` - the same without relief, obstacles or shelters.
+* ``likely_direction`` - ``paper_example`` with the likely-direction prior of §III-C / Fig. 5
+  (Eq. (8): most likely 0 deg, least likely -180 deg, ``Q_h = 3``): the curves reach three
+  times farther east than west, far from circles, as in Fig. 5. The simulated person keeps a
+  uniform heading and walks ``q(alpha)`` times its nominal speed (the factor the prediction
+  applies to the ray in its direction), so person and prediction agree.
+* ``rugged`` - ``paper_example`` on mountainous terrain (1000 m relief: grid-scale slope
+  median 44 deg, 11 % of cells steeper than 60 deg), where the slope law bends the curves
+  (Fig. 3) and points meet impassable slopes (§III-B Step 4).
 * ``tiny`` - a small, fast, non-square (65 x 97 cells) world for tests.
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import replace
 from types import MappingProxyType
 from typing import Any
 
@@ -26,6 +36,7 @@ from wisar_env.config import (
     TargetConfig,
     TerrainConfig,
 )
+from wisar_env.lost_person import CHILD_1_6, DirectionPrior
 from wisar_env.prediction import PredictionConfig
 
 __all__ = ["SCENARIOS", "make_config"]
@@ -59,6 +70,15 @@ _PAPER = EnvConfig(
 
 _FLAT = _PAPER.replace(layout=LayoutConfig(lkp_m=(0.0, 0.0)), relief_m=0.0)
 
+#: Fig. 5 of [M11]: alpha_hi = 0 deg, alpha_lo = -180 deg, Q_h = 3.
+FIG5_DIRECTION = DirectionPrior(high_rad=0.0, low_rad=-math.pi, ratio=3.0)
+
+_LIKELY_DIRECTION = _PAPER.replace(
+    profile=replace(CHILD_1_6, name="child_1_6_east", direction=FIG5_DIRECTION)
+)
+
+_RUGGED = _PAPER.replace(relief_m=1000.0)
+
 _TINY = EnvConfig(
     terrain=TerrainConfig(grid_shape=(65, 97), cell_size_m=10.0, relief_m=30.0, terrain_seed=3),
     layout=LayoutConfig(
@@ -77,7 +97,13 @@ _TINY = EnvConfig(
 
 #: Preset scenarios by name (read-only mapping).
 SCENARIOS: MappingProxyType[str, EnvConfig] = MappingProxyType(
-    {"paper_example": _PAPER, "flat": _FLAT, "tiny": _TINY}
+    {
+        "paper_example": _PAPER,
+        "flat": _FLAT,
+        "likely_direction": _LIKELY_DIRECTION,
+        "rugged": _RUGGED,
+        "tiny": _TINY,
+    }
 )
 
 

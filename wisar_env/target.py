@@ -5,6 +5,8 @@ Behaviour, in the order it is applied on each sub-interval ``[a, b]`` of the mot
 * **Nominal speed and direction** are drawn once per episode (speed from the profile's
   nominal mean-target-speed PDF, heading uniform), or given (the evaluator sets them). Both
   are always drawn, so giving one does not shift the rest of the target's random stream.
+  With a likely-direction prior (Eq. (8)) the nominal speed is scaled by ``q(heading)``, the
+  factor the prediction applies to the ray in that direction.
 * **Perturbations** at every multiple of ``perturbation_period_s`` (120 s): the speed is
   redrawn from ``N(v, (0.1 v / 3)^2)`` around the nominal ``v`` (clipped at 0) and the heading
   shifted by ``N(0, (15 deg / 3)^2)`` ([M11] §VI-B). The paper's "variance of 0.0056 m/s" for
@@ -187,10 +189,14 @@ def init_target(
     speed = speed_mps if speed_mps is not None else config.target_speed_mps
     heading = heading_rad if heading_rad is not None else config.target_heading_rad
     v = drawn_speed if speed is None else float(speed)
+    h = drawn_heading if heading is None else float(heading)
+    prior = config.profile.direction
+    if prior is not None:  # Eq. (8): the prediction scales the ray in this direction so
+        v *= float(prior.relative(h))
     return TargetState(
         x_m=float(lkp_m[0]),
         y_m=float(lkp_m[1]),
-        heading_rad=drawn_heading if heading is None else float(heading),
+        heading_rad=h,
         nominal_speed_mps=v,
         speed_mps=v,
     )

@@ -482,7 +482,9 @@ class World:
             self._refs[self._radii.shape[0] + 1 + clues] = _FAR_M
             for i in clues[order]:
                 drop = float(self._clue_t[i]) if cfg.episode.clue_drop_time_known else None
-                s.curves = self.model.relocate(s.curves, self._clue_xy[i], t1, drop_time_s=drop)
+                s.curves = self.model.relocate(
+                    s.curves, self._clue_xy[i], t1, drop_time_s=drop, lkp_m=s.lkp_m
+                )
                 s.prediction_version += 1
             s.last_clue_m = self._clue_xy[clues[order[-1]]].copy()
         if t1 >= self._next_prop - 1e-9:

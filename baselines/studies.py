@@ -1,0 +1,288 @@
+"""The paper's search studies as measured grids ([M11] §V-A Table II, §V-B).
+
+Each study is a list of *conditions* (a policy and config overrides) run on the same seeded,
+stratified episodes (:func:`baselines.evaluate.stratified_slice`), so every policy and setting
+meets exactly the same people. Results: one JSON record per episode with its condition,
+a markdown table with Wilson intervals, and one figure.
+
+* ``vb`` - §V-B across difficulty: basic motion (isoprobability curves) vs non-probabilistic
+  random circles vs random walkers, for head starts 900 / 1800 / 3600 / 5400 s and teams of
+  6 / 10 / 19 robots, the two curve strategies with and without their shelter trips (§IV-E).
+* ``rays`` - Table II across scenarios: success vs the number of rays (3 ... 40) of basic
+  motion on ``paper_example``, ``likely_direction`` (Eq. (8), Fig. 5) and ``rugged``.
+
+Usage::
+
+    python -m baselines.studies vb --episodes 100 --out results/study_vb
+    python -m baselines.studies rays --episodes 200 --out results/study_rays
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from baselines.evaluate import EpisodeResult, evaluate, summarise
+
+__all__ = ["Condition", "main", "rays_conditions", "run_study", "vb_conditions"]
+
+HEAD_STARTS_S = (900.0, 1800.0, 3600.0, 5400.0)
+TEAMS = (6, 10, 19)
+RAYS = (3, 5, 10, 15, 25, 40)
+RAY_SCENARIOS = ("paper_example", "likely_direction", "rugged")
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One cell of a study: a policy on a scenario with overrides."""
+
+    policy: str
+    scenario: str = "paper_example"
+    overrides: dict[str, Any] = field(default_factory=dict)
+    labels: dict[str, Any] = field(default_factory=dict)
+
+
+def vb_conditions(n_rays: int = 40) -> list[Condition]:
+    """§V-B: head start x team x {curves, circles (each with / without shelter trips), random}."""
+    out = []
+    for head in HEAD_STARTS_S:
+        for n in TEAMS:
+            ov = {"head_start_s": head, "n_robots": n, "n_rays": n_rays}
+            for policy, shelters in (
+                ("basic_motion", True),
+                ("basic_motion_no_shelters", False),
+                ("nonprobabilistic", True),
+                ("nonprobabilistic_no_shelters", False),
+                ("random", False),
+            ):
+                labels = {"head_start_s": head, "n_robots": n, "shelter_trips": shelters}
+                out.append(Condition(policy, "paper_example", ov, labels))
+    return out
+
+
+def rays_conditions(scenarios: Sequence[str] = RAY_SCENARIOS) -> list[Condition]:
+    """Table II: basic motion with 3 ... 40 rays on each scenario."""
+    return [
+        Condition("basic_motion", sc, {"n_rays": r}, {"scenario": sc, "n_rays": r})
+        for sc in scenarios
+        for r in RAYS
+    ]
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    """Write a text file atomically (temporary file in the same folder, then replace)."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def run_study(
+    conditions: Sequence[Condition],
+    *,
+    episodes: int,
+    workers: int,
+    seed: int = 0,
+    progress: bool = True,
+) -> list[dict[str, Any]]:
+    """Run every condition on the same stratified episodes; one record per episode."""
+    records: list[dict[str, Any]] = []
+    for i, cond in enumerate(conditions):
+        if progress:
+            print(f"[{i + 1}/{len(conditions)}] {cond.policy} {cond.labels}", file=sys.stderr)
+        results: list[EpisodeResult] = evaluate(
+            [cond.policy],
+            scenario=cond.scenario,
+            overrides=dict(cond.overrides),
+            episodes=episodes,
+            seed=seed,
+            workers=workers,
+            progress=False,
+        )
+        row = summarise(results)[0]
+        records.append(
+            {"condition": asdict(cond), "summary": row, "episodes": [asdict(r) for r in results]}
+        )
+    return records
+
+
+def _fmt(row: dict[str, Any]) -> str:
+    lo, hi = row["ci95"]
+    med = row["median_time_to_find_s"]
+    med_s = "—" if med is None else f"{med:.0f}"
+    return f"{100 * row['success_rate']:.1f} % ({100 * lo:.0f}–{100 * hi:.0f}) | {med_s}"
+
+
+def vb_table(records: Sequence[dict[str, Any]]) -> str:
+    """Markdown: one row per (head start, team), success (Wilson 95 %) and median time."""
+    cols = [
+        "basic_motion",
+        "basic_motion_no_shelters",
+        "nonprobabilistic",
+        "nonprobabilistic_no_shelters",
+        "random",
+    ]
+    cells: dict[tuple[float, int], dict[str, str]] = {}
+    for rec in records:
+        lab = rec["condition"]["labels"]
+        cells.setdefault((lab["head_start_s"], lab["n_robots"]), {})[rec["condition"]["policy"]] = (
+            _fmt(rec["summary"])
+        )
+    head = (
+        "| head start (s) | robots | "
+        + " | ".join(f"{c}: success (95 % CI) | median t (s)" for c in cols)
+        + " |"
+    )
+    lines = [head, "|" + "---|" * (2 + 2 * len(cols))]
+    for (h, n), row in sorted(cells.items()):
+        lines.append(f"| {h:.0f} | {n} | " + " | ".join(row.get(c, "— | —") for c in cols) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def rays_table(records: Sequence[dict[str, Any]]) -> str:
+    """Markdown: one row per scenario, one column per ray count."""
+    by: dict[str, dict[int, str]] = {}
+    for rec in records:
+        lab = rec["condition"]["labels"]
+        by.setdefault(lab["scenario"], {})[lab["n_rays"]] = _fmt(rec["summary"])
+    rays = sorted({r for row in by.values() for r in row})
+    lines = [
+        "| scenario | "
+        + " | ".join(f"{r} rays: success (95 % CI) | median t (s)" for r in rays)
+        + " |",
+        "|" + "---|" * (1 + 2 * len(rays)),
+    ]
+    for sc, row in by.items():
+        lines.append(f"| {sc} | " + " | ".join(row.get(r, "— | —") for r in rays) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_vb(records: Sequence[dict[str, Any]], path: Path) -> Path:
+    """Success vs head start, one panel per team size, one line per policy."""
+    from baselines.plots import new_figure
+
+    fig = new_figure((11.0, 3.8))
+    axes = fig.subplots(1, len(TEAMS), sharey=True)
+    for ax, n in zip(axes, TEAMS, strict=True):
+        lines: dict[str, list[tuple[float, float, float, float]]] = {}
+        for rec in records:
+            lab, s = rec["condition"]["labels"], rec["summary"]
+            if lab["n_robots"] == n:
+                lines.setdefault(rec["condition"]["policy"], []).append(
+                    (
+                        lab["head_start_s"] / 60.0,
+                        100 * s["success_rate"],
+                        100 * s["ci95"][0],
+                        100 * s["ci95"][1],
+                    )
+                )
+        for policy, pts in lines.items():
+            pts.sort()
+            x, y, lo, hi = (list(v) for v in zip(*pts, strict=True))
+            style = "--" if policy.endswith("no_shelters") else "-"
+            ax.plot(x, y, style, marker="o", label=policy)
+            ax.fill_between(x, lo, hi, alpha=0.12)
+        ax.set(title=f"{n} robots", xlabel="head start (min)", ylim=(0, 100))
+    axes[0].set_ylabel("found within 2 h (%)")
+    axes[-1].legend(fontsize=7, loc="lower left")
+    fig.savefig(path)
+    return path
+
+
+def plot_rays(records: Sequence[dict[str, Any]], path: Path) -> Path:
+    """Success vs ray count, one line per scenario, with Table II of [M11]."""
+    from baselines.plots import new_figure
+
+    fig = new_figure((6.4, 4.2))
+    ax = fig.add_subplot()
+    by: dict[str, list[tuple[int, float, float, float]]] = {}
+    for rec in records:
+        lab, s = rec["condition"]["labels"], rec["summary"]
+        by.setdefault(lab["scenario"], []).append(
+            (lab["n_rays"], 100 * s["success_rate"], 100 * s["ci95"][0], 100 * s["ci95"][1])
+        )
+    for sc, pts in by.items():
+        pts.sort()
+        x, y, lo, hi = (list(v) for v in zip(*pts, strict=True))
+        ax.errorbar(
+            x,
+            y,
+            yerr=[
+                [a - b for a, b in zip(y, lo, strict=True)],
+                [b - a for a, b in zip(y, hi, strict=True)],
+            ],
+            marker="o",
+            capsize=3,
+            label=sc,
+        )
+    ax.plot(RAYS, (45, 59, 65, 90, 97, 100), "k:", marker="s", label="[M11] Table II")
+    ax.set(
+        xscale="log",
+        xticks=RAYS,
+        xticklabels=[str(r) for r in RAYS],
+        ylim=(0, 100),
+        xlabel="rays",
+        ylabel="found within 2 h (%)",
+    )
+    ax.legend(fontsize=8)
+    fig.savefig(path)
+    return path
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m baselines.studies",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("study", choices=["vb", "rays"], help="which study to run")
+    parser.add_argument(
+        "--episodes",
+        type=int,
+        default=100,
+        help="episodes per condition, stratified over speeds x directions (default 100)",
+    )
+    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    parser.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    parser.add_argument("--out", type=Path, required=True, help="output folder")
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace the results of an earlier run"
+    )
+    args = parser.parse_args(argv)
+    if args.episodes < 1:
+        parser.error("--episodes must be >= 1")
+    target = args.out / "study.json"
+    if target.exists() and not args.overwrite:
+        parser.error(f"{target} exists; pass --overwrite to replace it")
+    args.out.mkdir(parents=True, exist_ok=True)
+    conds = vb_conditions() if args.study == "vb" else rays_conditions()
+    t0 = time.perf_counter()
+    records = run_study(conds, episodes=args.episodes, workers=args.workers, seed=args.seed)
+    wall = time.perf_counter() - t0
+    table = vb_table(records) if args.study == "vb" else rays_table(records)
+    plot = (plot_vb if args.study == "vb" else plot_rays)(records, args.out / "study.png")
+    command = "python -m baselines.studies " + " ".join(argv if argv is not None else sys.argv[1:])
+    _write_atomic(target, json.dumps({"command": command, "wall_s": wall, "records": records}))
+    _write_atomic(args.out / "study.md", f"```bash\n{command}\n```\n\n{table}")
+    print(table)
+    print(
+        f"{len(conds)} conditions x {args.episodes} episodes in {wall:.0f} s; wrote {target}, "
+        f"{plot}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
