@@ -1061,7 +1061,7 @@ def test_resample_curves_on_flat_terrain() -> None:
     ("kwargs", "field"),
     [
         (dict(n_rays=2), "n_rays"),
-        (dict(n_rays=16.0), "n_rays"),
+        (dict(n_rays=16.5), "n_rays"),  # 16.0 (a TOML float) is accepted
         (dict(levels=(0.5, 0.4)), "levels"),
         (dict(levels=(0.0, 0.5)), "levels"),
         (dict(levels=(0.5, 1.5)), "levels"),

@@ -1,16 +1,43 @@
-"""Validators shared by the config dataclasses: each raises ``ValueError`` naming the field
-and its allowed range."""
+"""Validators shared by every config dataclass and the env's argument checks.
+
+Each raises one ``ValueError`` naming the field and its allowed range. Numbers follow what a
+TOML or JSON file gives: an integer field accepts ``10`` or ``10.0`` (an integral float) but not
+``2.5``; booleans are never numbers; NaN and infinities are never in range.
+"""
 
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any
 
 import numpy as np
 
+__all__ = [
+    "check_bool",
+    "check_choice",
+    "check_int",
+    "check_optional",
+    "check_optional_int",
+    "check_points",
+    "check_real",
+    "check_reals",
+    "set_field",
+]
+
 
 def set_field(obj: Any, name: str, value: Any) -> None:
+    """Set a field of a frozen dataclass from its ``__post_init__``."""
     object.__setattr__(obj, name, value)
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+
+
+def _interval(lo: float, hi: float, lo_open: bool, hi_open: bool) -> str:
+    left, right = "(" if lo_open else "[", ")" if hi_open else "]"
+    return f"{left}{lo:g}, {hi:g}{right}"
 
 
 def check_real(
@@ -23,14 +50,13 @@ def check_real(
     hi_open: bool = False,
 ) -> float:
     """A finite real in the stated interval, or ValueError naming ``name`` and the range."""
-    left, right = "(" if lo_open else "[", ")" if hi_open else "]"
-    rng = f"a finite number in {left}{lo:g}, {hi:g}{right}"
-    ok_type = isinstance(value, int | float | np.integer | np.floating) and not isinstance(
-        value, bool | np.bool_
-    )
-    if not ok_type:
+    rng = f"a finite number in {_interval(lo, hi, lo_open, hi_open)}"
+    if not _is_number(value):
         raise ValueError(f"{name}={value!r} is invalid: must be {rng}")
-    v = float(value)
+    try:
+        v = float(value)
+    except (OverflowError, ValueError):  # e.g. an int too large for a float
+        raise ValueError(f"{name}={value!r} is invalid: must be {rng}") from None
     bad = (
         not math.isfinite(v) or (v <= lo if lo_open else v < lo) or (v >= hi if hi_open else v > hi)
     )
@@ -40,35 +66,82 @@ def check_real(
 
 
 def check_int(name: str, value: Any, *, lo: int, hi: int | None = None) -> int:
-    ok = isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
-    if not ok or value < lo or (hi is not None and value > hi):
-        top = "inf" if hi is None else str(hi)
-        raise ValueError(f"{name}={value!r} is invalid: must be an integer in [{lo}, {top}]")
-    return int(value)
+    """An integer in ``[lo, hi]``; an integral float (``10.0``, as TOML gives) is accepted."""
+    top = "inf" if hi is None else str(hi)
+    msg = f"{name}={value!r} is invalid: must be an integer in [{lo}, {top}]"
+    if not _is_number(value):
+        raise ValueError(msg)
+    if isinstance(value, int | np.integer):
+        v = int(value)
+    else:
+        f = float(value)
+        if not (math.isfinite(f) and f == math.floor(f)):
+            raise ValueError(msg)
+        v = int(f)
+    if v < lo or (hi is not None and v > hi):
+        raise ValueError(msg)
+    return v
+
+
+def check_optional_int(name: str, value: Any, *, lo: int, hi: int | None = None) -> int | None:
+    """None, or :func:`check_int`."""
+    return None if value is None else check_int(name, value, lo=lo, hi=hi)
+
+
+def check_bool(name: str, value: Any) -> bool:
+    """A bool (``True``/``False`` or a numpy bool); 0/1 and strings are not."""
+    if not isinstance(value, bool | np.bool_):
+        raise ValueError(f"{name}={value!r} is invalid: must be a bool (true or false)")
+    return bool(value)
 
 
 def check_choice(name: str, value: Any, choices: tuple[Any, ...]) -> Any:
-    if value not in choices:
+    """One of ``choices`` (compared by equality, only for values of the choices' types)."""
+    types = tuple({type(c) for c in choices})
+    if not isinstance(value, types) or value not in choices:
         raise ValueError(f"{name}={value!r} is invalid: must be one of {choices}")
     return value
 
 
-def check_points(name: str, value: Any) -> tuple[tuple[float, float], ...]:
-    arr = np.asarray(value, dtype=object)
-    try:
-        pts = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
+def _sequence(name: str, value: Any, what: str) -> list[Any]:
+    if isinstance(value, str | bytes | dict | set | frozenset) or not hasattr(value, "__len__"):
+        raise ValueError(f"{name}={value!r} is invalid: must be a sequence of {what}")
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        raise ValueError(f"{name}={value!r} is invalid: must be a sequence of {what}")
+    return list(value)
+
+
+def check_reals(
+    name: str, value: Any, *, max_len: int, min_len: int = 0, **kw: Any
+) -> tuple[float, ...]:
+    """A sequence of :func:`check_real` values (each named ``name[i]``), length-capped."""
+    items = _sequence(name, value, "numbers")
+    if not min_len <= len(items) <= max_len:
         raise ValueError(
-            f"{name}={value!r} is invalid: must be a sequence of (x, y) pairs"
-        ) from None
-    if pts.size == 0:
+            f"{name} is invalid: must hold {min_len} to {max_len} numbers, got {len(items)}"
+        )
+    return tuple(check_real(f"{name}[{i}]", v, **kw) for i, v in enumerate(items))
+
+
+def check_points(
+    name: str, value: Any, *, max_len: int = 10_000, bound: float = 1e9
+) -> tuple[tuple[float, float], ...]:
+    """A sequence of at most ``max_len`` finite (x, y) pairs with ``|x|, |y| <= bound``."""
+    what = "(x, y) pairs"
+    if isinstance(value, np.ndarray) and value.ndim == 2 and value.shape[0] == 0:
         return ()
-    if pts.ndim != 2 or pts.shape[1] != 2 or arr.dtype.kind == "b":
-        raise ValueError(f"{name} is invalid: must be a sequence of (x, y) pairs, got {value!r}")
-    if not np.isfinite(pts).all():
-        raise ValueError(f"{name} is invalid: every coordinate must be finite, got {value!r}")
-    return tuple((float(x), float(y)) for x, y in pts)
+    items = _sequence(name, value, what)
+    if len(items) > max_len:
+        raise ValueError(f"{name} is invalid: at most {max_len} {what}, got {len(items)}")
+    out = []
+    for i, p in enumerate(items):
+        if isinstance(p, str | bytes | dict) or not hasattr(p, "__len__") or len(p) != 2:
+            raise ValueError(f"{name}[{i}]={p!r} is invalid: must be an (x, y) pair")
+        xy = tuple(check_real(f"{name}[{i}]", c, lo=-bound, hi=bound) for c in p)
+        out.append((xy[0], xy[1]))
+    return tuple(out)
 
 
 def check_optional(name: str, value: Any, **kw: Any) -> float | None:
+    """None, or :func:`check_real`."""
     return None if value is None else check_real(name, value, **kw)

@@ -16,17 +16,21 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
 
 from wisar_env._checks import (
+    check_bool,
     check_choice,
     check_int,
     check_optional,
+    check_optional_int,
     check_points,
     check_real,
+    check_reals,
     set_field,
 )
 from wisar_env.lost_person import CHILD_1_6, PROFILES, LostPersonProfile
@@ -45,6 +49,24 @@ __all__ = [
     "override_names",
 ]
 
+# Caps that keep every loop and allocation bounded (docs/reliability.md). A value outside a
+# documented range is rejected at construction with ValueError naming the field.
+#: Longest head start, search or shelter time, s (30 days).
+MAX_TIME_S = 30 * 86_400.0
+#: Most env steps of one episode (``time_limit_s / decision_dt_s``).
+MAX_STEPS = 100_000
+#: Most motion pieces of the head-start simulation (``head_start_s`` over the shortest of
+#: ``decision_dt_s``, ``perturbation_period_s`` and ``clue_period_s``).
+MAX_HEAD_START_PIECES = 200_000
+#: Most clues one episode can drop (the clue arrays and the state vector hold them all).
+MAX_CLUES = 1_000
+#: Most height samples of one curve construction (rays x samples along the farthest ray).
+MAX_SLOPE_SAMPLES = 5_000_000
+#: Most cells of a height map or of the coverage grid.
+MAX_CELLS = 4097 * 4097
+#: Most obstacles or shelters of a layout.
+MAX_ITEMS = 10_000
+
 ActionType = Literal["continuous", "discrete"]
 Deployment = Literal["curves", "lkp"]
 
@@ -55,13 +77,13 @@ class TerrainConfig:
     """The height map: procedural ([M11] §III-B grid) or the user's own.
 
     Attributes:
-        grid_shape: (rows, cols) of the procedural grid, each >= 2 (rows are y).
-        cell_size_m: Cell spacing of the procedural grid, m (> 0). The defaults give the
-            paper's 513 x 513 cells over 3000 m.
-        relief_m: Max - min height of the procedural terrain, m (>= 0; 0 is flat).
+        grid_shape: (rows, cols) of the procedural grid, each in [2, 4097] (rows are y).
+        cell_size_m: Cell spacing of the procedural grid, m, in [0.01, 10000]. The defaults
+            give the paper's 513 x 513 cells over 3000 m.
+        relief_m: Max - min height of the procedural terrain, m, in [0, 10000] (0 is flat).
         roughness: Spectral exponent of the procedural terrain, in [1, 4].
-        terrain_seed: Seed of the procedural terrain; the same map every episode. ``None``
-            draws a new map from the episode's terrain stream at every reset.
+        terrain_seed: Seed of the procedural terrain, in [0, 2**63 - 1]; the same map every
+            episode. ``None`` draws a new map from the episode's terrain stream at every reset.
         heightmap: The user's own map (e.g. ``HeightMap.from_file(dem)``); overrides the four
             procedural fields above.
     """
@@ -76,17 +98,21 @@ class TerrainConfig:
     def __post_init__(self) -> None:
         shape = self.grid_shape
         if not (isinstance(shape, tuple | list) and len(shape) == 2):
-            raise ValueError(f"grid_shape={shape!r} is invalid: must be a (rows, cols) pair")
-        rows = check_int("grid_shape[0]", shape[0], lo=2)
-        cols = check_int("grid_shape[1]", shape[1], lo=2)
+            raise ValueError(
+                f"grid_shape={shape!r} is invalid: must be a (rows, cols) pair of integers "
+                "in [2, 4097]"
+            )
+        rows = check_int("grid_shape[0]", shape[0], lo=2, hi=4097)
+        cols = check_int("grid_shape[1]", shape[1], lo=2, hi=4097)
         set_field(self, "grid_shape", (rows, cols))
-        set_field(
-            self, "cell_size_m", check_real("cell_size_m", self.cell_size_m, lo=0.0, lo_open=True)
-        )
-        set_field(self, "relief_m", check_real("relief_m", self.relief_m, lo=0.0))
+        set_field(self, "cell_size_m", check_real("cell_size_m", self.cell_size_m, lo=0.01, hi=1e4))
+        set_field(self, "relief_m", check_real("relief_m", self.relief_m, lo=0.0, hi=1e4))
         set_field(self, "roughness", check_real("roughness", self.roughness, lo=1.0, hi=4.0))
-        if self.terrain_seed is not None:
-            set_field(self, "terrain_seed", check_int("terrain_seed", self.terrain_seed, lo=0))
+        set_field(
+            self,
+            "terrain_seed",
+            check_optional_int("terrain_seed", self.terrain_seed, lo=0, hi=2**63 - 1),
+        )
         if self.heightmap is not None and not isinstance(self.heightmap, HeightMap):
             raise ValueError(
                 f"heightmap is invalid: must be a wisar_env.terrain.HeightMap or None, "
@@ -119,10 +145,12 @@ class LayoutConfig:
 
     Attributes:
         lkp_m: Last known position (x, y), m; ``None`` = the centre of the map ([M11] §VI).
-        obstacle_centers_m: Obstacle centres, m.
-        obstacle_radii_m: Obstacle radii, m (> 0), one per centre.
-        obstacle_known: Whether each obstacle is on the team's a-priori map; empty = all known.
-        shelters_m: Shelter positions, m ([M11] §IV-E).
+        obstacle_centers_m: Obstacle centres, m (at most 10000; inside the map, checked by
+            :class:`EnvConfig`).
+        obstacle_radii_m: Obstacle radii, m, in (0, 1e9], one per centre.
+        obstacle_known: Whether each obstacle is on the team's a-priori map (one bool per
+            centre); empty = all known.
+        shelters_m: Shelter positions, m ([M11] §IV-E; at most 10000).
     """
 
     lkp_m: tuple[float, float] | None = None
@@ -133,32 +161,37 @@ class LayoutConfig:
 
     def __post_init__(self) -> None:
         if self.lkp_m is not None:
-            lkp = check_points("lkp_m", [self.lkp_m]) if np.size(self.lkp_m) == 2 else None
-            if not lkp:
-                raise ValueError(f"lkp_m={self.lkp_m!r} is invalid: must be an (x, y) pair")
-            set_field(self, "lkp_m", lkp[0])
-        centers = check_points("obstacle_centers_m", self.obstacle_centers_m)
+            set_field(self, "lkp_m", check_points("lkp_m", [self.lkp_m], max_len=1)[0])
+        centers = check_points("obstacle_centers_m", self.obstacle_centers_m, max_len=MAX_ITEMS)
         n = len(centers)
-        radii = tuple(np.atleast_1d(np.asarray(self.obstacle_radii_m, dtype=object)).tolist())
+        radii = self.obstacle_radii_m
+        if isinstance(radii, numbers.Real) and not isinstance(radii, bool | np.bool_):
+            radii = (radii,)  # one obstacle may give its radius bare
+        radii = check_reals("obstacle_radii_m", radii, max_len=MAX_ITEMS, lo=0.0, hi=1e9,
+                            lo_open=True)  # fmt: skip
         if len(radii) != n:
             raise ValueError(
                 f"obstacle_radii_m is invalid: needs one radius per obstacle centre ({n}), "
                 f"got {len(radii)}"
             )
-        radii = tuple(
-            check_real(f"obstacle_radii_m[{i}]", r, lo=0.0, lo_open=True)
-            for i, r in enumerate(radii)
+        known_in = self.obstacle_known
+        bad_known = isinstance(known_in, str | bytes | dict | set) or not hasattr(
+            known_in, "__len__"
         )
-        known = tuple(self.obstacle_known) if len(self.obstacle_known) else (True,) * n
-        if len(known) != n or not all(isinstance(k, bool | np.bool_) for k in known):
+        known = () if bad_known else tuple(known_in)
+        if not known and not bad_known:
+            known = (True,) * n
+        if bad_known or len(known) != n or not all(isinstance(k, bool | np.bool_) for k in known):
             raise ValueError(
-                f"obstacle_known is invalid: needs one bool per obstacle centre ({n}), "
-                f"got {self.obstacle_known!r}"
+                f"obstacle_known={known_in!r} is invalid: must be one bool per obstacle centre "
+                f"({n}), or empty for all known"
             )
         set_field(self, "obstacle_centers_m", centers)
         set_field(self, "obstacle_radii_m", radii)
         set_field(self, "obstacle_known", tuple(bool(k) for k in known))
-        set_field(self, "shelters_m", check_points("shelters_m", self.shelters_m))
+        set_field(
+            self, "shelters_m", check_points("shelters_m", self.shelters_m, max_len=MAX_ITEMS)
+        )
 
     @property
     def obstacles(self) -> Obstacles:
@@ -178,17 +211,22 @@ class TargetConfig:
 
     Attributes:
         profile: Peer-group profile (speed PDF, Eq. (6) slope law) or its name in ``PROFILES``.
-        head_start_s: Time from the LKP to the start of the search, s (> 0).
-        clue_period_s: A clue is dropped every this many seconds (first at this time), s;
-            ``None`` = no clues.
-        shelter_after_s: Shelter seeking starts at this time, s; ``None`` = never.
-        shelter_perception_m: A shelter this close is seen and walked to, m (>= 0).
-        perturbation_period_s: Speed and heading are perturbed every this many seconds, s.
+        head_start_s: Time from the LKP to the start of the search, s, in (0, 30 days].
+        clue_period_s: A clue is dropped every this many seconds (first at this time), s, in
+            [1, 30 days]; ``None`` = no clues. At most 1000 clues per episode.
+        shelter_after_s: Shelter seeking starts at this time, s, in [0, 30 days];
+            ``None`` = never.
+        shelter_perception_m: A shelter this close is seen and walked to, m, in [0, 1e9].
+        perturbation_period_s: Speed and heading are perturbed every this many seconds, s, in
+            [1, 30 days].
         speed_jitter_3sigma: 3 sigma of the speed perturbation as a fraction of the nominal
-            speed (the paper's 10 %: N(v, (0.1 v / 3)^2)).
-        heading_jitter_3sigma_rad: 3 sigma of the heading shift, rad (the paper's 15 deg).
-        target_speed_mps: Nominal speed, m/s; ``None`` draws it from the profile's PDF.
-        target_heading_rad: Initial heading, rad (0 = east); ``None`` draws it uniformly.
+            speed, in [0, 3] (the paper's 10 %: N(v, (0.1 v / 3)^2)).
+        heading_jitter_3sigma_rad: 3 sigma of the heading shift, rad, in [0, pi] (the
+            paper's 15 deg).
+        target_speed_mps: Nominal speed, m/s, in [0, 20]; ``None`` draws it from the profile's
+            PDF.
+        target_heading_rad: Initial heading, rad (0 = east), in [-1e6, 1e6]; ``None`` draws
+            it uniformly.
     """
 
     profile: LostPersonProfile = CHILD_1_6
@@ -212,21 +250,26 @@ class TargetConfig:
             raise ValueError(
                 f"profile is invalid: must be a LostPersonProfile or one of {tuple(PROFILES)}"
             )
-        pos: dict[str, Any] = {"lo": 0.0, "lo_open": True}
+        pos: dict[str, Any] = {"lo": 0.0, "lo_open": True, "hi": MAX_TIME_S}
+        period: dict[str, Any] = {"lo": 1.0, "hi": MAX_TIME_S}
         set_field(self, "head_start_s", check_real("head_start_s", self.head_start_s, **pos))
-        set_field(self, "clue_period_s", check_optional("clue_period_s", self.clue_period_s, **pos))
         set_field(
-            self, "shelter_after_s", check_optional("shelter_after_s", self.shelter_after_s, lo=0.0)
+            self, "clue_period_s", check_optional("clue_period_s", self.clue_period_s, **period)
+        )
+        set_field(
+            self,
+            "shelter_after_s",
+            check_optional("shelter_after_s", self.shelter_after_s, lo=0.0, hi=MAX_TIME_S),
         )
         set_field(
             self,
             "shelter_perception_m",
-            check_real("shelter_perception_m", self.shelter_perception_m, lo=0.0),
+            check_real("shelter_perception_m", self.shelter_perception_m, lo=0.0, hi=1e9),
         )
         set_field(
             self,
             "perturbation_period_s",
-            check_real("perturbation_period_s", self.perturbation_period_s, **pos),
+            check_real("perturbation_period_s", self.perturbation_period_s, **period),
         )
         set_field(
             self,
@@ -243,12 +286,12 @@ class TargetConfig:
         set_field(
             self,
             "target_speed_mps",
-            check_optional("target_speed_mps", self.target_speed_mps, lo=0.0),
+            check_optional("target_speed_mps", self.target_speed_mps, lo=0.0, hi=20.0),
         )
         set_field(
             self,
             "target_heading_rad",
-            check_optional("target_heading_rad", self.target_heading_rad),
+            check_optional("target_heading_rad", self.target_heading_rad, lo=-1e6, hi=1e6),
         )
 
 
@@ -257,12 +300,12 @@ class RobotConfig:
     """The search team ([M11] §IV-A, §VI-A/B).
 
     Attributes:
-        n_robots: Team size (>= 1); agents ``robot_0 ... robot_{n-1}``.
-        robot_speed_mps: Maximum speed, m/s (> 0).
-        target_detection_radius_m: The target is detected within this range, m (> 0).
-        clue_detection_radius_m: A clue is found within this range, m (> 0).
+        n_robots: Team size, in [1, 1000]; agents ``robot_0 ... robot_{n-1}``.
+        robot_speed_mps: Maximum speed, m/s, in (0, 100].
+        target_detection_radius_m: The target is detected within this range, m, in (0, 1e6].
+        clue_detection_radius_m: A clue is found within this range, m, in (0, 1e6].
         obstacle_contact_m: An unknown obstacle becomes known to the whole team when a robot
-            passes within this distance of its boundary, m (>= 0).
+            passes within this distance of its boundary, m, in [0, 1e6].
         action_type: ``"continuous"`` (velocity fraction) or ``"discrete"`` (8 headings +
             stay).
         initial_deployment: ``"curves"`` (§IV-A, :mod:`wisar_env.deployment`) or ``"lkp"``.
@@ -277,17 +320,19 @@ class RobotConfig:
     initial_deployment: Deployment = "curves"
 
     def __post_init__(self) -> None:
-        pos: dict[str, Any] = {"lo": 0.0, "lo_open": True}
+        pos: dict[str, Any] = {"lo": 0.0, "lo_open": True, "hi": 1e6}
         set_field(self, "n_robots", check_int("n_robots", self.n_robots, lo=1, hi=1000))
         set_field(
-            self, "robot_speed_mps", check_real("robot_speed_mps", self.robot_speed_mps, **pos)
+            self,
+            "robot_speed_mps",
+            check_real("robot_speed_mps", self.robot_speed_mps, lo=0.0, lo_open=True, hi=100.0),
         )
         for name in ("target_detection_radius_m", "clue_detection_radius_m"):
             set_field(self, name, check_real(name, getattr(self, name), **pos))
         set_field(
             self,
             "obstacle_contact_m",
-            check_real("obstacle_contact_m", self.obstacle_contact_m, lo=0.0),
+            check_real("obstacle_contact_m", self.obstacle_contact_m, lo=0.0, hi=1e6),
         )
         check_choice("action_type", self.action_type, ("continuous", "discrete"))
         check_choice("initial_deployment", self.initial_deployment, ("curves", "lkp"))
@@ -298,11 +343,12 @@ class EpisodeConfig:
     """Time keeping of the search.
 
     Attributes:
-        decision_dt_s: One env step, s (> 0); the paper's heading-update period.
-        time_limit_s: Search duration from the head start, s (> 0); truncation at
-            ``head_start_s + time_limit_s``.
+        decision_dt_s: One env step, s, in [0.1, 86400]; the paper's heading-update period.
+        time_limit_s: Search duration from the head start, s, in (0, 30 days]; truncation at
+            ``head_start_s + time_limit_s``. At most 100000 steps per episode.
         propagation_period_s: The curves are propagated every this many seconds after the
-            head start (at the first step end at or after each multiple), s (> 0).
+            head start (at the first step end at or after each multiple), s, in
+            [0.1, 30 days].
         clue_drop_time_known: Whether a found clue tells its drop time (§III-D).
     """
 
@@ -312,18 +358,26 @@ class EpisodeConfig:
     clue_drop_time_known: bool = False
 
     def __post_init__(self) -> None:
-        pos: dict[str, Any] = {"lo": 0.0, "lo_open": True}
-        set_field(self, "decision_dt_s", check_real("decision_dt_s", self.decision_dt_s, **pos))
-        set_field(self, "time_limit_s", check_real("time_limit_s", self.time_limit_s, **pos))
+        set_field(
+            self,
+            "decision_dt_s",
+            check_real("decision_dt_s", self.decision_dt_s, lo=0.1, hi=86_400.0),
+        )
+        set_field(
+            self,
+            "time_limit_s",
+            check_real("time_limit_s", self.time_limit_s, lo=0.0, lo_open=True, hi=MAX_TIME_S),
+        )
         set_field(
             self,
             "propagation_period_s",
-            check_real("propagation_period_s", self.propagation_period_s, **pos),
+            check_real("propagation_period_s", self.propagation_period_s, lo=0.1, hi=MAX_TIME_S),
         )
-        if not isinstance(self.clue_drop_time_known, bool | np.bool_):
-            raise ValueError(
-                f"clue_drop_time_known={self.clue_drop_time_known!r} is invalid: must be a bool"
-            )
+        set_field(
+            self,
+            "clue_drop_time_known",
+            check_bool("clue_drop_time_known", self.clue_drop_time_known),
+        )
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -331,9 +385,10 @@ class ObservationConfig:
     """Shape and scaling of the observations (see docs/env.md).
 
     Attributes:
-        n_obs_rays: Angles at which each curve is resampled for the observation (>= 3).
-        n_obs_obstacles: Nearest known obstacles observed (>= 0).
-        obs_clip: Every observation entry is clipped to ``[-obs_clip, obs_clip]`` (> 1).
+        n_obs_rays: Angles at which each curve is resampled for the observation, in [3, 4096].
+        n_obs_obstacles: Nearest known obstacles observed, in [0, 256].
+        obs_clip: Every observation entry is clipped to ``[-obs_clip, obs_clip]``, in
+            (1, 1e6].
     """
 
     n_obs_rays: int = 16
@@ -347,7 +402,9 @@ class ObservationConfig:
             "n_obs_obstacles",
             check_int("n_obs_obstacles", self.n_obs_obstacles, lo=0, hi=256),
         )
-        set_field(self, "obs_clip", check_real("obs_clip", self.obs_clip, lo=1.0, lo_open=True))
+        set_field(
+            self, "obs_clip", check_real("obs_clip", self.obs_clip, lo=1.0, lo_open=True, hi=1e6)
+        )
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -355,11 +412,12 @@ class RewardConfig:
     """Weights of the shared team reward (:mod:`wisar_env.rewards`).
 
     Attributes:
-        w_find: Reward when the target is detected.
+        w_find: Reward when the target is detected, in [-1e6, 1e6] (so are the other weights).
         w_clue: Reward per newly found clue.
         w_time: Cost per step.
         w_coverage: Weight of the coverage shaping term; 0 skips its computation.
-        coverage_cell_m: Cell size of the coverage density grid, m (> 0).
+        coverage_cell_m: Cell size of the coverage density grid, m, in [0.1, 1e6] (at most
+            4097 x 4097 cells over the map).
         coverage_decay: At each prediction change the swept fraction of every cell is
             multiplied by this, in [0, 1] (negative information fades as the person moves).
     """
@@ -373,11 +431,11 @@ class RewardConfig:
 
     def __post_init__(self) -> None:
         for name in ("w_find", "w_clue", "w_time", "w_coverage"):
-            set_field(self, name, check_real(name, getattr(self, name)))
+            set_field(self, name, check_real(name, getattr(self, name), lo=-1e6, hi=1e6))
         set_field(
             self,
             "coverage_cell_m",
-            check_real("coverage_cell_m", self.coverage_cell_m, lo=0.0, lo_open=True),
+            check_real("coverage_cell_m", self.coverage_cell_m, lo=0.1, hi=1e6),
         )
         set_field(
             self,
@@ -455,6 +513,61 @@ class EnvConfig:
             raise ValueError(
                 "target_detection_radius_m is invalid: must be >= clue_detection_radius_m "
                 f"({self.robots.clue_detection_radius_m})"
+            )
+        self._check_budgets()
+
+    def _check_budgets(self) -> None:
+        """Cross-field caps that bound every loop and allocation (see ``MAX_*`` above)."""
+        ep, tg, pr = self.episode, self.target, self.prediction
+        steps = ep.time_limit_s / ep.decision_dt_s
+        if steps > MAX_STEPS:
+            raise ValueError(
+                f"time_limit_s={ep.time_limit_s:g} is invalid with decision_dt_s="
+                f"{ep.decision_dt_s:g}: {steps:.3g} steps per episode, at most {MAX_STEPS}"
+            )
+        periods = [ep.decision_dt_s, tg.perturbation_period_s]
+        if tg.clue_period_s is not None:
+            periods.append(tg.clue_period_s)
+        pieces = tg.head_start_s / min(periods)
+        if pieces > MAX_HEAD_START_PIECES:
+            raise ValueError(
+                f"head_start_s={tg.head_start_s:g} is invalid: the head start would be simulated "
+                f"in {pieces:.3g} pieces (head_start_s / min(decision_dt_s, "
+                f"perturbation_period_s, clue_period_s)), at most {MAX_HEAD_START_PIECES}"
+            )
+        per_step = ep.decision_dt_s / min(periods)
+        if per_step > 10_000:
+            raise ValueError(
+                f"decision_dt_s={ep.decision_dt_s:g} is invalid: {per_step:.3g} motion pieces "
+                "per step (decision_dt_s / min(perturbation_period_s, clue_period_s)), at most "
+                "10000"
+            )
+        if self.max_clues > MAX_CLUES:
+            raise ValueError(
+                f"clue_period_s={tg.clue_period_s:g} is invalid: {self.max_clues} clues by the "
+                f"end of the search (head_start_s + time_limit_s = {self.search_end_s:g} s), "
+                f"at most {MAX_CLUES}"
+            )
+        tc = self.terrain
+        cell = tc.heightmap.cell_size_m if tc.heightmap is not None else tc.cell_size_m
+        spacing = pr.slope_sample_spacing_m or cell
+        law = tg.profile.slope_law
+        reach = tg.profile.speed_pdf.upper_mps * max(1.0, law.q_max_incline, law.q_max_decline)
+        samples = pr.n_rays * (reach * self.search_end_s / spacing + 2.0)
+        if samples > MAX_SLOPE_SAMPLES:
+            raise ValueError(
+                f"slope_sample_spacing_m={spacing:g} is invalid: one curve construction would "
+                f"sample the terrain {samples:.3g} times (n_rays={pr.n_rays} rays as far as "
+                f"{reach * self.search_end_s:.3g} m), at most {MAX_SLOPE_SAMPLES}; use a "
+                "larger spacing, fewer rays or a shorter search"
+            )
+        xmin, xmax, ymin, ymax = tc.extent_m
+        cov = self.reward.coverage_cell_m
+        cells = (math.floor((xmax - xmin) / cov) + 1) * (math.floor((ymax - ymin) / cov) + 1)
+        if cells > MAX_CELLS:
+            raise ValueError(
+                f"coverage_cell_m={cov:g} is invalid: {cells:.3g} coverage cells over the map, "
+                f"at most {MAX_CELLS}"
             )
 
     # ----------------------------------------------------------------- derived values

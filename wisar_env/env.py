@@ -14,9 +14,11 @@ Parallel / AEC         native parallel; AEC by ``parallel_to_aec``
 =====================  =============================================================
 
 **Actions.** ``continuous``: the commanded velocity as a fraction of ``robot_speed_mps``
-(1.4 m/s), clipped to the unit disk. ``discrete``: 0 = stay, ``k`` = 1..8 = full speed at
-heading ``(k - 1) * 45 deg`` (0 = east, counter-clockwise). A missing or ``None`` action means
-stay; an action for an unknown agent, of the wrong shape, or with NaN/inf raises
+(1.4 m/s); a finite action outside the unit disk is scaled onto it (direction kept), as a
+Gaussian policy's samples often are. ``discrete``: 0 = stay, ``k`` = 1..8 = full speed at
+heading ``(k - 1) * 45 deg`` (0 = east, counter-clockwise). ``actions`` is a dict agent ->
+action; a missing or ``None`` action means stay. An action for an unknown agent, of the wrong
+shape or type (complex, bool, string), with NaN/inf, or a discrete one outside 0..8 raises
 ``ValueError`` naming the agent. Robots never enter obstacles (they stop on the boundary and
 slide along it) and are clamped to the map.
 
@@ -45,6 +47,7 @@ config field by name (e.g. ``n_robots=5, n_rays=16, time_limit_s=3600, heightmap
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import gymnasium
@@ -54,6 +57,7 @@ from numpy.typing import NDArray
 from pettingzoo import AECEnv, ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
+from wisar_env._checks import check_int, check_optional
 from wisar_env.config import EnvConfig
 from wisar_env.observations import ObservationLayout, global_state, observe
 from wisar_env.prediction import resample_curves
@@ -154,22 +158,36 @@ class WisarEnv(ParallelEnv[str, NDArray[np.float32], Any]):
         Returns:
             ``(observations, infos)`` for every agent.
         """
-        opts = {k: (options or {}).get(k) for k in _OPTION_KEYS}
-        for k, v in opts.items():
-            lo = 0.0 if k == "target_speed_mps" else -math.inf
-            if v is not None and not (isinstance(v, int | float) and math.isfinite(v) and v >= lo):
-                raise ValueError(
-                    f"options[{k!r}]={v!r} is invalid: must be a finite number >= {lo}"
-                )
-        robots = (options or {}).get("robots_m")
+        if seed is not None:
+            seed = check_int("seed", seed, lo=0, hi=2**128 - 1)
+        if options is not None and not isinstance(options, Mapping):
+            raise ValueError(f"options={options!r} is invalid: must be a dict or None")
+        options = options or {}
+        opts: dict[str, Any] = {}
+        speed = options.get("target_speed_mps")
+        opts["target_speed_mps"] = check_optional(
+            "options['target_speed_mps']", speed, lo=0.0, hi=20.0
+        )
+        heading = options.get("target_heading_rad")
+        opts["target_heading_rad"] = check_optional(
+            "options['target_heading_rad']", heading, lo=-1e6, hi=1e6
+        )
+        robots = options.get("robots_m")
         if robots is not None:
-            arr = np.asarray(robots, dtype=np.float64)
             n = len(self.possible_agents)
-            if arr.shape != (n, 2) or not np.isfinite(arr).all():
-                raise ValueError(
-                    f"options['robots_m'] must be a finite ({n}, 2) array of start positions, "
-                    f"got shape {arr.shape}"
-                )
+            msg = (
+                f"options['robots_m'] must be a finite ({n}, 2) array of start "
+                "positions"
+            )
+            try:
+                arr = np.asarray(robots)
+            except (TypeError, ValueError):
+                raise ValueError(msg) from None
+            if arr.dtype.kind not in "iuf" or arr.shape != (n, 2):
+                raise ValueError(f"{msg}, got {arr.dtype} of shape {arr.shape}")
+            arr = arr.astype(np.float64)
+            if not np.isfinite(arr).all():
+                raise ValueError(f"{msg}, got non-finite entries")
             opts["robots_m"] = arr
         if seed is not None or self._streams is None:
             kids = np.random.SeedSequence(seed).spawn(5)
@@ -222,6 +240,11 @@ class WisarEnv(ParallelEnv[str, NDArray[np.float32], Any]):
 
     # ----------------------------------------------------------------- helpers
     def _velocities(self, actions: dict[str, Any]) -> NDArray[np.float64]:
+        if not isinstance(actions, Mapping):
+            raise ValueError(
+                f"actions={actions!r} is invalid: must be a dict agent name -> action "
+                f"(agents {self.agents})"
+            )
         if not self._agent_set.issuperset(actions) or len(actions) > len(self.agents):
             bad = [a for a in actions if a not in self.agents]
             raise ValueError(f"actions given for unknown or finished agent(s) {bad}")
@@ -230,25 +253,23 @@ class WisarEnv(ParallelEnv[str, NDArray[np.float32], Any]):
             raw = [actions.get(a) for a in self.agents]
             idx = np.zeros(len(raw), dtype=np.intp)
             for i, v in enumerate(raw):
-                if v is None:
-                    continue
-                if not (np.ndim(v) == 0 and float(v) == int(v) and 0 <= int(v) <= 8):
-                    raise ValueError(
-                        f"action {v!r} of {self.agents[i]} is invalid: must be an int in [0, 8]"
-                    )
-                idx[i] = int(v)
+                if v is not None:
+                    idx[i] = _discrete(self.agents[i], v)
             return _HEADINGS[idx] * speed
         zero = (0.0, 0.0)
         raw = [zero if (v := actions.get(a)) is None else v for a in self.agents]
+        if not all(type(v) is np.ndarray and v.dtype.kind in "iuf" for v in raw):
+            for a, v in zip(self.agents, raw, strict=True):
+                _continuous(a, v)  # each action on its own: no bool/complex/str slips through
         try:
-            arr = np.asarray(raw, dtype=np.float64)
+            arr = np.asarray(raw)
         except (TypeError, ValueError):
             arr = np.zeros(0)
-        if arr.shape != (len(raw), 2):
+        if arr.shape != (len(raw), 2) or arr.dtype.kind not in "iuf":
             for a, v in zip(self.agents, raw, strict=True):
-                if np.shape(v) != (2,):  # type: ignore[arg-type]
-                    raise ValueError(f"action of {a} is invalid: must have shape (2,), got {v!r}")
+                _continuous(a, v)
             raise ValueError("actions are invalid: each must be 2 real numbers")  # pragma: no cover
+        arr = arr.astype(np.float64, copy=False)
         finite = np.isfinite(arr).all(axis=1)
         if not finite.all():
             i = int(np.flatnonzero(~finite)[0])
@@ -321,6 +342,30 @@ class WisarEnv(ParallelEnv[str, NDArray[np.float32], Any]):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def _discrete(agent: str, v: Any) -> int:
+    """A discrete action 0..8 (an int, or an integral real such as 3.0)."""
+    msg = f"action {v!r} of {agent} is invalid: must be an integer in [0, 8]"
+    a = np.asarray(v) if not isinstance(v, str | bytes) else np.asarray(0.5)
+    if a.ndim != 0 or a.dtype.kind not in "iuf":
+        raise ValueError(msg)
+    f = float(a)
+    if not (math.isfinite(f) and f == math.floor(f) and 0 <= f <= 8):
+        raise ValueError(msg)
+    return int(f)
+
+
+def _continuous(agent: str, v: Any) -> None:
+    """Raise naming ``agent`` if ``v`` is not 2 real numbers."""
+    try:
+        a = np.asarray(v)
+    except (TypeError, ValueError):
+        a = np.asarray(None)
+    if a.shape != (2,) or a.dtype.kind not in "iuf":
+        raise ValueError(
+            f"action of {agent} is invalid: must be 2 real numbers (shape (2,)), got {v!r}"
+        )
 
 
 #: PettingZoo convention: the raw (unwrapped) env class.

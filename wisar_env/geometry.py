@@ -159,3 +159,62 @@ def push_out_of_circles(
         u[dist[i, j] < 1e-12] = (1.0, 0.0)
         p[i] = centers_m[j] + u * (grown[j] * (1.0 + 1e-9) + 1e-6)[:, None]
     return p
+
+
+def place_outside(
+    points_m: F64,
+    centers_m: F64,
+    radii_m: F64,
+    extent_m: tuple[float, float, float, float],
+    margin_m: float,
+    fallback_m: F64,
+) -> F64:
+    """(n, 2) start positions inside the map and outside every circle.
+
+    Clamp to the map first, then push out radially and clamp again: an obstacle that crosses
+    the map edge could otherwise push a point off the map and the clamp put it back inside.
+    A point still inside a circle after that moves to the nearest free point among 64 on each
+    grown circle that lies on the map; if there is none it takes ``fallback_m`` (the LKP, which
+    the layout check keeps outside every obstacle).
+
+    Args:
+        points_m: (n, 2) wanted positions, m.
+        centers_m, radii_m: (m, 2) and (m,) circles.
+        extent_m: ``(xmin, xmax, ymin, ymax)`` of the map.
+        margin_m: Clearance from a circle's boundary, m.
+        fallback_m: (2,) a free position on the map.
+
+    Returns:
+        (n, 2) positions with ``|p - c_j| >= r_j`` for every circle and inside ``extent_m``.
+    """
+    p = clamp_to_extent(np.asarray(points_m, dtype=np.float64), extent_m)
+    if centers_m.shape[0] == 0 or p.shape[0] == 0:
+        return p
+    for _ in range(3):
+        p = clamp_to_extent(push_out_of_circles(p, centers_m, radii_m, margin_m), extent_m)
+        inside = _inside_any(p, centers_m, radii_m)
+        if not inside.any():
+            return p
+    ang = np.arange(64) * (2.0 * np.pi / 64)
+    ring = np.column_stack([np.cos(ang), np.sin(ang)])  # (64, 2)
+    grown = radii_m * (1.0 + 1e-9) + margin_m + 1e-6
+    cand = (centers_m[:, None, :] + grown[:, None, None] * ring[None]).reshape(-1, 2)
+    xmin, xmax, ymin, ymax = extent_m
+    on_map = (
+        (cand[:, 0] >= xmin) & (cand[:, 0] <= xmax) & (cand[:, 1] >= ymin) & (cand[:, 1] <= ymax)
+    )
+    cand = cand[on_map]
+    cand = cand[~_inside_any(cand, centers_m, radii_m)] if cand.shape[0] else cand
+    for i in np.flatnonzero(inside):
+        if cand.shape[0] == 0:
+            p[i] = fallback_m
+            continue
+        k = int(np.argmin(np.hypot(cand[:, 0] - p[i, 0], cand[:, 1] - p[i, 1])))
+        p[i] = cand[k]
+    return p
+
+
+def _inside_any(points_m: F64, centers_m: F64, radii_m: F64) -> NDArray[np.bool_]:
+    """(n,) whether each point lies strictly inside any circle."""
+    w = points_m[:, None, :] - centers_m[None]
+    return (np.hypot(w[..., 0], w[..., 1]) < radii_m).any(axis=1)  # type: ignore[no-any-return]

@@ -31,8 +31,10 @@ The size does not depend on the model's ray count.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 from gymnasium import spaces
@@ -60,6 +62,13 @@ def _slices(parts: list[tuple[str, int]]) -> tuple[MappingProxyType[str, slice],
         out[name] = slice(i, i + size)
         i += size
     return MappingProxyType(out), i
+
+
+def _layout_from_fields(kw: dict[str, Any]) -> ObservationLayout:
+    kw = dict(kw)
+    kw["slices"] = MappingProxyType(dict(kw["slices"]))
+    kw["state_slices"] = MappingProxyType(dict(kw["state_slices"]))
+    return ObservationLayout(**kw)
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -100,6 +109,12 @@ class ObservationLayout:
     n_all_obstacles: int
     n_shelters: int
     _mates: NDArray[np.intp]
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickle / deepcopy support (``MappingProxyType`` itself cannot be pickled)."""
+        kw = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        kw["slices"], kw["state_slices"] = dict(self.slices), dict(self.state_slices)
+        return (_layout_from_fields, (kw,))
 
     @classmethod
     def from_config(cls, cfg: EnvConfig) -> ObservationLayout:

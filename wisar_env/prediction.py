@@ -22,6 +22,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from wisar_env import _checks
 from wisar_env.contours import (
     contour_polylines,
     curve_fit_error,
@@ -65,18 +66,20 @@ class PredictionConfig:
     """Settings of the curve construction.
 
     Attributes:
-        n_rays: number of uniformly spaced rays ``N`` (>= 3).
-        levels: cumulative levels ``p_k`` of the contours, increasing in (0, 1].
-        ray_offset_rad: angle of ray 0; ``None`` draws it uniformly from the build's ``rng``
-            (§V-A: a random angular position of the whole set).
-        max_change_pct: ``Delta d_k,max`` of Eq. (7), percent (> 0).
-        max_iterations: cap on Steps 2-6 per control point (>= 1); the last estimate is kept.
-        relax_after: plain fixed-point updates for this many iterations, then under-relaxed
-            ones (the mean of the old and new estimate), which settle points whose estimate
-            would otherwise oscillate on rugged terrain (a fixed point is unchanged).
-        slope_sample_spacing_m: spacing of the height samples of Step 2; ``None`` = the height
-            map's cell size (as in Table I).
-        contour_samples: points per closed polyline of each contour (>= 8).
+        n_rays: number of uniformly spaced rays ``N``, in [3, 4096].
+        levels: cumulative levels ``p_k`` of the contours, increasing in (0, 1] (1 to 64).
+        ray_offset_rad: angle of ray 0, in [-1e6, 1e6]; ``None`` draws it uniformly from the
+            build's ``rng`` (§V-A: a random angular position of the whole set).
+        max_change_pct: ``Delta d_k,max`` of Eq. (7), percent, in (0, 100].
+        max_iterations: cap on Steps 2-6 per control point, in [1, 1000]; the last estimate
+            is kept.
+        relax_after: plain fixed-point updates for this many iterations, in [1, 1000], then
+            under-relaxed ones (the mean of the old and new estimate), which settle points
+            whose estimate would otherwise oscillate on rugged terrain (a fixed point is
+            unchanged).
+        slope_sample_spacing_m: spacing of the height samples of Step 2, m, in [0.01, 1e4];
+            ``None`` = the height map's cell size (as in Table I).
+        contour_samples: points per closed polyline of each contour, in [8, 4096].
     """
 
     n_rays: int = 16
@@ -89,22 +92,40 @@ class PredictionConfig:
     contour_samples: int = 64
 
     def __post_init__(self) -> None:
-        if not isinstance(self.n_rays, int | np.integer) or self.n_rays < 3:
-            raise ValueError(f"n_rays must be an integer >= 3, got {self.n_rays!r}")
-        check_levels(self.levels)
-        if self.ray_offset_rad is not None and not math.isfinite(self.ray_offset_rad):
-            raise ValueError(f"ray_offset_rad must be finite or None, got {self.ray_offset_rad}")
-        if not (math.isfinite(self.max_change_pct) and self.max_change_pct > 0):
-            raise ValueError(f"max_change_pct must be > 0, got {self.max_change_pct}")
-        if self.max_iterations < 1:
-            raise ValueError(f"max_iterations must be >= 1, got {self.max_iterations}")
-        if self.relax_after < 1:
-            raise ValueError(f"relax_after must be >= 1, got {self.relax_after}")
-        spacing = self.slope_sample_spacing_m
-        if spacing is not None and not (math.isfinite(spacing) and spacing > 0):
-            raise ValueError(f"slope_sample_spacing_m must be > 0 or None, got {spacing}")
-        if self.contour_samples < 8:
-            raise ValueError(f"contour_samples must be >= 8, got {self.contour_samples}")
+        put = _checks.set_field
+        put(self, "n_rays", _checks.check_int("n_rays", self.n_rays, lo=3, hi=4096))
+        levels = _checks.check_reals(
+            "levels", self.levels, min_len=1, max_len=64, lo=0.0, hi=1.0, lo_open=True
+        )
+        check_levels(levels)
+        put(self, "levels", levels)
+        put(
+            self,
+            "ray_offset_rad",
+            _checks.check_optional("ray_offset_rad", self.ray_offset_rad, lo=-1e6, hi=1e6),
+        )
+        put(
+            self,
+            "max_change_pct",
+            _checks.check_real(
+                "max_change_pct", self.max_change_pct, lo=0.0, lo_open=True, hi=100.0
+            ),
+        )
+        put(
+            self,
+            "max_iterations",
+            _checks.check_int("max_iterations", self.max_iterations, lo=1, hi=1000),
+        )
+        put(self, "relax_after", _checks.check_int("relax_after", self.relax_after, lo=1, hi=1000))
+        put(
+            self,
+            "slope_sample_spacing_m",
+            _checks.check_optional(
+                "slope_sample_spacing_m", self.slope_sample_spacing_m, lo=0.01, hi=1e4
+            ),
+        )
+        put(self, "contour_samples",
+            _checks.check_int("contour_samples", self.contour_samples, lo=8, hi=4096))  # fmt: skip
 
 
 @dataclass(frozen=True, slots=True, eq=False)

@@ -34,7 +34,7 @@ from wisar_env.geometry import (
     circle_entry,
     clamp_to_extent,
     first_contact_times,
-    push_out_of_circles,
+    place_outside,
 )
 from wisar_env.prediction import Curves, IsoprobabilityModel, contour_polylines
 from wisar_env.rewards import CoverageGrid, coverage_step
@@ -253,18 +253,13 @@ class World:
         curves = self.model.build(lkp, t_hs, rng=streams.robots)
         n = cfg.robots.n_robots
         if robots_m is not None:
-            robots = clamp_to_extent(
-                push_out_of_circles(
-                    np.asarray(robots_m, dtype=np.float64), self._centers, self._radii, 0.5
-                ),
-                self._extent,
-            )
+            robots = place_outside(np.asarray(robots_m, dtype=np.float64), self._centers,
+                                   self._radii, self._extent, 0.5, lkp)  # fmt: skip
         elif cfg.robots.initial_deployment == "curves":
             alloc = allocate_robots(n, curves.arc_m.mean(axis=0))
             poly = contour_polylines(curves, cfg.prediction.contour_samples)
             robots = deployment_positions(curves, alloc, poly)
-            robots = clamp_to_extent(push_out_of_circles(robots, self._centers, self._radii, 0.5),
-                                     self._extent)  # fmt: skip
+            robots = place_outside(robots, self._centers, self._radii, self._extent, 0.5, lkp)
         else:
             robots = np.repeat(lkp[None], n, axis=0)
         robots = np.ascontiguousarray(robots, dtype=np.float64)
@@ -489,9 +484,13 @@ class World:
             if not clues.size:
                 s.curves = self.model.propagate(s.curves, t1)
                 s.prediction_version += 1
-            period = cfg.episode.propagation_period_s
-            while self._next_prop <= t1 + 1e-9:
-                self._next_prop += period
+            # the first multiple of the period after t1, computed directly (a loop adding a
+            # period below float resolution would never end)
+            period, t_hs = cfg.episode.propagation_period_s, s.head_start_s
+            k = math.floor((t1 + 1e-9 - t_hs) / period) + 1
+            while t_hs + k * period <= t1 + 1e-9:  # at most once or twice (rounding)
+                k += 1
+            self._next_prop = t_hs + k * period
         return s.prediction_version != version
 
     @property
