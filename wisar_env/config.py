@@ -344,7 +344,7 @@ class EpisodeConfig:
 
     Attributes:
         decision_dt_s: One env step, s, in [0.1, 86400]; the paper's heading-update period.
-        time_limit_s: Search duration from the head start, s, in (0, 30 days]; truncation at
+        time_limit_s: Search duration from the head start, s, in [1, 30 days]; truncation at
             ``head_start_s + time_limit_s``. At most 100000 steps per episode.
         propagation_period_s: The curves are propagated every this many seconds after the
             head start (at the first step end at or after each multiple), s, in
@@ -366,7 +366,7 @@ class EpisodeConfig:
         set_field(
             self,
             "time_limit_s",
-            check_real("time_limit_s", self.time_limit_s, lo=0.0, lo_open=True, hi=MAX_TIME_S),
+            check_real("time_limit_s", self.time_limit_s, lo=1.0, hi=MAX_TIME_S),
         )
         set_field(
             self,

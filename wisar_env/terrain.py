@@ -14,6 +14,9 @@ The default grid follows [M11] §III-B (Macwan, Nejat & Benhabib, IEEE Trans. SM
 
 from __future__ import annotations
 
+import math
+import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -27,6 +30,9 @@ DEFAULT_SHAPE: tuple[int, int] = (513, 513)
 DEFAULT_CELL_SIZE_M: float = 3000.0 / 513
 Pair = tuple[float, float]
 _SUFFIXES = (".npy", ".npz", ".tif", ".tiff")
+#: Most cells a height-map file may hold (``from_file(max_cells=...)`` raises it): a
+#: compressed ``.npz`` can expand to many gigabytes, so the header is read first.
+MAX_FILE_CELLS = 4097 * 4097
 
 
 def _finite_float(value: Any, name: str, *, positive: bool = False, nonneg: bool = False) -> float:
@@ -156,7 +162,12 @@ class HeightMap:
 
     @classmethod
     def from_file(
-        cls, path: str | Path, *, cell_size_m: float | None = None, origin_m: Pair | None = None
+        cls,
+        path: str | Path,
+        *,
+        cell_size_m: float | None = None,
+        origin_m: Pair | None = None,
+        max_cells: int = MAX_FILE_CELLS,
     ) -> HeightMap:
         """Load a height map from ``.npy``, ``.npz`` or GeoTIFF (``.tif``/``.tiff``).
 
@@ -169,11 +180,14 @@ class HeightMap:
             path: File to read.
             cell_size_m: Cell spacing, m, > 0 (required for ``.npy``).
             origin_m: (x, y) of the centre of cell [0, 0], m.
+            max_cells: Refuse a ``.npy``/``.npz`` grid of more cells than this (checked from
+                the array header, before anything is decompressed).
 
         Raises:
             FileNotFoundError: If ``path`` does not exist.
             ImportError: For a GeoTIFF when rasterio is not installed.
-            ValueError: On an unknown suffix, missing keys, bad grid, nodata or non-finite cells.
+            ValueError: On an unknown suffix, a truncated, empty or corrupt file, a grid over
+                ``max_cells``, missing keys, bad grid, nodata or non-finite cells.
         """
         p = Path(path)
         if not p.is_file():
@@ -181,22 +195,14 @@ class HeightMap:
         suffix = p.suffix.lower()
         if suffix not in _SUFFIXES:
             raise ValueError(f"heightmap file {p} has suffix {p.suffix!r}; allowed: {_SUFFIXES}")
-        if suffix == ".npy":
-            if cell_size_m is None:
-                raise ValueError(f"cell_size_m is required to load a .npy heightmap ({p})")
-            heights = np.load(p, allow_pickle=False)
-        elif suffix == ".npz":
-            with np.load(p, allow_pickle=False) as z:
-                key = next((k for k in ("elevation", "heights_m") if k in z.files), None)
-                if key is None:
-                    raise ValueError(f"{p} needs key 'elevation' or 'heights_m'; has {z.files}")
-                heights = z[key]
-                if cell_size_m is None:
-                    if "cell_size_m" not in z.files:
-                        raise ValueError(f"{p} has no 'cell_size_m'; pass cell_size_m=")
-                    cell_size_m = float(np.asarray(z["cell_size_m"]).reshape(()))
-                if origin_m is None and "origin_m" in z.files:
-                    origin_m = _pair(z["origin_m"], "origin_m")
+        if suffix in (".npy", ".npz"):
+            try:
+                heights, cell_size_m, origin_m = _read_numpy(p, cell_size_m, origin_m, max_cells)
+            except (EOFError, OSError, zipfile.BadZipFile, zlib.error, KeyError) as exc:
+                raise ValueError(
+                    f"heightmap file {p} is not a readable {suffix} file (truncated, empty or "
+                    f"corrupt): {type(exc).__name__}: {exc}"
+                ) from None
         else:
             heights, cs_tif, origin_tif = _read_geotiff(p)
             cell_size_m = cs_tif if cell_size_m is None else cell_size_m
@@ -389,6 +395,57 @@ class HeightMap:
         xmin, xmax, ymin, ymax = self.extent_m
         x, y = pts[..., 0], pts[..., 1]
         return np.asarray((x >= xmin) & (x <= xmax) & (y >= ymin) & (y <= ymax))
+
+
+def _read_numpy(
+    p: Path, cell_size_m: float | None, origin_m: Pair | None, max_cells: int
+) -> tuple[NDArray[Any], float | None, Pair | None]:
+    """Heights, cell size and origin of a ``.npy``/``.npz`` height map (sizes checked first)."""
+    if p.suffix.lower() == ".npy":
+        if cell_size_m is None:
+            raise ValueError(f"cell_size_m is required to load a .npy heightmap ({p})")
+        with p.open("rb") as f:
+            _check_npy_header(f, p, "array", max_cells)
+        try:
+            return np.load(p, allow_pickle=False), cell_size_m, origin_m
+        except ValueError as exc:  # e.g. fewer bytes than the header promises
+            raise ValueError(f"heightmap file {p} is truncated or corrupt: {exc}") from None
+    with zipfile.ZipFile(p) as zf, np.load(p, allow_pickle=False) as z:
+        key = next((k for k in ("elevation", "heights_m") if k in z.files), None)
+        if key is None:
+            raise ValueError(f"{p} needs key 'elevation' or 'heights_m'; has {z.files}")
+        for name in z.files:
+            with zf.open(f"{name}.npy") as f:
+                _check_npy_header(f, p, name, max_cells if name == key else 16)
+        heights = z[key]
+        if cell_size_m is None:
+            if "cell_size_m" not in z.files:
+                raise ValueError(f"{p} has no 'cell_size_m'; pass cell_size_m=")
+            cell_size_m = _finite_float(
+                np.asarray(z["cell_size_m"]).reshape(()).item(), "cell_size_m", positive=True
+            )
+        if origin_m is None and "origin_m" in z.files:
+            origin_m = _pair(z["origin_m"], "origin_m")
+    return heights, cell_size_m, origin_m
+
+
+def _check_npy_header(f: Any, p: Path, name: str, max_cells: int) -> None:
+    """Read an ``.npy`` header and refuse a non-numeric dtype or more than ``max_cells``."""
+    try:
+        fmt = np.lib.format
+        version = fmt.read_magic(f)
+        read = fmt.read_array_header_1_0 if version == (1, 0) else fmt.read_array_header_2_0
+        shape, _, dtype = read(f)
+    except ValueError as exc:
+        raise ValueError(f"heightmap file {p}: {name!r} has no valid .npy header ({exc})") from None
+    if dtype.kind not in "iuf":
+        raise ValueError(f"heightmap file {p}: {name!r} has dtype {dtype}, not a real number")
+    cells = math.prod(shape)
+    if cells > max_cells:
+        raise ValueError(
+            f"heightmap file {p}: {name!r} has shape {shape} ({cells} cells), more than "
+            f"max_cells={max_cells}; pass a larger max_cells= if it is intended"
+        )
 
 
 def _read_geotiff(p: Path) -> tuple[NDArray[np.float64], float, Pair]:
