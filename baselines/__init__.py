@@ -34,16 +34,22 @@ POLICIES: dict[str, Callable[[], Any]] = {
 }
 
 
-def make_policy(spec: str) -> Policy:
+def make_policy(spec: str, *, allow_sb3_zip: bool = False) -> Policy:
     """A fresh policy from its name, or ``"ppo:PATH"`` for a trained checkpoint.
 
+    ``ppo:PATH`` loads the safe format of :mod:`training.checkpoint` (tensors + JSON, no code
+    run); a stable-baselines3 zip only with ``allow_sb3_zip`` (it is unpickled).
+
     Raises:
-        ValueError: for an unknown name, listing the known ones.
+        ValueError: for an unknown name (listing the known ones) or a refused checkpoint.
+        FileNotFoundError: if ``PATH`` holds no checkpoint.
     """
+    if not isinstance(spec, str):
+        raise ValueError(f"policy {spec!r} is invalid: must be a name or 'ppo:PATH'")
     if spec.startswith("ppo:"):
         from training.policy import PPOPolicy  # lazy: needs torch + stable-baselines3
 
-        return PPOPolicy.load(spec[4:])
+        return PPOPolicy.load(spec[4:], allow_sb3_zip=allow_sb3_zip)
     if spec not in POLICIES:
         raise ValueError(f"unknown policy {spec!r}; choose from {sorted(POLICIES)} or 'ppo:PATH'")
     return POLICIES[spec]()

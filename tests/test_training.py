@@ -222,16 +222,17 @@ def test_train_save_load_evaluate(tmp_path: Path) -> None:
     from baselines.evaluate import evaluate
 
     out = _train(tmp_path)
-    assert (out / "model.zip").is_file() and (out / "progress.csv").is_file()
-    assert list((out / "checkpoints").glob("ppo_*_steps.zip"))
+    assert (out / "model.pt").is_file() and (out / "model.json").is_file()
+    assert (out / "progress.csv").is_file() and not list(out.rglob("*.zip"))
+    assert list((out / "checkpoints").glob("ppo_*_steps.json"))
     assert list(out.glob("events.out.tfevents.*"))
     record = json.loads((out / "env_config.json").read_text())
     assert record["scenario"] == "tiny" and record["overrides"]["w_coverage"] == 5.0
     assert record["config"]["robots"]["n_robots"] == 4
-    policy = make_policy(f"ppo:{out / 'model.zip'}")
+    policy = make_policy(f"ppo:{out / 'model.json'}")
     assert policy.name.startswith("ppo:") and policy.env_spec == EnvSpec.from_dict(record)
     results = evaluate(
-        [f"ppo:{out / 'model.zip'}", "basic_motion"],
+        [f"ppo:{out / 'model.json'}", "basic_motion"],
         scenario="tiny",
         overrides={"time_limit_s": 600.0},
         n_speeds=1,
@@ -241,7 +242,7 @@ def test_train_save_load_evaluate(tmp_path: Path) -> None:
     assert [r.policy for r in results] == [policy.name] * 2 + ["basic_motion"] * 2
     assert all(1 <= r.steps <= 20 for r in results)
     # resume continues the step count from the checkpoint
-    ckpt = sorted((out / "checkpoints").glob("ppo_*_steps.zip"))[0]
+    ckpt = sorted((out / "checkpoints").glob("ppo_*_steps.json"))[0]
     from training.ppo import main
 
     res = tmp_path / "resumed"
@@ -312,7 +313,7 @@ def test_longer_smoke_run_with_supersuit_route(tmp_path: Path) -> None:
         out = _train(tmp_path / vec, "--timesteps", "6000", "--vec", vec, "--n-envs", "2")
         rows = _column(out / "progress.csv", "rollout/ep_rew_mean")
         assert rows and all(np.isfinite(float(r)) for r in rows if r)
-        assert PPOPolicy.load(out / "model.zip").model.num_timesteps >= 6000
+        assert PPOPolicy.load(out).num_timesteps >= 6000
 
 
 @pytest.mark.parametrize("name", ["ppo_paper6_8M", "ppo_paper6"])
@@ -324,7 +325,7 @@ def test_shipped_checkpoints_load_and_play(name: str) -> None:
     from baselines.evaluate import EpisodeSpec, run_episode
 
     root = Path(__file__).resolve().parents[1]
-    policy = make_policy(f"ppo:{root / 'training' / 'checkpoints' / name / 'model.zip'}")
+    policy = make_policy(f"ppo:{root / 'training' / 'checkpoints' / name}")
     env = wisar_env.parallel_env("paper_example", n_robots=6, time_limit_s=600.0)
     result, _ = run_episode(env, policy, EpisodeSpec(0, 0, 0.14, 1.0))
     assert result.steps >= 1 and result.policy.startswith("ppo:")

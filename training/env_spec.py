@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import wisar_env
+from wisar_env.io import atomic_write_text
 
 __all__ = ["ENV_CONFIG_FILE", "EnvSpec", "find_env_config"]
 
@@ -63,7 +64,7 @@ class EnvSpec:
         """Write ``env_config.json`` into ``folder`` (created if needed); return its path."""
         path = Path(folder) / ENV_CONFIG_FILE
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(self.to_dict(config), indent=1, sort_keys=True) + "\n")
+        atomic_write_text(path, json.dumps(self.to_dict(config), indent=1, sort_keys=True) + "\n")
         return path
 
     @classmethod

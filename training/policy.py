@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from training.env_spec import EnvSpec, find_env_config
+from training.env_spec import EnvSpec
 
 __all__ = ["PPOPolicy"]
 
@@ -24,8 +24,10 @@ class PPOPolicy:
 
     Attributes:
         name: ``"ppo:<path>"`` (the evaluator's table label).
-        model: The loaded ``stable_baselines3.PPO``.
-        env_spec: The env the model was trained on (None if ``env_config.json`` is missing).
+        model: The rebuilt ``stable_baselines3`` ``ActorCriticPolicy`` (its ``predict`` is
+            what ``PPO.predict`` calls).
+        env_spec: The env the model was trained on (None if the checkpoint names none).
+        num_timesteps: Agent-steps the model was trained for.
         deterministic: Use the mean action (True) or sample.
     """
 
@@ -40,38 +42,34 @@ class PPOPolicy:
         self.name = name
         self.env_spec = env_spec
         self.deterministic = deterministic
+        self.num_timesteps = 0
         self._checked: int | None = None
 
     @classmethod
-    def load(cls, path: str | Path, *, threads: int | None = 1) -> PPOPolicy:
-        """Load ``model.zip`` (or a run folder holding one) and its ``env_config.json``.
+    def load(
+        cls, path: str | Path, *, threads: int | None = 1, allow_sb3_zip: bool = False
+    ) -> PPOPolicy:
+        """Load a checkpoint (:mod:`training.checkpoint`) without running code from it.
 
         Args:
-            path: A ``.zip`` checkpoint, or a run folder with ``model.zip``.
+            path: A run folder (``model.json`` + ``model.pt``), a ``.json``/``.pt`` file or
+                their stem; a stable-baselines3 ``.zip`` only with ``allow_sb3_zip``.
             threads: ``torch.set_num_threads`` (1 by default: evaluation batches are small and
                 the evaluator runs one process per core); None leaves torch's setting.
+            allow_sb3_zip: Accept an SB3 zip, which is unpickled (trusted files only).
 
         Raises:
             FileNotFoundError: If there is no checkpoint at ``path``.
+            ValueError: If the checkpoint is invalid, or an SB3 zip is refused.
         """
-        import torch
-        from stable_baselines3 import PPO
+        from training.checkpoint import load_checkpoint
 
-        p = Path(path)
-        if p.is_dir():
-            p = p / "model.zip"
-        if not p.is_file() and p.with_suffix(".zip").is_file():
-            p = p.with_suffix(".zip")
-        if not p.is_file():
-            raise FileNotFoundError(f"no PPO checkpoint at {str(path)!r}")
-        if threads is not None:
-            torch.set_num_threads(threads)
-        model = PPO.load(p, device="cpu")
-        cfg = find_env_config(p)
-        spec = EnvSpec.load(cfg) if cfg is not None else None
-        if spec is None:
-            warnings.warn(f"no env_config.json beside {p}; cannot check the env", stacklevel=2)
-        return cls(model, name=f"ppo:{path}", env_spec=spec)
+        ck = load_checkpoint(path, allow_sb3_zip=allow_sb3_zip, threads=threads)
+        if ck.env_spec is None:
+            warnings.warn(f"checkpoint {path} names no env; cannot check the env", stacklevel=2)
+        policy = cls(ck.policy, name=f"ppo:{path}", env_spec=ck.env_spec)
+        policy.num_timesteps = ck.num_timesteps
+        return policy
 
     def deployment(self, config: Any, seed: int) -> None:
         """None: the learned team starts where the env deploys it, as in training."""

@@ -8,16 +8,23 @@ arguments of ``stable_baselines3.PPO``) and ``[policy]`` (``net_arch``, ``activa
 ``log_std_init``). ``--set table.key=value`` overrides one entry (TOML syntax for the value;
 bare words are strings). Timesteps are agent-steps (one robot, one decision).
 
-The run folder (``--out``) receives ``model.zip`` (final), ``checkpoints/ppo_<N>_steps.zip``
-(periodic), ``env_config.json`` (scenario, overrides and the full env config), ``config.json``
-(the resolved settings and the command), ``progress.csv`` and TensorBoard event files (SB3's
-logger: ``tensorboard --logdir runs``) and ``episodes.csv`` (one row per finished episode).
+The run folder (``--out``) receives ``model.pt`` + ``model.json`` (the final policy in the
+safe checkpoint format of :mod:`training.checkpoint`: tensors and a JSON description with the
+env spec, loaded without running code), ``checkpoints/ppo_<N>_steps.pt/.json`` (periodic),
+``env_config.json`` (scenario, overrides and the full env config), ``config.json`` (the resolved
+settings and the command), ``progress.csv`` and TensorBoard event files (SB3's logger:
+``tensorboard --logdir runs``) and ``episodes.csv`` (one row per finished episode).
+
+A non-empty ``--out`` is refused unless ``--resume`` (the logs are appended to) or
+``--overwrite`` (the old run files are removed first). Ctrl-C (SIGINT) and SIGTERM stop the run
+and save the model, as the ``--max-minutes`` budget does. Every file is written atomically
+(temporary name + rename), so a full disk or a kill leaves the last good file.
 
 Examples::
 
     wisar-train --out runs/demo --timesteps 200000
     wisar-train --set env.w_coverage=20 --set ppo.learning_rate=1e-4 --max-minutes 70
-    wisar-train --resume runs/demo/checkpoints/ppo_100000_steps.zip --timesteps 400000
+    wisar-train --resume runs/demo/checkpoints/ppo_100000_steps --out runs/demo --timesteps 400000
     wisar-train --out runs/q --timesteps 50000 --eval-grid 5x8   # then learned vs scripted
 """
 
@@ -26,9 +33,12 @@ from __future__ import annotations
 import argparse
 import copy
 import json
+import shutil
+import signal
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -37,7 +47,9 @@ try:
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
-from training.env_spec import EnvSpec, find_env_config
+from training.env_spec import EnvSpec
+from wisar_env._checks import check_bool, check_choice, check_int, check_real
+from wisar_env.io import atomic_write_text
 
 __all__ = ["DEFAULTS", "build_vec_env", "load_settings", "main", "parse_set", "train"]
 
@@ -75,6 +87,88 @@ DEFAULTS: dict[str, dict[str, Any]] = {
 _ACTIVATIONS = ("tanh", "relu")
 
 
+def _pos(name: str, v: Any) -> float:
+    return check_real(name, v, lo=0.0, lo_open=True, hi=1e6)
+
+
+def _unit(name: str, v: Any) -> float:
+    return check_real(name, v, lo=0.0, hi=1.0)
+
+
+def _optional_pos(name: str, v: Any) -> float | None:
+    return None if v is None else _pos(name, v)
+
+
+#: Every accepted setting and its check (a value in range, or ValueError naming it).
+_CHECKS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
+    "run": {
+        "scenario": lambda n, v: _scenario(n, v),
+        "timesteps": lambda n, v: check_int(n, v, lo=1, hi=10**12),
+        "seed": lambda n, v: check_int(n, v, lo=0, hi=2**32 - 1),
+        "n_envs": lambda n, v: check_int(n, v, lo=1, hi=1024),
+        "vec": lambda n, v: check_choice(n, v, ("ours", "supersuit")),
+        "threads": lambda n, v: check_int(n, v, lo=1, hi=1024),
+        "checkpoint_every": lambda n, v: check_int(n, v, lo=1, hi=10**12),
+        "max_minutes": lambda n, v: check_real(n, v, lo=0.0, hi=1e7),
+        "progress": check_bool,
+    },
+    "ppo": {
+        "learning_rate": _pos,
+        "n_steps": lambda n, v: check_int(n, v, lo=1, hi=10**7),
+        "batch_size": lambda n, v: check_int(n, v, lo=2, hi=10**8),
+        "n_epochs": lambda n, v: check_int(n, v, lo=1, hi=10_000),
+        "gamma": _unit,
+        "gae_lambda": _unit,
+        "clip_range": _pos,
+        "clip_range_vf": _optional_pos,
+        "normalize_advantage": check_bool,
+        "ent_coef": lambda n, v: check_real(n, v, lo=-1e6, hi=1e6),
+        "vf_coef": lambda n, v: check_real(n, v, lo=0.0, hi=1e6),
+        "max_grad_norm": _pos,
+        "target_kl": _optional_pos,
+    },
+    "policy": {
+        "net_arch": lambda n, v: _net_arch(n, v),
+        "activation": lambda n, v: check_choice(n, v, _ACTIVATIONS),
+        "log_std_init": lambda n, v: check_real(n, v, lo=-20.0, hi=20.0),
+    },
+}
+
+
+def _scenario(name: str, v: Any) -> str:
+    import wisar_env
+
+    return str(check_choice(name, v, tuple(wisar_env.SCENARIOS)))
+
+
+def _net_arch(name: str, v: Any) -> list[int]:
+    if not isinstance(v, list | tuple) or not 1 <= len(v) <= 16:
+        raise ValueError(f"{name}={v!r} is invalid: must be a list of 1 to 16 layer widths")
+    return [check_int(f"{name}[{i}]", w, lo=1, hi=65_536) for i, w in enumerate(v)]
+
+
+def check_settings(settings: dict[str, Any]) -> dict[str, Any]:
+    """Every entry checked (and normalised: ``10.0`` -> ``10`` for integers); the env overrides
+    are checked by building the config.
+
+    Raises:
+        ValueError: Naming ``table.key`` and the allowed range.
+    """
+    from wisar_env.scenarios import make_config
+
+    out = copy.deepcopy(settings)
+    for table, checks in _CHECKS.items():
+        for key, value in settings[table].items():
+            if key not in checks:
+                raise ValueError(f"unknown setting {table}.{key}; known: {sorted(checks)}")
+            out[table][key] = checks[key](f"{table}.{key}", value)
+    try:
+        make_config(out["run"]["scenario"], **out["env"])
+    except ValueError as exc:
+        raise ValueError(f"env: {exc}") from None
+    return out
+
+
 def parse_set(item: str) -> tuple[str, str, Any]:
     """``"table.key=value"`` -> ``(table, key, value)``; the value in TOML syntax, else a string.
 
@@ -98,7 +192,7 @@ def load_settings(config: str | Path | None, sets: Sequence[str] = ()) -> dict[s
     """:data:`DEFAULTS`, updated by the TOML file and then by the ``--set`` items.
 
     Raises:
-        ValueError: On an unknown table or an unknown ``run``/``policy`` key.
+        ValueError: On an unknown table or key, or a value out of range (named).
     """
     settings = copy.deepcopy(DEFAULTS)
     updates: list[tuple[str, str, Any]] = []
@@ -112,14 +206,8 @@ def load_settings(config: str | Path | None, sets: Sequence[str] = ()) -> dict[s
             updates += [(table, k, v) for k, v in entries.items()]
     updates += [parse_set(s) for s in sets]
     for table, key, value in updates:
-        if table in ("run", "policy") and key not in DEFAULTS[table]:
-            raise ValueError(f"unknown setting {table}.{key}; known: {sorted(DEFAULTS[table])}")
         settings[table][key] = value
-    if settings["policy"]["activation"] not in _ACTIVATIONS:
-        raise ValueError(f"policy.activation must be one of {_ACTIVATIONS}")
-    if settings["run"]["vec"] not in ("ours", "supersuit"):
-        raise ValueError(f"run.vec={settings['run']['vec']!r} is invalid: 'ours' or 'supersuit'")
-    return settings
+    return check_settings(settings)
 
 
 def build_vec_env(
@@ -135,8 +223,20 @@ def build_vec_env(
     return WisarVecEnv(spec, n_envs, seed=seed, monitor_path=monitor)
 
 
-def _callbacks(settings: dict[str, Any], out: Path, num_envs: int) -> list[Any]:
-    from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
+def _callbacks(settings: dict[str, Any], out: Path, num_envs: int, spec: EnvSpec) -> list[Any]:
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class SafeCheckpoint(BaseCallback):
+        """Every ``every`` calls, ``checkpoints/ppo_<N>_steps.pt/.json`` (safe format)."""
+
+        def __init__(self, every: int) -> None:
+            super().__init__()
+            self.every = every
+
+        def _on_step(self) -> bool:
+            if self.n_calls % self.every == 0:
+                _save(out / "checkpoints" / f"ppo_{self.num_timesteps}_steps", self.model, spec)
+            return True
 
     class StopAfterMinutes(BaseCallback):
         """Stop ``learn()`` once ``minutes`` of wall time have passed since training began."""
@@ -153,27 +253,119 @@ def _callbacks(settings: dict[str, Any], out: Path, num_envs: int) -> list[Any]:
 
     run = settings["run"]
     every = max(1, int(run["checkpoint_every"]) // num_envs)
-    cbs: list[Any] = [CheckpointCallback(every, str(out / "checkpoints"), name_prefix="ppo")]
+    cbs: list[Any] = [SafeCheckpoint(every)]
     if float(run["max_minutes"]) > 0:
         cbs.append(StopAfterMinutes(float(run["max_minutes"])))
     return cbs
 
 
+def _save(stem: Path, model: Any, spec: EnvSpec) -> Path:
+    from training.checkpoint import save_checkpoint
+
+    return save_checkpoint(stem, model.policy, num_timesteps=model.num_timesteps, env_spec=spec)
+
+
+class Stopped(KeyboardInterrupt):
+    """SIGINT or SIGTERM during training (the model is saved before it propagates)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+@contextmanager
+def _stop_on_signals() -> Iterator[None]:
+    """SIGINT and SIGTERM raise :class:`Stopped` (one save path for both)."""
+
+    def handler(signum: int, frame: Any) -> None:
+        raise Stopped(signum)
+
+    old = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
+
+
+_RUN_FILES = ("model.pt", "model.json", "model.zip", "config.json", "env_config.json",
+              "progress.csv", "episodes.csv")  # fmt: skip
+
+
+def prepare_out(out: Path, *, resume: bool, overwrite: bool) -> None:
+    """Refuse a non-empty run folder unless resuming or overwriting (then clear our files).
+
+    Raises:
+        ValueError: If ``out`` holds files and neither flag is given.
+    """
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} is a file, not a folder")
+    busy = out.is_dir() and any(out.iterdir())
+    if busy and not (resume or overwrite):
+        raise ValueError(
+            f"--out {out} is not empty: pass --resume CHECKPOINT to continue that run (its "
+            "logs are appended to) or --overwrite to replace it"
+        )
+    if busy and overwrite and not resume:
+        for name in _RUN_FILES:
+            (out / name).unlink(missing_ok=True)
+        for f in out.glob("events.out.tfevents.*"):
+            f.unlink()
+        shutil.rmtree(out / "checkpoints", ignore_errors=True)
+    out.mkdir(parents=True, exist_ok=True)
+
+
+def _logger(out: Path) -> Any:
+    """SB3's stdout + CSV + TensorBoard logger; the CSV is appended to, not truncated."""
+    from stable_baselines3.common.logger import CSVOutputFormat, Logger, make_output_format
+
+    class AppendingCSV(CSVOutputFormat):
+        def __init__(self, filename: Path) -> None:
+            self.separator, self.quotechar = ",", '"'
+            if filename.is_file() and filename.stat().st_size > 0:
+                data = filename.read_bytes()
+                if not data.endswith(b"\n"):  # a row torn by a kill
+                    filename.write_bytes(data[: data.rfind(b"\n") + 1])
+                self.file = filename.open("r+")
+                header = self.file.readline().rstrip("\n")
+                self.keys = header.split(",") if header else []
+                self.file.seek(0, 2)
+            else:
+                self.file = filename.open("w+")
+                self.keys = []
+
+    formats = [make_output_format("stdout", str(out)), AppendingCSV(out / "progress.csv"),
+               make_output_format("tensorboard", str(out))]  # fmt: skip
+    return Logger(str(out), formats)
+
+
 def train(
-    settings: dict[str, Any], out: Path, *, resume: Path | None = None, argv: Sequence[str] = ()
+    settings: dict[str, Any],
+    out: Path,
+    *,
+    resume: Path | None = None,
+    argv: Sequence[str] = (),
+    allow_sb3_zip: bool = False,
 ) -> Path:
-    """Train (or resume), save ``model.zip`` and the env spec in ``out``; return the model path."""
+    """Train (or resume), save ``model.pt``/``model.json`` in ``out``; return the JSON path.
+
+    Raises:
+        Stopped: After saving, if SIGINT or SIGTERM stopped the run.
+    """
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.logger import configure
 
+    settings = check_settings(settings)
     run = settings["run"]
     torch.set_num_threads(int(run["threads"]))
     spec = EnvSpec(str(run["scenario"]), dict(settings["env"]))
+    ck = None
     if resume is not None:
-        found = find_env_config(resume)
-        if found is not None:
-            spec = EnvSpec.load(found)
+        from training.checkpoint import load_checkpoint
+
+        ck = load_checkpoint(resume, allow_sb3_zip=allow_sb3_zip)
+        if ck.env_spec is not None:
+            spec = ck.env_spec
     out.mkdir(parents=True, exist_ok=True)
     seed = int(run["seed"])
     venv = build_vec_env(
@@ -181,46 +373,58 @@ def train(
     )
     env_config = venv.get_attr("config", indices=0)[0]
     spec.save(out, env_config)
-    spec.save(out / "checkpoints", env_config)
     record = {"settings": settings, "resume": str(resume) if resume else None}
     record["command"] = "wisar-train " + " ".join(argv)
-    (out / "config.json").write_text(json.dumps(record, indent=1) + "\n")
-    if resume is not None:
-        model = PPO.load(resume, env=venv, device="cpu")
+    atomic_write_text(out / "config.json", json.dumps(record, indent=1) + "\n")
+    pol = settings["policy"]
+    if ck is not None:  # the network the weights were trained with
+        net = ck.description["policy"]
+        arch, activation, log_std = net["net_arch"], net["activation"], net["log_std_init"]
     else:
-        pol = settings["policy"]
-        act = torch.nn.Tanh if pol["activation"] == "tanh" else torch.nn.ReLU
-        arch = list(pol["net_arch"])
-        policy_kwargs = {
-            "net_arch": {"pi": arch, "vf": arch},
-            "activation_fn": act,
-            "log_std_init": float(pol["log_std_init"]),
-        }
-        model = PPO(
-            "MlpPolicy",
-            venv,
-            seed=seed,
-            device="cpu",
-            policy_kwargs=policy_kwargs,
-            verbose=0,
-            **settings["ppo"],
-        )
-    model.set_logger(configure(str(out), ["stdout", "csv", "tensorboard"]))
-    remaining = int(run["timesteps"]) - (model.num_timesteps if resume else 0)
+        a = list(pol["net_arch"])
+        arch, activation, log_std = {"pi": a, "vf": a}, pol["activation"], pol["log_std_init"]
+    policy_kwargs = {
+        "net_arch": arch,
+        "activation_fn": torch.nn.Tanh if activation == "tanh" else torch.nn.ReLU,
+        "log_std_init": float(log_std),
+    }
+    model = PPO("MlpPolicy", venv, seed=seed, device="cpu", policy_kwargs=policy_kwargs,
+                verbose=0, **settings["ppo"])  # fmt: skip
+    if ck is not None:
+        if ck.policy.observation_space.shape != model.observation_space.shape:
+            venv.close()
+            raise ValueError(
+                f"--resume {resume}: its observation shape {ck.policy.observation_space.shape} "
+                f"differs from the env's {model.observation_space.shape}"
+            )
+        model.policy.load_state_dict(ck.policy.state_dict())
+        if ck.optimizer_state is not None:
+            model.policy.optimizer.load_state_dict(ck.optimizer_state)
+        model.num_timesteps = ck.num_timesteps
+    model.set_logger(_logger(out))
+    remaining = int(run["timesteps"]) - model.num_timesteps
     t0 = time.perf_counter()
+    path = out / "model.json"
     try:
-        model.learn(
-            max(remaining, 0),
-            callback=_callbacks(settings, out, venv.num_envs),
-            progress_bar=bool(run["progress"]),
-            reset_num_timesteps=resume is None,
-        )
+        with _stop_on_signals():
+            model.learn(
+                max(remaining, 0),
+                callback=_callbacks(settings, out, venv.num_envs, spec),
+                progress_bar=bool(run["progress"]),
+                reset_num_timesteps=ck is None,
+            )
+    except Stopped as stop:
+        print(f"{stop.args[0]}: stopping at {model.num_timesteps} agent-steps", flush=True)
+        raise
     finally:
-        path = out / "model.zip"
-        model.save(path)
-        venv.close()
-    wall = time.perf_counter() - t0
-    print(f"saved {path} after {model.num_timesteps} agent-steps, {wall / 60:.1f} min", flush=True)
+        path = _save(out / "model", model, spec)
+        try:
+            venv.close()
+        except Exception as exc:  # pragma: no cover - a worker already gone after a signal
+            print(f"closing the envs failed: {exc}", file=sys.stderr)
+        wall = time.perf_counter() - t0
+        print(f"saved {path} after {model.num_timesteps} agent-steps, {wall / 60:.1f} min",
+              flush=True)  # fmt: skip
     return path
 
 
@@ -237,7 +441,7 @@ def _evaluate(model: Path, spec: EnvSpec, grid: str, workers: int, out: Path) ->
         workers=workers,
     )
     table = markdown_table(summarise(results))
-    (out / "eval_summary.md").write_text(table)
+    atomic_write_text(out / "eval_summary.md", table)
     print(table)
 
 
@@ -263,7 +467,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--threads", type=int, help="torch threads (run.threads)")
     parser.add_argument("--max-minutes", type=float, help="stop and save after this wall time")
     parser.add_argument("--out", type=Path, default=Path("runs/ppo"), help="run folder")
-    parser.add_argument("--resume", type=Path, help="checkpoint .zip to continue from")
+    parser.add_argument(
+        "--resume", type=Path, help="checkpoint to continue from (stem, .json/.pt or run folder)"
+    )
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace the run in a non-empty --out folder"
+    )
+    parser.add_argument(
+        "--allow-sb3-zip",
+        action="store_true",
+        help="let --resume load a stable-baselines3 .zip (unpickled: only files you trust)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     parser.add_argument(
         "--eval-grid", metavar="SxD", help="after training, evaluate on S speeds x D directions"
@@ -287,9 +501,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(str(exc))
     argv_list = list(argv if argv is not None else sys.argv[1:])
     try:
-        model = train(settings, args.out, resume=args.resume, argv=argv_list)
-    except ValueError as exc:
+        prepare_out(args.out, resume=args.resume is not None, overwrite=args.overwrite)
+        model = train(settings, args.out, resume=args.resume, argv=argv_list,
+                      allow_sb3_zip=args.allow_sb3_zip)  # fmt: skip
+    except (ValueError, FileNotFoundError) as exc:
         parser.error(str(exc))
+    except Stopped as stop:
+        return 128 + stop.signum
     if args.eval_grid:
         spec = EnvSpec.load(args.out / "env_config.json")
         _evaluate(model, spec, args.eval_grid, args.eval_workers, args.out)
