@@ -8,6 +8,15 @@ a markdown summary (success rate with a Wilson 95 % interval, median time to fin
 plots (success vs ray count when several are given, time-to-find CDF per policy, and the paths
 of one episode in the manner of [M11] Fig. 13).
 
+Every finished episode is appended at once to ``episodes.jsonl`` in the output folder (one
+JSON line each), so a killed run or a dead worker loses no finished episode; ``--resume``
+runs only the episodes that file lacks. The output folder is checked to be writable before
+any episode runs, and every file is written atomically.
+
+``--policy ppo:PATH`` evaluates on the scenario and overrides saved with the checkpoint unless
+``--scenario``, ``--robots`` or ``--set`` say otherwise (printed at the start). Checkpoints that
+need different envs cannot share one run.
+
 Examples::
 
     wisar-eval                                   # basic motion on paper_example, 500 episodes
@@ -24,9 +33,10 @@ import math
 import os
 import sys
 import time
-from collections.abc import Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -35,10 +45,12 @@ import numpy as np
 import wisar_env
 from baselines import make_policy
 from baselines.metrics import SweptMass
+from wisar_env.io import JsonLines, atomic_write_text, check_writable, read_json_lines
 
 __all__ = [
     "EpisodeResult",
     "EpisodeSpec",
+    "WorkerDied",
     "episode_grid",
     "evaluate",
     "main",
@@ -157,16 +169,88 @@ def run_episode(
 _WORKER: dict[str, Any] = {}
 
 
-def _worker_run(task: tuple[str, str, dict[str, Any], EpisodeSpec]) -> EpisodeResult:
+Task = tuple[str, str, dict[str, Any], EpisodeSpec]
+
+
+def _worker_run(task: Task) -> EpisodeResult:
     policy_spec, scenario, overrides, spec = task
     key = (scenario, json.dumps(overrides, sort_keys=True))
     if _WORKER.get("key") != key:
         _WORKER["env"] = wisar_env.parallel_env(scenario=scenario, **overrides)
         _WORKER["key"] = key
     if _WORKER.get("policy_spec") != policy_spec:
-        _WORKER["policy"] = make_policy(policy_spec)
+        allow = bool(_WORKER.get("allow_sb3_zip", False))
+        _WORKER["policy"] = make_policy(policy_spec, allow_sb3_zip=allow)
         _WORKER["policy_spec"] = policy_spec
     return run_episode(_WORKER["env"], _WORKER["policy"], spec)[0]
+
+
+def _worker_chunk(chunk: list[Task], allow_sb3_zip: bool = False) -> list[EpisodeResult]:
+    _WORKER["allow_sb3_zip"] = allow_sb3_zip
+    return [_worker_run(t) for t in chunk]
+
+
+class WorkerDied(RuntimeError):
+    """A worker process died; the episodes finished before are kept (``done`` of them)."""
+
+    def __init__(self, done: int, total: int) -> None:
+        super().__init__(
+            f"a worker process died (BrokenProcessPool) after {done} of {total} episodes"
+        )
+        self.done, self.total = done, total
+
+
+def task_key(task: Task) -> tuple[str, int | None, int, int]:
+    """What identifies a task in the stream: (policy spec, ray override, index, seed)."""
+    policy, _, overrides, spec = task
+    n = overrides.get("n_rays") if "n_rays" in overrides else None
+    return (policy, None if n is None else int(n), spec.index, spec.seed)
+
+
+def _run_tasks(
+    tasks: list[Task],
+    workers: int,
+    bar: Any,
+    sink: Callable[[Task, EpisodeResult], None],
+    allow_sb3_zip: bool,
+) -> None:
+    """Run ``tasks``, handing each result to ``sink`` as soon as it is finished.
+
+    Raises:
+        WorkerDied: If a worker process dies (every result finished before went to ``sink``).
+    """
+    if workers <= 1:
+        _WORKER["allow_sb3_zip"] = allow_sb3_zip
+        for t in tasks:
+            sink(t, _worker_run(t))
+            bar.update(1)
+        return
+    size = max(1, min(4, len(tasks) // (8 * workers)))
+    chunks = [tasks[i : i + size] for i in range(0, len(tasks), size)]
+    done = 0
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        pending = {pool.submit(_worker_chunk, c, allow_sb3_zip): c for c in chunks}
+        while pending:
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            broken = False
+            for fut in finished:
+                chunk = pending.pop(fut)
+                try:
+                    results = fut.result()
+                except BrokenProcessPool:
+                    broken = True
+                    continue
+                for t, r in zip(chunk, results, strict=True):
+                    sink(t, r)
+                done += len(results)
+                bar.update(len(results))
+            if broken:
+                for fut in list(pending):  # keep whatever else had finished
+                    if fut.done() and fut.exception() is None:
+                        for t, r in zip(pending[fut], fut.result(), strict=True):
+                            sink(t, r)
+                        done += len(pending[fut])
+                raise WorkerDied(done, len(tasks))
 
 
 def evaluate(
@@ -182,6 +266,9 @@ def evaluate(
     workers: int = 1,
     progress: bool = True,
     fixed_target: tuple[float, float] | None = None,
+    sink: Callable[[Task, EpisodeResult], None] | None = None,
+    done: dict[tuple[str, int | None, int, int], EpisodeResult] | None = None,
+    allow_sb3_zip: bool = False,
 ) -> list[EpisodeResult]:
     """Run every policy (and ray count) on the same episode grid.
 
@@ -198,9 +285,15 @@ def evaluate(
         fixed_target: ``(speed_mps, heading_rad)`` for every episode instead of the grid
             (e.g. the §VI example, 0.17 m/s at -150 deg, over many seeds); ``episodes``
             episodes (default 100) with seeds ``seed + i``.
+        sink: Called with ``(task, result)`` as each episode finishes (streaming).
+        done: Results already finished, by :func:`task_key` (``--resume``); not run again.
+        allow_sb3_zip: Let ``ppo:`` load stable-baselines3 zips (unpickled: trusted only).
 
     Returns:
         Results ordered by (policy, rays, episode index); identical for any worker count.
+
+    Raises:
+        WorkerDied: If a worker process dies (results finished before went to ``sink``).
     """
     overrides = dict(overrides or {})
     probe = wisar_env.parallel_env(scenario=scenario, **overrides)
@@ -214,23 +307,24 @@ def evaluate(
     ray_list: list[int | None] = list(rays) if rays else [None]
     tasks = []
     for p in policies:
-        make_policy(p)  # fail fast on a bad name
+        make_policy(p, allow_sb3_zip=allow_sb3_zip)  # fail fast on a bad name or checkpoint
         for n in ray_list:
             ov = dict(overrides) if n is None else {**overrides, "n_rays": int(n)}
             tasks += [(p, scenario, ov, s) for s in specs]
-    bar = _progress(len(tasks), progress)
-    results: list[EpisodeResult] = []
-    if workers <= 1:
-        for t in tasks:
-            results.append(_worker_run(t))
-            bar.update(1)
-    else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            for r in pool.map(_worker_run, tasks, chunksize=max(1, len(tasks) // (8 * workers))):
-                results.append(r)
-                bar.update(1)
-    bar.close()
-    return results
+    by_key = dict(done or {})
+    todo = [t for t in tasks if task_key(t) not in by_key]
+
+    def keep(task: Task, result: EpisodeResult) -> None:
+        by_key[task_key(task)] = result
+        if sink is not None:
+            sink(task, result)
+
+    bar = _progress(len(todo), progress)
+    try:
+        _run_tasks(todo, workers, bar, keep, allow_sb3_zip)
+    finally:
+        bar.close()
+    return [by_key[task_key(t)] for t in tasks]
 
 
 def _progress(total: int, enabled: bool) -> Any:
@@ -304,11 +398,12 @@ def write_outputs(
         "summary_json": out / "summary.json",
         "summary_md": out / "summary.md",
     }
-    files["episodes"].write_text(json.dumps([asdict(r) for r in results], indent=1))
-    files["summary_json"].write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
-    files["summary_md"].write_text(
+    atomic_write_text(files["episodes"], json.dumps([asdict(r) for r in results], indent=1))
+    atomic_write_text(files["summary_json"], json.dumps({"meta": meta, "rows": rows}, indent=1))
+    atomic_write_text(
+        files["summary_md"],
         f"# Evaluation: {meta['scenario']}\n\n{markdown_table(rows)}\n"
-        f"Command: `{meta['command']}`  \nWall time: {meta['wall_s']:.1f} s\n"
+        f"Command: `{meta['command']}`  \nWall time: {meta['wall_s']:.1f} s\n",
     )
     from baselines.plots import plot_paths, plot_success_vs_rays, plot_time_cdf
 
@@ -322,6 +417,111 @@ def write_outputs(
     return files
 
 
+def _int_at_least(lo: int) -> Callable[[str], int]:
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"{v} is invalid: must be >= {lo}")
+        return v
+
+    return parse
+
+
+def _finite(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"{text} is invalid: must be finite")
+    return v
+
+
+def resolve_env(
+    policies: Sequence[str], scenario: str | None, user: dict[str, Any]
+) -> tuple[str, dict[str, Any], list[str]]:
+    """The env to evaluate on: the one saved with the ``ppo:`` checkpoints (issue 11) unless
+    the user's ``--scenario``/``--robots``/``--set`` say otherwise, field by field.
+
+    Returns:
+        ``(scenario, overrides, notes)``; ``notes`` say what was used and why.
+
+    Raises:
+        ValueError: If checkpoints need different envs the user did not pin.
+        FileNotFoundError: If a ``ppo:`` checkpoint does not exist.
+    """
+    saved: dict[str, Any] = {}
+    for p in policies:
+        if p.startswith("ppo:"):
+            from training.checkpoint import checkpoint_env_spec  # torch-free: reads the JSON
+
+            spec = checkpoint_env_spec(p[4:])
+            if spec is not None:
+                saved[p] = spec
+    if not saved:
+        return scenario or "paper_example", dict(user), []
+    specs = list(saved.values())
+    clash = []
+    if len({s.scenario for s in specs}) > 1 and scenario is None:
+        clash.append("scenario")
+    keys = {k for s in specs for k in s.overrides}
+    for k in sorted(keys - set(user)):
+        if len({json.dumps(s.overrides.get(k)) for s in specs}) > 1:
+            clash.append(k)
+    if clash:
+        needs = "; ".join(
+            f"{p} needs "
+            + ", ".join(
+                f"scenario={s.scenario!r}" if k == "scenario" else f"{k}={s.overrides.get(k)!r}"
+                for k in clash
+            )
+            for p, s in saved.items()
+        )
+        raise ValueError(
+            f"these checkpoints were trained on different envs ({needs}); evaluate them in "
+            f"separate runs, or pin {', '.join(clash)} with --scenario/--robots/--set"
+        )
+    base = specs[0]
+    merged = {**base.overrides, **user}
+    for s in specs[1:]:
+        merged.update({k: v for k, v in s.overrides.items() if k not in user})
+    used = scenario or base.scenario
+    note = (
+        f"evaluating on the env saved with {', '.join(saved)}: scenario {used!r}, overrides "
+        f"{merged}"
+    )
+    if scenario or user:
+        pinned = {**({"scenario": scenario} if scenario else {}), **user}
+        note += f" (yours: {pinned})"
+    return used, merged, [note]
+
+
+def _plan(args: argparse.Namespace, scenario: str, overrides: dict[str, Any],
+          policies: list[str]) -> dict[str, Any]:  # fmt: skip
+    plan = {
+        "policies": policies, "scenario": scenario, "overrides": overrides, "rays": args.rays,
+        "speeds": args.speeds, "directions": args.directions, "episodes": args.episodes,
+        "seed": args.seed, "target_speed": args.target_speed,
+        "target_heading_deg": args.target_heading_deg,
+    }  # fmt: skip
+    return dict(json.loads(json.dumps(plan)))
+
+
+def _load_stream(path: Path) -> dict[tuple[str, int | None, int, int], EpisodeResult]:
+    names = {f.name for f in fields(EpisodeResult)}
+    done = {}
+    for rec in read_json_lines(path):
+        task = rec.get("task")
+        if not (isinstance(task, list) and len(task) == 2) or not names <= set(rec):
+            continue
+        r = EpisodeResult(**{k: rec[k] for k in names})
+        done[(str(task[0]), task[1], r.index, r.seed)] = r
+    return done
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="wisar-eval", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -332,35 +532,49 @@ def main(argv: Sequence[str] | None = None) -> int:
         metavar="NAME",
         help="basic_motion (default), nonprobabilistic, random, sweep, or ppo:PATH; repeatable",
     )
-    parser.add_argument("--scenario", default="paper_example", choices=sorted(wisar_env.SCENARIOS))
-    parser.add_argument("--robots", type=int, help="number of robots (overrides the scenario)")
     parser.add_argument(
-        "--rays", type=int, nargs="+", help="ray counts to sweep (Table II: 3 5 10 15 25 40)"
+        "--scenario",
+        choices=sorted(wisar_env.SCENARIOS),
+        help="scenario (default: the one saved with a ppo: checkpoint, else paper_example)",
     )
     parser.add_argument(
-        "--speeds", type=int, default=10, help="target speeds in the grid (default 10)"
+        "--robots", type=_int_at_least(1), help="number of robots (overrides the scenario)"
     )
     parser.add_argument(
-        "--directions", type=int, default=50, help="target directions in the grid (default 50)"
+        "--rays",
+        type=_int_at_least(3),
+        nargs="+",
+        help="ray counts to sweep (Table II: 3 5 10 15 25 40)",
     )
-    parser.add_argument("--episodes", type=int, help="run only the first N episodes of the grid")
-    parser.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    parser.add_argument(
+        "--speeds", type=_int_at_least(1), default=10, help="target speeds in the grid (default 10)"
+    )
+    parser.add_argument(
+        "--directions",
+        type=_int_at_least(1),
+        default=50,
+        help="target directions in the grid (default 50)",
+    )
+    parser.add_argument(
+        "--episodes", type=_int_at_least(1), help="run only the first N episodes of the grid"
+    )
+    parser.add_argument("--seed", type=_int_at_least(0), default=0, help="base seed (default 0)")
     parser.add_argument(
         "--target-speed",
-        type=float,
+        type=_finite,
         metavar="MPS",
         help="fixed nominal target speed for every episode (with --target-heading-deg)",
     )
     parser.add_argument(
         "--target-heading-deg",
-        type=float,
+        type=_finite,
         default=0.0,
         metavar="DEG",
         help="fixed initial target heading, degrees (default 0)",
     )
     parser.add_argument(
         "--workers",
-        type=int,
+        type=_int_at_least(1),
         default=min(2, os.cpu_count() or 1),
         help="worker processes (default: min(2, cpus))",
     )
@@ -372,18 +586,63 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="any config override, e.g. --set time_limit_s=3600; repeatable",
     )
     parser.add_argument("--out", type=Path, default=Path("results/eval"), help="output folder")
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="finish the evaluation in --out: run only the episodes episodes.jsonl lacks",
+    )
+    parser.add_argument(
+        "--allow-sb3-zip",
+        action="store_true",
+        help="let ppo: load stable-baselines3 .zip files (unpickled: only files you trust)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     args = parser.parse_args(argv)
 
-    overrides = dict(_parse_set(s) for s in args.set)
+    try:
+        user = dict(_parse_set(s) for s in args.set)
+    except ValueError as exc:
+        parser.error(str(exc))
     if args.robots is not None:
-        overrides["n_robots"] = args.robots
+        user["n_robots"] = args.robots
     policies = args.policy or ["basic_motion"]
+    try:
+        scenario, overrides, notes = resolve_env(policies, args.scenario, user)
+    except (ValueError, FileNotFoundError) as exc:
+        parser.error(str(exc))
+    for note in notes:
+        print(note, flush=True)
+    out: Path = args.out
+    try:
+        check_writable(out)
+    except OSError as exc:
+        parser.error(str(exc))
+    plan = _plan(args, scenario, overrides, policies)
+    stream, plan_file = out / "episodes.jsonl", out / "evaluation.json"
+    done: dict[tuple[str, int | None, int, int], EpisodeResult] = {}
+    if args.resume:
+        if not (plan_file.is_file() and stream.is_file()):
+            parser.error(f"--resume: {out} holds no partial evaluation (evaluation.json, "
+                         "episodes.jsonl)")  # fmt: skip
+        old = json.loads(plan_file.read_text())
+        diff = sorted(k for k in plan.keys() | old.keys() if plan.get(k) != old.get(k))
+        if diff:
+            parser.error(f"--resume: the evaluation in {out} used other settings ({diff})")
+        done = _load_stream(stream)
+        print(f"resuming: {len(done)} finished episodes in {stream}", flush=True)
+    else:
+        atomic_write_text(plan_file, json.dumps(plan, indent=1) + "\n")
+        atomic_write_text(stream, "")
     t0 = time.perf_counter()
+    writer = JsonLines(stream)
+
+    def sink(task: Task, result: EpisodeResult) -> None:
+        writer.write({**asdict(result), "task": list(task_key(task)[:2])})
+
     try:
         results = evaluate(
             policies,
-            scenario=args.scenario,
+            scenario=scenario,
             rays=args.rays,
             overrides=overrides,
             n_speeds=args.speeds,
@@ -395,28 +654,42 @@ def main(argv: Sequence[str] | None = None) -> int:
             fixed_target=None
             if args.target_speed is None
             else (args.target_speed, math.radians(args.target_heading_deg)),
+            sink=sink,
+            done=done,
+            allow_sb3_zip=args.allow_sb3_zip,
         )
-    except ValueError as exc:
+    except (ValueError, FileNotFoundError) as exc:
         parser.error(str(exc))
+    except (WorkerDied, KeyboardInterrupt) as exc:
+        what = str(exc) or "interrupted"
+        print(f"wisar-eval: {what}; the finished episodes are kept in {stream}; run the same "
+              "command with --resume to finish", file=sys.stderr)  # fmt: skip
+        return 1 if isinstance(exc, WorkerDied) else 130
+    finally:
+        writer.close()
     wall = time.perf_counter() - t0
-    env = wisar_env.parallel_env(scenario=args.scenario, **overrides)
+    env = wisar_env.parallel_env(scenario=scenario, **overrides)
     example = results[0]
-    _, state = run_episode(env, make_policy(policies[0]), _spec_of(example), record=True)
+    first = make_policy(policies[0], allow_sb3_zip=args.allow_sb3_zip)
+    _, state = run_episode(env, first, _spec_of(example), record=True)
     meta = {
-        "scenario": args.scenario,
+        "scenario": scenario,
         "policies": policies,
         "overrides": overrides,
         "seed": args.seed,
         "workers": args.workers,
         "wall_s": wall,
+        "resumed_episodes": len(done),
         "time_limit_s": float(env.unwrapped.config.episode.time_limit_s),
         "command": "wisar-eval " + " ".join(argv if argv is not None else sys.argv[1:]),
         "wisar_env_version": wisar_env.__version__,
     }
-    files = write_outputs(results, args.out, meta=meta, paths_state=state)
+    files = write_outputs(results, out, meta=meta, paths_state=state)
+    files["stream"] = stream
     print(markdown_table(summarise(results)))
+    ran = len(results) - len(done)
     print(
-        f"{len(results)} episodes in {wall:.1f} s ({len(results) / wall:.2f} episodes/s, "
+        f"{ran} episodes in {wall:.1f} s ({ran / max(wall, 1e-9):.2f} episodes/s, "
         f"{args.workers} worker(s)); wrote:"
     )
     for f in files.values():
@@ -430,7 +703,7 @@ def _spec_of(r: EpisodeResult) -> EpisodeSpec:
 
 def _parse_set(text: str) -> tuple[str, Any]:
     if "=" not in text:
-        raise SystemExit(f"--set expects FIELD=VALUE, got {text!r}")
+        raise ValueError(f"--set expects FIELD=VALUE, got {text!r}")
     key, value = text.split("=", 1)
     try:
         parsed: Any = json.loads(value)

@@ -11,6 +11,13 @@ import numpy as np
 __all__ = ["plot_paths", "plot_success_vs_rays", "plot_time_cdf"]
 
 
+def _save_png(path: Path, draw: Any) -> None:
+    """Write a PNG atomically (a kill or a full disk leaves the previous file)."""
+    from wisar_env.io import atomic_write
+
+    atomic_write(path, draw)
+
+
 def _figure(size: tuple[float, float] = (6.4, 4.2)) -> tuple[Any, Any]:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -40,7 +47,7 @@ def plot_time_cdf(results: Sequence[Any], path: Path, *, time_limit_s: float) ->
     )
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.savefig(path)
+    _save_png(path, lambda f: fig.savefig(f, format="png"))
     return path
 
 
@@ -64,7 +71,7 @@ def plot_success_vs_rays(rows: Sequence[dict[str, Any]], path: Path) -> Path:
     )
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.savefig(path)
+    _save_png(path, lambda f: fig.savefig(f, format="png"))
     return path
 
 
@@ -75,5 +82,5 @@ def plot_paths(state: Any, path: Path) -> Path:
     from wisar_env.render import render_frame
 
     frame = render_frame(state, size_px=(800, 800), view="auto", trails=True)
-    Image.fromarray(frame).save(path)
+    _save_png(path, lambda f: Image.fromarray(frame).save(f, format="PNG"))
     return path

@@ -39,6 +39,7 @@ from wisar_env.io import atomic_write, atomic_write_text
 __all__ = [
     "FORMAT",
     "Checkpoint",
+    "checkpoint_env_spec",
     "checkpoint_paths",
     "convert_sb3_zip",
     "describe",
@@ -434,3 +435,24 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def checkpoint_env_spec(path: str | Path) -> EnvSpec | None:
+    """The env spec saved with a checkpoint, read from its JSON alone (no torch, no unpickling;
+    for an SB3 zip, the ``env_config.json`` beside it).
+
+    Raises:
+        FileNotFoundError: If there is no checkpoint at ``path``.
+        ValueError: If the description is not valid JSON or its env record is invalid.
+    """
+    try:
+        js, _ = checkpoint_paths(path)
+    except _ZipFound as found:
+        cfg = find_env_config(found.zip_path)
+        return EnvSpec.load(cfg) if cfg is not None else None
+    try:
+        desc = json.loads(js.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{js} is not valid JSON: {exc}") from None
+    env = desc.get("env") if isinstance(desc, dict) else None
+    return EnvSpec.from_dict(env) if isinstance(env, dict) else None

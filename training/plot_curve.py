@@ -20,6 +20,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from wisar_env.io import atomic_write
+
 __all__ = ["load_curve", "main", "plot_curve"]
 
 F64 = NDArray[np.float64]
@@ -96,7 +98,8 @@ def plot_curve(
     fig.suptitle(f"{Path(run).name}: running mean over {window} episodes", fontsize=10)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
+    fmt = out.suffix.lstrip(".") or "png"
+    atomic_write(out, lambda f: fig.savefig(f, dpi=120, format=fmt))
     plt.close(fig)
     return out
 

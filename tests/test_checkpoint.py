@@ -1,0 +1,185 @@
+"""The safe checkpoint format (issue 10 item 6): nothing in a checkpoint file runs on load."""
+
+from __future__ import annotations
+
+import base64
+import errno
+import io
+import json
+import pickle
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+pytest.importorskip("torch")
+pytest.importorskip("stable_baselines3")
+
+import torch  # noqa: E402
+
+from baselines import make_policy  # noqa: E402
+from training.checkpoint import load_checkpoint, save_checkpoint  # noqa: E402
+from training.env_spec import EnvSpec  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+SPEC = EnvSpec("tiny", {"time_limit_s": 600.0})
+
+
+class Payload:
+    """Unpickling this touches ``marker``: proof that code from the file ran."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (Path.touch, (self.marker,))
+
+
+def _ppo(algo: str = "PPO") -> Any:
+    import stable_baselines3
+
+    from training.vec_env import WisarVecEnv
+
+    venv = WisarVecEnv(SPEC, 1, seed=0)
+    cls = getattr(stable_baselines3, algo)
+    kw = {"n_steps": 8, "batch_size": 8} if algo == "PPO" else {"n_steps": 8}
+    return cls("MlpPolicy", venv, device="cpu", policy_kwargs={"net_arch": [16]}, **kw)
+
+
+@pytest.fixture(scope="module")
+def model() -> Any:
+    return _ppo()
+
+
+@pytest.fixture
+def saved(tmp_path: Path, model: Any) -> Path:
+    return save_checkpoint(tmp_path / "ck", model.policy, num_timesteps=123, env_spec=SPEC)
+
+
+@pytest.mark.parametrize("name", ["ppo_paper6", "ppo_paper6_8M"])
+def test_converted_checkpoints_give_the_old_zips_actions(name: str) -> None:
+    """The shipped SB3 zips were converted to the safe format; their deterministic actions on
+    64 fixed observations (real paper_example observations and random ones from the space),
+    recorded from the zip before it was removed, are reproduced exactly."""
+    folder = ROOT / "training" / "checkpoints" / name
+    ref = np.load(folder / "reference_actions.npz")
+    policy = make_policy(f"ppo:{folder}")
+    actions, _ = policy.model.predict(ref["observations"], deterministic=True)
+    np.testing.assert_array_equal(actions, ref["actions"])
+    assert policy.env_spec == EnvSpec("paper_example", {"n_robots": 6, "w_clue": 1.0,
+                                      "w_coverage": 50.0, "w_find": 30.0, "w_time": 0.01})  # fmt: skip
+
+
+def test_round_trip_same_actions(saved: Path, model: Any) -> None:
+    ck = load_checkpoint(saved)
+    obs = np.random.default_rng(0).uniform(-10, 10, (32, *model.observation_space.shape))
+    a0, _ = model.policy.predict(obs.astype(np.float32), deterministic=True)
+    a1, _ = ck.policy.predict(obs.astype(np.float32), deterministic=True)
+    np.testing.assert_array_equal(a0, a1)
+    assert ck.num_timesteps == 123 and ck.env_spec == SPEC and ck.optimizer_state is not None
+
+
+def test_planted_payload_in_the_weights_does_not_run(saved: Path, tmp_path: Path) -> None:
+    marker = tmp_path / "pwned"
+    pt = saved.with_suffix(".pt")
+    buf = io.BytesIO()
+    torch.save({"policy": {"x": Payload(marker)}}, buf)
+    pt.write_bytes(buf.getvalue())
+    desc = json.loads(saved.read_text())
+    import hashlib
+
+    desc["weights"]["sha256"] = hashlib.sha256(buf.getvalue()).hexdigest()  # hash matches
+    saved.write_text(json.dumps(desc))
+    with pytest.raises(ValueError, match="weights-only"):
+        load_checkpoint(saved)
+    with pytest.raises(ValueError, match="weights-only"):
+        make_policy(f"ppo:{saved}")
+    assert not marker.exists()
+    torch.load(pt, weights_only=False)  # the control: an unsafe load does run it
+    assert marker.exists()
+
+
+def _plant_in_sb3_zip(zip_path: Path, marker: Path) -> None:
+    """Replace one cloudpickled entry of the zip's ``data`` with the payload."""
+    with zipfile.ZipFile(zip_path) as zf:
+        entries = {n: zf.read(n) for n in zf.namelist()}
+    data = json.loads(entries["data"])
+    blob = base64.b64encode(pickle.dumps(Payload(marker))).decode()
+    data["lr_schedule"] = {":type:": "<class 'function'>", ":serialized:": blob}
+    entries["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(zip_path, "w") as zf:
+        for n, b in entries.items():
+            zf.writestr(n, b)
+
+
+def test_sb3_zip_is_refused_without_the_opt_in(tmp_path: Path, model: Any) -> None:
+    marker = tmp_path / "pwned"
+    path = tmp_path / "evil.zip"
+    model.save(path)
+    _plant_in_sb3_zip(path, marker)
+    with pytest.raises(ValueError, match="allow-sb3-zip"):
+        make_policy(f"ppo:{path}")
+    from baselines.evaluate import main
+
+    with pytest.raises(SystemExit):
+        main(["--policy", f"ppo:{path}", "--episodes", "1", "--out", str(tmp_path / "e"),
+              "--no-progress", "--workers", "1"])  # fmt: skip
+    assert not marker.exists()
+    make_policy(f"ppo:{path}", allow_sb3_zip=True)  # the documented opt-in: trusted files only
+    assert marker.exists()
+
+
+def test_a2c_zip_does_not_load_as_ppo(tmp_path: Path) -> None:
+    path = tmp_path / "a2c.zip"
+    _ppo("A2C").save(path)
+    with pytest.raises(ValueError, match="not a PPO"):
+        load_checkpoint(path, allow_sb3_zip=True)
+
+
+@pytest.mark.parametrize(
+    ("edit", "match"),
+    [
+        (lambda d: d.update(format="other"), "format"),
+        (lambda d: d.update(algorithm="A2C"), "algorithm"),
+        (lambda d: d["policy"].update(activation="os.system"), "activation"),
+        (lambda d: d["policy"]["net_arch"].update(pi=[10**9]), "net_arch"),
+        (lambda d: d["observation_space"].update(shape=[10**8, 10**8]), "observation_space"),
+        (lambda d: d["action_space"].update(type="Tuple"), "action_space"),
+        (lambda d: d.update(num_timesteps=-1), "num_timesteps"),
+        (lambda d: d["weights"].update(sha256="0" * 64), "sha256"),
+        (lambda d: d["policy"]["net_arch"].update(pi=[17]), "does not fit"),
+    ],
+)
+def test_tampered_description_is_refused(saved: Path, edit: Any, match: str) -> None:
+    desc = json.loads(saved.read_text())
+    edit(desc)
+    saved.write_text(json.dumps(desc))
+    with pytest.raises(ValueError, match=match):
+        load_checkpoint(saved)
+
+
+def test_missing_checkpoint_is_file_not_found(tmp_path: Path) -> None:
+    with pytest.raises(FileNotFoundError, match="no checkpoint"):
+        load_checkpoint(tmp_path / "nothing")
+
+
+def test_full_disk_keeps_the_last_good_checkpoint(
+    saved: Path, model: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A write that fails half-way (ENOSPC at flush) leaves the previous pair loadable and no
+    temporary files behind."""
+    import wisar_env.io
+
+    before = {p.name: p.read_bytes() for p in saved.parent.iterdir()}
+
+    def full(fd: int) -> None:
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(wisar_env.io.os, "fsync", full)
+    with pytest.raises(OSError, match="No space"):
+        save_checkpoint(saved.with_suffix(""), model.policy, num_timesteps=999, env_spec=SPEC)
+    monkeypatch.undo()
+    assert {p.name: p.read_bytes() for p in saved.parent.iterdir()} == before
+    assert load_checkpoint(saved).num_timesteps == 123
