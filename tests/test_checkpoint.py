@@ -17,11 +17,11 @@ import pytest
 pytest.importorskip("torch")
 pytest.importorskip("stable_baselines3")
 
-import torch  # noqa: E402
+import torch
 
-from baselines import make_policy  # noqa: E402
-from training.checkpoint import load_checkpoint, save_checkpoint  # noqa: E402
-from training.env_spec import EnvSpec  # noqa: E402
+from baselines import make_policy
+from training.checkpoint import load_checkpoint, save_checkpoint
+from training.env_spec import EnvSpec
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = EnvSpec("tiny", {"time_limit_s": 600.0})
@@ -68,8 +68,8 @@ def test_converted_checkpoints_give_the_old_zips_actions(name: str) -> None:
     policy = make_policy(f"ppo:{folder}")
     actions, _ = policy.model.predict(ref["observations"], deterministic=True)
     np.testing.assert_array_equal(actions, ref["actions"])
-    assert policy.env_spec == EnvSpec("paper_example", {"n_robots": 6, "w_clue": 1.0,
-                                      "w_coverage": 50.0, "w_find": 30.0, "w_time": 0.01})  # fmt: skip
+    trained = {"n_robots": 6, "w_clue": 1.0, "w_coverage": 50.0, "w_find": 30.0, "w_time": 0.01}
+    assert policy.env_spec == EnvSpec("paper_example", trained)
 
 
 def test_round_trip_same_actions(saved: Path, model: Any) -> None:
@@ -183,3 +183,43 @@ def test_full_disk_keeps_the_last_good_checkpoint(
     monkeypatch.undo()
     assert {p.name: p.read_bytes() for p in saved.parent.iterdir()} == before
     assert load_checkpoint(saved).num_timesteps == 123
+
+
+# ---------------------------------------------------------------------- issue 11 item 3
+def _eval(tmp_path: Path, *argv: str) -> int:
+    from baselines.evaluate import main
+
+    return main(["--speeds", "1", "--directions", "1", "--workers", "1", "--no-progress",
+                 "--out", str(tmp_path / "ev"), *argv])  # fmt: skip
+
+
+def test_eval_uses_the_env_saved_with_the_checkpoint(
+    saved: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert _eval(tmp_path, "--policy", f"ppo:{saved}", "--policy", "basic_motion") == 0
+    out = capsys.readouterr().out
+    assert "scenario 'tiny'" in out and "'time_limit_s': 600.0" in out
+    meta = json.loads((tmp_path / "ev" / "summary.json").read_text())["meta"]
+    assert meta["scenario"] == "tiny" and meta["overrides"] == {"time_limit_s": 600.0}
+    # the user's own override wins, field by field, and is reported
+    assert _eval(tmp_path, "--policy", f"ppo:{saved}", "--set", "time_limit_s=300") == 0
+    assert "(yours: {'time_limit_s': 300})" in capsys.readouterr().out
+    meta = json.loads((tmp_path / "ev" / "summary.json").read_text())["meta"]
+    assert meta["overrides"] == {"time_limit_s": 300}
+
+
+def test_checkpoints_needing_different_teams_cannot_share_a_run(
+    saved: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    other = tmp_path / "other"
+    other.with_suffix(".pt").write_bytes(saved.with_suffix(".pt").read_bytes())
+    desc = json.loads(saved.read_text())
+    desc["env"]["overrides"]["n_robots"] = 3
+    other.with_suffix(".json").write_text(json.dumps(desc))
+    with pytest.raises(SystemExit) as exc:
+        _eval(tmp_path, "--policy", f"ppo:{saved}", "--policy", f"ppo:{other}")
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and "different envs" in err and "n_robots=3" in err
+    # pinning the team makes it one env again (both networks fit 4 robots)
+    assert _eval(tmp_path, "--policy", f"ppo:{saved}", "--policy", f"ppo:{other}",
+                 "--robots", "4") == 0  # fmt: skip

@@ -12,12 +12,11 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from test_fuzz import alarm
 
 import wisar_env
 from wisar_env.geometry import place_outside
 from wisar_env.terrain import HeightMap
-
-from test_fuzz import alarm
 
 
 # ---------------------------------------------------------------------- files
@@ -31,7 +30,7 @@ def test_truncated_npz_is_a_value_error(tmp_path: Path) -> None:
     data = good.read_bytes()
     bad = tmp_path / "t.npz"
     bad.write_bytes(data[: len(data) // 2])
-    with pytest.raises(ValueError, match="t.npz"):
+    with pytest.raises(ValueError, match=r"t\.npz"):
         HeightMap.from_file(bad)
 
 
@@ -40,7 +39,7 @@ def test_corrupt_member_of_npz_is_a_value_error(tmp_path: Path) -> None:
     with zipfile.ZipFile(bad, "w") as zf:
         zf.writestr("elevation.npy", b"\x93NUMPY garbage")
         zf.writestr("cell_size_m.npy", b"")
-    with pytest.raises(ValueError, match="c.npz"):
+    with pytest.raises(ValueError, match=r"c\.npz"):
         HeightMap.from_file(bad)
 
 
@@ -50,7 +49,7 @@ def test_empty_or_truncated_npy_is_a_value_error(tmp_path: Path, cut: int) -> No
     data = (tmp_path / "ok.npy").read_bytes()
     bad = tmp_path / "e.npy"
     bad.write_bytes(data[:cut])
-    with pytest.raises(ValueError, match="e.npy"):
+    with pytest.raises(ValueError, match=r"e\.npy"):
         HeightMap.from_file(bad, cell_size_m=5.0)
 
 
@@ -91,9 +90,7 @@ def test_robot_in_an_obstacle_crossing_the_map_edge_is_placed_outside() -> None:
 
 
 layouts = st.lists(
-    st.tuples(
-        st.floats(-480, 480), st.floats(-320, 320), st.floats(5.0, 150.0), st.booleans()
-    ),
+    st.tuples(st.floats(-480, 480), st.floats(-320, 320), st.floats(5.0, 150.0), st.booleans()),
     min_size=1,
     max_size=6,
 )
@@ -108,8 +105,10 @@ def test_robots_never_inside_obstacles_and_obs_in_space(
     radii = tuple(r for *_, r, _ in layout)
     known = tuple(k for *_, k in layout)
     try:
-        env = wisar_env.parallel_env("tiny", n_robots=3, obstacle_centers_m=centres,
-                                     obstacle_radii_m=radii, obstacle_known=known, shelters_m=())  # fmt: skip
+        env = wisar_env.parallel_env(
+            "tiny", n_robots=3, obstacle_centers_m=centres, obstacle_radii_m=radii,
+            obstacle_known=known, shelters_m=(),
+        )  # fmt: skip
     except ValueError as exc:  # the LKP inside an obstacle: a layout the config refuses
         assert "layout" in str(exc)
         return

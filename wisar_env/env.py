@@ -175,10 +175,7 @@ class WisarEnv(ParallelEnv[str, NDArray[np.float32], Any]):
         robots = options.get("robots_m")
         if robots is not None:
             n = len(self.possible_agents)
-            msg = (
-                f"options['robots_m'] must be a finite ({n}, 2) array of start "
-                "positions"
-            )
+            msg = f"options['robots_m'] must be a finite ({n}, 2) array of start positions"
             try:
                 arr = np.asarray(robots)
             except (TypeError, ValueError):

@@ -217,4 +217,4 @@ def place_outside(
 def _inside_any(points_m: F64, centers_m: F64, radii_m: F64) -> NDArray[np.bool_]:
     """(n,) whether each point lies strictly inside any circle."""
     w = points_m[:, None, :] - centers_m[None]
-    return (np.hypot(w[..., 0], w[..., 1]) < radii_m).any(axis=1)  # type: ignore[no-any-return]
+    return np.asarray((np.hypot(w[..., 0], w[..., 1]) < radii_m).any(axis=1), dtype=bool)

@@ -399,7 +399,7 @@ class HeightMap:
 
 def _read_numpy(
     p: Path, cell_size_m: float | None, origin_m: Pair | None, max_cells: int
-) -> tuple[NDArray[Any], float | None, Pair | None]:
+) -> tuple[NDArray[Any], float, Pair | None]:
     """Heights, cell size and origin of a ``.npy``/``.npz`` height map (sizes checked first)."""
     if p.suffix.lower() == ".npy":
         if cell_size_m is None:
@@ -426,6 +426,7 @@ def _read_numpy(
             )
         if origin_m is None and "origin_m" in z.files:
             origin_m = _pair(z["origin_m"], "origin_m")
+    assert cell_size_m is not None  # set above or raised
     return heights, cell_size_m, origin_m
 
 

@@ -1,0 +1,297 @@
+"""Fault tests (issue 10 item 9-10): no lost run, usage errors instead of tracebacks.
+
+SIGTERM on a tiny ``wisar-train``, a folder that cannot be written, a full disk (a patched
+writer), a killed evaluator worker, ``--resume``, and the CLI edges.
+"""
+
+from __future__ import annotations
+
+import errno
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from baselines.evaluate import evaluate, main, write_outputs
+from wisar_env.io import JsonLines, atomic_write_text, read_json_lines
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ["--scenario", "tiny", "--speeds", "1", "--directions", "2", "--workers", "1",
+        "--no-progress"]  # fmt: skip
+
+
+def _env() -> dict[str, str]:
+    return os.environ | {"PYTHONPATH": str(ROOT)}
+
+
+# ---------------------------------------------------------------------- the writer
+def test_atomic_write_keeps_the_old_file_on_a_full_disk(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import wisar_env.io
+
+    target = tmp_path / "summary.json"
+    atomic_write_text(target, '{"good": 1}')
+
+    def full(fd: int) -> None:
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(wisar_env.io.os, "fsync", full)
+    with pytest.raises(OSError, match="No space"):
+        atomic_write_text(target, '{"half": ')
+    assert target.read_text() == '{"good": 1}'
+    assert [p.name for p in tmp_path.iterdir()] == ["summary.json"]  # no temporary left
+
+
+def test_evaluator_outputs_survive_a_full_disk(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import wisar_env.io
+
+    res = evaluate(["random"], scenario="tiny", n_speeds=1, n_directions=2, progress=False)
+    meta = {"scenario": "tiny", "command": "x", "wall_s": 1.0, "time_limit_s": 1800.0}
+    write_outputs(res, tmp_path, meta=meta)
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    monkeypatch.setattr(wisar_env.io.os, "fsync", lambda fd: (_ for _ in ()).throw(
+        OSError(errno.ENOSPC, "No space left on device")))  # fmt: skip
+    with pytest.raises(OSError):
+        write_outputs(res[:1], tmp_path, meta=meta)
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+def test_json_lines_drop_a_torn_last_line(tmp_path: Path) -> None:
+    path = tmp_path / "e.jsonl"
+    path.write_text('{"a": 1}\n{"a": 2')  # the writer died mid-line
+    assert list(read_json_lines(path)) == [{"a": 1}]
+    with JsonLines(path) as w:
+        w.write({"a": 3})
+    assert list(read_json_lines(path)) == [{"a": 1}, {"a": 3}]
+
+
+# ---------------------------------------------------------------------- wisar-eval
+def test_eval_checks_the_folder_before_running(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    t0 = time.perf_counter()
+    with pytest.raises(SystemExit) as exc:
+        main([*TINY, "--directions", "50", "--out", str(blocker / "out")])
+    assert exc.value.code == 2 and time.perf_counter() - t0 < 5.0
+    assert "not writable" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_eval_refuses_a_read_only_folder(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    try:
+        with pytest.raises(SystemExit):
+            main([*TINY, "--out", str(ro)])
+    finally:
+        ro.chmod(0o755)
+    assert "not writable" in capsys.readouterr().err
+
+
+def test_eval_streams_one_line_per_episode_and_resumes(tmp_path: Path) -> None:
+    out = tmp_path / "ev"
+    assert main([*TINY, "--directions", "3", "--policy", "random", "--out", str(out)]) == 0
+    full = json.loads((out / "episodes.json").read_text())
+    lines = list(read_json_lines(out / "episodes.jsonl"))
+    assert len(lines) == len(full) == 3
+    # a run killed after one episode: keep its first line only, then --resume finishes it
+    (out / "episodes.jsonl").write_text(json.dumps(lines[0]) + "\n" + '{"torn": ')
+    (out / "episodes.json").unlink()
+    assert main([*TINY, "--directions", "3", "--policy", "random", "--out", str(out),
+                 "--resume"]) == 0  # fmt: skip
+    assert json.loads((out / "episodes.json").read_text()) == full
+    assert len(list(read_json_lines(out / "episodes.jsonl"))) == 3
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["meta"]["resumed_episodes"] == 1
+    with pytest.raises(SystemExit):  # other settings cannot resume this evaluation
+        main([*TINY, "--directions", "4", "--policy", "random", "--out", str(out), "--resume"])
+
+
+def _children(pid: int) -> list[int]:
+    out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True)
+    return [int(x) for x in out.stdout.split()]
+
+
+def test_a_killed_worker_keeps_finished_episodes_and_resume_finishes(tmp_path: Path) -> None:
+    """Kill one of two evaluator workers mid-run: the finished episodes stay in
+    episodes.jsonl, the command says how to resume, and --resume gives the clean results."""
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "baselines.evaluate", "--scenario", "tiny", "--policy",
+           "basic_motion", "--speeds", "4", "--directions", "10", "--workers", "2",
+           "--no-progress", "--out", str(out)]  # fmt: skip
+    proc = subprocess.Popen(cmd, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)  # fmt: skip
+    stream = out / "episodes.jsonl"
+    deadline = time.monotonic() + 60
+    killed = False
+    while time.monotonic() < deadline and proc.poll() is None:
+        if stream.is_file() and len(stream.read_text().splitlines()) >= 4:
+            kids = _children(proc.pid)
+            if kids:
+                os.kill(kids[0], signal.SIGKILL)
+                killed = True
+                break
+        time.sleep(0.01)
+    _, err = proc.communicate(timeout=120)
+    assert killed, "the evaluation finished before a worker could be killed"
+    assert proc.returncode == 1, err
+    assert "--resume" in err and "worker process died" in err
+    kept = list(read_json_lines(stream))
+    assert 4 <= len(kept) < 40
+    rc = subprocess.run([*cmd, "--resume"], env=_env(), capture_output=True, text=True)
+    assert rc.returncode == 0, rc.stderr
+    resumed = json.loads((out / "episodes.json").read_text())
+    clean = evaluate(["basic_motion"], scenario="tiny", n_speeds=4, n_directions=10,
+                     progress=False)  # fmt: skip
+    from dataclasses import asdict
+
+    assert resumed == [asdict(r) for r in clean]
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--set", "time_limit_s=nan"], "time_limit_s"),
+        (["--set", "bogus_field=1"], "bogus_field"),
+        (["--set", "no_equals_sign"], "FIELD=VALUE"),
+        (["--policy", "ppo:/nonexistent/run"], "no checkpoint"),
+        (["--episodes", "0"], "--episodes"),
+        (["--workers", "0"], "--workers"),
+        (["--rays", "2"], "--rays"),
+        (["--target-speed", "nan"], "--target-speed"),
+        (["--resume"], "--resume"),
+    ],
+)
+def test_eval_usage_errors(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str], message: str
+) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main([*TINY, "--out", str(tmp_path / "o"), *argv])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+# ---------------------------------------------------------------------- wisar-train
+torch_needed = pytest.mark.skipif(
+    subprocess.run([sys.executable, "-c", "import torch, stable_baselines3"],
+                   capture_output=True).returncode != 0,
+    reason="needs the train extra",
+)  # fmt: skip
+
+_CONFIG = """
+[run]
+scenario = "tiny"
+n_envs = 1
+checkpoint_every = 256
+[env]
+time_limit_s = 600.0
+[ppo]
+n_steps = 32
+batch_size = 64
+n_epochs = 1
+[policy]
+net_arch = [16]
+"""
+
+
+def _config(tmp_path: Path) -> Path:
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    path = tmp_path / "t.toml"
+    path.write_text(_CONFIG)
+    return path
+
+
+@torch_needed
+@pytest.mark.parametrize(
+    ("sets", "message"),
+    [
+        (["run.max_minutes=nan"], "run.max_minutes"),
+        (["run.checkpoint_every=0"], "run.checkpoint_every"),
+        (["ppo.bogus=1"], "ppo.bogus"),
+        (["ppo.batch_size=0"], "ppo.batch_size"),
+        (["ppo.learning_rate=-1"], "ppo.learning_rate"),
+        (["run.n_envs=2.5"], "run.n_envs"),
+        (["policy.net_arch=[0]"], "policy.net_arch"),
+        (["env.n_robots=0"], "n_robots"),
+        (["run.scenario=nowhere"], "run.scenario"),
+    ],
+)
+def test_train_usage_errors(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], sets: list[str], message: str
+) -> None:
+    from training.ppo import main as train_main
+
+    argv = ["--config", str(_config(tmp_path)), "--out", str(tmp_path / "r"), "--no-progress"]
+    for s in sets:
+        argv += ["--set", s]
+    with pytest.raises(SystemExit) as exc:
+        train_main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert not (tmp_path / "r" / "model.json").exists()
+
+
+@torch_needed
+def test_train_refuses_a_non_empty_out_and_resume_appends(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from training.checkpoint import load_checkpoint
+    from training.ppo import main as train_main
+
+    cfg = _config(tmp_path)
+    out = tmp_path / "run"
+    base = ["--config", str(cfg), "--out", str(out), "--no-progress"]
+    assert train_main([*base, "--timesteps", "256"]) == 0
+    first = (out / "model.json").read_bytes()
+    with pytest.raises(SystemExit) as exc:
+        train_main([*base, "--timesteps", "256"])
+    assert exc.value.code == 2 and "--overwrite" in capsys.readouterr().err
+    assert (out / "model.json").read_bytes() == first  # untouched
+    rows = (out / "progress.csv").read_text().splitlines()
+    episodes = (out / "episodes.csv").read_text().splitlines()
+    assert train_main([*base, "--timesteps", "512", "--resume", str(out)]) == 0
+    rows2 = (out / "progress.csv").read_text().splitlines()
+    assert rows2[: len(rows)] == rows and len(rows2) > len(rows)  # appended, not truncated
+    assert (out / "episodes.csv").read_text().splitlines()[: len(episodes)] == episodes
+    assert load_checkpoint(out).num_timesteps >= 512
+    assert train_main([*base, "--timesteps", "256", "--overwrite"]) == 0
+    assert len((out / "progress.csv").read_text().splitlines()) < len(rows2)
+    assert load_checkpoint(out).num_timesteps < 512
+
+
+@torch_needed
+def test_sigterm_saves_the_model_like_sigint(tmp_path: Path) -> None:
+    out = tmp_path / "term"
+    cmd = [sys.executable, "-m", "training.ppo", "--config", str(_config(tmp_path)), "--out",
+           str(out), "--timesteps", "100000000", "--no-progress"]  # fmt: skip
+    proc = subprocess.Popen(cmd, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)  # fmt: skip
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline and proc.poll() is None:
+        if list((out / "checkpoints").glob("*.json")) if (out / "checkpoints").is_dir() else []:
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, proc.communicate()[1]
+    proc.send_signal(signal.SIGTERM)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signal.SIGTERM, stderr
+    assert "SIGTERM" in stdout and "Traceback" not in stderr
+    from training.checkpoint import load_checkpoint
+
+    ck = load_checkpoint(out)
+    assert ck.num_timesteps >= 256
