@@ -62,8 +62,8 @@ MAX_HEAD_START_PIECES = 200_000
 MAX_CLUES = 1_000
 #: Most height samples of one curve construction (rays x samples along the farthest ray).
 MAX_SLOPE_SAMPLES = 5_000_000
-#: Most cells of a height map or of the coverage grid.
-MAX_CELLS = 4097 * 4097
+#: Most cells of the coverage grid (only built when ``w_coverage != 0``).
+MAX_COVERAGE_CELLS = 2**22
 #: Most obstacles or shelters of a layout.
 MAX_ITEMS = 10_000
 
@@ -417,7 +417,7 @@ class RewardConfig:
         w_time: Cost per step.
         w_coverage: Weight of the coverage shaping term; 0 skips its computation.
         coverage_cell_m: Cell size of the coverage density grid, m, in [0.1, 1e6] (at most
-            4097 x 4097 cells over the map).
+            2**22 cells over the map when ``w_coverage != 0``).
         coverage_decay: At each prediction change the swept fraction of every cell is
             multiplied by this, in [0, 1] (negative information fades as the person moves).
     """
@@ -564,10 +564,10 @@ class EnvConfig:
         xmin, xmax, ymin, ymax = tc.extent_m
         cov = self.reward.coverage_cell_m
         cells = (math.floor((xmax - xmin) / cov) + 1) * (math.floor((ymax - ymin) / cov) + 1)
-        if cells > MAX_CELLS:
+        if self.reward.w_coverage != 0.0 and cells > MAX_COVERAGE_CELLS:
             raise ValueError(
                 f"coverage_cell_m={cov:g} is invalid: {cells:.3g} coverage cells over the map, "
-                f"at most {MAX_CELLS}"
+                f"at most {MAX_COVERAGE_CELLS} (w_coverage != 0 builds the grid)"
             )
 
     # ----------------------------------------------------------------- derived values

@@ -66,7 +66,7 @@ class PredictionConfig:
     """Settings of the curve construction.
 
     Attributes:
-        n_rays: number of uniformly spaced rays ``N``, in [3, 4096].
+        n_rays: number of uniformly spaced rays ``N``, in [3, 1024] (the cost grows as N^2).
         levels: cumulative levels ``p_k`` of the contours, increasing in (0, 1] (1 to 64).
         ray_offset_rad: angle of ray 0, in [-1e6, 1e6]; ``None`` draws it uniformly from the
             build's ``rng`` (§V-A: a random angular position of the whole set).
@@ -93,7 +93,7 @@ class PredictionConfig:
 
     def __post_init__(self) -> None:
         put = _checks.set_field
-        put(self, "n_rays", _checks.check_int("n_rays", self.n_rays, lo=3, hi=4096))
+        put(self, "n_rays", _checks.check_int("n_rays", self.n_rays, lo=3, hi=1024))
         levels = _checks.check_reals(
             "levels", self.levels, min_len=1, max_len=64, lo=0.0, hi=1.0, lo_open=True
         )
