@@ -188,3 +188,11 @@ def test_many_propagation_periods_in_one_step_schedule_directly() -> None:
         env.step({})
         assert w.state.prediction_version >= k
         assert head + 30.0 * k < w.next_propagation_s <= head + 30.0 * k + 0.1 + 1e-6
+
+
+def test_a_rendering_env_copies_and_the_copy_renders() -> None:
+    env = wisar_env.parallel_env("tiny", render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    for twin in (copy.deepcopy(env), pickle.loads(pickle.dumps(env))):
+        assert np.array_equal(twin.render(), frame)

@@ -122,6 +122,12 @@ class WisarEnv(ParallelEnv[str, NDArray[np.float32], Any]):
         self._version = -1
         self._curve_obs: NDArray[np.float64] = np.zeros((0, 0, 2))
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Copies and pickles carry everything but the renderer (a copy draws with its own)."""
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
+
     # ----------------------------------------------------------------- spaces
     def observation_space(self, agent: str) -> spaces.Space[Any]:
         """The (cached) observation space of ``agent``."""

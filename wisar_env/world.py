@@ -221,7 +221,8 @@ class World:
             target_speed_mps, target_heading_rad: Optional nominal speed / heading of the
                 person (override the config; None = the config's or drawn).
             robots_m: Optional (n, 2) start positions replacing the configured deployment
-                (a policy that deploys its own way); pushed out of obstacles, clamped to the map.
+                (a policy that deploys its own way); clamped to the map, then moved out of
+                obstacles (:func:`~wisar_env.geometry.place_outside`).
 
         Returns:
             The new state (also ``self.state``).
