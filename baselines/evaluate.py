@@ -10,7 +10,8 @@ of one episode in the manner of [M11] Fig. 13).
 
 Every finished episode is appended at once to ``episodes.jsonl`` in the output folder (one
 JSON line each), so a killed run or a dead worker loses no finished episode; ``--resume``
-runs only the episodes that file lacks. The output folder is checked to be writable before
+runs only the episodes that file lacks (without it a new evaluation replaces the folder's
+files). The output folder is checked to be writable before
 any episode runs, and every file is written atomically.
 
 ``--policy ppo:PATH`` evaluates on the scenario and overrides saved with the checkpoint unless
@@ -228,7 +229,8 @@ def _run_tasks(
     size = max(1, min(4, len(tasks) // (8 * workers)))
     chunks = [tasks[i : i + size] for i in range(0, len(tasks), size)]
     done = 0
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    pool = ProcessPoolExecutor(max_workers=workers)
+    try:
         pending = {pool.submit(_worker_chunk, c, allow_sb3_zip): c for c in chunks}
         while pending:
             finished, _ = wait(pending, return_when=FIRST_COMPLETED)
@@ -251,6 +253,10 @@ def _run_tasks(
                             sink(t, r)
                         done += len(pending[fut])
                 raise WorkerDied(done, len(tasks))
+    except BaseException:  # a dead worker, Ctrl-C: do not wait for the queued episodes
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
 
 
 def evaluate(
