@@ -94,12 +94,19 @@ layouts = st.lists(
     min_size=1,
     max_size=6,
 )
-starts = st.lists(st.tuples(st.floats(-700, 700), st.floats(-500, 500)), min_size=3, max_size=3)
+#: Starts inside obstacles (possibly beyond the map edge behind one), as fractions of a radius.
+starts = st.lists(
+    st.tuples(st.integers(0, 5), st.floats(-1.5, 1.5), st.floats(-1.5, 1.5)),
+    min_size=3,
+    max_size=3,
+)
 
 
 @given(layout=layouts, start=starts, seed=st.integers(0, 2**16))
 def test_robots_never_inside_obstacles_and_obs_in_space(
-    layout: list[tuple[float, float, float, bool]], start: list[tuple[float, float]], seed: int
+    layout: list[tuple[float, float, float, bool]],
+    start: list[tuple[int, float, float]],
+    seed: int,
 ) -> None:
     centres = tuple((x, y) for x, y, _, _ in layout)
     radii = tuple(r for *_, r, _ in layout)
@@ -114,7 +121,8 @@ def test_robots_never_inside_obstacles_and_obs_in_space(
         return
     rng = np.random.default_rng(seed)
     c, r = np.asarray(centres), np.asarray(radii)
-    for options in ({}, {"robots_m": start}):
+    robots_m = [c[i % len(c)] + r[i % len(c)] * np.array([fx, fy]) for i, fx, fy in start]
+    for options in ({}, {"robots_m": robots_m}):
         obs, _ = env.reset(seed=seed, options=options)
         for _ in range(6):
             pos = env.unwrapped.world.state.robots_m
