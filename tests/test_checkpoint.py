@@ -145,6 +145,7 @@ def test_a2c_zip_does_not_load_as_ppo(tmp_path: Path) -> None:
         (lambda d: d.update(algorithm="A2C"), "algorithm"),
         (lambda d: d["policy"].update(activation="os.system"), "activation"),
         (lambda d: d["policy"]["net_arch"].update(pi=[10**9]), "net_arch"),
+        (lambda d: d["policy"]["net_arch"].update(pi=[65536] * 3), "parameters"),
         (lambda d: d["observation_space"].update(shape=[10**8, 10**8]), "observation_space"),
         (lambda d: d["action_space"].update(type="Tuple"), "action_space"),
         (lambda d: d.update(num_timesteps=-1), "num_timesteps"),

@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import io
+import itertools
 import json
 import math
 import sys
@@ -52,6 +53,7 @@ VERSION = 1
 _ACTIVATIONS = ("tanh", "relu")
 _MAX_WIDTH = 65_536
 _MAX_OBS = 10_000_000
+_MAX_PARAMS = 50_000_000  # 200 MB of float32: a description cannot ask for more
 
 
 @dataclass
@@ -212,9 +214,17 @@ def validate_description(d: Any) -> dict[str, Any]:
         raise _bad("version", f"must be {VERSION}, got {d.get('version')!r}")
     if d.get("algorithm") != "PPO":
         raise _bad("algorithm", f"must be 'PPO', got {d.get('algorithm')!r}")
-    _net_from_json(d.get("policy"))
-    _space_from_json("observation_space", d.get("observation_space"))
-    _space_from_json("action_space", d.get("action_space"))
+    net = _net_from_json(d.get("policy"))
+    obs = _space_from_json("observation_space", d.get("observation_space"))
+    act = _space_from_json("action_space", d.get("action_space"))
+    n_in = math.prod(obs.shape)
+    n_out = int(act.n) if act.shape == () else math.prod(act.shape)
+    params = 0
+    for head, out in (("pi", n_out), ("vf", 1)):
+        widths = [n_in, *net["net_arch"][head], out]
+        params += sum(a * b + b for a, b in itertools.pairwise(widths))
+    if params > _MAX_PARAMS:
+        raise _bad("policy.net_arch", f"needs {params} parameters, at most {_MAX_PARAMS}")
     _int("num_timesteps", d.get("num_timesteps"), 0, 2**62)
     w = d.get("weights")
     if not (isinstance(w, dict) and isinstance(w.get("sha256"), str)):
