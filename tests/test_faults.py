@@ -295,3 +295,14 @@ def test_sigterm_saves_the_model_like_sigint(tmp_path: Path) -> None:
 
     ck = load_checkpoint(out)
     assert ck.num_timesteps >= 256
+
+
+@torch_needed
+def test_train_checks_the_folder_first(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from training.ppo import main as train_main
+
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    with pytest.raises(SystemExit) as exc:
+        train_main(["--config", str(_config(tmp_path)), "--out", str(blocker / "run")])
+    assert exc.value.code == 2 and "not writable" in capsys.readouterr().err

@@ -49,7 +49,7 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
 
 from training.env_spec import EnvSpec
 from wisar_env._checks import check_bool, check_choice, check_int, check_real
-from wisar_env.io import atomic_write_text
+from wisar_env.io import atomic_write_text, check_writable
 
 __all__ = ["DEFAULTS", "build_vec_env", "load_settings", "main", "parse_set", "train"]
 
@@ -312,7 +312,10 @@ def prepare_out(out: Path, *, resume: bool, overwrite: bool) -> None:
         for f in out.glob("events.out.tfevents.*"):
             f.unlink()
         shutil.rmtree(out / "checkpoints", ignore_errors=True)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        check_writable(out)
+    except OSError as exc:
+        raise ValueError(str(exc)) from None
 
 
 def _logger(out: Path) -> Any:
