@@ -23,7 +23,6 @@ import argparse
 import json
 import os
 import sys
-import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
@@ -31,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from baselines.evaluate import EpisodeResult, evaluate, summarise
+from wisar_env.io import atomic_write_text
 
 __all__ = ["Condition", "main", "rays_conditions", "run_study", "vb_conditions"]
 
@@ -75,18 +75,6 @@ def rays_conditions(scenarios: Sequence[str] = RAY_SCENARIOS) -> list[Condition]
         for sc in scenarios
         for r in RAYS
     ]
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    """Write a text file atomically (temporary file in the same folder, then replace)."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def run_study(
@@ -171,7 +159,7 @@ def rays_table(records: Sequence[dict[str, Any]]) -> str:
 
 def plot_vb(records: Sequence[dict[str, Any]], path: Path) -> Path:
     """Success vs head start, one panel per team size, one line per policy."""
-    from baselines.plots import new_figure
+    from baselines.plots import new_figure, save_png
 
     fig = new_figure((11.0, 3.8))
     axes = fig.subplots(1, len(TEAMS), sharey=True)
@@ -197,13 +185,13 @@ def plot_vb(records: Sequence[dict[str, Any]], path: Path) -> Path:
         ax.set(title=f"{n} robots", xlabel="head start (min)", ylim=(0, 100))
     axes[0].set_ylabel("found within 2 h (%)")
     axes[-1].legend(fontsize=7, loc="lower left")
-    fig.savefig(path)
+    save_png(path, lambda f: fig.savefig(f, format="png"))
     return path
 
 
 def plot_rays(records: Sequence[dict[str, Any]], path: Path) -> Path:
     """Success vs ray count, one line per scenario, with Table II of [M11]."""
-    from baselines.plots import new_figure
+    from baselines.plots import new_figure, save_png
 
     fig = new_figure((6.4, 4.2))
     ax = fig.add_subplot()
@@ -237,7 +225,7 @@ def plot_rays(records: Sequence[dict[str, Any]], path: Path) -> Path:
         ylabel="found within 2 h (%)",
     )
     ax.legend(fontsize=8)
-    fig.savefig(path)
+    save_png(path, lambda f: fig.savefig(f, format="png"))
     return path
 
 
@@ -274,8 +262,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     table = vb_table(records) if args.study == "vb" else rays_table(records)
     plot = (plot_vb if args.study == "vb" else plot_rays)(records, args.out / "study.png")
     command = "python -m baselines.studies " + " ".join(argv if argv is not None else sys.argv[1:])
-    _write_atomic(target, json.dumps({"command": command, "wall_s": wall, "records": records}))
-    _write_atomic(args.out / "study.md", f"```bash\n{command}\n```\n\n{table}")
+    atomic_write_text(target, json.dumps({"command": command, "wall_s": wall, "records": records}))
+    atomic_write_text(args.out / "study.md", f"```bash\n{command}\n```\n\n{table}")
     print(table)
     print(
         f"{len(conds)} conditions x {args.episodes} episodes in {wall:.0f} s; wrote {target}, "
