@@ -1,6 +1,6 @@
 # Two commands on a fresh machine; each creates and fills its own venv.
 #   make demo   the main job: scripted-baseline evaluation of paper_example (torch-free)
-#   make test   the test suite
+#   make test   the test suite (make test-slow: the slow paper-result checks, ~10 min)
 #   make figures / bench / lint   extras
 # TORCH_SPEC picks the torch wheel installed before the [train] extra (CI sets it to the CPU build).
 PYTHON ?= python3
@@ -10,7 +10,7 @@ BIN := $(VENV)/bin
 STAMP_RUN := $(VENV)/.installed-run
 STAMP_DEV := $(VENV)/.installed-dev
 
-.PHONY: demo test figures lint bench clean
+.PHONY: demo test test-slow figures lint bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -33,6 +33,9 @@ figures: $(STAMP_RUN)
 
 test: $(STAMP_DEV)
 	$(BIN)/python -m pytest -q
+
+test-slow: $(STAMP_DEV)
+	$(BIN)/python -m pytest -q -m slow
 
 lint: $(STAMP_DEV)
 	$(BIN)/ruff check .

@@ -1,9 +1,16 @@
-"""The paper's search-success results (Table II, §V-B, §VI) on a reduced grid (slow)."""
+"""The paper's search results (Table II, §V-B, §VI) on reduced, stratified grids (slow).
+
+Each test runs real episodes of the evaluator on seeded slices stratified over the speeds x
+directions of the 500-episode grid (``stratified_slice``) and asserts a statistical claim with
+margins taken from the full runs in docs/results.md. ``.ci/run`` runs them after the default
+suite, so the paper-result claims guard every change.
+"""
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from baselines.evaluate import evaluate, summarise
@@ -11,38 +18,59 @@ from baselines.evaluate import evaluate, summarise
 pytestmark = pytest.mark.slow
 
 
-def _rates(**kw: object) -> dict[tuple[str, int], float]:
+def _rows(**kw: object) -> dict[tuple[str, int], dict[str, object]]:
     rows = summarise(evaluate(progress=False, workers=2, **kw))  # type: ignore[arg-type]
-    return {(r["policy"], r["n_rays"]): r["success_rate"] for r in rows}
+    return {(str(r["policy"]), int(r["n_rays"])): r for r in rows}
+
+
+def test_six_robots_find_most_people() -> None:
+    """§IV-A: with every curve it searches staffed (5 curves + the inner robot), a team of 6
+    finds >= 60 % on a stratified 100-episode slice (78 % on the full grid; v0.1's 6-robot
+    team, with no robot inside the 50 % curve, found 33 %)."""
+    r = _rows(policies=["basic_motion"], overrides={"n_robots": 6}, episodes=100)
+    assert r[("basic_motion", 16)]["success_rate"] >= 0.60
+
+
+def test_nineteen_robots_with_forty_rays() -> None:
+    """§V-B setting (19 robots, 40 rays): on a stratified 100-episode slice the Wilson 95 %
+    interval of the success rate reaches 90 % (93.2 % on the full grid)."""
+    r = _rows(policies=["basic_motion"], rays=[40], episodes=100)[("basic_motion", 40)]
+    assert float(r["ci95"][1]) >= 0.90  # type: ignore[index]
 
 
 @pytest.mark.xfail(
     strict=True,
-    reason="Table II (45 % with 3 rays, 100 % with 40) is not reproduced: our success is flat "
-    "at ~90 % for 3-40 rays on the full 500-episode grid (docs/results.md). On our terrain the "
-    "path-averaged slopes are gentle, so even 3 rays give near-circular curves, and the basic "
-    "motion follows circles about the LKP between returns to the curves.",
+    reason="[M11] §V-B reports 100 % for the curves with 19 robots and 40 rays; ours finds "
+    "93.2 % (90.6-95.1 %) of the 500 episodes: the slowest decile walks inside the 10 % curve, "
+    "which one robot sweeps, and some fast walkers outrun the returns (docs/results.md).",
 )
-def test_table_ii_success_rises_with_rays() -> None:
-    """Table II of [M11]: success rises from 45 % (3 rays) to 100 % (40 rays); we ask for at
-    least a 25-point rise on a 5 x 10 grid."""
-    r = _rates(policies=["basic_motion"], rays=[3, 40], n_speeds=5, n_directions=10)
-    assert r[("basic_motion", 40)] - r[("basic_motion", 3)] >= 0.25
+def test_nineteen_robots_find_everyone() -> None:
+    r = _rows(policies=["basic_motion"], rays=[40], episodes=50)[("basic_motion", 40)]
+    assert r["found"] == r["episodes"]
 
 
-def test_probabilistic_beats_nonprobabilistic() -> None:
-    """§V-B of [M11]: the isoprobability curves beat random circles (100 % vs 25 % there; we
-    require the ordering with a margin on a 5 x 10 grid)."""
-    r = _rates(
-        policies=["basic_motion", "nonprobabilistic"], rays=[40], n_speeds=5, n_directions=10
+def test_probabilistic_ahead_of_nonprobabilistic_at_long_head_start() -> None:
+    """§V-B across difficulty: with a 3600 s head start the isoprobability curves beat the
+    random circles with non-overlapping Wilson intervals (19 robots, 40 rays, 200 stratified
+    episodes each)."""
+    r = _rows(
+        policies=["basic_motion", "nonprobabilistic"],
+        rays=[40],
+        overrides={"head_start_s": 3600.0},
+        episodes=200,
     )
-    assert r[("basic_motion", 40)] >= r[("nonprobabilistic", 40)] + 0.05
+    curves, circles = r[("basic_motion", 40)], r[("nonprobabilistic", 40)]
+    assert float(curves["ci95"][0]) > float(circles["ci95"][1])  # type: ignore[index]
 
 
-def test_section_vi_example_is_found() -> None:
-    """§VI of [M11]: the child at 0.17 m/s heading -150 deg is found (at 3519 s in the paper's
-    run); over 20 seeds ours finds it in every run, within the 2 h of search."""
+def test_section_vi_example_time_to_find() -> None:
+    """§VI of [M11]: the child at 0.17 m/s heading -150 deg is found at t = 3519 s in the
+    paper's one run. Over 20 seeds ours finds it every time, and 3519 s lies inside the middle
+    90 % of our find times (the seed changes perturbations, clue drops and ray offset)."""
     res = evaluate(["basic_motion"], fixed_target=(0.17, math.radians(-150.0)), episodes=20,
                    progress=False, workers=2)  # fmt: skip
     assert all(r.found for r in res)
-    assert all(r.found_at_s is not None and r.found_at_s <= 9000.0 for r in res)
+    t = np.array([r.found_at_s for r in res], dtype=float)
+    lo, hi = np.percentile(t, [5, 95])
+    assert lo <= 3519.0 <= hi
+
