@@ -39,8 +39,13 @@ def make_policy(spec: str) -> Policy:
 
     Raises:
         ValueError: for an unknown name, listing the known ones.
+        MissingExtraError: for ``ppo:`` without the ``train`` extra (one line, with the
+            install command).
     """
     if spec.startswith("ppo:"):
+        from wisar_env._optional import require_extra
+
+        require_extra("train", "ppo: policies")
         from training.policy import PPOPolicy  # lazy: needs torch + stable-baselines3
 
         return PPOPolicy.load(spec[4:])

@@ -24,7 +24,7 @@ import math
 import os
 import sys
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -35,6 +35,7 @@ import numpy as np
 import wisar_env
 from baselines import make_policy
 from baselines.metrics import SweptMass
+from wisar_env._optional import MissingExtraError
 
 __all__ = [
     "EpisodeResult",
@@ -108,9 +109,18 @@ def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float,
 
 
 def run_episode(
-    env: Any, policy: Any, spec: EpisodeSpec, *, record: bool = False
+    env: Any,
+    policy: Any,
+    spec: EpisodeSpec,
+    *,
+    record: bool = False,
+    on_step: Callable[[Any], None] | None = None,
 ) -> tuple[EpisodeResult, Any]:
-    """Play one episode; return its result (and, with ``record``, the final world state)."""
+    """Play one episode; return its result (and, with ``record``, the final world state).
+
+    ``on_step(env)``, if given, is called after the reset and after every step (e.g. to draw a
+    frame, as ``wisar-render`` does).
+    """
     options: dict[str, Any] = {
         "target_speed_mps": spec.target_speed_mps,
         "target_heading_rad": spec.target_heading_rad,
@@ -125,12 +135,16 @@ def run_episode(
     mass = SweptMass(raw)
     steps = 0
     info: dict[str, Any] = next(iter(infos.values()))
+    if on_step is not None:
+        on_step(env)
     while env.agents:
         actions = policy.act(obs, env)
         before = raw.world.state.robots_m.copy()
         obs, _, _, _, infos = env.step(actions)
         mass.update(before, raw.world.state.robots_m)
         steps += 1
+        if on_step is not None:
+            on_step(env)
         if infos:
             info = next(iter(infos.values()))
     found = bool(info["found"])
@@ -396,6 +410,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             if args.target_speed is None
             else (args.target_speed, math.radians(args.target_heading_deg)),
         )
+    except MissingExtraError as exc:
+        parser.exit(2, f"wisar-eval: error: {exc}\n")
     except ValueError as exc:
         parser.error(str(exc))
     wall = time.perf_counter() - t0

@@ -429,14 +429,10 @@ def write_episode(frames: Sequence[NDArray[np.uint8]], path: str | Path, fps: in
                 f"got {a.dtype} {a.shape}"
             )
     if suffix == ".mp4":
-        try:
-            import imageio.v2 as imageio
-            import imageio_ffmpeg  # noqa: F401
-        except ImportError as exc:
-            raise ImportError(
-                "writing .mp4 needs imageio and imageio-ffmpeg: pip install imageio "
-                "imageio-ffmpeg (or write a .gif, which needs only Pillow)"
-            ) from exc
+        from wisar_env._optional import require_extra
+
+        require_extra("video", "MP4 videos (a .gif needs only Pillow)")
+        import imageio.v2 as imageio
     out.parent.mkdir(parents=True, exist_ok=True)
     if suffix == ".gif":
         from PIL import Image

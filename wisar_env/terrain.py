@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -156,7 +156,12 @@ class HeightMap:
 
     @classmethod
     def from_file(
-        cls, path: str | Path, *, cell_size_m: float | None = None, origin_m: Pair | None = None
+        cls,
+        path: str | Path,
+        *,
+        cell_size_m: float | None = None,
+        origin_m: Pair | None = None,
+        origin: Literal["file", "center"] = "file",
     ) -> HeightMap:
         """Load a height map from ``.npy``, ``.npz`` or GeoTIFF (``.tif``/``.tiff``).
 
@@ -165,16 +170,31 @@ class HeightMap:
         (needs rasterio): north-up rows are flipped to south-up; cell size and origin come from
         the transform unless given. Without any origin the map is centred on (0, 0).
 
+        A projected DEM keeps its map coordinates (e.g. UTM eastings and northings), so the
+        LKP and the layout are given in the same coordinates; ``origin="center"`` re-centres the
+        map on (0, 0) instead (then a layout made for a centred map, such as a preset's, fits)::
+
+            hm = HeightMap.from_file("dem_utm.tif")                   # map coordinates
+            env = wisar_env.parallel_env("flat", heightmap=hm, lkp_m=(746500.0, 4062900.0))
+            hm0 = HeightMap.from_file("dem_utm.tif", origin="center")  # centred on (0, 0)
+            env0 = wisar_env.parallel_env("paper_example", heightmap=hm0)
+
         Args:
             path: File to read.
             cell_size_m: Cell spacing, m, > 0 (required for ``.npy``).
             origin_m: (x, y) of the centre of cell [0, 0], m.
+            origin: ``"file"`` (default): the file's georeferencing (or ``origin_m``);
+                ``"center"``: centre the map on (0, 0), ignoring it.
 
         Raises:
             FileNotFoundError: If ``path`` does not exist.
             ImportError: For a GeoTIFF when rasterio is not installed.
             ValueError: On an unknown suffix, missing keys, bad grid, nodata or non-finite cells.
         """
+        if origin not in ("file", "center"):
+            raise ValueError(f"origin={origin!r} is invalid: must be 'file' or 'center'")
+        if origin == "center" and origin_m is not None:
+            raise ValueError("origin='center' and origin_m are exclusive: give one of them")
         p = Path(path)
         if not p.is_file():
             raise FileNotFoundError(f"heightmap file not found: {p}")
@@ -203,7 +223,7 @@ class HeightMap:
             origin_m = origin_tif if origin_m is None else origin_m
         if np.ndim(heights) != 2:
             raise ValueError(f"heights_m in {p} must be 2-D, got ndim={np.ndim(heights)}")
-        return cls.from_array(heights, cell_size_m, origin_m)
+        return cls.from_array(heights, cell_size_m, None if origin == "center" else origin_m)
 
     @classmethod
     def generate(
@@ -393,12 +413,11 @@ class HeightMap:
 
 def _read_geotiff(p: Path) -> tuple[NDArray[np.float64], float, Pair]:
     """Read band 1 of a GeoTIFF as south-up heights, cell size and cell-[0, 0] centre."""
-    try:
-        import rasterio  # type: ignore[import-not-found, import-untyped, unused-ignore]
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ImportError(
-            "reading GeoTIFF heightmaps needs rasterio: `pip install wisar-env[geo]`"
-        ) from exc
+    from wisar_env._optional import require_extra
+
+    require_extra("geo", "GeoTIFF heightmaps")
+    import rasterio  # type: ignore[import-not-found, import-untyped, unused-ignore]
+
     with rasterio.open(p) as ds:
         band = ds.read(1, masked=True)
         t = ds.transform
@@ -565,12 +584,18 @@ def validate_layout(
     bad = np.flatnonzero(~np.isfinite(shel).all(axis=1))
     if bad.size:
         raise ValueError(f"shelters_m[{bad[0]}]={_fmt(shel[bad[0]])} must be finite")
+    hint = (
+        ""
+        if heightmap.contains(np.zeros(2))
+        else " (a georeferenced map keeps its map coordinates: give the LKP and layout in them, "
+        "or load it with HeightMap.from_file(..., origin='center'))"
+    )
     for name, pts in (("obstacles.centers_m", obstacles.centers_m), ("shelters_m", shel)):
         out = np.flatnonzero(~heightmap.contains(pts))
         if out.size:
-            raise ValueError(f"{name}[{out[0]}]={_fmt(pts[out[0]])} lies outside {ext}")
+            raise ValueError(f"{name}[{out[0]}]={_fmt(pts[out[0]])} lies outside {ext}{hint}")
     if not heightmap.contains(lkp):
-        raise ValueError(f"lkp_m={_fmt(lkp)} lies outside {ext}")
+        raise ValueError(f"lkp_m={_fmt(lkp)} lies outside {ext}{hint}")
 
     sd = obstacles.signed_distance(np.vstack([lkp, shel]))  # (1 + m, n)
     hits = np.argwhere(np.vstack([sd[:1] <= 0.0, sd[1:] < 0.0]))
