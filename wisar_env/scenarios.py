@@ -101,3 +101,9 @@ def make_config(scenario: str | EnvConfig = "paper_example", **overrides: Any) -
             f"scenario={scenario!r} is invalid: must be an EnvConfig or one of {tuple(SCENARIOS)}"
         )
     return base.replace(**overrides) if overrides else base
+
+
+# Real-terrain presets (a shipped public-domain DEM tile), appended from their own module.
+from wisar_env.real_terrain import real_terrain_scenarios  # noqa: E402
+
+SCENARIOS = MappingProxyType({**SCENARIOS, **real_terrain_scenarios(_PAPER)})

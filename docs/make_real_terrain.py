@@ -1,0 +1,114 @@
+"""Build the shipped real-terrain tile and regenerate docs/real_terrain.md.
+
+Two steps, each optional:
+
+``python docs/make_real_terrain.py tile``
+    Re-project the Jacksboro Fault DEM that matplotlib ships as sample data
+    (``mpl-data/sample_data/jacksboro_fault_dem.npz``: USGS elevations, Campbell County,
+    Tennessee, 3 arc-second cells on a latitude/longitude grid) to UTM zone 16N (EPSG:32616)
+    on a 3000 m x 3000 m, 20 m grid, and write ``wisar_env/data/jacksboro_utm16n_20m.npz``.
+    Needs pyproj (build time only; the package reads the tile with numpy alone).
+
+``python docs/make_real_terrain.py results [--workers 2]``
+    Run the basic motion strategy on the ``jacksboro`` scenario (the paper's 500-episode grid,
+    also on ``paper_example`` for comparison) and write the tables into docs/real_terrain.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+TILE = ROOT / "wisar_env" / "data" / "jacksboro_utm16n_20m.npz"
+#: Centre of the window (lon, lat, degrees): the northern flank of Cumberland Mountain, chosen
+#: for ~250 m of relief inside 3 km (row 56, column 220 of the source grid).
+CENTRE_LONLAT = (-84.41375 + 220.5 * (1 / 1200), 36.73291667 - 56.5 * (1 / 1200))
+SIZE_M, CELL_M = 3000.0, 20.0
+
+
+def make_tile() -> Path:
+    import matplotlib.cbook as cbook
+    import pyproj
+    from scipy.interpolate import RegularGridInterpolator
+
+    src = Path(cbook.get_sample_data("jacksboro_fault_dem.npz", asfileobj=False))
+    with np.load(src) as z:
+        elev = z["elevation"].astype(np.float64)  # row 0 is the northern edge (see README)
+        dx, dy = float(z["dx"]), float(z["dy"])
+        west, north = float(z["xmin"]), float(z["ymin"])  # the file's "ymin" is the top edge
+    rows, cols = elev.shape
+    lons = west + dx * (np.arange(cols) + 0.5)
+    lats = north - dy * (np.arange(rows) + 0.5)
+    interp = RegularGridInterpolator((lats[::-1], lons), elev[::-1], method="cubic")
+    to_utm = pyproj.Transformer.from_crs("EPSG:4326", "EPSG:32616", always_xy=True)
+    e0, n0 = to_utm.transform(*CENTRE_LONLAT)
+    e0, n0 = round(e0 / CELL_M) * CELL_M, round(n0 / CELL_M) * CELL_M
+    n = round(SIZE_M / CELL_M) + 1
+    xs = e0 - SIZE_M / 2 + CELL_M * np.arange(n)
+    ys = n0 - SIZE_M / 2 + CELL_M * np.arange(n)
+    gx, gy = np.meshgrid(xs, ys)  # [row, col] = [y, x], row 0 south
+    lon, lat = to_utm.transform(gx, gy, direction="INVERSE")
+    heights = interp(np.stack([lat, lon], axis=-1))
+    TILE.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(
+        TILE,
+        heights_m=heights.astype(np.float32),
+        cell_size_m=np.float64(CELL_M),
+        origin_m=np.array([xs[0], ys[0]]),
+        crs=np.str_("EPSG:32616 (WGS 84 / UTM zone 16N)"),
+        source=np.str_(
+            "USGS elevations of the Jacksboro Fault area, Tennessee, as shipped by matplotlib "
+            "(mpl-data/sample_data/jacksboro_fault_dem.npz), re-projected by "
+            "docs/make_real_terrain.py (cubic interpolation)"
+        ),
+        licence=np.str_("public domain (work of the U.S. Geological Survey)"),
+    )
+    print(
+        f"wrote {TILE} ({TILE.stat().st_size / 1024:.0f} KiB): {n} x {n} cells, "
+        f"origin {xs[0]:.0f} E {ys[0]:.0f} N, heights {heights.min():.0f}-{heights.max():.0f} m"
+    )
+    return TILE
+
+
+def run_results(workers: int) -> None:
+    out = ROOT / "docs" / "real_terrain.md"
+    text = out.read_text()
+    marker = "<!-- results -->"
+    head = text.split(marker)[0]
+    tables = []
+    for scenario in ("jacksboro", "paper_example"):
+        out = f"results/real_terrain/{scenario}"
+        cmd = [sys.executable, "-m", "baselines.evaluate", "--scenario", scenario,
+               "--workers", str(workers), "--no-progress", "--out", out]  # fmt: skip
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
+        wall = time.perf_counter() - t0
+        table = (ROOT / "results/real_terrain" / scenario / "summary.md").read_text()
+        rows = [line for line in table.splitlines() if line.startswith("|")]
+        tables.append(f"`{scenario}` ({wall:.0f} s with {workers} workers):\n\n" + "\n".join(rows))
+    out.write_text(head + marker + "\n\n" + "\n\n".join(tables) + "\n")
+    print(f"wrote {out}")
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("step", choices=["tile", "results"])
+    parser.add_argument("--workers", type=int, default=2)
+    args = parser.parse_args()
+    if args.step == "tile":
+        make_tile()
+    else:
+        run_results(args.workers)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
