@@ -3,14 +3,16 @@
 #   make test   the test suite
 #   make figures / bench / lint   extras
 # TORCH_SPEC picks the torch wheel installed before the [train] extra (CI sets it to the CPU build).
+# It is passed to pip unquoted, so it may carry pip arguments, e.g. the CPU-only build:
+#   make test TORCH_SPEC='torch --index-url https://download.pytorch.org/whl/cpu'
 PYTHON ?= python3
 VENV ?= .venv
-TORCH_SPEC ?= torch>=2.8
+TORCH_SPEC ?= "torch>=2.8"
 BIN := $(VENV)/bin
 STAMP_RUN := $(VENV)/.installed-run
 STAMP_DEV := $(VENV)/.installed-dev
 
-.PHONY: demo test figures lint bench clean
+.PHONY: demo test figures lint bench docs clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -21,8 +23,8 @@ $(STAMP_RUN): pyproject.toml | $(BIN)/python
 	touch $@
 
 $(STAMP_DEV): pyproject.toml | $(BIN)/python
-	$(BIN)/pip install --quiet "$(TORCH_SPEC)"
-	$(BIN)/pip install --quiet -e ".[dev,train]"
+	$(BIN)/pip install --quiet $(TORCH_SPEC)
+	$(BIN)/pip install --quiet -e ".[dev,train,geo,docs]"
 	touch $(STAMP_RUN) $@
 
 demo: $(STAMP_RUN)
@@ -39,10 +41,13 @@ lint: $(STAMP_DEV)
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy wisar_env baselines training
 
+docs: $(STAMP_DEV)
+	$(BIN)/mkdocs build --strict
+
 bench: $(STAMP_RUN)
 	$(BIN)/python bench/bench_prediction.py
 	$(BIN)/python bench/bench_env.py
 	$(BIN)/python bench/bench_evaluate.py
 
 clean:
-	rm -rf $(VENV) build *.egg-info
+	rm -rf $(VENV) build site *.egg-info

@@ -29,6 +29,7 @@ import json
 import sys
 import time
 from collections.abc import Sequence
+from importlib.resources import files
 from pathlib import Path
 from typing import Any
 
@@ -41,7 +42,8 @@ from training.env_spec import EnvSpec, find_env_config
 
 __all__ = ["DEFAULTS", "build_vec_env", "load_settings", "main", "parse_set", "train"]
 
-DEFAULT_CONFIG = Path(__file__).with_name("configs") / "default.toml"
+#: The shipped settings file (package data, so it is found from a wheel install too).
+DEFAULT_CONFIG = Path(str(files("training") / "configs" / "default.toml"))
 
 #: Built-in settings (the config file and ``--set`` override them).
 DEFAULTS: dict[str, dict[str, Any]] = {
