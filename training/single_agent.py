@@ -13,6 +13,7 @@ import gymnasium
 import numpy as np
 from numpy.typing import NDArray
 
+import wisar_env
 from training.env_spec import EnvSpec
 
 __all__ = ["SingleAgentView"]
@@ -25,9 +26,11 @@ class SingleAgentView(gymnasium.Env[NDArray[np.float32], Any]):
         spec: The env to build (or a scenario name).
         agent: The controlled agent.
         others: ``"zero"`` (the others stay) or ``"same"`` (they copy the action).
+        render_mode: None, ``"human"`` or ``"rgb_array"`` (Gymnasium's keyword, so that
+            ``gymnasium.make(..., render_mode=...)`` and its env checker work).
 
     Raises:
-        ValueError: On an unknown agent or rule.
+        ValueError: On an unknown agent, rule or render mode.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}  # noqa: RUF012
@@ -37,11 +40,18 @@ class SingleAgentView(gymnasium.Env[NDArray[np.float32], Any]):
         spec: EnvSpec | str = "tiny",
         agent: str = "robot_0",
         others: Literal["zero", "same"] = "zero",
+        render_mode: str | None = None,
     ) -> None:
         self.env_spec = EnvSpec(spec) if isinstance(spec, str) else spec
         if others not in ("zero", "same"):
             raise ValueError(f"others={others!r} is invalid: must be 'zero' or 'same'")
-        self.par_env: Any = self.env_spec.make()
+        if render_mode is None:
+            self.par_env: Any = self.env_spec.make()
+        else:
+            spec_ = self.env_spec
+            self.par_env = wisar_env.parallel_env(
+                spec_.scenario, render_mode=render_mode, **spec_.overrides
+            )
         if agent not in self.par_env.possible_agents:
             raise ValueError(
                 f"agent={agent!r} is invalid: agents are {self.par_env.possible_agents}"
