@@ -14,6 +14,7 @@ Examples::
     wisar-eval --policy basic_motion --policy nonprobabilistic --workers 2
     wisar-eval --rays 3 5 10 15 25 40            # Table II sweep
     wisar-eval --speeds 2 --directions 4 --set n_robots=5 --scenario flat
+    wisar-eval --backend ray --address auto      # the grid as Ray tasks on a cluster
 """
 
 from __future__ import annotations
@@ -196,6 +197,8 @@ def evaluate(
     workers: int = 1,
     progress: bool = True,
     fixed_target: tuple[float, float] | None = None,
+    backend: str = "local",
+    address: str | None = None,
 ) -> list[EpisodeResult]:
     """Run every policy (and ray count) on the same episode grid.
 
@@ -212,6 +215,9 @@ def evaluate(
         fixed_target: ``(speed_mps, heading_rad)`` for every episode instead of the grid
             (e.g. the §VI example, 0.17 m/s at -150 deg, over many seeds); ``episodes``
             episodes (default 100) with seeds ``seed + i``.
+        backend: ``"local"`` (this process or ``workers`` processes) or ``"ray"`` (Ray tasks,
+            :mod:`baselines.ray_backend`; ``workers`` CPUs for a local Ray instance).
+        address: Ray cluster address for ``backend="ray"`` (None: a local instance).
 
     Returns:
         Results ordered by (policy, rays, episode index); identical for any worker count.
@@ -232,9 +238,17 @@ def evaluate(
         for n in ray_list:
             ov = dict(overrides) if n is None else {**overrides, "n_rays": int(n)}
             tasks += [(p, scenario, ov, s) for s in specs]
+    if backend not in ("local", "ray"):
+        raise ValueError(f"backend={backend!r} is invalid: must be 'local' or 'ray'")
     bar = _progress(len(tasks), progress)
     results: list[EpisodeResult] = []
-    if workers <= 1:
+    if backend == "ray":
+        from baselines.ray_backend import run_tasks
+
+        results = run_tasks(
+            tasks, address=address, num_cpus=workers, on_result=lambda _: bar.update(1)
+        )
+    elif workers <= 1:
         for t in tasks:
             results.append(_worker_run(t))
             bar.update(1)
@@ -387,7 +401,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("--out", type=Path, default=Path("results/eval"), help="output folder")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    parser.add_argument(
+        "--backend",
+        choices=["local", "ray"],
+        default="local",
+        help="local processes (default) or Ray tasks (needs the ray extra)",
+    )
+    parser.add_argument(
+        "--address", help="Ray cluster address with --backend ray (default: start a local Ray)"
+    )
     args = parser.parse_args(argv)
+    if args.address is not None and args.backend != "ray":
+        parser.error("--address needs --backend ray")
 
     overrides = dict(_parse_set(s) for s in args.set)
     if args.robots is not None:
@@ -409,6 +434,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             fixed_target=None
             if args.target_speed is None
             else (args.target_speed, math.radians(args.target_heading_deg)),
+            backend=args.backend,
+            address=args.address,
         )
     except MissingExtraError as exc:
         parser.exit(2, f"wisar-eval: error: {exc}\n")
@@ -424,6 +451,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "overrides": overrides,
         "seed": args.seed,
         "workers": args.workers,
+        "backend": args.backend,
         "wall_s": wall,
         "time_limit_s": float(env.unwrapped.config.episode.time_limit_s),
         "command": "wisar-eval " + " ".join(argv if argv is not None else sys.argv[1:]),
