@@ -1,0 +1,129 @@
+"""The docs: every code block in README.md and docs/*.md runs as written (shell commands with
+small flags), every relative link resolves, and the site builds with ``mkdocs build --strict``.
+
+Python blocks run in order per file, in one namespace per file, in a temporary folder. Shell
+lines run there too, through the installed console scripts; the long ones get small-grid flags
+appended (argparse keeps the last value, so e.g. ``--episodes 100`` becomes 2 episodes). A
+command this test does not know fails the test: add a rule for it in :data:`SHORTEN` or, for set-up
+commands that cannot run inside a test, in :data:`NOT_RUN` with the reason. ``text`` blocks
+(commands for a cluster, signatures) and blocks that include a file (``--8<--``) are not run.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), ROOT / "examples/README.md"]
+BIN = Path(sys.executable).parent
+
+#: Flags appended to a command (by its first word) so that it runs in seconds.
+SHORTEN: dict[str, list[str]] = {
+    "wisar-eval": ["--speeds", "1", "--directions", "2", "--episodes", "2", "--workers", "1",
+                   "--no-progress"],
+    "wisar-train": ["--timesteps", "64", "--n-envs", "1", "--set", "ppo.n_steps=32",
+                    "--set", "ppo.batch_size=32", "--no-progress"],
+    "wisar-render": ["--set", "time_limit_s=300", "--size", "96", "--every", "5",
+                     "--no-progress", "--overwrite"],
+    "python": [],
+}  # fmt: skip
+
+#: Commands that are shown but not run here, with the reason.
+NOT_RUN: dict[str, str] = {
+    "make": "creates a venv and installs from the network (CI runs `make test` itself)",
+    "pip": "installs packages (the test environment has them)",
+    "tensorboard": "a server that does not exit",
+    "python docs/make_real_terrain.py": "regenerates the published numbers (minutes)",
+}
+
+
+def _blocks(path: Path) -> list[tuple[str, str]]:
+    """``(language, code)`` of every fenced block, in order."""
+    return re.findall(r"^```(\w+)\n(.*?)^```", path.read_text(), flags=re.M | re.S)
+
+
+def _commands(code: str) -> list[str]:
+    lines = code.replace("\\\n", " ").splitlines()
+    return [c for c in (line.split(" #")[0].strip() for line in lines) if c and c[0] != "#"]
+
+
+def _run_shell(command: str, cwd: Path) -> None:
+    for prefix in NOT_RUN:
+        if command == prefix or command.startswith(prefix + " "):
+            return  # not run: see NOT_RUN
+    argv = shlex.split(command)
+    assert argv[0] in SHORTEN, f"no rule for the documented command {command!r}"
+    if "--help" not in argv:
+        argv += SHORTEN[argv[0]]
+    if argv[0] == "python":
+        argv[0] = sys.executable
+        argv[1:2] = [str(ROOT / argv[1])] if argv[1].endswith(".py") else argv[1:2]
+    env = {**os.environ, "PATH": f"{BIN}{os.pathsep}{os.environ['PATH']}", "MPLBACKEND": "Agg"}
+    done = subprocess.run(argv, cwd=cwd, env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, (
+        f"{command!r} failed:\n{done.stdout[-2000:]}\n{done.stderr[-3000:]}"
+    )
+
+
+def _needs_train(code: str) -> bool:
+    return "ppo:" in code or ("wisar-train" in code and "--help" not in code)
+
+
+@pytest.mark.parametrize("path", DOCS, ids=[p.relative_to(ROOT).as_posix() for p in DOCS])
+def test_code_blocks_run(path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    blocks = [
+        (lang, code)
+        for lang, code in _blocks(path)
+        if lang in ("python", "bash") and not code.startswith("--8<--")  # included files
+    ]  # (the included examples are run by tests/test_examples.py)
+    if not blocks:
+        pytest.skip("no python or bash blocks")
+    if any(_needs_train(code) for _, code in blocks):
+        pytest.importorskip(
+            "stable_baselines3", reason='needs the train extra: pip install -e ".[train]"'
+        )
+    (tmp_path / "training").mkdir()
+    (tmp_path / "training" / "checkpoints").symlink_to(ROOT / "training" / "checkpoints")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    namespace: dict[str, object] = {"__name__": "__docs__"}
+    for lang, code in blocks:
+        if lang == "python":
+            exec(compile(code, f"{path.name} (python block)", "exec"), namespace)
+        else:
+            for command in _commands(code):
+                _run_shell(command, tmp_path)
+
+
+def test_relative_links_resolve() -> None:
+    """Links to other docs, figures and repository files (``../training/...``) exist."""
+    bad = []
+    for path in DOCS:
+        for target in re.findall(r"\]\(([^)\s]+)\)", path.read_text()):
+            if re.match(r"[a-z]+://|#|mailto:", target):
+                continue
+            if not (path.parent / target.split("#")[0]).exists():
+                bad.append(f"{path.relative_to(ROOT)} -> {target}")
+    assert not bad
+
+
+def test_mkdocs_build_strict(tmp_path: Path) -> None:
+    pytest.importorskip("mkdocstrings", reason='needs the docs extra: pip install -e ".[docs]"')
+    mkdocs = shutil.which("mkdocs", path=str(BIN)) or "mkdocs"
+    env = {**os.environ, "NO_MKDOCS_2_WARNING": "1"}
+    done = subprocess.run(
+        [mkdocs, "build", "--strict", "-d", str(tmp_path / "site")],
+        cwd=ROOT, env=env, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-4000:]
+    for page in ("index.html", "reference/wisar_env/index.html", "examples/index.html"):
+        assert (tmp_path / "site" / page).is_file()
+    assert "parallel_env" in (tmp_path / "site/reference/wisar_env/index.html").read_text()
