@@ -9,6 +9,9 @@ Two steps, each optional:
     on a 3000 m x 3000 m, 20 m grid, and write ``wisar_env/data/jacksboro_utm16n_20m.npz``.
     Needs pyproj (build time only; the package reads the tile with numpy alone).
 
+``python docs/make_real_terrain.py figure``
+    Draw the paths of one basic-motion episode on ``jacksboro`` (docs/figures).
+
 ``python docs/make_real_terrain.py results [--workers 2]``
     Run the basic motion strategy on the ``jacksboro`` scenario (the paper's 500-episode grid,
     also on ``paper_example`` for comparison) and write the tables into docs/real_terrain.md.
@@ -96,15 +99,36 @@ def run_results(workers: int) -> None:
     print(f"wrote {out}")
 
 
+def make_figure(episode: int = 7) -> Path:
+    """The paths of one basic-motion episode on ``jacksboro`` (the evaluator's episode)."""
+    from PIL import Image
+
+    import wisar_env
+    from baselines import make_policy
+    from baselines.evaluate import episode_grid, run_episode
+    from wisar_env.render import render_frame
+
+    env = wisar_env.parallel_env("jacksboro")
+    spec = episode_grid(env.unwrapped.config.target.profile.speed_pdf)[episode]
+    result, state = run_episode(env, make_policy("basic_motion"), spec, record=True)
+    frame = render_frame(state, size_px=(640, 640), view="auto", trails=True)
+    out = ROOT / "docs" / "figures" / "jacksboro_episode.png"
+    Image.fromarray(frame).save(out)
+    print(f"wrote {out}: episode {episode}, found={result.found} at {result.found_at_s}")
+    return out
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("step", choices=["tile", "results"])
+    parser.add_argument("step", choices=["tile", "results", "figure"])
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
     if args.step == "tile":
         make_tile()
+    elif args.step == "figure":
+        make_figure()
     else:
         run_results(args.workers)
     return 0

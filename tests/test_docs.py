@@ -11,6 +11,7 @@ commands that cannot run inside a test, in :data:`NOT_RUN` with the reason. ``te
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import re
 import shlex
@@ -55,10 +56,18 @@ def _commands(code: str) -> list[str]:
     return [c for c in (line.split(" #")[0].strip() for line in lines) if c and c[0] != "#"]
 
 
-def _run_shell(command: str, cwd: Path) -> None:
+#: (text in the command, module it needs, extra that installs it)
+NEEDS: list[tuple[str, str, str]] = [("--backend ray", "ray", "ray")]
+
+
+def _run_shell(command: str, cwd: Path) -> str | None:
+    """Run one documented command; a reason string if it could not run here."""
     for prefix in NOT_RUN:
         if command == prefix or command.startswith(prefix + " "):
-            return  # not run: see NOT_RUN
+            return None  # not run: see NOT_RUN
+    for needle, module, extra in NEEDS:
+        if needle in command and importlib.util.find_spec(module) is None:
+            return f'{command!r} needs the {extra} extra: pip install -e ".[{extra}]"'
     argv = shlex.split(command)
     assert argv[0] in SHORTEN, f"no rule for the documented command {command!r}"
     if "--help" not in argv:
@@ -71,6 +80,7 @@ def _run_shell(command: str, cwd: Path) -> None:
     assert done.returncode == 0, (
         f"{command!r} failed:\n{done.stdout[-2000:]}\n{done.stderr[-3000:]}"
     )
+    return None
 
 
 def _needs_train(code: str) -> bool:
@@ -95,12 +105,14 @@ def test_code_blocks_run(path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyP
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("MPLBACKEND", "Agg")
     namespace: dict[str, object] = {"__name__": "__docs__"}
+    missing = []
     for lang, code in blocks:
         if lang == "python":
             exec(compile(code, f"{path.name} (python block)", "exec"), namespace)
         else:
-            for command in _commands(code):
-                _run_shell(command, tmp_path)
+            missing += [m for c in _commands(code) if (m := _run_shell(c, tmp_path))]
+    if missing:
+        pytest.skip(f"every other block ran; not run: {'; '.join(missing)}")
 
 
 def test_relative_links_resolve() -> None:

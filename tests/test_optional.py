@@ -79,6 +79,6 @@ def test_mp4_without_imageio(without: Any, tmp_path: Path) -> None:
     frames = [np.zeros((8, 8, 3), np.uint8)] * 2
     with pytest.raises(MissingExtraError) as info:
         write_episode(frames, tmp_path / "a.mp4")
-    assert "(imageio_ffmpeg not installed)" in _one_line(info.value, "video")
+    assert "(imageio-ffmpeg not installed)" in _one_line(info.value, "video")
     assert not (tmp_path / "a.mp4").exists()
     write_episode(frames, tmp_path / "a.gif")  # a GIF needs only Pillow

@@ -28,6 +28,10 @@ EXTRAS: dict[str, tuple[str, ...]] = {
 }
 
 
+#: Import name -> the name pip installs it by, where they differ.
+_PIP_NAMES = {"imageio_ffmpeg": "imageio-ffmpeg", "stable_baselines3": "stable-baselines3"}
+
+
 class MissingExtraError(ImportError):
     """An optional feature was used without the extra that installs it."""
 
@@ -70,6 +74,7 @@ def require_extra(extra: str, feature: str, modules: Sequence[str] | None = None
     missing = missing_modules(modules if modules is not None else EXTRAS[extra])
     if missing:
         raise MissingExtraError(
-            f"{feature} need the {extra!r} extra ({', '.join(missing)} not installed): "
+            f"{feature} need the {extra!r} extra "
+            f"({', '.join(_PIP_NAMES.get(m, m) for m in missing)} not installed): "
             f"{install_hint(extra)}"
         )
