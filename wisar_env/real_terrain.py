@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 from importlib.resources import files
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
@@ -33,9 +34,9 @@ __all__ = ["JACKSBORO_TILE", "jacksboro_heightmap", "real_terrain_scenarios"]
 JACKSBORO_TILE = Path(str(files("wisar_env") / "data" / "jacksboro_utm16n_20m.npz"))
 
 
-def jacksboro_heightmap(*, origin: str = "file") -> HeightMap:
+def jacksboro_heightmap(*, origin: Literal["file", "center"] = "file") -> HeightMap:
     """The Jacksboro tile in UTM 16N map coordinates (``origin="center"``: centred on (0, 0))."""
-    return HeightMap.from_file(JACKSBORO_TILE, origin=origin)  # type: ignore[arg-type]
+    return HeightMap.from_file(JACKSBORO_TILE, origin=origin)
 
 
 def real_terrain_scenarios(paper: EnvConfig) -> dict[str, EnvConfig]:
