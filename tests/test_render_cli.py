@@ -62,3 +62,17 @@ def test_help_lists_the_options(capsys: pytest.CaptureFixture) -> None:
     text = capsys.readouterr().out
     for flag in ("--policy", "--scenario", "--episode", "--seed", "--overwrite", "--out"):
         assert flag in text
+
+
+def test_renders_a_ppo_policy(tmp_path: Path) -> None:
+    """``ppo:`` policies render like scripted ones (the shipped 6-robot checkpoint, 10 steps)."""
+    pytest.importorskip(
+        "stable_baselines3", reason='needs the train extra: pip install -e ".[train]"'
+    )
+    ckpt = Path(__file__).resolve().parents[1] / "training" / "checkpoints" / "ppo_paper6"
+    out = tmp_path / "ppo.gif"
+    argv = ["--policy", f"ppo:{ckpt}", "--robots", "6", "--set", "time_limit_s=300",
+            "--size", "96", "--every", "5", "--no-progress", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0  # (it may warn that the time limit differs from training)
+    with Image.open(out) as im:
+        assert im.n_frames >= 2
