@@ -5,6 +5,7 @@
 # TORCH_SPEC picks the torch wheel installed before the [train] extra (CI sets it to the CPU build).
 # It is passed to pip unquoted, so it may carry pip arguments, e.g. the CPU-only build:
 #   make test TORCH_SPEC='torch --index-url https://download.pytorch.org/whl/cpu'
+# (the shell reads it, so quote a specifier with < or >: TORCH_SPEC='"torch>=2.8" --index-url ...')
 PYTHON ?= python3
 VENV ?= .venv
 TORCH_SPEC ?= "torch>=2.8"
