@@ -1,7 +1,7 @@
 # Two commands on a fresh machine; each creates and fills its own venv.
 #   make demo   the main job: scripted-baseline evaluation of paper_example (torch-free)
 #   make test   the test suite
-#   make figures / bench / lint   extras
+#   make figures / bench / lint / docs   extras
 # TORCH_SPEC picks the torch wheel installed before the [train] extra (CI sets it to the CPU build).
 # It is passed to pip unquoted, so it may carry pip arguments, e.g. the CPU-only build:
 #   make test TORCH_SPEC='torch --index-url https://download.pytorch.org/whl/cpu'
