@@ -38,7 +38,7 @@ def _one_line(exc: BaseException, extra: str) -> str:
 
 def test_hint_names_checkout_and_release() -> None:
     assert install_hint("geo") == (
-        'in a checkout pip install -e ".[geo]", from a release pip install "wisar-env[geo]"'
+        'pip install -e ".[geo]" in a checkout, pip install "wisar-env[geo]" from a release'
     )
     require_extra("train", "x", modules=["numpy"])  # present: no error
     with pytest.raises(ValueError, match="extra='nope' is unknown"):

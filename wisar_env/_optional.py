@@ -4,8 +4,8 @@ Each optional feature names the extra that installs it; a missing module raises
 :class:`MissingExtraError` (an ``ImportError``) whose message is one line with the exact
 install command for a checkout and for a release, e.g.::
 
-    ppo: policies need the 'train' extra (torch, stable-baselines3): in a checkout
-    pip install -e ".[train]", from a release pip install "wisar-env[train]"
+    ppo: policies need the 'train' extra (torch not installed): pip install -e ".[train]" in
+    a checkout, pip install "wisar-env[train]" from a release
 """
 
 from __future__ import annotations
@@ -39,8 +39,8 @@ class MissingExtraError(ImportError):
 def install_hint(extra: str) -> str:
     """The install commands for ``extra``, for a checkout and for a release (one line)."""
     return (
-        f'in a checkout pip install -e ".[{extra}]", '
-        f'from a release pip install "wisar-env[{extra}]"'
+        f'pip install -e ".[{extra}]" in a checkout, '
+        f'pip install "wisar-env[{extra}]" from a release'
     )
 
 
