@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -30,11 +31,20 @@ TOP_LEVEL = {"wisar_env", "baselines", "training"}
 SCRIPTS = {"wisar-eval", "wisar-render", "wisar-train"}
 
 
+#: Not copied into the build tree (local state that must not reach the wheel).
+_LOCAL = ("build", "dist", "site", "results", "runs", ".git", ".venv*", "*.egg-info", "__pycache__",
+          ".*_cache", ".hypothesis")  # fmt: skip
+
+
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The wheel, built from a clean copy of the checkout (so that no stale ``build/`` of the
+    checkout can leak into it, and the checkout gets none)."""
+    src = tmp_path_factory.mktemp("src") / "wisar_env_src"
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(*_LOCAL))
     out = tmp_path_factory.mktemp("dist")
     cmd = [sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--no-build-isolation"]
-    subprocess.run([*cmd, "--no-index", "-w", str(out), str(ROOT)], check=True, cwd=out)
+    subprocess.run([*cmd, "--no-index", "-w", str(out), str(src)], check=True, cwd=out)
     (path,) = out.glob("wisar_env-*.whl")
     return path
 
