@@ -87,15 +87,26 @@ def _needs_train(code: str) -> bool:
     return "ppo:" in code or ("wisar-train" in code and "--help" not in code)
 
 
-@pytest.mark.parametrize("path", DOCS, ids=[p.relative_to(ROOT).as_posix() for p in DOCS])
-def test_code_blocks_run(path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    blocks = [
+def _runnable(path: Path) -> list[tuple[str, str]]:
+    """The python and bash blocks (not file includes: the examples run in test_examples.py)."""
+    return [
         (lang, code)
         for lang, code in _blocks(path)
-        if lang in ("python", "bash") and not code.startswith("--8<--")  # included files
-    ]  # (the included examples are run by tests/test_examples.py)
-    if not blocks:
-        pytest.skip("no python or bash blocks")
+        if lang in ("python", "bash") and not code.startswith("--8<--")
+    ]
+
+
+WITH_CODE = [p for p in DOCS if _runnable(p)]
+
+
+def test_the_docs_have_code_to_run() -> None:
+    names = {p.name for p in WITH_CODE}
+    assert {"README.md", "real_terrain.md", "scaling.md", "training.md", "results.md"} <= names
+
+
+@pytest.mark.parametrize("path", WITH_CODE, ids=[p.relative_to(ROOT).as_posix() for p in WITH_CODE])
+def test_code_blocks_run(path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    blocks = _runnable(path)
     if any(_needs_train(code) for _, code in blocks):
         pytest.importorskip(
             "stable_baselines3", reason='needs the train extra: pip install -e ".[train]"'
