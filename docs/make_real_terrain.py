@@ -4,7 +4,7 @@ Two steps, each optional:
 
 ``python docs/make_real_terrain.py tile``
     Re-project the Jacksboro Fault DEM that matplotlib ships as sample data
-    (``mpl-data/sample_data/jacksboro_fault_dem.npz``: USGS elevations, Campbell County,
+    (``mpl-data/sample_data/jacksboro_fault_dem.npz``: elevations of Campbell County,
     Tennessee, 3 arc-second cells on a latitude/longitude grid) to UTM zone 16N (EPSG:32616)
     on a 3000 m x 3000 m, 20 m grid, and write ``wisar_env/data/jacksboro_utm16n_20m.npz``.
     Needs pyproj (build time only; the package reads the tile with numpy alone).
@@ -66,11 +66,14 @@ def make_tile() -> Path:
         origin_m=np.array([xs[0], ys[0]]),
         crs=np.str_("EPSG:32616 (WGS 84 / UTM zone 16N)"),
         source=np.str_(
-            "USGS elevations of the Jacksboro Fault area, Tennessee, as shipped by matplotlib "
+            "Jacksboro Fault area DEM, Tennessee, as shipped by matplotlib "
             "(mpl-data/sample_data/jacksboro_fault_dem.npz), re-projected by "
             "docs/make_real_terrain.py (cubic interpolation)"
         ),
-        licence=np.str_("public domain (work of the U.S. Geological Survey)"),
+        licence=np.str_(
+            "matplotlib sample data, redistributable under the matplotlib licence; commonly "
+            "described as USGS elevation data (public domain), not confirmed from a primary source"
+        ),
     )
     print(
         f"wrote {TILE} ({TILE.stat().st_size / 1024:.0f} KiB): {n} x {n} cells, "

@@ -96,8 +96,8 @@ def test_shipped_tile_is_small_real_and_georeferenced() -> None:
     assert hm.extent_m == pytest.approx((746_000.0, 749_000.0, 4_062_100.0, 4_065_100.0))
     assert 500.0 < hm.heights_m.min() < 520.0 and 740.0 < hm.heights_m.max() < 760.0
     with np.load(JACKSBORO_TILE) as z:
-        assert "EPSG:32616" in str(z["crs"]) and "public domain" in str(z["licence"])
-        assert "USGS" in str(z["source"])
+        assert "EPSG:32616" in str(z["crs"]) and "matplotlib licence" in str(z["licence"])
+        assert "jacksboro_fault_dem.npz" in str(z["source"])
     centred = jacksboro_heightmap(origin="center")
     np.testing.assert_array_equal(centred.heights_m, hm.heights_m)
     assert centred.extent_m == pytest.approx((-1500.0, 1500.0, -1500.0, 1500.0))

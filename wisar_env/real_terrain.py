@@ -1,4 +1,4 @@
-"""Real terrain shipped with the package: a public-domain USGS DEM tile, usable offline.
+"""Real terrain shipped with the package: a DEM tile of a real place, usable offline.
 
 ``jacksboro``: the paper's set-up ([M11] §VI, as in the ``paper_example`` preset: 19 robots,
 16 rays, 10 curves, the child profile, 1800 s head start, clues every 300 s, 2 h of search) on
@@ -7,9 +7,11 @@ in UTM zone 16N map coordinates (EPSG:32616, metres). The LKP is the tile's cent
 preset's obstacles and shelters keep their offsets from the LKP (they are ours in both
 scenarios, see :mod:`wisar_env.scenarios`).
 
-Source and licence: the elevations are the U.S. Geological Survey DEM that matplotlib ships as
+Source and licence: the elevations are the Jacksboro Fault DEM that matplotlib ships as
 sample data (``mpl-data/sample_data/jacksboro_fault_dem.npz``, 3 arc-second cells on a
-latitude/longitude grid); as a work of the USGS they are in the public domain. The tile
+latitude/longitude grid), redistributable under the matplotlib licence; it is commonly
+described as U.S. Geological Survey data (public domain), an attribution not confirmed from a
+primary source (docs/real_terrain.md). The tile
 ``wisar_env/data/jacksboro_utm16n_20m.npz`` (151 x 151 cells of 20 m, heights 508-747 m) was
 re-projected from it by ``docs/make_real_terrain.py tile`` (cubic interpolation); the file
 records its CRS, source and licence. Results of the basic motion strategy on it are in

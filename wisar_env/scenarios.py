@@ -103,7 +103,7 @@ def make_config(scenario: str | EnvConfig = "paper_example", **overrides: Any) -
     return base.replace(**overrides) if overrides else base
 
 
-# Real-terrain presets (a shipped public-domain DEM tile), appended from their own module.
+# Real-terrain presets (a shipped real DEM tile), appended from their own module.
 from wisar_env.real_terrain import real_terrain_scenarios  # noqa: E402
 
 SCENARIOS = MappingProxyType({**SCENARIOS, **real_terrain_scenarios(_PAPER)})
