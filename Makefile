@@ -1,6 +1,6 @@
 # Two commands on a fresh machine; each creates and fills its own venv.
 #   make demo   the main job: scripted-baseline evaluation of paper_example (torch-free)
-#   make test   the test suite
+#   make test   the test suite (make test-slow: the slow paper-result checks, ~10 min)
 #   make figures / bench / lint / docs   extras
 # TORCH_SPEC picks the torch wheel installed before the [train] extra (CI sets it to the CPU build).
 # It is passed to pip unquoted, so it may carry pip arguments, e.g. the CPU-only build:
@@ -13,7 +13,7 @@ BIN := $(VENV)/bin
 STAMP_RUN := $(VENV)/.installed-run
 STAMP_DEV := $(VENV)/.installed-dev
 
-.PHONY: demo test figures lint bench docs clean
+.PHONY: demo test test-slow figures lint bench docs clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -36,6 +36,9 @@ figures: $(STAMP_RUN)
 
 test: $(STAMP_DEV)
 	$(BIN)/python -m pytest -q
+
+test-slow: $(STAMP_DEV)
+	$(BIN)/python -m pytest -q -m slow
 
 lint: $(STAMP_DEV)
 	$(BIN)/ruff check .

@@ -214,9 +214,11 @@ def test_table_i_with_the_papers_heights() -> None:
 
 def test_impassable_slope_holds_point_at_estimate() -> None:
     """Eq. (6) / Step 4: beyond +-60 deg the terrain is impassable; the iteration stops and the
-    control point stays at its current estimate P_k,est (the nominal V_k t on iteration 1), and
-    is held on later propagations. Plane dh/dx = 2.5 (68 deg) on a 61 x 83 grid: rays at 0,
-    45 deg (60.5 deg slope) and 180 deg stop; 90 deg (flat) and 60 deg (51.3 deg) move."""
+    control point stays at its current estimate P_k,est (the nominal V_k t on iteration 1). The
+    stop ends with that update: a later propagation starts from there afresh (on this uniform
+    plane it meets the same slope, so it stops at the new estimate again). Plane dh/dx = 2.5
+    (68 deg) on a 61 x 83 grid: rays at 0, 45 deg (60.5 deg slope) and 180 deg stop; 90 deg
+    (flat) and 60 deg (51.3 deg) move."""
     hm = HeightMap.plane((2.5, 0.0), (61, 83), 10.0)
     m = IsoprobabilityModel.from_profile(
         hm, CHILD_1_6, PredictionConfig(n_rays=24, ray_offset_rad=0.0)
@@ -233,9 +235,31 @@ def test_impassable_slope_holds_point_at_estimate() -> None:
     q60 = q_eq6(math.atan(2.5 * math.cos(math.radians(60.0))))
     np.testing.assert_allclose(c.arc_m[i60], q60 * V_CHILD * 300.0, rtol=1e-9)
     later = m.propagate(c, 600.0)
-    np.testing.assert_array_equal(later.arc_m[c.stopped], c.arc_m[c.stopped])
+    for i in (i0, i45, i180):
+        np.testing.assert_allclose(later.arc_m[i], c.arc_m[i] + V_CHILD * 300.0, rtol=1e-12)
     assert later.stopped[c.stopped].all()
     np.testing.assert_allclose(later.arc_m[i90], V_CHILD * 600.0, rtol=1e-12)
+
+
+def test_stopped_points_move_again() -> None:
+    """Step 4 of [M11] ends one update's iteration at an impassable slope, not the point's
+    motion. On rugged terrain (1000 m relief, roughness 2.2, seed 0; 40 rays) propagated every
+    300 s from 1800 s to 9000 s, holding stopped points for good froze 396 of 400 points and
+    left the 50 % curve at a mean radius of 413 m where a fresh build at 9000 s gives 1225 m.
+    Propagation must track the fresh build (it averages slopes per period, so not exactly)."""
+    hm = HeightMap.generate(np.random.default_rng(0), relief_m=1000.0, roughness=2.2)
+    m = IsoprobabilityModel.from_profile(
+        hm, CHILD_1_6, PredictionConfig(n_rays=40, ray_offset_rad=0.0)
+    )
+    c = m.build((0.0, 0.0), 1800.0)
+    ever = c.stopped.copy()
+    for t in range(2100, 9001, 300):
+        c = m.propagate(c, float(t))
+        ever |= c.stopped
+    fresh = m.build((0.0, 0.0), 9000.0)
+    assert ever.mean() > 0.5  # the terrain does stop most points at some update
+    assert c.stopped.mean() < 0.5  # ... but they are not held there
+    np.testing.assert_allclose(c.arc_m[:, 4].mean(), fresh.arc_m[:, 4].mean(), rtol=0.05)
 
 
 # ================================================================= flat terrain, Eqs. (1)-(4)
@@ -490,6 +514,28 @@ def test_closer_clue_gives_larger_curves() -> None:
     np.testing.assert_allclose(
         near.arc_m - far.arc_m, np.broadcast_to(V_CHILD * 100.0 / V_MAX, (16, 10)), rtol=1e-9
     )
+
+
+def test_out_of_order_clues_keep_the_person_inside_with_the_lkp() -> None:
+    """§III-D claims the 100 % curve holds the person whatever order clues without drop time
+    are found in. A walker heads east at 0.9 V_max from the LKP, dropping clues at 300 s and
+    1500 s; the 1500 s clue is found first (t = 1600 s), the 300 s one later (t = 1700 s).
+    From the latest origin alone (the paper's literal rule) the older clue's drop estimate
+    lands after the newer one's (here past the find time, so the curves collapse onto the
+    clue) and the person is left outside; with the original LKP as a
+    second anchor (the env's setting) it stays inside."""
+    m = flat_model(16, 0.0)
+    v = 0.9 * V_MAX
+    c0 = m.build((0.0, 0.0), 1200.0)
+    newer = m.relocate(c0, (v * 1500.0, 0.0), 1600.0, lkp_m=(0.0, 0.0))
+    person = np.array([[v * 1700.0, 0.0]])
+    literal = m.relocate(newer, (v * 300.0, 0.0), 1700.0)
+    # newer.origin_time_s + 1200 v / V_max is past the find time: clamped, the curves collapse
+    assert literal.origin_time_s == 1700.0
+    assert not points_in_contours(contour_polylines(literal, 256)[-1:], person)[0, 0]
+    anchored = m.relocate(newer, (v * 300.0, 0.0), 1700.0, lkp_m=(0.0, 0.0))
+    assert anchored.origin_time_s == pytest.approx(v * 300.0 / V_MAX)
+    assert points_in_contours(contour_polylines(anchored, 256)[-1:], person)[0, 0]
 
 
 def test_relocate_rejects_drop_after_find() -> None:
@@ -1061,7 +1107,7 @@ def test_resample_curves_on_flat_terrain() -> None:
     ("kwargs", "field"),
     [
         (dict(n_rays=2), "n_rays"),
-        (dict(n_rays=16.0), "n_rays"),
+        (dict(n_rays=16.5), "n_rays"),  # 16.0 (a TOML float) is accepted
         (dict(levels=(0.5, 0.4)), "levels"),
         (dict(levels=(0.0, 0.5)), "levels"),
         (dict(levels=(0.5, 1.5)), "levels"),

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from wisar_env import _checks
 from wisar_env.contours import (
     contour_polylines,
     curve_fit_error,
@@ -65,18 +66,20 @@ class PredictionConfig:
     """Settings of the curve construction.
 
     Attributes:
-        n_rays: number of uniformly spaced rays ``N`` (>= 3).
-        levels: cumulative levels ``p_k`` of the contours, increasing in (0, 1].
-        ray_offset_rad: angle of ray 0; ``None`` draws it uniformly from the build's ``rng``
-            (§V-A: a random angular position of the whole set).
-        max_change_pct: ``Delta d_k,max`` of Eq. (7), percent (> 0).
-        max_iterations: cap on Steps 2-6 per control point (>= 1); the last estimate is kept.
-        relax_after: plain fixed-point updates for this many iterations, then under-relaxed
-            ones (the mean of the old and new estimate), which settle points whose estimate
-            would otherwise oscillate on rugged terrain (a fixed point is unchanged).
-        slope_sample_spacing_m: spacing of the height samples of Step 2; ``None`` = the height
-            map's cell size (as in Table I).
-        contour_samples: points per closed polyline of each contour (>= 8).
+        n_rays: number of uniformly spaced rays ``N``, in [3, 1024] (the cost grows as N^2).
+        levels: cumulative levels ``p_k`` of the contours, increasing in (0, 1] (1 to 64).
+        ray_offset_rad: angle of ray 0, in [-1e6, 1e6]; ``None`` draws it uniformly from the
+            build's ``rng`` (§V-A: a random angular position of the whole set).
+        max_change_pct: ``Delta d_k,max`` of Eq. (7), percent, in (0, 100].
+        max_iterations: cap on Steps 2-6 per control point, in [1, 1000]; the last estimate
+            is kept.
+        relax_after: plain fixed-point updates for this many iterations, in [1, 1000], then
+            under-relaxed ones (the mean of the old and new estimate), which settle points
+            whose estimate would otherwise oscillate on rugged terrain (a fixed point is
+            unchanged).
+        slope_sample_spacing_m: spacing of the height samples of Step 2, m, in [0.01, 1e4];
+            ``None`` = the height map's cell size (as in Table I).
+        contour_samples: points per closed polyline of each contour, in [8, 4096].
     """
 
     n_rays: int = 16
@@ -89,22 +92,40 @@ class PredictionConfig:
     contour_samples: int = 64
 
     def __post_init__(self) -> None:
-        if not isinstance(self.n_rays, int | np.integer) or self.n_rays < 3:
-            raise ValueError(f"n_rays must be an integer >= 3, got {self.n_rays!r}")
-        check_levels(self.levels)
-        if self.ray_offset_rad is not None and not math.isfinite(self.ray_offset_rad):
-            raise ValueError(f"ray_offset_rad must be finite or None, got {self.ray_offset_rad}")
-        if not (math.isfinite(self.max_change_pct) and self.max_change_pct > 0):
-            raise ValueError(f"max_change_pct must be > 0, got {self.max_change_pct}")
-        if self.max_iterations < 1:
-            raise ValueError(f"max_iterations must be >= 1, got {self.max_iterations}")
-        if self.relax_after < 1:
-            raise ValueError(f"relax_after must be >= 1, got {self.relax_after}")
-        spacing = self.slope_sample_spacing_m
-        if spacing is not None and not (math.isfinite(spacing) and spacing > 0):
-            raise ValueError(f"slope_sample_spacing_m must be > 0 or None, got {spacing}")
-        if self.contour_samples < 8:
-            raise ValueError(f"contour_samples must be >= 8, got {self.contour_samples}")
+        put = _checks.set_field
+        put(self, "n_rays", _checks.check_int("n_rays", self.n_rays, lo=3, hi=1024))
+        levels = _checks.check_reals(
+            "levels", self.levels, min_len=1, max_len=64, lo=0.0, hi=1.0, lo_open=True
+        )
+        check_levels(levels)
+        put(self, "levels", levels)
+        put(
+            self,
+            "ray_offset_rad",
+            _checks.check_optional("ray_offset_rad", self.ray_offset_rad, lo=-1e6, hi=1e6),
+        )
+        put(
+            self,
+            "max_change_pct",
+            _checks.check_real(
+                "max_change_pct", self.max_change_pct, lo=0.0, lo_open=True, hi=100.0
+            ),
+        )
+        put(
+            self,
+            "max_iterations",
+            _checks.check_int("max_iterations", self.max_iterations, lo=1, hi=1000),
+        )
+        put(self, "relax_after", _checks.check_int("relax_after", self.relax_after, lo=1, hi=1000))
+        put(
+            self,
+            "slope_sample_spacing_m",
+            _checks.check_optional(
+                "slope_sample_spacing_m", self.slope_sample_spacing_m, lo=0.01, hi=1e4
+            ),
+        )
+        put(self, "contour_samples",
+            _checks.check_int("contour_samples", self.contour_samples, lo=8, hi=4096))  # fmt: skip
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -118,7 +139,8 @@ class Curves:
         ray_angles_rad: (N,) ray directions.
         levels: (K,) cumulative levels.
         arc_m: (N, K) arc length of each control point along its ray, m.
-        stopped: (N, K) control points held by impassable slope.
+        stopped: (N, K) control points held by an impassable slope in the last update; the
+            hold ends with that update (Step 4 of [M11] stops one iteration, not the point).
         iterations: (N, K) Steps 2-6 iterations used by the last update.
         points_m: (N, K, 2) control-point positions after wrapping around known obstacles, m.
     """
@@ -175,7 +197,8 @@ def _advance(
     Each point travels from its profile's start along its unit direction for ``dt_s`` at its
     nominal speed; the average slope (least squares, Eq. (5)) of the heights sampled every
     ``spacing`` metres along the segment scales the speed by Eq. (6); iterate until Eq. (7)
-    holds. A point whose slope is impassable stays at its current estimate and is stopped.
+    holds. A point whose slope is impassable stays at its current estimate and is flagged
+    stopped for this update only.
 
     Points that share a start and direction (all contours of a ray when building from the
     origin) share one height profile. The profile is sampled once, as far as any point could
@@ -433,13 +456,17 @@ class IsoprobabilityModel:
         origin: NDArray[np.float64],
         angles: NDArray[np.float64],
         arc0: NDArray[np.float64],
-        stopped0: NDArray[np.bool_],
         dt_s: float,
     ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.int64]]:
-        """Advance every control point by ``dt_s`` from arc lengths ``arc0`` (N, K)."""
+        """Advance every control point by ``dt_s`` from arc lengths ``arc0`` (N, K).
+
+        Every point moves at its nominal speed scaled by the slope ahead of it: a point held
+        by an impassable slope in an earlier update starts afresh (Step 4 of [M11] ends that
+        update's iteration only).
+        """
         u = np.stack([np.cos(angles), np.sin(angles)], axis=-1)
         n, k = arc0.shape
-        speeds = np.where(stopped0, 0.0, self._speeds(angles)).reshape(-1)
+        speeds = self._speeds(angles).reshape(-1)
         if not arc0.any():  # from the origin: one height profile per ray
             starts = np.broadcast_to(origin, (n, 2))
             dirs = u
@@ -454,7 +481,7 @@ class IsoprobabilityModel:
         arc = arc0 + dist.reshape(n, k)
         # A faster walker on the same ray is never behind a slower one: keep contours nested.
         arc = np.maximum.accumulate(arc, axis=1)
-        return arc, stopped0 | stop.reshape(n, k), iters.reshape(n, k)
+        return arc, stop.reshape(n, k), iters.reshape(n, k)
 
     def _snapshot(
         self,
@@ -508,15 +535,15 @@ class IsoprobabilityModel:
             else np.asarray(ray_angles_rad, dtype=np.float64)
         )
         zeros = np.zeros((angles.shape[0], len(self.config.levels)))
-        arc, stopped, iters = self._step(
-            origin, angles, zeros, zeros.astype(bool), t_s - origin_time_s
-        )
+        arc, stopped, iters = self._step(origin, angles, zeros, t_s - origin_time_s)
         return self._snapshot(origin, origin_time_s, t_s, angles, arc, stopped, iters)
 
     def propagate(self, curves: Curves, t_s: float) -> Curves:
         """Advance the curves to ``t_s`` (§III-B: iterate only over the added distance).
 
-        Each control point starts from its previous position; stopped points hold.
+        Each control point starts from its previous position and covers the added distance
+        with the slope of the terrain ahead of it; a point stopped by an impassable slope in
+        an earlier update is not held for good.
 
         Raises:
             ValueError: if ``t_s`` is earlier than the snapshot.
@@ -527,32 +554,50 @@ class IsoprobabilityModel:
             curves.origin_m,
             curves.ray_angles_rad,
             curves.arc_m,
-            curves.stopped,
             t_s - curves.time_s,
         )
         return self._snapshot(
             curves.origin_m, curves.origin_time_s, t_s, curves.ray_angles_rad, arc, stopped, iters
         )
 
-    def clue_time(self, curves: Curves, clue_m: ArrayLike) -> float:
+    def clue_time(
+        self, curves: Curves, clue_m: ArrayLike, *, lkp_m: ArrayLike | None = None
+    ) -> float:
         """``T_d,est`` of §III-D: the earliest time the person could have dropped the clue.
 
-        Straight line from the current origin at ``V_max``; never later than the snapshot.
+        Straight line from the current origin at ``V_max`` ([M11]); with ``lkp_m`` (the
+        original LKP, where the person was at t = 0) also from there, and the earlier of the
+        two is taken. The paper argues that a clue found nearer the LKP gets a larger
+        ``T_rem``, so the 100 % curve still holds the person whatever order the clues are
+        found in; measured from the latest origin alone that fails when an older clue is found
+        after a newer one (its estimate lands after the newer clue's). Never later than the
+        snapshot.
         """
-        d = float(np.linalg.norm(_point("clue_m", clue_m) - curves.origin_m))
-        return min(curves.origin_time_s + d / self.max_speed_mps, curves.time_s)
+        c = _point("clue_m", clue_m)
+        t = curves.origin_time_s + float(np.linalg.norm(c - curves.origin_m)) / self.max_speed_mps
+        if lkp_m is not None:
+            t = min(t, float(np.linalg.norm(c - _point("lkp_m", lkp_m))) / self.max_speed_mps)
+        return min(t, curves.time_s)
 
     def relocate(
-        self, curves: Curves, clue_m: ArrayLike, t_s: float, *, drop_time_s: float | None = None
+        self,
+        curves: Curves,
+        clue_m: ArrayLike,
+        t_s: float,
+        *,
+        drop_time_s: float | None = None,
+        lkp_m: ArrayLike | None = None,
     ) -> Curves:
         """Rebuild the curves from a clue found at ``t_s`` (§III-D of [M11], Fig. 6).
 
         With a known drop time the curves restart from the clue with the time since the drop;
-        without one, ``T_rem = t_s - T_d,est`` (see :meth:`clue_time`). The ray directions are
-        kept.
+        without one, ``T_rem = t_s - T_d,est`` (see :meth:`clue_time`, which ``lkp_m`` is
+        passed to). The ray directions are kept.
         """
         now = replace(curves, time_s=float(t_s)) if t_s > curves.time_s else curves
-        t_drop = self.clue_time(now, clue_m) if drop_time_s is None else float(drop_time_s)
+        t_drop = (
+            self.clue_time(now, clue_m, lkp_m=lkp_m) if drop_time_s is None else float(drop_time_s)
+        )
         if not math.isfinite(t_drop) or t_drop > t_s:
             raise ValueError(f"drop_time_s={drop_time_s} must be finite and <= t_s={t_s}")
         return self.build(clue_m, t_s, origin_time_s=t_drop, ray_angles_rad=curves.ray_angles_rad)

@@ -14,6 +14,9 @@ The default grid follows [M11] §III-B (Macwan, Nejat & Benhabib, IEEE Trans. SM
 
 from __future__ import annotations
 
+import math
+import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -27,6 +30,9 @@ DEFAULT_SHAPE: tuple[int, int] = (513, 513)
 DEFAULT_CELL_SIZE_M: float = 3000.0 / 513
 Pair = tuple[float, float]
 _SUFFIXES = (".npy", ".npz", ".tif", ".tiff")
+#: Most cells a height-map file may hold (``from_file(max_cells=...)`` raises it): a
+#: compressed ``.npz`` can expand to many gigabytes, so the header is read first.
+MAX_FILE_CELLS = 4097 * 4097
 
 
 def _finite_float(value: Any, name: str, *, positive: bool = False, nonneg: bool = False) -> float:
@@ -162,6 +168,7 @@ class HeightMap:
         cell_size_m: float | None = None,
         origin_m: Pair | None = None,
         origin: Literal["file", "center"] = "file",
+        max_cells: int = MAX_FILE_CELLS,
     ) -> HeightMap:
         """Load a height map from ``.npy``, ``.npz`` or GeoTIFF (``.tif``/``.tiff``).
 
@@ -185,11 +192,14 @@ class HeightMap:
             origin_m: (x, y) of the centre of cell [0, 0], m.
             origin: ``"file"`` (default): the file's georeferencing (or ``origin_m``);
                 ``"center"``: centre the map on (0, 0), ignoring it.
+            max_cells: Refuse a ``.npy``/``.npz`` grid of more cells than this (checked from
+                the array header, before anything is decompressed).
 
         Raises:
             FileNotFoundError: If ``path`` does not exist.
             ImportError: For a GeoTIFF when rasterio is not installed.
-            ValueError: On an unknown suffix, missing keys, bad grid, nodata or non-finite cells.
+            ValueError: On an unknown suffix, a truncated, empty or corrupt file, a grid over
+                ``max_cells``, missing keys, bad grid, nodata or non-finite cells.
         """
         if origin not in ("file", "center"):
             raise ValueError(f"origin={origin!r} is invalid: must be 'file' or 'center'")
@@ -201,22 +211,14 @@ class HeightMap:
         suffix = p.suffix.lower()
         if suffix not in _SUFFIXES:
             raise ValueError(f"heightmap file {p} has suffix {p.suffix!r}; allowed: {_SUFFIXES}")
-        if suffix == ".npy":
-            if cell_size_m is None:
-                raise ValueError(f"cell_size_m is required to load a .npy heightmap ({p})")
-            heights = np.load(p, allow_pickle=False)
-        elif suffix == ".npz":
-            with np.load(p, allow_pickle=False) as z:
-                key = next((k for k in ("elevation", "heights_m") if k in z.files), None)
-                if key is None:
-                    raise ValueError(f"{p} needs key 'elevation' or 'heights_m'; has {z.files}")
-                heights = z[key]
-                if cell_size_m is None:
-                    if "cell_size_m" not in z.files:
-                        raise ValueError(f"{p} has no 'cell_size_m'; pass cell_size_m=")
-                    cell_size_m = float(np.asarray(z["cell_size_m"]).reshape(()))
-                if origin_m is None and "origin_m" in z.files:
-                    origin_m = _pair(z["origin_m"], "origin_m")
+        if suffix in (".npy", ".npz"):
+            try:
+                heights, cell_size_m, origin_m = _read_numpy(p, cell_size_m, origin_m, max_cells)
+            except (EOFError, OSError, zipfile.BadZipFile, zlib.error, KeyError) as exc:
+                raise ValueError(
+                    f"heightmap file {p} is not a readable {suffix} file (truncated, empty or "
+                    f"corrupt): {type(exc).__name__}: {exc}"
+                ) from None
         else:
             heights, cs_tif, origin_tif = _read_geotiff(p)
             cell_size_m = cs_tif if cell_size_m is None else cell_size_m
@@ -233,7 +235,7 @@ class HeightMap:
         shape: tuple[int, int] = DEFAULT_SHAPE,
         cell_size_m: float = DEFAULT_CELL_SIZE_M,
         relief_m: float = 250.0,
-        roughness: float = 2.2,
+        roughness: float = 3.0,
         origin_m: Pair | None = None,
     ) -> HeightMap:
         """Synthesise fractal, forest-like rugged terrain by spectral (FFT) filtering.
@@ -244,14 +246,13 @@ class HeightMap:
         for natural terrain). Heights are then shifted to a minimum of 0 m and scaled so that
         ``max - min == relief_m``. The terrain is periodic (tileable).
 
-        Default relief (250 m over the 3000 m [M11] grid), measured over 20 seeds: the slope
-        between the end points of random 100-500 m straight lines has median 4.7 deg, 10th /
-        90th / 99th percentiles 0.9 / 11.8 / 19.8 deg, exceeds 30 deg for 0.03 % of lines and
-        never 60 deg (rugged forest hills). Grid-scale (5.8 m) gradients are steeper: median
-        31 deg, 99th percentile 59 deg -- rugged at the scale of a few metres, like the
-        paper's worked example (Table I: -23 deg over 24 m). Slopes scale linearly with
-        ``relief_m``; ``roughness=3`` (Hurst 1) gives smooth rolling hills instead (grid-scale
-        median ~10 deg at 200 m relief).
+        Defaults (250 m relief over the 3000 m [M11] grid, roughness 3, i.e. Hurst 1): forested
+        hills. On ``paper_example``'s map (seed 0) the grid-scale (5.8 m) slope has median
+        13.8 deg and 95th percentile 27.0 deg; block-averaged to 82 m cells, 8.7 / 16.8 deg,
+        a little gentler than a real forested ridge landscape at that scale (the USGS
+        Jacksboro fault DEM shipped with matplotlib, 74 m x 93 m cells: 13.3 / 24.9 deg;
+        ``bench/terrain_slopes.py`` prints the table). v0.1's roughness 2.2 gave 31.9 / 52.5
+        deg at grid scale, steeper than real hills. Slopes scale linearly with ``relief_m``.
 
         Args:
             rng: Random generator (the only source of randomness).
@@ -409,6 +410,58 @@ class HeightMap:
         xmin, xmax, ymin, ymax = self.extent_m
         x, y = pts[..., 0], pts[..., 1]
         return np.asarray((x >= xmin) & (x <= xmax) & (y >= ymin) & (y <= ymax))
+
+
+def _read_numpy(
+    p: Path, cell_size_m: float | None, origin_m: Pair | None, max_cells: int
+) -> tuple[NDArray[Any], float, Pair | None]:
+    """Heights, cell size and origin of a ``.npy``/``.npz`` height map (sizes checked first)."""
+    if p.suffix.lower() == ".npy":
+        if cell_size_m is None:
+            raise ValueError(f"cell_size_m is required to load a .npy heightmap ({p})")
+        with p.open("rb") as f:
+            _check_npy_header(f, p, "array", max_cells)
+        try:
+            return np.load(p, allow_pickle=False), cell_size_m, origin_m
+        except ValueError as exc:  # e.g. fewer bytes than the header promises
+            raise ValueError(f"heightmap file {p} is truncated or corrupt: {exc}") from None
+    with zipfile.ZipFile(p) as zf, np.load(p, allow_pickle=False) as z:
+        key = next((k for k in ("elevation", "heights_m") if k in z.files), None)
+        if key is None:
+            raise ValueError(f"{p} needs key 'elevation' or 'heights_m'; has {z.files}")
+        for name in z.files:
+            with zf.open(f"{name}.npy") as f:
+                _check_npy_header(f, p, name, max_cells if name == key else 16)
+        heights = z[key]
+        if cell_size_m is None:
+            if "cell_size_m" not in z.files:
+                raise ValueError(f"{p} has no 'cell_size_m'; pass cell_size_m=")
+            cell_size_m = _finite_float(
+                np.asarray(z["cell_size_m"]).reshape(()).item(), "cell_size_m", positive=True
+            )
+        if origin_m is None and "origin_m" in z.files:
+            origin_m = _pair(z["origin_m"], "origin_m")
+    assert cell_size_m is not None  # set above or raised
+    return heights, cell_size_m, origin_m
+
+
+def _check_npy_header(f: Any, p: Path, name: str, max_cells: int) -> None:
+    """Read an ``.npy`` header and refuse a non-numeric dtype or more than ``max_cells``."""
+    try:
+        fmt = np.lib.format
+        version = fmt.read_magic(f)
+        read = fmt.read_array_header_1_0 if version == (1, 0) else fmt.read_array_header_2_0
+        shape, _, dtype = read(f)
+    except ValueError as exc:
+        raise ValueError(f"heightmap file {p}: {name!r} has no valid .npy header ({exc})") from None
+    if dtype.kind not in "iuf":
+        raise ValueError(f"heightmap file {p}: {name!r} has dtype {dtype}, not a real number")
+    cells = math.prod(shape)
+    if cells > max_cells:
+        raise ValueError(
+            f"heightmap file {p}: {name!r} has shape {shape} ({cells} cells), more than "
+            f"max_cells={max_cells}; pass a larger max_cells= if it is intended"
+        )
 
 
 def _read_geotiff(p: Path) -> tuple[NDArray[np.float64], float, Pair]:
