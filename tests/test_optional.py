@@ -55,7 +55,9 @@ def test_ppo_policy_without_torch(without: Any, capsys: pytest.CaptureFixture[st
     text = _one_line(info.value, "train")
     assert text.startswith("ppo: policies need the 'train' extra (torch not installed)")
     with pytest.raises(SystemExit) as done:
-        main(["--policy", "ppo:whatever.zip", "--episodes", "1", "--no-progress"])
+        main(
+            ["--policy", "ppo:training/checkpoints/ppo_paper6", "--episodes", "1", "--no-progress"]
+        )
     assert done.value.code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("wisar-eval: error: ppo: policies need")

@@ -429,9 +429,10 @@ def _read_numpy(
         key = next((k for k in ("elevation", "heights_m") if k in z.files), None)
         if key is None:
             raise ValueError(f"{p} needs key 'elevation' or 'heights_m'; has {z.files}")
-        for name in z.files:
-            with zf.open(f"{name}.npy") as f:
-                _check_npy_header(f, p, name, max_cells if name == key else 16)
+        for name in (key, "cell_size_m", "origin_m"):  # the entries read; others are ignored
+            if name in z.files:
+                with zf.open(f"{name}.npy") as f:
+                    _check_npy_header(f, p, name, max_cells if name == key else 16)
         heights = z[key]
         if cell_size_m is None:
             if "cell_size_m" not in z.files:
