@@ -1,16 +1,19 @@
 # Two commands on a fresh machine; each creates and fills its own venv.
 #   make demo   the main job: scripted-baseline evaluation of paper_example (torch-free)
 #   make test   the test suite (make test-slow: the slow paper-result checks, ~10 min)
-#   make figures / bench / lint   extras
+#   make figures / bench / lint / docs   extras
 # TORCH_SPEC picks the torch wheel installed before the [train] extra (CI sets it to the CPU build).
+# It is passed to pip unquoted, so it may carry pip arguments, e.g. the CPU-only build:
+#   make test TORCH_SPEC='torch --index-url https://download.pytorch.org/whl/cpu'
+# (the shell reads it, so quote a specifier with < or >: TORCH_SPEC='"torch>=2.8" --index-url ...')
 PYTHON ?= python3
 VENV ?= .venv
-TORCH_SPEC ?= torch>=2.8
+TORCH_SPEC ?= "torch>=2.8"
 BIN := $(VENV)/bin
 STAMP_RUN := $(VENV)/.installed-run
 STAMP_DEV := $(VENV)/.installed-dev
 
-.PHONY: demo test test-slow figures lint bench clean
+.PHONY: demo test test-slow figures lint bench docs clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -21,8 +24,8 @@ $(STAMP_RUN): pyproject.toml | $(BIN)/python
 	touch $@
 
 $(STAMP_DEV): pyproject.toml | $(BIN)/python
-	$(BIN)/pip install --quiet "$(TORCH_SPEC)"
-	$(BIN)/pip install --quiet -e ".[dev,train]"
+	$(BIN)/pip install --quiet $(TORCH_SPEC)
+	$(BIN)/pip install --quiet -e ".[dev,train,geo,docs]"
 	touch $(STAMP_RUN) $@
 
 demo: $(STAMP_RUN)
@@ -42,10 +45,13 @@ lint: $(STAMP_DEV)
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy wisar_env baselines training
 
+docs: $(STAMP_DEV)
+	$(BIN)/mkdocs build --strict
+
 bench: $(STAMP_RUN)
 	$(BIN)/python bench/bench_prediction.py
 	$(BIN)/python bench/bench_env.py
 	$(BIN)/python bench/bench_evaluate.py
 
 clean:
-	rm -rf $(VENV) build *.egg-info
+	rm -rf $(VENV) build site *.egg-info

@@ -51,10 +51,15 @@ def make_policy(spec: str, *, allow_sb3_zip: bool = False) -> Policy:
     Raises:
         ValueError: for an unknown name (listing the known ones) or a refused checkpoint.
         FileNotFoundError: if ``PATH`` holds no checkpoint.
+        MissingExtraError: for ``ppo:`` without the ``train`` extra (one line, with the
+            install command).
     """
     if not isinstance(spec, str):
         raise ValueError(f"policy {spec!r} is invalid: must be a name or 'ppo:PATH'")
     if spec.startswith("ppo:"):
+        from wisar_env._optional import require_extra
+
+        require_extra("train", "ppo: policies")
         from training.policy import PPOPolicy  # lazy: needs torch + stable-baselines3
 
         return PPOPolicy.load(spec[4:], allow_sb3_zip=allow_sb3_zip)

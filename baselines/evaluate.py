@@ -24,6 +24,7 @@ Examples::
     wisar-eval --policy basic_motion --policy nonprobabilistic --workers 2
     wisar-eval --rays 3 5 10 15 25 40            # Table II sweep
     wisar-eval --speeds 2 --directions 4 --set n_robots=5 --scenario flat
+    wisar-eval --backend ray --address auto      # the grid as Ray tasks on a cluster
 """
 
 from __future__ import annotations
@@ -46,6 +47,7 @@ import numpy as np
 import wisar_env
 from baselines import make_policy
 from baselines.metrics import SweptMass
+from wisar_env._optional import MissingExtraError
 from wisar_env.io import JsonLines, atomic_write_text, check_writable, read_json_lines
 
 __all__ = [
@@ -147,9 +149,18 @@ def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float,
 
 
 def run_episode(
-    env: Any, policy: Any, spec: EpisodeSpec, *, record: bool = False
+    env: Any,
+    policy: Any,
+    spec: EpisodeSpec,
+    *,
+    record: bool = False,
+    on_step: Callable[[Any], None] | None = None,
 ) -> tuple[EpisodeResult, Any]:
-    """Play one episode; return its result (and, with ``record``, the final world state)."""
+    """Play one episode; return its result (and, with ``record``, the final world state).
+
+    ``on_step(env)``, if given, is called after the reset and after every step (e.g. to draw a
+    frame, as ``wisar-render`` does).
+    """
     options: dict[str, Any] = {
         "target_speed_mps": spec.target_speed_mps,
         "target_heading_rad": spec.target_heading_rad,
@@ -164,12 +175,16 @@ def run_episode(
     mass = SweptMass(raw)
     steps = 0
     info: dict[str, Any] = next(iter(infos.values()))
+    if on_step is not None:
+        on_step(env)
     while env.agents:
         actions = policy.act(obs, env)
         before = raw.world.state.robots_m.copy()
         obs, _, _, _, infos = env.step(actions)
         mass.update(before, raw.world.state.robots_m)
         steps += 1
+        if on_step is not None:
+            on_step(env)
         if infos:
             info = next(iter(infos.values()))
     found = bool(info["found"])
@@ -301,6 +316,8 @@ def evaluate(
     sink: Callable[[Task, EpisodeResult], None] | None = None,
     done: dict[tuple[str, int | None, int, int], EpisodeResult] | None = None,
     allow_sb3_zip: bool = False,
+    backend: str = "local",
+    address: str | None = None,
 ) -> list[EpisodeResult]:
     """Run every policy (and ray count) on the same episode grid.
 
@@ -321,6 +338,9 @@ def evaluate(
         sink: Called with ``(task, result)`` as each episode finishes (streaming).
         done: Results already finished, by :func:`task_key` (``--resume``); not run again.
         allow_sb3_zip: Let ``ppo:`` load stable-baselines3 zips (unpickled: trusted only).
+        backend: ``"local"`` (this process or ``workers`` processes) or ``"ray"`` (Ray tasks,
+            :mod:`baselines.ray_backend`; ``workers`` CPUs for a local Ray instance).
+        address: Ray cluster address for ``backend="ray"`` (None: a local instance).
 
     Returns:
         Results ordered by (policy, rays, episode index); identical for any worker count.
@@ -345,6 +365,8 @@ def evaluate(
         for n in ray_list:
             ov = dict(overrides) if n is None else {**overrides, "n_rays": int(n)}
             tasks += [(p, scenario, ov, s) for s in specs]
+    if backend not in ("local", "ray"):
+        raise ValueError(f"backend={backend!r} is invalid: must be 'local' or 'ray'")
     by_key = dict(done or {})
     todo = [t for t in tasks if task_key(t) not in by_key]
 
@@ -355,7 +377,16 @@ def evaluate(
 
     bar = _progress(len(todo), progress)
     try:
-        _run_tasks(todo, workers, bar, keep, allow_sb3_zip)
+        if backend == "ray":
+            from baselines.ray_backend import run_tasks
+
+            ray_results = run_tasks(
+                todo, address=address, num_cpus=workers, on_result=lambda _: bar.update(1)
+            )
+            for t, r in zip(todo, ray_results, strict=True):
+                keep(t, r)
+        else:
+            _run_tasks(todo, workers, bar, keep, allow_sb3_zip)
     finally:
         bar.close()
     return [by_key[task_key(t)] for t in tasks]
@@ -636,7 +667,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="let ppo: load stable-baselines3 .zip files (unpickled: only files you trust)",
     )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    parser.add_argument(
+        "--backend",
+        choices=["local", "ray"],
+        default="local",
+        help="local processes (default) or Ray tasks (needs the ray extra)",
+    )
+    parser.add_argument(
+        "--address", help="Ray cluster address with --backend ray (default: start a local Ray)"
+    )
     args = parser.parse_args(argv)
+    if args.address is not None and args.backend != "ray":
+        parser.error("--address needs --backend ray")
 
     try:
         user = dict(_parse_set(s) for s in args.set)
@@ -696,7 +738,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             sink=sink,
             done=done,
             allow_sb3_zip=args.allow_sb3_zip,
+            backend=args.backend,
+            address=args.address,
         )
+    except MissingExtraError as exc:
+        parser.exit(2, f"wisar-eval: error: {exc}\n")
     except (ValueError, FileNotFoundError) as exc:
         parser.error(str(exc))
     except (WorkerDied, KeyboardInterrupt) as exc:
@@ -717,6 +763,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "overrides": overrides,
         "seed": args.seed,
         "workers": args.workers,
+        "backend": args.backend,
         "wall_s": wall,
         "resumed_episodes": len(done),
         "time_limit_s": float(env.unwrapped.config.episode.time_limit_s),

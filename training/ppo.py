@@ -39,6 +39,7 @@ import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from importlib.resources import files
 from pathlib import Path
 from typing import Any
 
@@ -53,7 +54,8 @@ from wisar_env.io import atomic_write_text, check_writable
 
 __all__ = ["DEFAULTS", "build_vec_env", "load_settings", "main", "parse_set", "train"]
 
-DEFAULT_CONFIG = Path(__file__).with_name("configs") / "default.toml"
+#: The shipped settings file (package data, so it is found from a wheel install too).
+DEFAULT_CONFIG = Path(str(files("training") / "configs" / "default.toml"))
 
 #: Built-in settings (the config file and ``--set`` override them).
 DEFAULTS: dict[str, dict[str, Any]] = {
