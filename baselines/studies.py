@@ -248,6 +248,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--overwrite", action="store_true", help="replace the results of an earlier run"
     )
+    parser.add_argument(
+        "--no-progress", action="store_true", help="do not print a line per condition"
+    )
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error("--episodes must be >= 1")
@@ -257,7 +260,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     conds = vb_conditions() if args.study == "vb" else rays_conditions()
     t0 = time.perf_counter()
-    records = run_study(conds, episodes=args.episodes, workers=args.workers, seed=args.seed)
+    records = run_study(
+        conds,
+        episodes=args.episodes,
+        workers=args.workers,
+        seed=args.seed,
+        progress=not args.no_progress,
+    )
     wall = time.perf_counter() - t0
     table = vb_table(records) if args.study == "vb" else rays_table(records)
     plot = (plot_vb if args.study == "vb" else plot_rays)(records, args.out / "study.png")

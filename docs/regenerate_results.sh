@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Regenerate every number of docs/results.md and the baseline tables of docs/training.md from
-# scratch (about 70 min on 2 cores). Each command is also printed beside its table.
+# Regenerate every number of docs/results.md, docs/real_terrain.md and the baseline tables of
+# docs/training.md from scratch (about 80 min on 2 cores). Each command is also printed beside
+# its table. WORKERS=N sets the worker processes (default 2).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 W=${WORKERS:-2}
@@ -11,5 +12,7 @@ run wisar-eval --target-speed 0.17 --target-heading-deg -150 --episodes 100 --ou
 run wisar-eval --policy basic_motion --policy nonprobabilistic --policy random --robots 6 --out results/robots6
 run wisar-eval --policy ppo:training/checkpoints/ppo_paper6_8M --out results/ppo6_8M
 run wisar-eval --policy ppo:training/checkpoints/ppo_paper6 --out results/ppo6_final
-run python -m baselines.studies rays --episodes 200 --out results/study_rays --overwrite
 run python -m baselines.studies vb --episodes 100 --out results/study_vb --overwrite
+run python -m baselines.studies rays --episodes 200 --out results/study_rays --overwrite
+echo "+ python docs/make_real_terrain.py results --workers $W"
+python docs/make_real_terrain.py results --workers "$W"
