@@ -43,6 +43,8 @@ NOT_RUN: dict[str, str] = {
     "pip": "installs packages (the test environment has them)",
     "tensorboard": "a server that does not exit",
     "python docs/make_real_terrain.py": "regenerates the published numbers (minutes)",
+    "python -m baselines.studies": "regenerates a published study (tens of minutes); its "
+    "machinery runs small in tests/test_studies.py",
 }
 
 
