@@ -32,7 +32,7 @@ from typing import Any
 from baselines.evaluate import EpisodeResult, evaluate, summarise
 from wisar_env.io import atomic_write_text
 
-__all__ = ["Condition", "main", "rays_conditions", "run_study", "vb_conditions"]
+__all__ = ["Condition", "main", "rays_conditions", "replot", "run_study", "vb_conditions"]
 
 HEAD_STARTS_S = (900.0, 1800.0, 3600.0, 5400.0)
 TEAMS = (6, 10, 19)
@@ -176,12 +176,14 @@ def plot_vb(records: Sequence[dict[str, Any]], path: Path) -> Path:
                         100 * s["ci95"][1],
                     )
                 )
-        for policy, pts in lines.items():
+        for policy, pts in sorted(lines.items()):
             pts.sort()
             x, y, lo, hi = (list(v) for v in zip(*pts, strict=True))
-            style = "--" if policy.endswith("no_shelters") else "-"
-            ax.plot(x, y, style, marker="o", label=policy)
-            ax.fill_between(x, lo, hi, alpha=0.12)
+            family = policy.removesuffix("_no_shelters")
+            color = {"basic_motion": "C0", "nonprobabilistic": "C1"}.get(family, "C7")
+            style = "--" if policy != family else "-"
+            ax.plot(x, y, style, color=color, marker="o", label=policy)
+            ax.fill_between(x, lo, hi, color=color, alpha=0.10)
         ax.set(title=f"{n} robots", xlabel="head start (min)", ylim=(0, 100))
     axes[0].set_ylabel("found within 2 h (%)")
     axes[-1].legend(fontsize=7, loc="lower left")
@@ -229,6 +231,15 @@ def plot_rays(records: Sequence[dict[str, Any]], path: Path) -> Path:
     return path
 
 
+PLOTS = {"vb": plot_vb, "rays": plot_rays}
+
+
+def replot(study: str, folder: Path) -> Path:
+    """Redraw ``folder/study.png`` from ``folder/study.json`` (no episodes are run)."""
+    data = json.loads((folder / "study.json").read_text())
+    return PLOTS[study](data["records"], folder / "study.png")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m baselines.studies",
@@ -251,7 +262,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--no-progress", action="store_true", help="do not print a line per condition"
     )
+    parser.add_argument(
+        "--replot", action="store_true", help="only redraw the figure from OUT/study.json"
+    )
     args = parser.parse_args(argv)
+    if args.replot:
+        print(replot(args.study, args.out))
+        return 0
     if args.episodes < 1:
         parser.error("--episodes must be >= 1")
     target = args.out / "study.json"
@@ -269,7 +286,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     wall = time.perf_counter() - t0
     table = vb_table(records) if args.study == "vb" else rays_table(records)
-    plot = (plot_vb if args.study == "vb" else plot_rays)(records, args.out / "study.png")
+    plot = PLOTS[args.study](records, args.out / "study.png")
     command = "python -m baselines.studies " + " ".join(argv if argv is not None else sys.argv[1:])
     atomic_write_text(target, json.dumps({"command": command, "wall_s": wall, "records": records}))
     atomic_write_text(args.out / "study.md", f"```bash\n{command}\n```\n\n{table}")

@@ -147,6 +147,6 @@ def test_wheel_install_trains_with_the_shipped_config(venv: Path, tmp_path: Path
         "--out", str(out),
         cwd=tmp_path,
     )  # fmt: skip
-    assert (out / "model.zip").is_file()
+    assert (out / "model.json").is_file() and (out / "model.pt").is_file()  # safe format
     record = json.loads((out / "config.json").read_text())
     assert record["settings"]["env"]["n_robots"] == 6  # from the shipped default.toml

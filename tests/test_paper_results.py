@@ -31,35 +31,40 @@ def test_six_robots_find_most_people() -> None:
     assert r[("basic_motion", 16)]["success_rate"] >= 0.60
 
 
-def test_nineteen_robots_with_forty_rays() -> None:
+@pytest.fixture(scope="module")
+def nineteen_forty() -> dict[str, object]:
+    """Basic motion, 19 robots, 40 rays, 100 stratified episodes (run once for two tests)."""
+    return _rows(policies=["basic_motion"], rays=[40], episodes=100)[("basic_motion", 40)]
+
+
+def test_nineteen_robots_with_forty_rays(nineteen_forty: dict[str, object]) -> None:
     """§V-B setting (19 robots, 40 rays): on a stratified 100-episode slice the Wilson 95 %
     interval of the success rate reaches 90 % (93.2 % on the full grid)."""
-    r = _rows(policies=["basic_motion"], rays=[40], episodes=100)[("basic_motion", 40)]
-    assert float(r["ci95"][1]) >= 0.90  # type: ignore[index]
+    assert float(nineteen_forty["ci95"][1]) >= 0.90  # type: ignore[index]
 
 
 @pytest.mark.xfail(
     strict=True,
     reason="[M11] §V-B reports 100 % for the curves with 19 robots and 40 rays; ours finds "
     "93.2 % (90.6-95.1 %) of the 500 episodes: the slowest decile walks inside the 10 % curve, "
-    "which one robot sweeps, and some fast walkers outrun the returns (docs/results.md).",
+    "which one robot sweeps, and some walkers slip between curves spread wide after a clue "
+    "(docs/results.md).",
 )
-def test_nineteen_robots_find_everyone() -> None:
-    r = _rows(policies=["basic_motion"], rays=[40], episodes=50)[("basic_motion", 40)]
-    assert r["found"] == r["episodes"]
+def test_nineteen_robots_find_everyone(nineteen_forty: dict[str, object]) -> None:
+    assert nineteen_forty["found"] == nineteen_forty["episodes"]
 
 
-def test_probabilistic_ahead_of_nonprobabilistic_at_long_head_start() -> None:
-    """§V-B across difficulty: with a 3600 s head start the isoprobability curves beat the
-    random circles with non-overlapping Wilson intervals (19 robots, 40 rays, 200 stratified
-    episodes each)."""
+def test_probabilistic_ahead_of_nonprobabilistic_without_shelter_trips() -> None:
+    """§V-B: where the prediction decides (no shelter trips, which both strategies share),
+    the isoprobability curves beat the random circles with non-overlapping Wilson intervals:
+    19 robots, 40 rays, 1800 s head start, 100 stratified episodes each (the study's cell:
+    88 % vs 52 %)."""
     r = _rows(
-        policies=["basic_motion", "nonprobabilistic"],
+        policies=["basic_motion_no_shelters", "nonprobabilistic_no_shelters"],
         rays=[40],
-        overrides={"head_start_s": 3600.0},
-        episodes=200,
+        episodes=100,
     )
-    curves, circles = r[("basic_motion", 40)], r[("nonprobabilistic", 40)]
+    curves, circles = r[("basic_motion_no_shelters", 40)], r[("nonprobabilistic_no_shelters", 40)]
     assert float(curves["ci95"][0]) > float(circles["ci95"][1])  # type: ignore[index]
 
 
