@@ -33,6 +33,9 @@ POLICIES: dict[str, Callable[[], Any]] = {
     "basic_motion_no_shelters": partial(
         BasicMotionPolicy, shelter_radius_m=0.0, name="basic_motion_no_shelters"
     ),
+    "basic_motion_follow_curve": partial(
+        BasicMotionPolicy, follow_curve=True, name="basic_motion_follow_curve"
+    ),
     "nonprobabilistic": NonProbabilisticPolicy,
     "nonprobabilistic_no_shelters": partial(
         NonProbabilisticPolicy, shelter_radius_m=0.0, name="nonprobabilistic_no_shelters"

@@ -101,6 +101,9 @@ class BasicMotionPolicy:
             mean radius.
         clearance_m: distance kept from obstacle boundaries on a detour.
         n_polyline: samples per contour polyline used for the geometry.
+        follow_curve: keep following the curve's clockwise tangent instead of switching to
+            circles about the LKP after one heading period (a variant, not [M11]'s Fig. 8:
+            it makes the search depend on the curves' shape, see the Table II study).
     """
 
     shelter_radius_m: float = 500.0
@@ -108,6 +111,7 @@ class BasicMotionPolicy:
     inner_fraction: float = 0.9
     clearance_m: float = 2.0
     n_polyline: int = 128
+    follow_curve: bool = False
     name: str = "basic_motion"
     _assign: NDArray[np.int64] = field(
         default_factory=lambda: np.zeros(0, dtype=np.int64), repr=False
@@ -201,7 +205,8 @@ class BasicMotionPolicy:
         # Mode transitions that take effect from the next decision on.
         arrived = np.linalg.norm(self._goal - pos, axis=-1) <= step
         self._mode = np.where((m == RETURN) & arrived, TANGENT, self._mode)
-        self._mode = np.where(m == TANGENT, CIRCLE, self._mode)
+        if not self.follow_curve:
+            self._mode = np.where(m == TANGENT, CIRCLE, self._mode)
         back = (m == SHELTER) & arrived
         if back.any():
             self._mode[back] = RETURN

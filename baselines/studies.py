@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from baselines.evaluate import EpisodeResult, evaluate, summarise
+from wisar_env import SCENARIOS
 from wisar_env.io import atomic_write_text
 
 __all__ = ["Condition", "main", "rays_conditions", "replot", "run_study", "vb_conditions"]
@@ -68,10 +69,12 @@ def vb_conditions(n_rays: int = 40) -> list[Condition]:
     return out
 
 
-def rays_conditions(scenarios: Sequence[str] = RAY_SCENARIOS) -> list[Condition]:
-    """Table II: basic motion with 3 ... 40 rays on each scenario."""
+def rays_conditions(
+    scenarios: Sequence[str] = RAY_SCENARIOS, policy: str = "basic_motion"
+) -> list[Condition]:
+    """Table II: a curve-following policy with 3 ... 40 rays on each scenario."""
     return [
-        Condition("basic_motion", sc, {"n_rays": r}, {"scenario": sc, "n_rays": r})
+        Condition(policy, sc, {"n_rays": r}, {"scenario": sc, "n_rays": r})
         for sc in scenarios
         for r in RAYS
     ]
@@ -263,6 +266,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--no-progress", action="store_true", help="do not print a line per condition"
     )
     parser.add_argument(
+        "--policy", default="basic_motion", help="rays study: the policy (default basic_motion)"
+    )
+    parser.add_argument(
+        "--scenarios",
+        nargs="+",
+        default=list(RAY_SCENARIOS),
+        choices=sorted(SCENARIOS),
+        help="rays study: the scenarios (default: %(default)s)",
+    )
+    parser.add_argument(
         "--replot", action="store_true", help="only redraw the figure from OUT/study.json"
     )
     args = parser.parse_args(argv)
@@ -275,7 +288,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if target.exists() and not args.overwrite:
         parser.error(f"{target} exists; pass --overwrite to replace it")
     args.out.mkdir(parents=True, exist_ok=True)
-    conds = vb_conditions() if args.study == "vb" else rays_conditions()
+    conds = vb_conditions() if args.study == "vb" else rays_conditions(args.scenarios, args.policy)
     t0 = time.perf_counter()
     records = run_study(
         conds,

@@ -27,6 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
+from wisar_env.io import atomic_write_text
+
 ROOT = Path(__file__).resolve().parents[1]
 TILE = ROOT / "wisar_env" / "data" / "jacksboro_utm16n_20m.npz"
 #: Centre of the window (lon, lat, degrees): the northern flank of Cumberland Mountain, chosen
@@ -83,8 +85,8 @@ def make_tile() -> Path:
 
 
 def run_results(workers: int) -> None:
-    out = ROOT / "docs" / "real_terrain.md"
-    text = out.read_text()
+    page = ROOT / "docs" / "real_terrain.md"
+    text = page.read_text()
     marker = "<!-- results -->"
     head = text.split(marker)[0]
     tables = []
@@ -98,8 +100,8 @@ def run_results(workers: int) -> None:
         table = (ROOT / "results/real_terrain" / scenario / "summary.md").read_text()
         rows = [line for line in table.splitlines() if line.startswith("|")]
         tables.append(f"`{scenario}` ({wall:.0f} s with {workers} workers):\n\n" + "\n".join(rows))
-    out.write_text(head + marker + "\n\n" + "\n\n".join(tables) + "\n")
-    print(f"wrote {out}")
+    atomic_write_text(page, head + marker + "\n\n" + "\n\n".join(tables) + "\n")
+    print(f"wrote {page}")
 
 
 def make_figure(episode: int = 7) -> Path:
