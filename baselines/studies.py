@@ -229,6 +229,7 @@ def plot_rays(records: Sequence[dict[str, Any]], path: Path) -> Path:
         xlabel="rays",
         ylabel="found within 2 h (%)",
     )
+    ax.minorticks_off()
     ax.legend(fontsize=8)
     save_png(path, lambda f: fig.savefig(f, format="png"))
     return path

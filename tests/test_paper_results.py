@@ -68,6 +68,24 @@ def test_probabilistic_ahead_of_nonprobabilistic_without_shelter_trips() -> None
     assert float(curves["ci95"][0]) > float(circles["ci95"][1])  # type: ignore[index]
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="Table II of [M11] (45 % with 3 rays, 100 % with 40) is not reproduced: success is "
+    "flat at 89-99 % from 3 to 40 rays on paper_example, likely_direction and rugged, for robots "
+    "that circle the LKP and for robots that follow their curves (docs/results.md, 200 episodes "
+    "per cell). Our curves are smooth (Eq. (8) is linear in the angle, our terrains bend them "
+    "by tens of per cent), so a spline through 3-5 points already follows them.",
+)
+def test_table_ii_success_rises_with_rays() -> None:
+    """Table II of [M11]: success rises by 55 points from 3 to 40 rays; we ask for 25 on the
+    scenario with the least circular curves (likely_direction, 50 stratified episodes)."""
+    r = _rows(policies=["basic_motion"], scenario="likely_direction", rays=[3, 40], episodes=50)
+    rise = float(r[("basic_motion", 40)]["success_rate"]) - float(
+        r[("basic_motion", 3)]["success_rate"]
+    )
+    assert rise >= 0.25
+
+
 def test_section_vi_example_time_to_find() -> None:
     """§VI of [M11]: the child at 0.17 m/s heading -150 deg is found at t = 3519 s in the
     paper's one run. Over 20 seeds ours finds it every time, and 3519 s lies inside the middle
