@@ -28,11 +28,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wisar_env.config import EnvConfig
+from wisar_env.core.sensing import move_robots
 from wisar_env.deployment import allocate_robots, deployment_positions
 from wisar_env.geometry import (
     NEVER,
-    circle_entry,
-    clamp_to_extent,
     first_contact_times,
     place_outside,
 )
@@ -301,58 +300,10 @@ class World:
     def _move_robots(
         self, p0: F64, vel: F64, t0: float, h: float
     ) -> tuple[tuple[F64, F64, F64, F64], F64, F64]:
-        """Robot motion over ``[t0, t0 + h]``.
-
-        Returns:
-            ``(pieces, centre, radius)``: pieces = times (n, P) and positions (n, P, 2) of the
-            start / end of each straight piece (P = 1, or 2 when a robot slid along an
-            obstacle); every robot's path lies within ``radius`` (n,) of ``centre`` (n, 2)
-            (the chord midpoint; 1.5 chords after a slide) for the broad phases.
-        """
+        """Robot motion over ``[t0, t0 + h]`` (:func:`wisar_env.core.sensing.move_robots`)."""
         n = p0.shape[0]
-        end = np.clip(p0 + vel * h, self._lo, self._hi)
-        centre = 0.5 * (p0 + end)
-        chord = np.hypot(end[:, 0] - p0[:, 0], end[:, 1] - p0[:, 1])
-        radius = 0.5 * chord
-        straight = (np.full((n, 1), t0), np.full((n, 1), t0 + h), p0[:, None], end[:, None])
-        if self._radii.shape[0] == 0:
-            return straight, centre, radius
-        dist = _dist(centre, self._centers)  # (n, m)
-        near = dist <= radius[:, None] + self._radii
-        if not near.any():
-            return straight, centre, radius
-        rows = np.nonzero(near.any(axis=1))[0]
-        cols = np.nonzero(near[rows].any(axis=0))[0]
-        d = end[rows] - p0[rows]
-        tau, j = circle_entry(p0[rows], d, self._centers[cols], self._radii[cols])
-        hit = tau <= 1.0
-        if not hit.any():
-            return straight, centre, radius
-        rows, tau, j, d = rows[hit], tau[hit], cols[j[hit]], d[hit]
-        tc = np.maximum(tau - _EPS_M / np.hypot(d[:, 0], d[:, 1]), 0.0)
-        q = p0[rows] + tc[:, None] * d
-        nrm = q - self._centers[j]
-        nrm /= np.hypot(nrm[:, 0], nrm[:, 1])[:, None]
-        rem = (1.0 - tc)[:, None] * d
-        slide = rem - np.sum(rem * nrm, axis=1)[:, None] * nrm  # inward component removed
-        d2 = clamp_to_extent(q + slide, self._extent) - q
-        radius[rows] = 1.5 * chord[rows]  # the slide stays within 1.5 chords of the centre
-        cols = np.nonzero((dist[rows] <= radius[rows, None] + self._radii).any(axis=0))[0]
-        tau2, _ = circle_entry(q, d2, self._centers[cols], self._radii[cols])
-        l2 = np.hypot(d2[:, 0], d2[:, 1])
-        t2 = np.where(tau2 <= 1.0, np.maximum(tau2 - _EPS_M / np.maximum(l2, 1e-300), 0.0), 1.0)
-        mid, last = end.copy(), end.copy()
-        mid[rows] = q
-        last[rows] = q + t2[:, None] * d2
-        tmid = np.full(n, t0 + h)
-        tmid[rows] = t0 + tc * h
-        pieces = (
-            np.column_stack([np.full(n, t0), tmid]),
-            np.column_stack([tmid, np.full(n, t0 + h)]),
-            np.stack([p0, mid], axis=1),
-            np.stack([mid, last], axis=1),
-        )
-        return pieces, centre, radius
+        return move_robots(p0, vel, np.full(n, t0), np.full(n, h), self._centers, self._radii,
+                           self._extent)  # fmt: skip
 
     def step(self, vel_mps: F64) -> StepEvents:
         """Advance one decision interval with commanded robot velocities.

@@ -1,0 +1,181 @@
+"""Tests for wisar_env.core: the batched core against World, batch slots against B = 1,
+detection against a brute-force oracle."""
+
+from __future__ import annotations
+
+from dataclasses import fields
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+import wisar_env
+from wisar_env.core import SimState, make_params, reset, step
+from wisar_env.core.sensing import pair_contact_times
+from wisar_env.core.step import seed_streams
+from wisar_env.scenarios import make_config
+from wisar_env.world import World, make_streams
+
+SEEDS = (0, 1, 2)
+
+
+def _random_velocities(cfg: wisar_env.EnvConfig, rng: np.random.Generator, b: int) -> np.ndarray:
+    ang = rng.uniform(-np.pi, np.pi, (b, cfg.robots.n_robots))
+    speed = cfg.robots.robot_speed_mps * rng.uniform(0.0, 1.0, (b, cfg.robots.n_robots))
+    return np.stack([np.cos(ang), np.sin(ang)], axis=-1) * speed[..., None]
+
+
+def _assert_same_state(a: SimState, b: SimState) -> None:
+    for f in fields(SimState):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if f.name == "person":
+            for g in fields(x):
+                np.testing.assert_array_equal(getattr(x, g.name), getattr(y, g.name), g.name)
+        else:
+            np.testing.assert_array_equal(x, y, err_msg=f.name)
+
+
+def test_streams_are_those_of_the_env() -> None:
+    """seed_streams gives WisarEnv.reset(seed=s)'s target and robot streams."""
+    ref = make_streams(np.random.SeedSequence(7).spawn(5)[0])
+    target, robots = seed_streams(7)
+    assert target.random() == ref.target.random()
+    assert robots.random() == ref.robots.random()
+
+
+@pytest.mark.parametrize("scenario", sorted(wisar_env.SCENARIOS))
+def test_core_follows_world_over_whole_episodes(scenario: str) -> None:
+    """Search b of the core (seed s) and World reset with seed s's streams, driven by the same
+    random velocities, agree on every step's events (finds, clues, discoveries, prediction
+    changes) and on the positions to 1e-9 m for whole episodes (they differ only by float
+    rounding: numpy vs math sin/cos, a sum vs a matrix product)."""
+    cfg = make_config(scenario)
+    params = make_params(cfg)
+    state = reset(params, list(SEEDS))
+    worlds = []
+    for s in SEEDS:
+        w = World(cfg)
+        w.reset(make_streams(np.random.SeedSequence(s).spawn(5)[0]))
+        worlds.append(w)
+    for b, w in enumerate(worlds):
+        assert w.state is not None
+        np.testing.assert_array_equal(w.state.robots_m, state.robots_m[b])
+        assert w._n_clues == state.n_clues[b]
+    rng = np.random.default_rng(1)
+    events_seen = np.zeros(3, dtype=int)
+    for _ in range(params.n_steps):
+        vel = _random_velocities(cfg, rng, len(SEEDS))
+        state, ev = step(params, state, vel)
+        for b, w in enumerate(worlds):
+            ws = w.state
+            assert ws is not None
+            if not ev.stepped[b]:
+                assert ws.target_found or ws.t_s >= cfg.search_end_s - 1e-9
+                continue
+            e = w.step(vel[b])
+            assert (e.found, e.new_clues, e.discovered, e.prediction_changed) == (
+                ev.found[b],
+                ev.new_clues[b],
+                ev.discovered[b],
+                ev.prediction_changed[b],
+            )
+            assert ws.prediction_version == state.version[b]
+            assert ws.t_s == state.t_s[b]
+            np.testing.assert_allclose(ws.robots_m, state.robots_m[b], atol=1e-9, rtol=0)
+            np.testing.assert_allclose(ws.target_m, [state.person.x_m[b], state.person.y_m[b]],
+                                       atol=1e-9, rtol=0)  # fmt: skip
+            np.testing.assert_allclose(ws.curves.points_m, state.points_m[b], atol=1e-6, rtol=0)
+            assert ws.target_sheltered == state.person.sheltered[b]
+            events_seen += (e.new_clues, e.discovered, e.found)
+        if not ev.stepped.any() and state.t_s.min() > cfg.target.head_start_s:
+            break
+    for b, w in enumerate(worlds):
+        assert w.state is not None
+        assert w.state.target_found == state.found[b]
+        if state.found[b]:
+            assert w.state.found_time_s == pytest.approx(state.found_s[b], abs=1e-6)
+    if scenario != "tiny":
+        assert events_seen[0] > 0  # the episodes exercised clue finds
+
+
+@pytest.mark.parametrize("scenario", sorted(wisar_env.SCENARIOS))
+def test_batch_slot_equals_single_search_bit_for_bit(scenario: str) -> None:
+    """Slot i of a batch reset with seeds (s_0, ..., s_B) equals the B = 1 batch of seed s_i,
+    bit for bit, over whole episodes (some slots end early: they stop while others go on)."""
+    cfg = make_config(scenario)
+    params = make_params(cfg)
+    seeds = [5, 0, 11]
+    batch = reset(params, seeds)
+    singles = [reset(params, [s]) for s in seeds]
+    rng = np.random.default_rng(2)
+    for _ in range(params.n_steps):
+        vel = _random_velocities(cfg, rng, len(seeds))
+        batch, _ = step(params, batch, vel)
+        singles = [step(params, one, vel[i : i + 1])[0] for i, one in enumerate(singles)]
+    for i, one in enumerate(singles):
+        _assert_same_state(batch.take(np.array([i])), one)
+
+
+def test_ended_searches_are_not_stepped() -> None:
+    params = make_params(make_config("tiny"))
+    state = reset(params, [0, 1])
+    state = state.replace(found=np.array([True, False]))
+    new, ev = step(params, state, np.zeros((2, 4, 2)))
+    assert ev.stepped.tolist() == [False, True]
+    _assert_same_state(new.take(np.array([0])), state.take(np.array([0])))
+    assert new.t_s[1] > state.t_s[1]
+
+
+def test_unsupported_settings_are_refused() -> None:
+    with pytest.raises(ValueError, match="terrain_seed"):
+        make_params(make_config("tiny", terrain_seed=None))
+    with pytest.raises(ValueError, match="w_coverage"):
+        make_params(make_config("tiny", w_coverage=1.0))
+    with pytest.raises(ValueError, match="seeds"):
+        reset(make_params(make_config("tiny")), [])
+
+
+@given(
+    st.floats(-30.0, 30.0),
+    st.floats(-30.0, 30.0),
+    st.floats(-2.0, 2.0),
+    st.floats(-2.0, 2.0),
+    st.floats(-1.0, 1.0),
+    st.floats(-1.0, 1.0),
+    st.floats(0.0, 20.0),
+    st.floats(1.0, 15.0),
+)
+def test_pair_contact_times_against_sampling(
+    x0: float, y0: float, vx: float, vy: float, wx: float, wy: float, t_b: float, r: float
+) -> None:
+    """A robot on two pieces (a turn at 10 s) against a target piece starting at ``t_b``: the
+    contact time equals the first sample time (10k samples) within ``r``, to a sample."""
+    a_t0 = np.array([[0.0, 10.0]])
+    a_t1 = np.array([[10.0, 30.0]])
+    p_mid = np.array([x0 + 10 * vx, y0 + 10 * vy])
+    a_p0 = np.array([[[x0, y0], p_mid]])
+    a_p1 = np.array([[p_mid, p_mid + 20 * np.array([vy, -vx])]])
+    b_t0, b_t1 = np.array([t_b]), np.array([30.0])
+    b_p0 = np.array([[0.0, 0.0]])
+    b_p1 = b_p0 + (30.0 - t_b) * np.array([[wx, wy]])
+    got = pair_contact_times(a_t0, a_t1, a_p0, a_p1, b_t0, b_t1, b_p0, b_p1, np.array([r]))[0]
+    t = np.linspace(0.0, 30.0, 10001)
+    a_pos = np.where(
+        (t < 10.0)[:, None],
+        np.array([x0, y0]) + t[:, None] * np.array([vx, vy]),
+        p_mid + (t - 10.0)[:, None] * np.array([vy, -vx]),
+    )
+    frac = np.clip((t - t_b) / max(30.0 - t_b, 1e-12), 0.0, 1.0)
+    b_pos = b_p0[0] + frac[:, None] * (b_p1[0] - b_p0[0])
+    dist = np.hypot(*(a_pos - b_pos).T)
+    inside = (dist <= r) & (t >= t_b)
+    slack = 30.0 / 10000 * (1.0 + 4.0 * (abs(vx) + abs(vy) + abs(wx) + abs(wy)))
+    if inside.any():
+        assert got <= t[inside][0] + 1e-9
+        assert got >= t[inside][0] - 30.0 / 10000 - 1e-9
+    else:
+        # no sample inside: no contact, or one shorter than the sampling can see
+        assert not np.isfinite(got) or dist[(t >= got - slack) & (t <= got + slack)].min() <= (
+            r + slack * 5.0
+        )

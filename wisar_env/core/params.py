@@ -1,0 +1,224 @@
+"""Everything :func:`~wisar_env.core.step.reset` and :func:`~wisar_env.core.step.step` need,
+derived once from an :class:`~wisar_env.config.EnvConfig` (experimental batched core).
+
+The episode clock is the same for every search: t = 0 at the LKP, the head start
+``[0, T_hs]``, then decision steps ``k = 1 .. n_steps`` over ``[t_{k-1}, t_k]`` with
+``t_k = min(T_hs + k dt, T_end)``. The person's motion in a step is cut at perturbations,
+clue drops and the start of shelter seeking; those cuts depend on ``k`` only, so they are
+tabulated here (:class:`Timeline`) with exactly the rules of :mod:`wisar_env.target`, and a
+step gathers its row instead of computing them.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from wisar_env.config import EnvConfig
+from wisar_env.lost_person import SlopeSpeedLaw
+from wisar_env.prediction import IsoprobabilityModel
+from wisar_env.target import _multiples, speed_quantile_table
+from wisar_env.terrain import HeightMap
+
+__all__ = ["CoreParams", "Timeline", "make_params"]
+
+F64 = NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Timeline:
+    """Sub-intervals of the person's motion, one row per phase (padded).
+
+    Row 0 is the head start ``[0, T_hs]`` (also cut at every decision interval, as
+    :meth:`wisar_env.world.World.reset` does); row ``k >= 1`` is decision step ``k``.
+
+    Attributes:
+        a_s, b_s: (R, S) start / end of each sub-interval, s (padding: both = the phase end).
+        valid: (R, S) real sub-intervals.
+        perturb: (R, S) index of the perturbation draw applied at ``a`` (-1: none).
+        drop: (R, S) a clue is dropped at ``b`` (unless sheltered).
+        seek: (R, S) shelter seeking is on at ``a``.
+        t0_s, t1_s: (R,) phase start / end, s.
+    """
+
+    a_s: F64
+    b_s: F64
+    valid: NDArray[np.bool_]
+    perturb: NDArray[np.intp]
+    drop: NDArray[np.bool_]
+    seek: NDArray[np.bool_]
+    t0_s: F64
+    t1_s: F64
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class CoreParams:
+    """Static arrays of one scenario (shared by every search of a batch).
+
+    Attributes:
+        config: The scenario.
+        heightmap: Its terrain (the core needs one terrain for the whole batch).
+        model: Prediction model with the initially known obstacles.
+        lkp_m: (2,) LKP.
+        lo_m, hi_m: (2,) map corners; ``extent_m`` as ``(xmin, xmax, ymin, ymax)``.
+        centers_m, radii_m: (m, 2), (m,) all obstacles; ``known0`` (m,) initially known.
+        shelters_m: (s, 2).
+        n_robots, max_clues, n_steps: Shape constants.
+        speed_u, speed_v: Inverse-CDF table of the nominal speed PDF.
+        n_perturb: Perturbation draws per search (a normal pair each).
+        ahead_r, ahead_w: (L,) slope-ahead offsets, m, and least-squares weights, 1/m.
+        slope_law: Eq. (6) parameters of the person.
+        timeline: The motion cuts.
+        models: Cache of :meth:`model_for`.
+    """
+
+    config: EnvConfig
+    heightmap: HeightMap
+    model: IsoprobabilityModel
+    lkp_m: F64
+    lo_m: F64
+    hi_m: F64
+    extent_m: tuple[float, float, float, float]
+    centers_m: F64
+    radii_m: F64
+    known0: NDArray[np.bool_]
+    shelters_m: F64
+    n_robots: int
+    max_clues: int
+    n_steps: int
+    speed_u: F64
+    speed_v: F64
+    n_perturb: int
+    ahead_r: F64
+    ahead_w: F64
+    slope_law: SlopeSpeedLaw
+    timeline: Timeline
+    models: dict[bytes, IsoprobabilityModel] = field(default_factory=dict, repr=False)
+
+    def model_for(self, known: NDArray[np.bool_]) -> IsoprobabilityModel:
+        """The prediction model wrapping around the obstacles ``known`` (m,) (cached)."""
+        key = np.asarray(known, dtype=bool).tobytes()
+        model = self.models.get(key)
+        if model is None:
+            if np.array_equal(known, self.known0):
+                model = self.model
+            else:
+                obst = self.config.layout.obstacles.mark_known(np.asarray(known, dtype=bool))
+                model = self.model.with_obstacles(obst.select(obst.known))
+            if len(self.models) > 256:
+                self.models.clear()
+            self.models[key] = model
+        return model
+
+
+def _static_heightmap(cfg: EnvConfig) -> HeightMap:
+    tc = cfg.terrain
+    if tc.heightmap is not None:
+        return tc.heightmap
+    if tc.relief_m == 0.0:
+        return HeightMap.flat(tc.grid_shape, tc.cell_size_m)
+    if tc.terrain_seed is None:
+        raise ValueError(
+            "terrain_seed=None is invalid for the batched core: it steps every search of a "
+            "batch on one terrain (give terrain_seed, a heightmap, or relief_m=0)"
+        )
+    return HeightMap.generate(
+        np.random.default_rng(tc.terrain_seed), shape=tc.grid_shape,
+        cell_size_m=tc.cell_size_m, relief_m=tc.relief_m, roughness=tc.roughness,
+    )  # fmt: skip
+
+
+def _cuts(cfg: EnvConfig, t0: float, t1: float, max_dt: float | None) -> list[tuple[Any, ...]]:
+    """Sub-intervals of :func:`wisar_env.target.advance_target` over ``[t0, t1]``:
+    ``(a, b, perturb index, drop, seek)``."""
+    tg = cfg.target
+    perturb = _multiples(tg.perturbation_period_s, t0, t1, closed_hi=False)
+    drops = _multiples(tg.clue_period_s, t0, t1, closed_hi=True)
+    cuts = {t0, t1, *perturb, *drops}
+    if max_dt is not None:
+        cuts.update(_multiples(max_dt, t0, t1, closed_hi=True))
+    t_seek = tg.shelter_after_s
+    if t_seek is not None and t0 < t_seek < t1:
+        cuts.add(t_seek)
+    bounds = sorted(cuts) if len(cuts) > 2 else [t0, t1]
+    period = tg.perturbation_period_s
+    out = []
+    for a, b in itertools.pairwise(bounds):
+        k = round(a / period) - 1 if a in perturb else -1
+        seek = t_seek is not None and a >= t_seek - 1e-9
+        out.append((a, b, k, b in drops, seek))
+    return out
+
+
+def _timeline(cfg: EnvConfig) -> Timeline:
+    t_hs, dt, end = cfg.target.head_start_s, cfg.episode.decision_dt_s, cfg.search_end_s
+    rows = [_cuts(cfg, 0.0, t_hs, dt)]
+    t0s, t1s = [0.0], [t_hs]
+    t0, k = t_hs, 0
+    while t0 < end - 1e-9:  # the steps of World.step until truncation
+        k += 1
+        t1 = min(t_hs + k * dt, end)
+        rows.append(_cuts(cfg, t0, t1, None))
+        t0s.append(t0)
+        t1s.append(t1)
+        t0 = t1
+    width = max(len(r) for r in rows)
+    shape = (len(rows), width)
+    a = np.empty(shape)
+    b = np.empty(shape)
+    valid = np.zeros(shape, dtype=bool)
+    perturb = np.full(shape, -1, dtype=np.intp)
+    drop = np.zeros(shape, dtype=bool)
+    seek = np.zeros(shape, dtype=bool)
+    for i, row in enumerate(rows):
+        a[i], b[i] = t1s[i], t1s[i]
+        for j, (aa, bb, k, dr, sk) in enumerate(row):
+            a[i, j], b[i, j], valid[i, j], perturb[i, j], drop[i, j], seek[i, j] = (
+                aa, bb, True, k, dr, sk
+            )  # fmt: skip
+    return Timeline(a, b, valid, perturb, drop, seek, np.array(t0s), np.array(t1s))
+
+
+def make_params(cfg: EnvConfig) -> CoreParams:
+    """Derive the batched core's parameters from a scenario.
+
+    Raises:
+        ValueError: For settings the core does not support yet: terrain drawn per episode
+            (``terrain_seed=None``) and the coverage reward (``w_coverage != 0``).
+    """
+    if cfg.reward.w_coverage != 0.0:
+        raise ValueError(
+            f"w_coverage={cfg.reward.w_coverage:g} is invalid for the batched core: the "
+            "coverage term is not ported yet (use WisarEnv)"
+        )
+    hm = _static_heightmap(cfg)
+    obst = cfg.layout.obstacles
+    known = obst.select(obst.known)
+    model = IsoprobabilityModel.from_profile(
+        hm, cfg.target.profile, cfg.prediction, obstacles=known if len(known) else None
+    )
+    xmin, xmax, ymin, ymax = hm.extent_m
+    timeline = _timeline(cfg)
+    length = cfg.target.slope_length_m
+    n = max(1, round(length / hm.cell_size_m))
+    j = np.arange(n + 1, dtype=np.float64)
+    spacing = length / n
+    u, v = speed_quantile_table(cfg.target)
+    period = cfg.target.perturbation_period_s
+    return CoreParams(
+        config=cfg, heightmap=hm, model=model, lkp_m=np.asarray(cfg.lkp, dtype=np.float64),
+        lo_m=np.array([xmin, ymin]), hi_m=np.array([xmax, ymax]), extent_m=hm.extent_m,
+        centers_m=np.ascontiguousarray(obst.centers_m, dtype=np.float64).reshape(-1, 2),
+        radii_m=np.ascontiguousarray(obst.radii_m, dtype=np.float64).reshape(-1),
+        known0=np.asarray(obst.known, dtype=bool).copy(),
+        shelters_m=np.asarray(cfg.layout.shelters_m, dtype=np.float64).reshape(-1, 2),
+        n_robots=cfg.robots.n_robots, max_clues=cfg.max_clues, n_steps=timeline.t0_s.shape[0] - 1,
+        speed_u=u, speed_v=v, n_perturb=math.floor(cfg.search_end_s / period + 1e-9) + 1,
+        ahead_r=j * spacing, ahead_w=(j - 0.5 * n) * 12.0 / (spacing * n * (n + 1.0) * (n + 2.0)),
+        slope_law=cfg.target.profile.slope_law, timeline=timeline,
+    )  # fmt: skip

@@ -1,0 +1,330 @@
+"""Pure ``reset`` / ``step`` of ``B`` searches (experimental batched core).
+
+:func:`reset` draws each search's randomness from its own seed (the streams
+:class:`~wisar_env.env.WisarEnv` derives from ``reset(seed=s)``: the person's speed, heading
+and perturbation normals from the target stream, the ray offset from the robot stream),
+simulates the head start and builds the curves. :func:`step` then needs no generator:
+
+1. robots move with the obstacle slide (:func:`~wisar_env.core.sensing.move_robots`);
+2. the person moves (:func:`~wisar_env.core.person.advance_person`), dropping clues;
+3. detection is exact over the swept motion (:func:`~wisar_env.core.sensing.detect`):
+   the target, the clues, and unknown obstacles (which become known);
+4. the prediction changes as in :class:`~wisar_env.world.World`: re-wrap on a discovery,
+   relocation per found clue (in find order), propagation every ``propagation_period_s``.
+   Only the searches that need an update are touched; the update itself still loops over
+   those searches in Python, calling :class:`~wisar_env.prediction.IsoprobabilityModel`
+   (a batched propagate / relocate is the next lever, see docs/benchmarks.md).
+
+Searches that have ended (target found or time up) are left unchanged by :func:`step`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, fields
+
+import numpy as np
+from numpy.typing import NDArray
+
+from wisar_env.contours import contour_polylines, resample_curves
+from wisar_env.core.params import CoreParams
+from wisar_env.core.person import advance_person, draw_person
+from wisar_env.core.sensing import detect, move_robots
+from wisar_env.core.state import SimState, write_curves
+from wisar_env.deployment import allocate_robots, deployment_positions
+from wisar_env.geometry import NEVER, place_outside
+
+__all__ = ["StepEvents", "reset", "seed_streams", "step"]
+
+F64 = NDArray[np.float64]
+B8 = NDArray[np.bool_]
+Seed = int | np.random.SeedSequence | None
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class StepEvents:
+    """What happened in each search during one step, (B,) arrays.
+
+    Attributes:
+        found: Target detected this step.
+        new_clues: Clues found this step.
+        discovered: Obstacles discovered this step.
+        prediction_changed: The curves changed.
+        terminated: The target has been found.
+        truncated: Time is up without a find.
+        stepped: The search was live at the start of the step (ended ones are not stepped).
+    """
+
+    found: B8
+    new_clues: NDArray[np.int64]
+    discovered: NDArray[np.int64]
+    prediction_changed: B8
+    terminated: B8
+    truncated: B8
+    stepped: B8
+
+
+def seed_streams(seed: Seed) -> tuple[np.random.Generator, np.random.Generator]:
+    """The target and robot streams of a search, as ``WisarEnv.reset(seed=seed)`` makes them."""
+    ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    kids = ss.spawn(5)[0].spawn(4)  # wisar_env.world.make_streams: terrain, target, ..., robots
+    return (np.random.Generator(np.random.PCG64(kids[1])),
+            np.random.Generator(np.random.PCG64(kids[3])))  # fmt: skip
+
+
+def _levels(params: CoreParams) -> F64:
+    return np.asarray(params.config.prediction.levels, dtype=np.float64)
+
+
+def reset(
+    params: CoreParams,
+    seeds: Sequence[Seed],
+    *,
+    target_speed_mps: F64 | None = None,
+    target_heading_rad: F64 | None = None,
+    robots_m: F64 | None = None,
+) -> SimState:
+    """Start ``B = len(seeds)`` searches: head start, curves at ``T_hs``, deployment.
+
+    Args:
+        params: The scenario.
+        seeds: One seed per search (an int gives the episode of ``WisarEnv.reset(seed=s)``).
+        target_speed_mps, target_heading_rad: Optional (B,) overrides of the person's nominal
+            speed / heading (NaN: the config's or drawn).
+        robots_m: Optional (B, n, 2) start positions replacing the configured deployment.
+
+    Returns:
+        The state at the start of the search.
+    """
+    cfg = params.config
+    nb = len(seeds)
+    if nb == 0:
+        raise ValueError("seeds is invalid: give at least one seed")
+    streams = [seed_streams(s) for s in seeds]
+    person = draw_person(params, [t for t, _ in streams], target_speed_mps, target_heading_rad)
+    person, mv = advance_person(params, person, np.zeros(nb, dtype=np.intp), knots=False)
+    cap = params.max_clues
+    clue_m = np.zeros((nb, cap, 2))
+    clue_t = np.zeros((nb, cap))
+    n_clues = np.zeros(nb, dtype=np.int64)
+    _drop(clue_m, clue_t, n_clues, mv.drop, mv.drop_t, mv.drop_m)
+    t_hs = cfg.target.head_start_s
+    model = params.model
+    n, lkp = params.n_robots, params.lkp_m
+    r_obs = cfg.observation.n_obs_rays
+    k = len(cfg.prediction.levels)
+    n_rays = cfg.prediction.n_rays
+    arrays: dict[str, NDArray[np.generic]] = {
+        "origin_m": np.zeros((nb, 2)), "origin_time_s": np.zeros(nb),
+        "curve_time_s": np.zeros(nb), "ray_angles_rad": np.zeros((nb, n_rays)),
+        "arc_m": np.zeros((nb, n_rays, k)), "stopped": np.zeros((nb, n_rays, k), dtype=bool),
+        "iterations": np.zeros((nb, n_rays, k), dtype=np.int64),
+        "points_m": np.zeros((nb, n_rays, k, 2)),
+    }  # fmt: skip
+    robots = np.zeros((nb, n, 2))
+    curve_obs = np.zeros((nb, r_obs, k, 2))
+    for b in range(nb):
+        curves = model.build(lkp, t_hs, rng=streams[b][1])
+        write_curves(arrays, b, curves)
+        curve_obs[b] = resample_curves(curves, r_obs)
+        if robots_m is not None:
+            robots[b] = place_outside(np.asarray(robots_m[b], dtype=np.float64),
+                                      params.centers_m, params.radii_m, params.extent_m, 0.5,
+                                      lkp)  # fmt: skip
+        elif cfg.robots.initial_deployment == "curves":
+            alloc = allocate_robots(n, curves.arc_m.mean(axis=0))
+            poly = contour_polylines(curves, cfg.prediction.contour_samples)
+            pos = deployment_positions(curves, alloc, poly)
+            robots[b] = place_outside(pos, params.centers_m, params.radii_m, params.extent_m,
+                                      0.5, lkp)  # fmt: skip
+        else:
+            robots[b] = lkp
+    return SimState(
+        step=np.zeros(nb, dtype=np.int64), t_s=np.full(nb, t_hs), robots_m=robots,
+        robot_vel_mps=np.zeros((nb, n, 2)), person=person, found=np.zeros(nb, dtype=bool),
+        found_s=np.full(nb, math.nan), clue_m=clue_m, clue_drop_s=clue_t, n_clues=n_clues,
+        clue_found=np.zeros((nb, cap), dtype=bool), clue_found_s=np.full((nb, cap), math.nan),
+        last_clue_m=np.full((nb, 2), math.nan),
+        known=np.broadcast_to(params.known0, (nb, params.known0.shape[0])).copy(),
+        version=np.zeros(nb, dtype=np.int64),
+        next_prop_s=np.full(nb, t_hs + cfg.episode.propagation_period_s),
+        curve_obs_m=curve_obs, **arrays,  # type: ignore[arg-type]
+    )  # fmt: skip
+
+
+def _drop(clue_m: F64, clue_t: F64, n_clues: NDArray[np.int64], drop: B8, drop_t: F64,
+          drop_m: F64) -> None:  # fmt: skip
+    """Append the dropped clues (B, S) to the buffers, in time order, in place."""
+    for j in range(drop.shape[1]):
+        b = np.flatnonzero(drop[:, j])
+        if b.size:
+            i = n_clues[b]
+            clue_m[b, i] = drop_m[b, j]
+            clue_t[b, i] = drop_t[b, j]
+            n_clues[b] = i + 1
+
+
+def step(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimState, StepEvents]:
+    """Advance every live search by one decision interval.
+
+    Args:
+        params: The scenario.
+        state: The searches now.
+        vel_mps: (B, n, 2) commanded velocities, m/s (speed <= ``robot_speed_mps``).
+
+    Returns:
+        ``(state, events)``; searches already ended are returned unchanged.
+    """
+    end = params.config.search_end_s
+    live = ~state.found & (state.t_s < end - 1e-9)
+    if live.all():
+        new, ev = _step_live(params, state, vel_mps)
+        return new, ev
+    idx = np.flatnonzero(live)
+    nb = state.batch_size
+    zi = np.zeros(nb, dtype=np.int64)
+    zb = np.zeros(nb, dtype=bool)
+    ended = StepEvents(zb, zi, zi.copy(), zb.copy(), state.found.copy(), ~state.found, zb.copy())
+    if idx.size == 0:
+        return state, ended
+    sub, ev = _step_live(params, state.take(idx), vel_mps[idx])
+    out = {}
+    for f in fields(StepEvents):
+        arr = getattr(ended, f.name).copy()
+        arr[idx] = getattr(ev, f.name)
+        out[f.name] = arr
+    return state.put(idx, sub), StepEvents(**out)
+
+
+def _step_live(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimState, StepEvents]:
+    cfg = params.config
+    rc = cfg.robots
+    nb, n = state.robots_m.shape[:2]
+    tl = params.timeline
+    rows = (state.step + 1).astype(np.intp)
+    t0 = state.t_s
+    t1 = tl.t1_s[rows]
+    h = t1 - t0
+    # ---- the person, then its clues
+    person, mv = advance_person(params, state.person, rows)
+    clue_m, clue_t = state.clue_m.copy(), state.clue_drop_s.copy()
+    n_clues = state.n_clues.copy()
+    _drop(clue_m, clue_t, n_clues, mv.drop, mv.drop_t, mv.drop_m)
+    # ---- robots
+    p0 = state.robots_m
+    flat, centre, radius = move_robots(
+        p0.reshape(-1, 2), np.asarray(vel_mps, dtype=np.float64).reshape(-1, 2),
+        np.repeat(t0, n), np.repeat(h, n), params.centers_m, params.radii_m, params.extent_m,
+    )  # fmt: skip
+    pieces = (flat[0].reshape(nb, n, -1), flat[1].reshape(nb, n, -1),
+              flat[2].reshape(nb, n, -1, 2), flat[3].reshape(nb, n, -1, 2))  # fmt: skip
+    # ---- items: [target pieces | clue slots | obstacles]
+    kt, km = mv.knot_t, mv.knot_m
+    q = kt.shape[1] - 1
+    cap, m = params.max_clues, params.radii_m.shape[0]
+    r_t, r_c = rc.target_detection_radius_m, rc.clue_detection_radius_m
+    seg = km[:, 1:] - km[:, :-1]
+    half = 0.5 * np.hypot(seg[..., 0], seg[..., 1])
+    slot = np.arange(cap)
+    clue_live = (slot < n_clues[:, None]) & ~state.clue_found
+    obst_live = ~state.known
+    it0 = np.concatenate([kt[:, :-1], clue_t, np.full((nb, m), -NEVER)], axis=1)
+    it1 = np.concatenate([kt[:, 1:], np.full((nb, cap + m), NEVER)], axis=1)
+    cen = np.broadcast_to(params.centers_m, (nb, m, 2))
+    ip0 = np.concatenate([km[:, :-1], clue_m, cen], axis=1)
+    ip1 = np.concatenate([km[:, 1:], clue_m, cen], axis=1)
+    irad = np.concatenate([
+        np.full((nb, q), r_t), np.full((nb, cap), r_c),
+        np.broadcast_to(params.radii_m + rc.obstacle_contact_m, (nb, m)),
+    ], axis=1)  # fmt: skip
+    ref = np.concatenate([0.5 * (km[:, :-1] + km[:, 1:]), clue_m, cen], axis=1)
+    within = irad + np.concatenate([half, np.zeros((nb, cap + m))], axis=1)
+    live = np.concatenate([np.ones((nb, q), dtype=bool), clue_live, obst_live], axis=1)
+    first = detect(pieces, centre.reshape(nb, n, 2), radius.reshape(nb, n),
+                   (it0, it1, ip0, ip1), ref, within, irad, live)  # fmt: skip
+    t_target = first[:, :q].min(axis=1) if q else np.full(nb, np.inf)
+    clue_first = first[:, q : q + cap]
+    new_clue = np.isfinite(clue_first)
+    disc = np.isfinite(first[:, q + cap :])
+    # ---- state update
+    robots = np.ascontiguousarray(pieces[3][:, :, -1])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        vel = np.where(h[:, None, None] > 0.0, (robots - p0) / h[:, None, None], 0.0)
+    hit = np.isfinite(t_target)
+    found = state.found | hit
+    found_s = np.where(hit, t_target, state.found_s)
+    clue_found = state.clue_found | new_clue
+    clue_found_s = np.where(new_clue, clue_first, state.clue_found_s)
+    known = state.known | disc
+    arrays: dict[str, NDArray[np.generic]] = {
+        name: getattr(state, name).copy()
+        for name in ("origin_m", "origin_time_s", "curve_time_s", "ray_angles_rad", "arc_m",
+                     "stopped", "iterations", "points_m", "version", "next_prop_s",
+                     "curve_obs_m", "last_clue_m")
+    }  # fmt: skip
+    due = t1 >= state.next_prop_s - 1e-9
+    need = np.flatnonzero(disc.any(axis=1) | new_clue.any(axis=1) | due)
+    for b in need:
+        _update_prediction(params, arrays, int(b), known[b], disc[b], clue_m[b], clue_t[b],
+                           np.flatnonzero(new_clue[b]), clue_first[b], float(t1[b]))  # fmt: skip
+    changed = arrays["version"] != state.version  # type: ignore[operator]
+    new = SimState(
+        step=rows.astype(np.int64), t_s=t1, robots_m=robots, robot_vel_mps=vel, person=person,
+        found=found, found_s=found_s, clue_m=clue_m, clue_drop_s=clue_t, n_clues=n_clues,
+        clue_found=clue_found, clue_found_s=clue_found_s, known=known,
+        **arrays,  # type: ignore[arg-type]
+    )  # fmt: skip
+    events = StepEvents(
+        found=hit, new_clues=new_clue.sum(axis=1), discovered=disc.sum(axis=1),
+        prediction_changed=changed, terminated=found,
+        truncated=~found & (t1 >= cfg.search_end_s - 1e-9), stepped=np.ones(nb, dtype=bool),
+    )  # fmt: skip
+    return new, events
+
+
+def _update_prediction(
+    params: CoreParams, arrays: dict[str, NDArray[np.generic]], b: int, known: B8, disc: B8,
+    clue_m: F64, clue_t: F64, clues: NDArray[np.intp], clue_first: F64, t1: float,
+) -> None:  # fmt: skip
+    """Search ``b``'s re-wrap, relocations and propagation (as ``World._update_prediction``),
+    written into ``arrays`` in place."""
+    cfg = params.config
+    version = arrays["version"]
+    curves = _curves_from(arrays, b, _levels(params))
+    model = params.model_for(known)
+    before = int(version[b])
+    if disc.any():
+        curves = model.rewrap(curves)
+        version[b] += 1
+    if clues.size:
+        order = np.argsort(clue_first[clues], kind="stable")
+        for i in clues[order]:
+            drop = float(clue_t[i]) if cfg.episode.clue_drop_time_known else None
+            curves = model.relocate(curves, clue_m[i], t1, drop_time_s=drop, lkp_m=params.lkp_m)
+            version[b] += 1
+        arrays["last_clue_m"][b] = clue_m[clues[order[-1]]]
+    nxt = arrays["next_prop_s"]
+    if t1 >= float(nxt[b]) - 1e-9:
+        if not clues.size:
+            curves = model.propagate(curves, t1)
+            version[b] += 1
+        period, t_hs = cfg.episode.propagation_period_s, cfg.target.head_start_s
+        k = math.floor((t1 + 1e-9 - t_hs) / period) + 1
+        while t_hs + k * period <= t1 + 1e-9:
+            k += 1
+        nxt[b] = t_hs + k * period
+    if int(version[b]) != before:
+        write_curves(arrays, b, curves)
+        arrays["curve_obs_m"][b] = resample_curves(curves, cfg.observation.n_obs_rays)
+
+
+def _curves_from(arrays: dict[str, NDArray[np.generic]], b: int, levels: F64):  # type: ignore[no-untyped-def]
+    from wisar_env.prediction import Curves
+
+    return Curves(
+        origin_m=arrays["origin_m"][b].copy(), origin_time_s=float(arrays["origin_time_s"][b]),  # type: ignore[arg-type]
+        time_s=float(arrays["curve_time_s"][b]), ray_angles_rad=arrays["ray_angles_rad"][b].copy(),  # type: ignore[arg-type]
+        levels=levels, arc_m=arrays["arc_m"][b].copy(), stopped=arrays["stopped"][b].copy(),  # type: ignore[arg-type]
+        iterations=arrays["iterations"][b].copy(), points_m=arrays["points_m"][b].copy(),  # type: ignore[arg-type]
+    )  # fmt: skip
