@@ -73,4 +73,3 @@ def test_section_vi_example_time_to_find() -> None:
     t = np.array([r.found_at_s for r in res], dtype=float)
     lo, hi = np.percentile(t, [5, 95])
     assert lo <= 3519.0 <= hi
-
