@@ -18,7 +18,18 @@ from __future__ import annotations
 from wisar_env.config import EnvConfig
 from wisar_env.env import env, parallel_env, raw_env
 from wisar_env.scenarios import SCENARIOS, make_config
+from wisar_env.vector import VectorEnv, vector_env
 
 __version__ = "0.1.0"
 
-__all__ = ["SCENARIOS", "EnvConfig", "__version__", "env", "make_config", "parallel_env", "raw_env"]
+__all__ = [
+    "SCENARIOS",
+    "EnvConfig",
+    "VectorEnv",
+    "__version__",
+    "env",
+    "make_config",
+    "parallel_env",
+    "raw_env",
+    "vector_env",
+]

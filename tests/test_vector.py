@@ -1,0 +1,82 @@
+"""Tests for wisar_env.vector_env: each search equals its own WisarEnv, auto-reset, inputs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import wisar_env
+from wisar_env.vector import vector_env
+
+
+@pytest.mark.parametrize("scenario", sorted(wisar_env.SCENARIOS))
+def test_each_search_equals_its_single_env_over_whole_episodes(scenario: str) -> None:
+    """Search i of ``vector_env(3, seed=0)`` and ``WisarEnv.reset(seed=i)``, driven by the same
+    random actions, give the same observations (to float32 rounding), rewards and flags
+    until each episode ends (the final observation is kept in the infos)."""
+    b = 3
+    venv = vector_env(b, scenario, seed=0)
+    obs, _ = venv.reset()
+    assert obs.shape == (b, venv.n_agents, venv.observation_space.shape[0])
+    envs = [wisar_env.parallel_env(scenario) for _ in range(b)]
+    for i, e in enumerate(envs):
+        o, _ = e.reset(seed=i)
+        np.testing.assert_allclose(np.stack([o[a] for a in e.possible_agents]), obs[i], atol=1e-5)
+    rng = np.random.default_rng(3)
+    live = [True] * b
+    while any(live):
+        act = rng.uniform(-1.2, 1.2, (b, venv.n_agents, 2)).astype(np.float32)
+        obs, rew, term, trunc, info = venv.step(act)
+        for i, e in enumerate(envs):
+            if not live[i]:
+                continue
+            o, r, t, u, inf = e.step({a: act[i, j] for j, a in enumerate(e.possible_agents)})
+            a0 = e.possible_agents[0]
+            assert (r[a0], t[a0], u[a0]) == (rew[i, 0], term[i], trunc[i])
+            ended = t[a0] or u[a0]
+            got = info["final_observation"][i] if ended else obs[i]
+            ref = np.stack([o[a] for a in e.possible_agents])
+            np.testing.assert_allclose(ref, got, atol=1e-5)
+            src = info["final_info"] if ended else info
+            assert src["clues_found"][i] == inf[a0]["clues_found"]
+            assert src["prediction_version"][i] == inf[a0]["prediction_version"]
+            if ended:
+                live[i] = False
+                assert info["time_s"][i] == venv.config.target.head_start_s  # restarted
+
+
+def test_auto_reset_gives_new_episodes_and_reset_repeats() -> None:
+    venv = vector_env(2, "tiny", seed=4)
+    obs0, _ = venv.reset()
+    assert venv.state is not None
+    first_speeds = venv.state.person.nominal_mps.copy()
+    zero = np.zeros((2, venv.n_agents, 2))
+    ends = 0
+    for _ in range(venv.params.n_steps):
+        _, _, term, trunc, _info = venv.step(zero)
+        ends += int((term | trunc).sum())
+    assert ends >= 2  # standing still: every search is truncated, then restarted
+    assert venv.state is not None and (venv.state.step <= 1).all()
+    assert (venv.state.person.nominal_mps != first_speeds).all()  # new draws
+    obs1, _ = venv.reset(seed=4)
+    np.testing.assert_array_equal(obs0, obs1)
+
+
+def test_actions_are_validated() -> None:
+    venv = vector_env(2, "tiny", seed=0)
+    with pytest.raises(RuntimeError, match="reset"):
+        venv.step(np.zeros((2, 4, 2)))
+    venv.reset()
+    with pytest.raises(ValueError, match="actions"):
+        venv.step(np.zeros((2, 3, 2)))
+    bad = np.zeros((2, 4, 2))
+    bad[1, 2, 0] = np.nan
+    with pytest.raises(ValueError, match="search 1 robot_2"):
+        venv.step(bad)
+    with pytest.raises(ValueError, match="num_envs"):
+        vector_env(0, "tiny")
+    dis = vector_env(2, "tiny", seed=0, action_type="discrete")
+    dis.reset()
+    dis.step(np.full((2, 4), 3))
+    with pytest.raises(ValueError, match="0, 8"):
+        dis.step(np.full((2, 4), 9))

@@ -1,0 +1,168 @@
+"""``vector_env``: ``B`` searches as arrays in and out, on the batched core (experimental).
+
+::
+
+    venv = wisar_env.vector_env(256, "paper_example", seed=0)
+    obs, infos = venv.reset()                      # obs (B, n, D) float32
+    obs, rewards, terminated, truncated, infos = venv.step(actions)  # actions (B, n, 2)
+
+Search ``i``'s first episode is the episode of ``WisarEnv.reset(seed=seed + i)`` (same draws,
+same rules; observations equal to float32 rounding, see tests/test_vector.py). A search that
+ends is reset at once with a fresh seed (auto-reset): the returned observation is the new
+episode's first, and ``infos["final_observation"]`` / ``infos["final_info"]`` keep the last
+ones of the episode that ended (valid where ``terminated | truncated``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from wisar_env.config import EnvConfig
+from wisar_env.core.observe import observe_batch, team_rewards
+from wisar_env.core.params import make_params
+from wisar_env.core.state import SimState
+from wisar_env.core.step import reset as core_reset
+from wisar_env.core.step import step as core_step
+from wisar_env.env import _HEADINGS
+from wisar_env.observations import ObservationLayout
+from wisar_env.scenarios import make_config
+
+__all__ = ["VectorEnv", "vector_env"]
+
+F32 = NDArray[np.float32]
+
+
+class VectorEnv:
+    """``num_envs`` searches of one scenario stepped together (see the module docstring).
+
+    Attributes:
+        num_envs: ``B``.
+        n_agents: Robots per search.
+        config: The scenario.
+        observation_space, action_space: One agent's spaces (as :class:`WisarEnv`'s).
+        state: The core's :class:`~wisar_env.core.state.SimState` (read-only use).
+    """
+
+    def __init__(
+        self, num_envs: int, scenario: str | EnvConfig = "paper_example", *,
+        seed: int | None = None, **overrides: Any,
+    ) -> None:  # fmt: skip
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or not num_envs >= 1:
+            raise ValueError(f"num_envs={num_envs!r} is invalid: must be an int >= 1")
+        self.num_envs = num_envs
+        self.config = make_config(scenario, **overrides)
+        self.params = make_params(self.config)
+        self.layout = ObservationLayout.from_config(self.config)
+        self.n_agents = self.config.robots.n_robots
+        self.observation_space = self.layout.observation_space()
+        self._discrete = self.config.robots.action_type == "discrete"
+        self.action_space: spaces.Space[Any] = (
+            spaces.Discrete(9) if self._discrete else spaces.Box(-1.0, 1.0, (2,), np.float32)
+        )
+        self._seed = seed
+        self._entropy = 0
+        self._episodes = np.zeros(num_envs, dtype=np.int64)
+        self.state: SimState | None = None
+
+    # ------------------------------------------------------------------ seeds
+    def _seed_of(self, i: int) -> int | np.random.SeedSequence:
+        """Seed of search ``i``'s next episode: ``seed + i`` first, then fresh children."""
+        k = int(self._episodes[i])
+        self._episodes[i] += 1
+        if k == 0 and self._seed is not None:
+            return self._seed + i
+        return np.random.SeedSequence(self._entropy, spawn_key=(i, k))
+
+    def reset(self, seed: int | None = None) -> tuple[F32, dict[str, NDArray[Any]]]:
+        """Start every search; ``seed`` replaces the constructor's (search i: ``seed + i``).
+
+        Returns:
+            ``(obs (B, n, D), infos)`` with (B,) arrays ``found``, ``time_s``,
+            ``prediction_version``, ``clues_found``.
+        """
+        if seed is not None:
+            if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+                raise ValueError(f"seed={seed!r} is invalid: must be an int >= 0 or None")
+            self._seed = int(seed)
+        self._episodes[:] = 0
+        self._entropy = (
+            np.random.SeedSequence(self._seed).entropy  # type: ignore[assignment]
+            if self._seed is not None else np.random.SeedSequence().entropy
+        )  # fmt: skip
+        self.state = core_reset(self.params, [self._seed_of(i) for i in range(self.num_envs)])
+        return observe_batch(self.params, self.layout, self.state), self._infos(self.state)
+
+    # ------------------------------------------------------------------ step
+    def velocities(self, actions: NDArray[Any]) -> NDArray[np.float64]:
+        """(B, n, 2) velocities, m/s, from (B, n, 2) continuous or (B, n) discrete actions."""
+        b, n = self.num_envs, self.n_agents
+        arr = np.asarray(actions)
+        speed = self.config.robots.robot_speed_mps
+        if self._discrete:
+            if arr.shape != (b, n) or arr.dtype.kind not in "iu":
+                raise ValueError(f"actions must be ({b}, {n}) integers in [0, 8], got {arr.shape}")
+            if arr.min() < 0 or arr.max() > 8:
+                raise ValueError("actions must be integers in [0, 8]")
+            return _HEADINGS[arr] * speed  # type: ignore[no-any-return]
+        if arr.shape != (b, n, 2) or arr.dtype.kind not in "iuf":
+            raise ValueError(f"actions must be a ({b}, {n}, 2) real array, got {arr.shape}")
+        arr = arr.astype(np.float64, copy=False)
+        if not np.isfinite(arr).all():
+            bad = np.argwhere(~np.isfinite(arr).all(axis=-1))[0]
+            raise ValueError(f"action of search {bad[0]} robot_{bad[1]} is invalid: non-finite")
+        norm = np.hypot(arr[..., 0], arr[..., 1])
+        return arr * (speed / np.maximum(norm, 1.0))[..., None]  # type: ignore[no-any-return]
+
+    def step(
+        self, actions: NDArray[Any]
+    ) -> tuple[F32, NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
+        """Advance every search one decision interval; ended searches restart at once.
+
+        Returns:
+            ``(obs (B, n, D), rewards (B, n), terminated (B,), truncated (B,), infos)``;
+            ``infos`` has the (B,) arrays of :meth:`reset` and, where a search ended,
+            ``final_observation`` (B, n, D) and ``final_info`` (dict of (B,) arrays).
+        """
+        if self.state is None:
+            raise RuntimeError("step() called before reset()")
+        vel = self.velocities(actions)
+        state, ev = core_step(self.params, self.state, vel)
+        reward = team_rewards(ev, self.config.reward)
+        obs = observe_batch(self.params, self.layout, state)
+        infos: dict[str, Any] = self._infos(state)
+        done = ev.terminated | ev.truncated
+        if done.any():
+            idx = np.flatnonzero(done)
+            infos["final_observation"] = obs.copy()
+            infos["final_info"] = {
+                k: v.copy() for k, v in infos.items() if k != "final_observation"
+            }
+            fresh = core_reset(self.params, [self._seed_of(int(i)) for i in idx])
+            state = state.put(idx, fresh)
+            obs[idx] = observe_batch(self.params, self.layout, fresh)
+            for k, v in self._infos(fresh).items():
+                infos[k][idx] = v
+        self.state = state
+        rewards = np.repeat(reward[:, None], self.n_agents, axis=1)
+        return obs, rewards, ev.terminated.copy(), ev.truncated.copy(), infos
+
+    @staticmethod
+    def _infos(state: SimState) -> dict[str, NDArray[Any]]:
+        return {
+            "found": state.found.copy(),
+            "time_s": state.t_s.copy(),
+            "prediction_version": state.version.copy(),
+            "clues_found": state.clue_found.sum(axis=1),
+        }
+
+
+def vector_env(
+    num_envs: int, scenario: str | EnvConfig = "paper_example", *, seed: int | None = None,
+    **overrides: Any,
+) -> VectorEnv:  # fmt: skip
+    """``num_envs`` searches on the batched core (see :class:`VectorEnv`)."""
+    return VectorEnv(num_envs, scenario, seed=seed, **overrides)
