@@ -106,7 +106,7 @@ _CHECKS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
         "timesteps": lambda n, v: check_int(n, v, lo=1, hi=10**12),
         "seed": lambda n, v: check_int(n, v, lo=0, hi=2**32 - 1),
         "n_envs": lambda n, v: check_int(n, v, lo=1, hi=1024),
-        "vec": lambda n, v: check_choice(n, v, ("ours", "supersuit")),
+        "vec": lambda n, v: check_choice(n, v, ("ours", "supersuit", "core")),
         "threads": lambda n, v: check_int(n, v, lo=1, hi=1024),
         "checkpoint_every": lambda n, v: check_int(n, v, lo=1, hi=10**12),
         "max_minutes": lambda n, v: check_real(n, v, lo=0.0, hi=1e7),
@@ -213,7 +213,12 @@ def load_settings(config: str | Path | None, sets: Sequence[str] = ()) -> dict[s
 def build_vec_env(
     spec: EnvSpec, n_envs: int, vec: str, *, seed: int | None = None, monitor: Path | None = None
 ) -> Any:
-    """The SB3 vectorised env for ``spec`` by route ``"ours"`` or ``"supersuit"``."""
+    """The SB3 vectorised env for ``spec`` by route ``"ours"``, ``"supersuit"`` or ``"core"``
+    (experimental: every copy stepped in one call on the batched core)."""
+    if vec == "core":
+        from training.core_vec_env import CoreVecEnv
+
+        return CoreVecEnv(spec, n_envs, seed=seed, monitor_path=monitor)
     if vec == "supersuit":
         from training.supersuit_route import make_supersuit_vec_env
 
@@ -466,7 +471,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--timesteps", type=int, help="total agent-steps (run.timesteps)")
     parser.add_argument("--seed", type=int, help="seed (run.seed)")
     parser.add_argument("--n-envs", type=int, help="env copies (run.n_envs)")
-    parser.add_argument("--vec", choices=["ours", "supersuit"], help="vec-env route (run.vec)")
+    parser.add_argument(
+        "--vec", choices=["ours", "supersuit", "core"], help="vec-env route (run.vec)"
+    )
     parser.add_argument("--threads", type=int, help="torch threads (run.threads)")
     parser.add_argument("--max-minutes", type=float, help="stop and save after this wall time")
     parser.add_argument("--out", type=Path, default=Path("runs/ppo"), help="run folder")

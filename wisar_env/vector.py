@@ -67,6 +67,7 @@ class VectorEnv:
         self._entropy = 0
         self._episodes = np.zeros(num_envs, dtype=np.int64)
         self.state: SimState | None = None
+        self.render_mode: str | None = None  # no renderer on the core
 
     # ------------------------------------------------------------------ seeds
     def _seed_of(self, i: int) -> int | np.random.SeedSequence:

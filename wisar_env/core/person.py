@@ -257,7 +257,7 @@ def advance_person(
     """
     tl, tg = params.timeline, params.config.target
     nb = rows.shape[0]
-    width = tl.a_s.shape[1]
+    width = int(tl.valid[rows].sum(axis=1).max())  # sub-intervals are packed first
     x, y = person.x_m.copy(), person.y_m.copy()
     heading, speed = person.heading_rad.copy(), person.speed_mps.copy()
     sheltered, blocked = person.sheltered.copy(), person.blocked.copy()
@@ -351,9 +351,8 @@ def advance_person(
         drop[:, j] = dm
         drop_m[dm, j, 0], drop_m[dm, j, 1] = x[dm], y[dm]
     if knots:  # pad with the last knot
-        q = np.arange(q_max)
         last = count - 1
-        pad = q[None, :] > last[:, None]
+        pad = np.arange(q_max)[None, :] > last[:, None]
         lt = knot_t[np.arange(nb), last]
         lm = knot_m[np.arange(nb), last]
         knot_t = np.where(pad, lt[:, None], knot_t)

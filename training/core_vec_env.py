@@ -1,0 +1,153 @@
+"""SB3 ``VecEnv`` over :func:`wisar_env.vector_env`: all copies stepped in one call
+(experimental, on the batched core).
+
+The same layout and conventions as :class:`training.vec_env.WisarVecEnv` (parameter sharing:
+sub-environment ``k`` is robot ``k % n_robots`` of copy ``k // n_robots``; auto-reset with
+``terminal_observation`` and ``TimeLimit.truncated``; ``episode`` / ``is_success`` in the first
+robot's info), but one :meth:`wisar_env.vector.VectorEnv.step` advances every copy. The first
+episode of copy ``i`` equals ``WisarVecEnv``'s (seed ``seed + i``); later episodes draw other
+seeds (the core restarts a copy from a fresh child seed, ``WisarVecEnv`` continues the copy's
+streams), so long runs are reproducible but not identical across the two.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
+
+from training.env_spec import EnvSpec
+from training.vec_env import EpisodeBook
+from wisar_env.vector import VectorEnv
+
+__all__ = ["CoreVecEnv"]
+
+
+class CoreVecEnv(VecEnv):
+    """SB3 view of ``n_envs`` searches of the batched core (see the module docstring).
+
+    Args:
+        spec: The env (scenario and overrides) or a scenario name.
+        n_envs: Env copies (>= 1).
+        seed: Base seed of the first reset (copy ``i`` gets ``seed + i``); None: OS entropy.
+        monitor_path: Optional episode CSV (see :class:`~training.vec_env.EpisodeBook`).
+    """
+
+    def __init__(
+        self,
+        spec: EnvSpec | str = "paper_example",
+        n_envs: int = 1,
+        *,
+        seed: int | None = None,
+        monitor_path: str | Path | None = None,
+    ) -> None:
+        if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
+            raise ValueError(f"n_envs={n_envs!r} is invalid: must be an int >= 1")
+        self.spec = EnvSpec(spec) if isinstance(spec, str) else spec
+        self.venv = VectorEnv(n_envs, self.spec.scenario, seed=seed, **self.spec.overrides)
+        self.n_envs = n_envs
+        self.n_agents = self.venv.n_agents
+        super().__init__(
+            n_envs * self.n_agents, self.venv.observation_space, self.venv.action_space
+        )
+        cfg = self.venv.config
+        self._head_start_s = float(cfg.target.head_start_s)
+        self._pending_seed = seed
+        self.book = EpisodeBook(n_envs, self.n_agents, cfg.max_steps, monitor_path)
+        self._actions: NDArray[Any] | None = None
+
+    def seed(self, seed: int | None = None) -> Sequence[int | None]:
+        """Seed the next reset: copy ``i`` gets ``seed + i`` (None: no change)."""
+        if seed is not None:
+            self._pending_seed = int(seed)
+        s = self._pending_seed
+        return [None if s is None else s + i for i in range(self.n_envs)]
+
+    def reset(self) -> NDArray[np.float32]:
+        """Reset every copy; (num_envs, D) observations."""
+        obs, _ = self.venv.reset(seed=self._pending_seed)
+        self._pending_seed = None
+        self._reset_seeds()
+        self._reset_options()
+        self.book.returns[:] = 0.0
+        self.book.lengths[:] = 0
+        return obs.reshape(self.num_envs, -1)
+
+    def step_async(self, actions: NDArray[Any]) -> None:
+        """Remember the (num_envs, 2) or (num_envs,) actions for :meth:`step_wait`."""
+        self._actions = np.asarray(actions)
+
+    def step_wait(self) -> VecEnvStepReturn:
+        """Step every copy in one call; auto-reset finished ones."""
+        if self._actions is None:
+            raise RuntimeError("step_wait() called without step_async()")
+        actions, self._actions = self._actions, None
+        b, n = self.n_envs, self.n_agents
+        shape = (b, n) if actions.ndim == 1 else (b, n, -1)
+        obs, rew, term, trunc, info = self.venv.step(actions.reshape(shape))
+        rewards = rew.reshape(-1).astype(np.float32)
+        done = term | trunc
+        dones = np.repeat(done, n)
+        infos: list[dict[str, Any]] = []
+        for i in range(b):
+            base = _info(info, i)
+            infos.extend(dict(base) for _ in range(n))
+        if done.any():
+            fin = info["final_info"]
+            final_obs = info["final_observation"]
+            for i in map(int, np.flatnonzero(done)):
+                truncated = bool(trunc[i]) and not bool(term[i])
+                ok = bool(fin["found"][i])
+                for k in range(n):
+                    d = infos[i * n + k]
+                    d.update(_info(fin, i))
+                    d["terminal_observation"] = final_obs[i, k]
+                    d["TimeLimit.truncated"] = truncated
+                if ok:
+                    infos[i * n]["time_to_find_s"] = float(fin["time_s"][i]) - self._head_start_s
+        self.book.update(rewards, dones, infos, lambda _i, inf: bool(inf["found"]))
+        return obs.reshape(self.num_envs, -1), rewards, dones, infos
+
+    def close(self) -> None:
+        """Close the episode CSV."""
+        self.book.close()
+
+    def get_images(self) -> Sequence[NDArray[np.uint8] | None]:
+        """No frames: the core has no renderer."""
+        return [None] * self.num_envs
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        """``getattr`` on the vector env, once per sub-environment."""
+        value = getattr(self.venv, attr_name)
+        return [value for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        """``setattr`` on the vector env (shared by all sub-environments)."""
+        setattr(self.venv, attr_name, value)
+
+    def env_method(
+        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None,
+        **method_kwargs: Any,
+    ) -> list[Any]:  # fmt: skip
+        """Call a vector-env method once; the result is repeated per sub-environment."""
+        out = getattr(self.venv, method_name)(*method_args, **method_kwargs)
+        return [out for _ in self._get_indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class: type[Any], indices: VecEnvIndices = None) -> list[bool]:
+        """Always False."""
+        return [False for _ in self._get_indices(indices)]
+
+
+def _info(arrays: dict[str, NDArray[Any]], i: int) -> dict[str, Any]:
+    """Copy ``i``'s info dict, as ``WisarEnv`` gives it."""
+    return {
+        "found": bool(arrays["found"][i]),
+        "time_s": float(arrays["time_s"][i]),
+        "prediction_version": int(arrays["prediction_version"][i]),
+        "clues_found": int(arrays["clues_found"][i]),
+    }
