@@ -137,8 +137,11 @@ class BasicMotionPolicy:
         return None
 
     def reset(self, env: Any, seed: int) -> None:
-        view = TeamView.from_env(env)
-        if env.unwrapped.config.robots.action_type != "continuous":
+        self.start(TeamView.from_env(env), env.unwrapped.config, seed)
+
+    def start(self, view: TeamView, config: Any, seed: int) -> None:
+        """Prepare for a new episode from the team's first view (no env needed)."""
+        if config.robots.action_type != "continuous":
             raise ValueError("BasicMotionPolicy needs action_type='continuous'")
         self._prepare(view, seed)
         curves = self.curves_for(view)

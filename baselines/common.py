@@ -82,6 +82,29 @@ class TeamView:
             ),
         )
 
+    @classmethod
+    def from_batch(cls, view: Any, b: int) -> TeamView:
+        """Search ``b`` of a batched :class:`~wisar_env.core.view.TeamViewBatch`."""
+        known = view.known[b]
+        return cls(
+            t_s=float(view.t_s[b]),
+            head_start_s=view.head_start_s,
+            dt_s=view.dt_s,
+            speed_mps=view.speed_mps,
+            target_radius_m=view.target_radius_m,
+            max_speed_mps=view.max_speed_mps,
+            robots_m=np.array(view.robots_m[b], dtype=np.float64),
+            lkp_m=np.array(view.lkp_m, dtype=np.float64),
+            curves=view.curves(b),
+            prediction_version=int(view.prediction_version[b]),
+            known_centers_m=np.array(view.centers_m[known], dtype=np.float64).reshape(-1, 2),
+            known_radii_m=np.array(view.radii_m[known], dtype=np.float64),
+            shelters_m=np.array(view.shelters_m, dtype=np.float64).reshape(-1, 2),
+            clues_found_m=np.array(view.clue_m[b][view.clue_found[b]], dtype=np.float64).reshape(
+                -1, 2
+            ),
+        )
+
     def polylines(self, n_samples: int = 128) -> NDArray[np.float64]:
         """(K, M, 2) the current contours as closed polylines."""
         return contour_polylines(self.curves, n_samples)

@@ -70,24 +70,37 @@ def swept_cells(
 class SweptMass:
     """Accumulates the mean per-epoch probability mass swept by the robots of one episode."""
 
-    def __init__(self, raw_env: Any) -> None:
-        state = raw_env.world.state
-        hm = state.heightmap
-        self._radius = float(raw_env.config.robots.target_detection_radius_m)
+    def __init__(
+        self, raw_env: Any = None, *, version: Any = None, curves: Any = None,
+        config: Any = None, heightmap: Any = None,
+    ) -> None:  # fmt: skip
+        """Track ``raw_env``'s world, or (without an env) ``version() -> int`` and
+        ``curves() -> Curves`` on ``heightmap`` with ``config``'s detection radius (the
+        batched evaluator)."""
+        if raw_env is not None:
+            world = raw_env.world
+            config, heightmap = raw_env.config, world.state.heightmap
+
+            def version() -> int:
+                return int(world.state.prediction_version)
+
+            def curves() -> Any:
+                return world.state.curves
+
+        hm = heightmap
+        self._radius = float(config.robots.target_detection_radius_m)
         self._cell = max(self._radius, hm.cell_size_m)
         width, height = hm.size_m
         self._shape = (int(height // self._cell) + 1, int(width // self._cell) + 1)
         self._origin = np.asarray(hm.origin_m, dtype=np.float64)
-        self._world = raw_env.world
+        self._version_of, self._curves_of = version, curves
         self._version = -1
         self._epochs: list[float] = []
         self._density: NDArray[np.float64] = np.zeros(self._shape)
 
     def _refresh(self) -> None:
-        self._version = int(self._world.state.prediction_version)
-        self._density = density_grid(
-            self._world.state.curves, self._shape, self._cell, self._origin
-        )
+        self._version = int(self._version_of())
+        self._density = density_grid(self._curves_of(), self._shape, self._cell, self._origin)
         self._epochs.append(0.0)
 
     def update(self, before_m: NDArray[np.float64], after_m: NDArray[np.float64]) -> None:
@@ -99,7 +112,7 @@ class SweptMass:
         flat = self._density.reshape(-1)
         self._epochs[-1] += float(flat[cells].sum())
         flat[cells] = 0.0
-        if int(self._world.state.prediction_version) != self._version:
+        if int(self._version_of()) != self._version:
             self._refresh()
 
     @property

@@ -33,15 +33,26 @@ class RandomPolicy:
         return np.repeat(np.asarray(config.lkp, dtype=np.float64)[None], config.robots.n_robots, 0)
 
     def reset(self, env: Any, seed: int) -> None:
+        self.start(None, env.unwrapped.config, seed)
+
+    def start(self, view: Any, config: Any, seed: int) -> None:
+        """Prepare for a new episode (no env needed)."""
         self._rng = np.random.default_rng([seed, 0xA11])
 
     def act(self, observations: dict[str, Any], env: Any) -> dict[str, NDArray[np.float32]]:
         out = {}
         for agent in observations:
-            r = np.sqrt(self._rng.random())
-            a = self._rng.uniform(0.0, 2.0 * np.pi)
-            out[agent] = np.array([r * np.cos(a), r * np.sin(a)], dtype=np.float32)
+            out[agent] = self._draw()
         return out
+
+    def _draw(self) -> NDArray[np.float32]:
+        r = np.sqrt(self._rng.random())
+        a = self._rng.uniform(0.0, 2.0 * np.pi)
+        return np.array([r * np.cos(a), r * np.sin(a)], dtype=np.float32)
+
+    def velocities(self, view: Any) -> NDArray[np.float64]:
+        """(n, 2) actions for every robot (all are live until the episode ends)."""
+        return np.array([self._draw() for _ in range(view.robots_m.shape[0])], dtype=np.float64)
 
 
 def sweep_waypoints(
@@ -89,11 +100,20 @@ class ParallelSweepPolicy:
         return np.array([r[0] for r in self.routes(config)])
 
     def reset(self, env: Any, seed: int) -> None:
-        self._routes = self.routes(env.unwrapped.config)
+        self.start(None, env.unwrapped.config, seed)
+
+    def start(self, view: Any, config: Any, seed: int) -> None:
+        """Prepare for a new episode (no env needed)."""
+        self._routes = self.routes(config)
         self._next = np.zeros(len(self._routes), dtype=np.int64)
 
     def act(self, observations: dict[str, Any], env: Any) -> dict[str, NDArray[np.float32]]:
-        view = TeamView.from_env(env)
+        vel = self.velocities(TeamView.from_env(env))
+        agents = env.unwrapped.possible_agents
+        return {a: vel[i].astype(np.float32) for i, a in enumerate(agents) if a in observations}
+
+    def velocities(self, view: TeamView) -> NDArray[np.float64]:
+        """(n, 2) actions (fractions of the top speed) for every robot."""
         pos = view.robots_m
         goals = np.empty_like(pos)
         for i, route in enumerate(self._routes):
@@ -103,6 +123,4 @@ class ParallelSweepPolicy:
             ):
                 self._next[i] += 1
             goals[i] = route[self._next[i]]
-        vel = velocity_towards(pos, goals, view.speed_mps, view.dt_s)
-        agents = env.unwrapped.possible_agents
-        return {a: vel[i].astype(np.float32) for i, a in enumerate(agents) if a in observations}
+        return velocity_towards(pos, goals, view.speed_mps, view.dt_s)

@@ -1,0 +1,137 @@
+"""Many evaluation episodes at once on the batched core (experimental).
+
+:func:`run_batch` plays ``B`` episodes of one scenario together: one
+:func:`wisar_env.core.step` per decision for all of them, the policies reading only
+:func:`wisar_env.core.view.team_view`. Episode by episode the results equal
+:func:`baselines.evaluate.run_episode` in its own single env (tested).
+
+The scripted policies are not yet ported to arrays: :class:`PerSearch` drives one scalar
+policy per search (its ``start(view, config, seed)`` / ``velocities(view)``) from that
+search's :class:`~baselines.common.TeamView`, so the policy part still loops over searches.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from baselines.common import TeamView
+from baselines.metrics import SweptMass
+from wisar_env.config import EnvConfig
+from wisar_env.core.params import CoreParams, make_params
+from wisar_env.core.step import reset as core_reset
+from wisar_env.core.step import step as core_step
+from wisar_env.core.view import TeamViewBatch, team_view
+
+__all__ = ["PerSearch", "run_batch"]
+
+F64 = NDArray[np.float64]
+
+
+class PerSearch:
+    """A batched policy ``act(view) -> (B, n, 2)`` made of one scalar policy per search.
+
+    Args:
+        policies: One scalar policy per search, with ``start(view, config, seed)`` and
+            ``velocities(view) -> (n, 2)`` (basic motion, non-probabilistic, sweep, random).
+    """
+
+    def __init__(self, policies: Sequence[Any]) -> None:
+        self.policies = list(policies)
+        self.name = str(self.policies[0].name)
+
+    def start(self, view: TeamViewBatch, config: EnvConfig, seeds: Sequence[int]) -> None:
+        """Prepare every search's policy for its episode."""
+        for b, (pol, seed) in enumerate(zip(self.policies, seeds, strict=True)):
+            pol.start(TeamView.from_batch(view, b), config, seed)
+
+    def act(self, view: TeamViewBatch, live: NDArray[np.bool_]) -> NDArray[np.float32]:
+        """(B, n, 2) float32 actions (zeros for the searches that have ended)."""
+        out = np.zeros(view.robots_m.shape, dtype=np.float32)
+        for b in np.flatnonzero(live):
+            vel = self.policies[b].velocities(TeamView.from_batch(view, int(b)))
+            out[b] = np.asarray(vel).astype(np.float32)
+        return out
+
+
+def _nan(x: float | None) -> float:
+    return np.nan if x is None else float(x)
+
+
+def _velocities(params: CoreParams, actions: NDArray[np.float32]) -> F64:
+    """Actions (fractions of the top speed) to m/s, as :class:`wisar_env.env.WisarEnv`."""
+    arr = actions.astype(np.float64)
+    norm = np.hypot(arr[..., 0], arr[..., 1])
+    return arr * (params.config.robots.robot_speed_mps / np.maximum(norm, 1.0))[..., None]
+
+
+def run_batch(config: EnvConfig, make_policy: Callable[[], Any], specs: Sequence[Any]) -> list[Any]:
+    """Play the episodes ``specs`` (:class:`~baselines.evaluate.EpisodeSpec`) together.
+
+    Args:
+        config: The scenario (continuous actions).
+        make_policy: Builds one scalar policy (called once per episode).
+        specs: The episodes (seed, person speed and heading).
+
+    Returns:
+        One :class:`~baselines.evaluate.EpisodeResult` per spec, in order.
+    """
+    from baselines.evaluate import EpisodeResult
+
+    params = make_params(config)
+    b = len(specs)
+    policy = PerSearch([make_policy() for _ in range(b)])
+    seeds = [int(s.seed) for s in specs]
+    starts = [getattr(p, "deployment", lambda c, s: None)(config, s)
+              for p, s in zip(policy.policies, seeds, strict=True)]  # fmt: skip
+    if any(s is None for s in starts) and not all(s is None for s in starts):
+        raise ValueError("the policies must all deploy, or all leave it to the env")
+    robots = None if starts[0] is None else np.stack([np.asarray(s) for s in starts])
+    state = core_reset(
+        params, seeds, robots_m=robots,
+        target_speed_mps=np.array([_nan(s.target_speed_mps) for s in specs]),
+        target_heading_rad=np.array([_nan(s.target_heading_rad) for s in specs]),
+    )  # fmt: skip
+    view = team_view(params, state)
+    policy.start(view, config, seeds)
+    holder = [view]
+    masses = [
+        SweptMass(
+            version=lambda i=i: int(holder[0].prediction_version[i]),
+            curves=lambda i=i: holder[0].curves(i),
+            config=config,
+            heightmap=params.heightmap,
+        )
+        for i in range(b)
+    ]
+    steps = np.zeros(b, dtype=np.int64)
+    end = config.search_end_s - 1e-9
+    live = ~state.found & (state.t_s < end)
+    while live.any():
+        act = policy.act(view, live)
+        before = state.robots_m
+        state, ev = core_step(params, state, _velocities(params, act))
+        view = team_view(params, state)
+        holder[0] = view
+        for j in map(int, np.flatnonzero(ev.stepped)):
+            masses[j].update(before[j], state.robots_m[j])
+        steps = steps + ev.stepped
+        live = ~state.found & (state.t_s < end)
+    out = []
+    head = float(config.target.head_start_s)
+    for i, spec in enumerate(specs):
+        found = bool(state.found[i])
+        t_found = float(state.found_s[i])
+        out.append(EpisodeResult(
+            policy=policy.name, n_rays=int(config.prediction.n_rays), index=spec.index,
+            seed=spec.seed, target_speed_mps=spec.target_speed_mps,
+            target_heading_rad=spec.target_heading_rad, found=found,
+            found_at_s=t_found if found else None,
+            time_to_find_s=t_found - head if found else None,
+            clues_found=int(state.clue_found[i].sum()), mass_swept=float(masses[i].total),
+            steps=int(steps[i]),
+        ))  # fmt: skip
+    return out

@@ -1,0 +1,120 @@
+"""The batched core (``wisar_env.vector_env``): env-steps/s and a per-part breakdown.
+
+Full ``paper_example`` dynamics (person with perturbations, shelters and slope; clues;
+known and unknown obstacles; propagation every 10 steps; exact swept detection), 19 robots,
+uniformly random actions drawn up front, for B = 1, 64, 256, 1024 searches stepped together
+(auto-reset included), on one core (``OMP/OPENBLAS/MKL_NUM_THREADS=1``). The parts are timed
+by wrapping the core's functions (µs per env-step = per search per step):
+
+* ``person``: the lost person's motion (:func:`wisar_env.core.person.advance_person`);
+* ``motion``: robot motion with the obstacle slide (:func:`~wisar_env.core.sensing.move_robots`);
+* ``detection``: broad phase + exact swept contacts (:func:`~wisar_env.core.sensing.detect`);
+* ``prediction``: re-wrap / relocate / propagate of the searches that need it (a Python loop
+  over those searches, each one :class:`~wisar_env.prediction.IsoprobabilityModel` call);
+* ``observations``: :func:`~wisar_env.core.observe.observe_batch`;
+* ``reset``: auto-resets of ended searches; ``other``: the rest of the step (bookkeeping).
+
+Run::
+
+    python bench/bench_core.py [--steps 30] [--sizes 1,64,256,1024]
+"""
+
+from __future__ import annotations
+
+import os
+
+for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_v, "1")
+
+import argparse  # noqa: E402
+import importlib  # noqa: E402
+import platform  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from collections import defaultdict  # noqa: E402
+from collections.abc import Callable  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import wisar_env  # noqa: E402
+import wisar_env.vector as vector  # noqa: E402
+
+# the submodule (wisar_env.core re-exports a function of the same name)
+core_step = importlib.import_module("wisar_env.core.step")
+PARTS = ("person", "motion", "detection", "prediction", "observations", "reset", "other")
+_T: dict[str, float] = defaultdict(float)
+_DEPTH = [0]
+
+
+def _timed(name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
+    """``fn`` timed under ``name`` (outermost calls only: a reset's head start is reset)."""
+
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        if _DEPTH[0]:
+            return fn(*args, **kwargs)
+        _DEPTH[0] += 1
+        t0 = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            _T[name] += time.perf_counter() - t0
+            _DEPTH[0] -= 1
+
+    return wrapper
+
+
+def _instrument() -> None:
+    core_step.advance_person = _timed("person", core_step.advance_person)  # type: ignore[assignment]
+    core_step.move_robots = _timed("motion", core_step.move_robots)  # type: ignore[assignment]
+    core_step.detect = _timed("detection", core_step.detect)  # type: ignore[assignment]
+    core_step._update_prediction = _timed("prediction", core_step._update_prediction)  # type: ignore[assignment]
+    vector.observe_batch = _timed("observations", vector.observe_batch)  # type: ignore[assignment]
+    vector.core_reset = _timed("reset", vector.core_reset)  # type: ignore[assignment]
+
+
+def run(b: int, steps: int, seed: int = 0) -> dict[str, float]:
+    """Time ``steps`` steps of ``b`` searches; the reset before is not timed."""
+    venv = wisar_env.vector_env(b, "paper_example", seed=seed)
+    rng = np.random.default_rng(seed)
+    actions = rng.uniform(-1.0, 1.0, (steps, b, venv.n_agents, 2)).astype(np.float32)
+    venv.reset()
+    # the first step after reset is not typical (no propagation yet): warm up one step
+    venv.step(actions[0])
+    _T.clear()
+    t0 = time.perf_counter()
+    for k in range(steps):
+        venv.step(actions[k])
+    total = time.perf_counter() - t0
+    parts = {p: _T.get(p, 0.0) for p in PARTS[:-1]}
+    parts["other"] = total - sum(parts.values())
+    out = {p: 1e6 * v / (steps * b) for p, v in parts.items()}
+    out["total_us"] = 1e6 * total / (steps * b)
+    out["env_steps_per_s"] = steps * b / total
+    out["agent_steps_per_s"] = steps * b * venv.n_agents / total
+    return out
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--steps", type=int, default=30, help="timed steps per batch size")
+    ap.add_argument("--sizes", default="1,64,256,1024", help="batch sizes, comma-separated")
+    args = ap.parse_args(argv)
+    _instrument()
+    print(f"# batched core, paper_example, {platform.processor() or platform.machine()}, "
+          f"numpy {np.__version__}, {args.steps} steps per size, one thread")  # fmt: skip
+    head = ["B", "env-steps/s", "agent-steps/s", "µs/env-step", *PARTS]
+    print("| " + " | ".join(head) + " |")
+    print("|" + "---|" * len(head))
+    for b in (int(s) for s in args.sizes.split(",")):
+        r = run(b, args.steps)
+        cells = [str(b), f"{r['env_steps_per_s']:,.0f}", f"{r['agent_steps_per_s']:,.0f}",
+                 f"{r['total_us']:.0f}", *(f"{r[p]:.1f}" for p in PARTS)]  # fmt: skip
+        print("| " + " | ".join(cells) + " |", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,40 @@
+"""Tests for baselines.batch: B evaluation episodes at once on the core equal, episode by
+episode, the same episodes each in its own single env."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+import wisar_env
+from baselines import POLICIES
+from baselines.batch import run_batch
+from baselines.evaluate import episode_grid, run_episode, stratified_slice
+
+
+@pytest.mark.parametrize(
+    ("scenario", "policy", "n"),
+    [
+        ("tiny", "basic_motion", 6),
+        ("tiny", "nonprobabilistic", 4),
+        ("tiny", "sweep", 4),
+        ("tiny", "random", 4),
+        ("paper_example", "basic_motion", 3),
+    ],
+)
+def test_batch_equals_single_env_episode_by_episode(scenario: str, policy: str, n: int) -> None:
+    cfg = wisar_env.make_config(scenario)
+    specs = stratified_slice(episode_grid(cfg.target.profile.speed_pdf), 10, 50, n)
+    got = run_batch(cfg, POLICIES[policy], specs)
+    for spec, res in zip(specs, got, strict=True):
+        env = wisar_env.parallel_env(cfg)
+        ref, _ = run_episode(env, POLICIES[policy](), spec)
+        a, b = dataclasses.asdict(res), dataclasses.asdict(ref)
+        assert a.pop("mass_swept") == pytest.approx(b.pop("mass_swept"), rel=1e-9, abs=1e-12)
+        for key in ("found_at_s", "time_to_find_s"):
+            va, vb = a.pop(key), b.pop(key)
+            assert (va is None) == (vb is None)
+            if va is not None:
+                assert va == pytest.approx(vb, abs=1e-6)
+        assert a == b
