@@ -9,8 +9,9 @@ by wrapping the core's functions (µs per env-step = per search per step):
 * ``person``: the lost person's motion (:func:`wisar_env.core.person.advance_person`);
 * ``motion``: robot motion with the obstacle slide (:func:`~wisar_env.core.sensing.move_robots`);
 * ``detection``: broad phase + exact swept contacts (:func:`~wisar_env.core.sensing.detect`);
-* ``prediction``: re-wrap / relocate / propagate of the searches that need it (a Python loop
-  over those searches, each one :class:`~wisar_env.prediction.IsoprobabilityModel` call);
+* ``prediction``: the scheduled propagations (one array call for all the searches due,
+  :func:`wisar_env.core.predict.propagate_many`) and the re-wraps / relocations after a
+  discovery or a clue (a Python loop over those searches);
 * ``observations``: :func:`~wisar_env.core.observe.observe_batch`;
 * ``reset``: auto-resets of ended searches; ``other``: the rest of the step (bookkeeping).
 
@@ -72,6 +73,7 @@ def _instrument() -> None:
     core_step.move_robots = _timed("motion", core_step.move_robots)  # type: ignore[assignment]
     core_step.detect = _timed("detection", core_step.detect)  # type: ignore[assignment]
     core_step._update_prediction = _timed("prediction", core_step._update_prediction)  # type: ignore[assignment]
+    core_step._propagate_batch = _timed("prediction", core_step._propagate_batch)  # type: ignore[assignment]
     vector.observe_batch = _timed("observations", vector.observe_batch)  # type: ignore[assignment]
     vector.core_reset = _timed("reset", vector.core_reset)  # type: ignore[assignment]
 

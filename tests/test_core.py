@@ -179,3 +179,30 @@ def test_pair_contact_times_against_sampling(
         assert not np.isfinite(got) or dist[(t >= got - slack) & (t <= got + slack)].min() <= (
             r + slack * 5.0
         )
+
+
+@pytest.mark.parametrize("scenario", ["paper_example", "rugged", "likely_direction"])
+def test_propagate_many_equals_one_search_propagation(scenario: str) -> None:
+    """The batched propagation of searches with different known obstacles, ray offsets and
+    curve ages equals IsoprobabilityModel.propagate search by search."""
+    from wisar_env.contours import resample_curves
+    from wisar_env.core.predict import propagate_many, resample_many
+
+    params = make_params(make_config(scenario))
+    state = reset(params, [0, 1, 2, 3])
+    known = state.known.copy()
+    known[1, -1] = True  # search 1 knows one more obstacle, search 3 all of them
+    known[3] = True
+    dt = np.array([300.0, 120.0, 300.0, 30.0])
+    arc, stopped, iters, points = propagate_many(
+        params, state.origin_m, state.ray_angles_rad, state.arc_m, dt, known
+    )
+    obs = resample_many(points, state.ray_angles_rad, 16)
+    levels = np.asarray(params.config.prediction.levels)
+    for b in range(4):
+        ref = params.model_for(known[b]).propagate(state.curves(b, levels), state.t_s[b] + dt[b])
+        np.testing.assert_array_equal(arc[b], ref.arc_m)
+        np.testing.assert_array_equal(stopped[b], ref.stopped)
+        np.testing.assert_array_equal(iters[b], ref.iterations)
+        np.testing.assert_allclose(points[b], ref.points_m, atol=1e-9, rtol=0)
+        np.testing.assert_allclose(obs[b], resample_curves(ref, 16), atol=1e-9, rtol=0)

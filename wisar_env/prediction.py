@@ -188,7 +188,7 @@ def _advance(
     dirs: NDArray[np.float64],
     profile_of: NDArray[np.int64],
     speeds_mps: NDArray[np.float64],
-    dt_s: float,
+    dt_s: float | NDArray[np.float64],
     law: SlopeSpeedLaw,
     cfg: PredictionConfig,
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.int64]]:
@@ -209,12 +209,14 @@ def _advance(
         dirs: (P, 2) unit directions of the profiles.
         profile_of: (A,) profile index of each control point: sorted, every profile used.
         speeds_mps: (A,) nominal speeds (direction factor already applied).
+        dt_s: Time to advance, s: one for all points or (A,) per point.
 
     Returns:
         ``(distance_m, stopped, iterations)``, each (A,).
     """
     spacing = cfg.slope_sample_spacing_m or heightmap.cell_size_m
-    est = speeds_mps * dt_s
+    dt = np.broadcast_to(np.asarray(dt_s, dtype=np.float64), speeds_mps.shape)
+    est = speeds_mps * dt
     dist = est.copy()
     stopped = np.zeros(est.shape, dtype=bool)
     iters = np.zeros(est.shape, dtype=np.int64)
@@ -232,13 +234,22 @@ def _advance(
     j = (np.arange(owner.shape[0]) - off[owner]).astype(np.float64)
     pts = starts_m[owner] + (j * spacing)[:, None] * dirs[owner]
     h = heightmap.sample(pts)
-    cs0 = np.concatenate([[0.0], np.cumsum(h)])
-    cs1 = np.concatenate([[0.0], np.cumsum(h * j)])
+    # prefix sums per profile (rows of a padded array), so a profile's regression does not
+    # depend on the profiles stored before it (the batched core concatenates searches)
+    width = int(count.max()) + 1
+    h2 = np.zeros((count.shape[0], width))
+    hj2 = np.zeros((count.shape[0], width))
+    col = j.astype(np.int64) + 1
+    h2[owner, col] = h
+    hj2[owner, col] = h * j
+    cs0 = np.cumsum(h2, axis=1).ravel()
+    cs1 = np.cumsum(hj2, axis=1).ravel()
+    off = np.arange(count.shape[0]) * width  # start of each profile's row in the flat sums
     tol = cfg.max_change_pct / 100.0
     # Work on the still-active points only (compressed arrays).
     idx = active
     d = est[idx]
-    v = speeds_mps[idx] * dt_s
+    v = speeds_mps[idx] * dt[idx]
     lo = off[profile_of[idx]]
     cap = (count[profile_of[idx]] - 1).astype(np.float64)
     prev_n = np.full(idx.shape, -1.0)  # sample counts of d and f on the previous pass
@@ -258,7 +269,7 @@ def _advance(
         if short.any():  # shorter than one spacing: the two end points
             i_s = np.flatnonzero(short)
             ps = starts_m[profile_of[idx[i_s]]] + d[i_s, None] * dirs[profile_of[idx[i_s]]]
-            b[i_s] = (heightmap.sample(ps) - h[lo[i_s]]) / d[i_s]
+            b[i_s] = (heightmap.sample(ps) - h2.ravel()[lo[i_s] + 1]) / d[i_s]
         q = slope_speed_factor(np.arctan(b), law)  # Eq. (6); 0 where impassable
         blocked = q == 0.0
         f = v * q

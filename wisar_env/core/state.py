@@ -11,6 +11,7 @@ Units m, s, m/s. The curves are stored as arrays (the fields of
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -114,7 +115,7 @@ class SimState:
         return replace(self, **changes)  # type: ignore[arg-type]
 
 
-def write_curves(arrays: dict[str, NDArray[np.generic]], b: int, curves: Curves) -> None:
+def write_curves(arrays: dict[str, Any], b: int, curves: Curves) -> None:
     """Store ``curves`` as search ``b`` into the (mutable, fresh) curve arrays of a state."""
     arrays["origin_m"][b] = curves.origin_m
     arrays["origin_time_s"][b] = curves.origin_time_s

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,10 +31,12 @@ from numpy.typing import NDArray
 from wisar_env.contours import contour_polylines, resample_curves
 from wisar_env.core.params import CoreParams
 from wisar_env.core.person import advance_person, draw_person
+from wisar_env.core.predict import propagate_many, resample_many
 from wisar_env.core.sensing import detect, move_robots
 from wisar_env.core.state import SimState, write_curves
 from wisar_env.deployment import allocate_robots, deployment_positions
 from wisar_env.geometry import NEVER, place_outside
+from wisar_env.prediction import Curves
 
 __all__ = ["StepEvents", "reset", "seed_streams", "step"]
 
@@ -115,7 +118,7 @@ def reset(
     r_obs = cfg.observation.n_obs_rays
     k = len(cfg.prediction.levels)
     n_rays = cfg.prediction.n_rays
-    arrays: dict[str, NDArray[np.generic]] = {
+    arrays: dict[str, Any] = {
         "origin_m": np.zeros((nb, 2)), "origin_time_s": np.zeros(nb),
         "curve_time_s": np.zeros(nb), "ray_angles_rad": np.zeros((nb, n_rays)),
         "arc_m": np.zeros((nb, n_rays, k)), "stopped": np.zeros((nb, n_rays, k), dtype=bool),
@@ -257,18 +260,23 @@ def _step_live(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimSt
     clue_found = state.clue_found | new_clue
     clue_found_s = np.where(new_clue, clue_first, state.clue_found_s)
     known = state.known | disc
-    arrays: dict[str, NDArray[np.generic]] = {
+    arrays: dict[str, Any] = {
         name: getattr(state, name).copy()
         for name in ("origin_m", "origin_time_s", "curve_time_s", "ray_angles_rad", "arc_m",
                      "stopped", "iterations", "points_m", "version", "next_prop_s",
                      "curve_obs_m", "last_clue_m")
     }  # fmt: skip
     due = t1 >= state.next_prop_s - 1e-9
-    need = np.flatnonzero(disc.any(axis=1) | new_clue.any(axis=1) | due)
+    event = disc.any(axis=1) | new_clue.any(axis=1)
+    # pure propagations (the common case) as one array call; the rest search by search
+    batch = np.flatnonzero(due & ~event & state.arc_m.any(axis=(1, 2)))
+    if batch.size:
+        _propagate_batch(params, arrays, batch, t1[batch], known[batch])
+    need = np.flatnonzero(event | (due & ~np.isin(np.arange(nb), batch)))
     for b in need:
         _update_prediction(params, arrays, int(b), known[b], disc[b], clue_m[b], clue_t[b],
                            np.flatnonzero(new_clue[b]), clue_first[b], float(t1[b]))  # fmt: skip
-    changed = arrays["version"] != state.version  # type: ignore[operator]
+    changed = arrays["version"] != state.version
     new = SimState(
         step=rows.astype(np.int64), t_s=t1, robots_m=robots, robot_vel_mps=vel, person=person,
         found=found, found_s=found_s, clue_m=clue_m, clue_drop_s=clue_t, n_clues=n_clues,
@@ -283,8 +291,34 @@ def _step_live(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimSt
     return new, events
 
 
+def _propagate_batch(
+    params: CoreParams, arrays: dict[str, Any], idx: NDArray[np.intp], t1: F64,
+    known: B8,
+) -> None:  # fmt: skip
+    """Propagate the curves of the searches ``idx`` to ``t1`` in one call, in place."""
+    cfg = params.config
+    arc, stopped, iters, points = propagate_many(
+        params, arrays["origin_m"][idx], arrays["ray_angles_rad"][idx], arrays["arc_m"][idx],
+        t1 - arrays["curve_time_s"][idx], known,
+    )  # fmt: skip
+    arrays["arc_m"][idx] = arc
+    arrays["stopped"][idx] = stopped
+    arrays["iterations"][idx] = iters
+    arrays["points_m"][idx] = points
+    arrays["curve_time_s"][idx] = t1
+    arrays["version"][idx] += 1
+    arrays["curve_obs_m"][idx] = resample_many(
+        points, arrays["ray_angles_rad"][idx], cfg.observation.n_obs_rays
+    )
+    period, t_hs = cfg.episode.propagation_period_s, cfg.target.head_start_s
+    k = np.floor((t1 + 1e-9 - t_hs) / period) + 1
+    for _ in range(3):  # at most once or twice (rounding), as World
+        k = np.where(t_hs + k * period <= t1 + 1e-9, k + 1, k)
+    arrays["next_prop_s"][idx] = t_hs + k * period
+
+
 def _update_prediction(
-    params: CoreParams, arrays: dict[str, NDArray[np.generic]], b: int, known: B8, disc: B8,
+    params: CoreParams, arrays: dict[str, Any], b: int, known: B8, disc: B8,
     clue_m: F64, clue_t: F64, clues: NDArray[np.intp], clue_first: F64, t1: float,
 ) -> None:  # fmt: skip
     """Search ``b``'s re-wrap, relocations and propagation (as ``World._update_prediction``),
@@ -319,12 +353,10 @@ def _update_prediction(
         arrays["curve_obs_m"][b] = resample_curves(curves, cfg.observation.n_obs_rays)
 
 
-def _curves_from(arrays: dict[str, NDArray[np.generic]], b: int, levels: F64):  # type: ignore[no-untyped-def]
-    from wisar_env.prediction import Curves
-
+def _curves_from(arrays: dict[str, Any], b: int, levels: F64) -> Curves:
     return Curves(
-        origin_m=arrays["origin_m"][b].copy(), origin_time_s=float(arrays["origin_time_s"][b]),  # type: ignore[arg-type]
-        time_s=float(arrays["curve_time_s"][b]), ray_angles_rad=arrays["ray_angles_rad"][b].copy(),  # type: ignore[arg-type]
-        levels=levels, arc_m=arrays["arc_m"][b].copy(), stopped=arrays["stopped"][b].copy(),  # type: ignore[arg-type]
-        iterations=arrays["iterations"][b].copy(), points_m=arrays["points_m"][b].copy(),  # type: ignore[arg-type]
+        origin_m=arrays["origin_m"][b].copy(), origin_time_s=float(arrays["origin_time_s"][b]),
+        time_s=float(arrays["curve_time_s"][b]), ray_angles_rad=arrays["ray_angles_rad"][b].copy(),
+        levels=levels, arc_m=arrays["arc_m"][b].copy(), stopped=arrays["stopped"][b].copy(),
+        iterations=arrays["iterations"][b].copy(), points_m=arrays["points_m"][b].copy(),
     )  # fmt: skip

@@ -1,0 +1,127 @@
+"""Curve propagation of many searches in one array call (experimental core).
+
+:func:`propagate_many` is :meth:`wisar_env.prediction.IsoprobabilityModel.propagate` for ``G``
+searches at once: every control point of every search goes through one call of the Steps 1-6
+iteration (:func:`wisar_env.prediction._advance`, whose per-profile prefix sums make each
+point's result independent of the others), then :func:`wrap_rays_many` bends the rays around
+each search's known obstacles and :func:`resample_many` gives the observation samples. Search
+``g``'s result equals the one-search call (tested).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from wisar_env.contours import _second_derivative_operator
+from wisar_env.core.params import CoreParams
+from wisar_env.lost_person import direction_speed_factor
+from wisar_env.prediction import _advance
+
+__all__ = ["propagate_many", "resample_many", "wrap_rays_many"]
+
+F64 = NDArray[np.float64]
+TWO_PI = 2.0 * np.pi
+
+
+def wrap_rays_many(origin: F64, angles: F64, arc: F64, centers: F64, radii: F64,
+                   known: NDArray[np.bool_]) -> F64:  # fmt: skip
+    """:func:`wisar_env.prediction.wrap_rays` with a leading axis: (G, N, K, 2) positions
+    for origins (G, 2), angles (G, N), arcs (G, N, K), around the obstacles ``known`` (G, m)."""
+    u = np.stack([np.cos(angles), np.sin(angles)], axis=-1)  # (G, N, 2)
+    o = origin[:, None, None, :]
+    straight0 = o + arc[..., None] * u[:, :, None, :]
+    if centers.shape[0] == 0 or not known.any():
+        return straight0
+    w = centers[None, None, :, :] - origin[:, None, None, :]  # (G, 1, m, 2)
+    proj = (w * u[:, :, None, :]).sum(-1)  # (G, N, m)
+    perp = u[:, :, None, 0] * w[..., 1] - u[:, :, None, 1] * w[..., 0]
+    r = radii[None, None, :]
+    half = np.sqrt(np.maximum(r * r - perp * perp, 0.0))
+    hit = (np.abs(perp) < r) & (proj + half > 0.0) & known[:, None, :]
+    n_loop = int(hit.sum(axis=2).max())
+    if n_loop == 0:
+        return straight0
+    s_in = np.where(hit, proj - half, np.inf)
+    order = np.argsort(s_in, axis=2, kind="stable")
+    s_in = np.where(hit, s_in, 0.0)
+    s_in, half, perp, hit = (np.take_along_axis(a, order, axis=2) for a in (s_in, half, perp, hit))
+    radius = radii[order]  # (G, N, m)
+    cen = centers[order]  # (G, N, m, 2)
+    central = 2.0 * np.arcsin(np.clip(half / radius, 0.0, 1.0))
+    arc_len = radius * central
+    sense = np.where(perp >= 0.0, 1.0, -1.0)
+    line = arc.copy()
+    out = o + line[..., None] * u[:, :, None, :]
+    placed = np.zeros(arc.shape, dtype=bool)
+    for i in range(n_loop):
+        si = s_in[:, :, i : i + 1]
+        al = arc_len[:, :, i : i + 1]
+        hi_ = hit[:, :, i : i + 1]
+        on_arc = ~placed & hi_ & (line > si) & (line - si < al)
+        entry = o + si[..., None] * u[:, :, None, :]  # (G, N, 1, 2)
+        c = cen[:, :, i : i + 1, :]
+        psi0 = np.arctan2(entry[..., 1] - c[..., 1], entry[..., 0] - c[..., 0])
+        psi = psi0 + sense[:, :, i : i + 1] * (line - si) / radius[:, :, i : i + 1]
+        ri = radius[:, :, i : i + 1, None]
+        arc_pts = c + ri * np.stack([np.cos(psi), np.sin(psi)], axis=-1)
+        out = np.where(on_arc[..., None], arc_pts, out)
+        placed |= on_arc
+        passed = ~placed & hi_ & (line >= si + al)
+        lag = al - 2.0 * half[:, :, i : i + 1]
+        line = np.where(passed, line - lag, line)
+        straight = o + line[..., None] * u[:, :, None, :]
+        out = np.where((~placed)[..., None], straight, out)
+    return out
+
+
+def propagate_many(
+    params: CoreParams, origin: F64, angles: F64, arc0: F64, dt_s: F64, known: NDArray[np.bool_]
+) -> tuple[F64, NDArray[np.bool_], NDArray[np.int64], F64]:
+    """Advance the curves of ``G`` searches by ``dt_s`` (G,) (§III-B of [M11]).
+
+    Args:
+        params: The scenario (its model's speeds, slope law and settings).
+        origin, angles, arc0: (G, 2), (G, N), (G, N, K) the curves now (every search with
+            some non-zero arc: a search still at its origin takes the one-search path).
+        dt_s: (G,) time to add, s.
+        known: (G, m) obstacles each search's team knows.
+
+    Returns:
+        ``(arc, stopped, iterations, points)``: (G, N, K) and (G, N, K, 2).
+    """
+    model = params.model
+    g, n, k = arc0.shape
+    u = np.stack([np.cos(angles), np.sin(angles)], axis=-1)  # (G, N, 2)
+    speeds = (
+        direction_speed_factor(angles, model.direction)[..., None] * model.contour_speeds_mps
+    )  # (G, N, K)
+    starts = (origin[:, None, None, :] + arc0[..., None] * u[:, :, None, :]).reshape(-1, 2)
+    dirs = np.repeat(u.reshape(-1, 2), k, axis=0)
+    dt = np.repeat(dt_s, n * k)
+    dist, stop, iters = _advance(
+        model.heightmap, starts, dirs, np.arange(g * n * k), speeds.reshape(-1), dt,
+        model.slope_law, model.config,
+    )  # fmt: skip
+    arc = np.maximum.accumulate(arc0 + dist.reshape(g, n, k), axis=2)
+    points = wrap_rays_many(origin, angles, arc, params.centers_m, params.radii_m, known)
+    return arc, stop.reshape(g, n, k), iters.reshape(g, n, k), points
+
+
+def resample_many(points: F64, angles: F64, n_obs: int) -> F64:
+    """:func:`wisar_env.contours.resample_curves` for ``G`` searches: (G, R, K, 2) contour
+    points at the absolute angles ``2 pi i / R`` (spline weights per search)."""
+    g, n, k, _ = points.shape
+    u = (TWO_PI * np.arange(n_obs) / n_obs - angles[:, :1]) * (n / TWO_PI)  # (G, R)
+    u = np.mod(u, n)
+    i = np.minimum(np.floor(u).astype(np.int64), n - 1)
+    t = (u - i)[..., None]
+    i1 = (i + 1) % n
+    c = _second_derivative_operator(n)
+    w = ((1.0 - t) ** 3 - (1.0 - t)) / 6.0 * c[i] + (t**3 - t) / 6.0 * c[i1]  # (G, R, N)
+    rows = np.arange(g)[:, None]
+    cols = np.arange(n_obs)[None, :]
+    w[rows, cols, i] += 1.0 - t[..., 0]
+    w[rows, cols, i1] += t[..., 0]
+    flat = points.reshape(g, n, 2 * k)
+    return (w[..., None] * flat[:, None, :, :]).sum(axis=2).reshape(g, n_obs, k, 2)
