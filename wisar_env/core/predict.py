@@ -18,7 +18,7 @@ from wisar_env.core.params import CoreParams
 from wisar_env.lost_person import direction_speed_factor
 from wisar_env.prediction import _advance
 
-__all__ = ["propagate_many", "resample_many", "wrap_rays_many"]
+__all__ = ["build_many", "clue_times", "propagate_many", "resample_many", "wrap_rays_many"]
 
 F64 = NDArray[np.float64]
 TWO_PI = 2.0 * np.pi
@@ -106,6 +106,45 @@ def propagate_many(
     arc = np.maximum.accumulate(arc0 + dist.reshape(g, n, k), axis=2)
     points = wrap_rays_many(origin, angles, arc, params.centers_m, params.radii_m, known)
     return arc, stop.reshape(g, n, k), iters.reshape(g, n, k), points
+
+
+def build_many(
+    params: CoreParams, origin: F64, angles: F64, elapsed_s: F64, known: NDArray[np.bool_]
+) -> tuple[F64, NDArray[np.bool_], NDArray[np.int64], F64]:
+    """:meth:`~wisar_env.prediction.IsoprobabilityModel.build` for ``G`` searches: curves
+    from origins (G, 2) along rays (G, N) after ``elapsed_s`` (G,) (Steps 1-6 from the
+    origin, one height profile per ray).
+
+    Returns:
+        ``(arc, stopped, iterations, points)``: (G, N, K) and (G, N, K, 2).
+    """
+    model = params.model
+    g, n = angles.shape
+    k = model.contour_speeds_mps.shape[0]
+    u = np.stack([np.cos(angles), np.sin(angles)], axis=-1)  # (G, N, 2)
+    speeds = direction_speed_factor(angles, model.direction)[..., None] * model.contour_speeds_mps
+    starts = np.repeat(origin, n, axis=0)
+    profile_of = np.repeat(np.arange(g * n), k)
+    dt = np.repeat(elapsed_s, n * k)
+    dist, stop, iters = _advance(
+        model.heightmap, starts, u.reshape(-1, 2), profile_of, speeds.reshape(-1), dt,
+        model.slope_law, model.config,
+    )  # fmt: skip
+    arc = np.maximum.accumulate(0.0 + dist.reshape(g, n, k), axis=2)
+    points = wrap_rays_many(origin, angles, arc, params.centers_m, params.radii_m, known)
+    return arc, stop.reshape(g, n, k), iters.reshape(g, n, k), points
+
+
+def clue_times(params: CoreParams, origin: F64, origin_time_s: F64, curve_time_s: F64,
+               clue_m: F64, t_s: F64) -> F64:  # fmt: skip
+    """(G,) ``T_d,est`` of §III-D for clues (G, 2) found at ``t_s`` (G,), as
+    :meth:`~wisar_env.prediction.IsoprobabilityModel.clue_time` on the curves advanced to
+    ``t_s`` (with the original LKP)."""
+    vmax = params.model.max_speed_mps
+    d_o = np.hypot(clue_m[:, 0] - origin[:, 0], clue_m[:, 1] - origin[:, 1])
+    d_l = np.hypot(clue_m[:, 0] - params.lkp_m[0], clue_m[:, 1] - params.lkp_m[1])
+    t = np.minimum(origin_time_s + d_o / vmax, d_l / vmax)
+    return np.asarray(np.minimum(t, np.maximum(curve_time_s, t_s)))
 
 
 def resample_many(points: F64, angles: F64, n_obs: int) -> F64:

@@ -31,7 +31,13 @@ from numpy.typing import NDArray
 from wisar_env.contours import contour_polylines, resample_curves
 from wisar_env.core.params import CoreParams
 from wisar_env.core.person import advance_person, draw_person
-from wisar_env.core.predict import propagate_many, resample_many
+from wisar_env.core.predict import (
+    build_many,
+    clue_times,
+    propagate_many,
+    resample_many,
+    wrap_rays_many,
+)
 from wisar_env.core.sensing import detect, move_robots
 from wisar_env.core.state import SimState, write_curves
 from wisar_env.deployment import allocate_robots, deployment_positions
@@ -126,11 +132,20 @@ def reset(
         "points_m": np.zeros((nb, n_rays, k, 2)),
     }  # fmt: skip
     robots = np.zeros((nb, n, 2))
-    curve_obs = np.zeros((nb, r_obs, k, 2))
+    angles = np.stack([model.ray_angles(rng) for _, rng in streams])
+    known0 = np.broadcast_to(params.known0, (nb, params.known0.shape[0]))
+    arc, stopped, iters, points = build_many(
+        params, np.broadcast_to(lkp, (nb, 2)).copy(), angles, np.full(nb, t_hs), known0
+    )
+    arrays["origin_m"][:] = lkp
+    arrays["curve_time_s"][:] = t_hs
+    arrays["ray_angles_rad"][:] = angles
+    arrays["arc_m"][:], arrays["stopped"][:], arrays["iterations"][:] = arc, stopped, iters
+    arrays["points_m"][:] = points
+    curve_obs = resample_many(points, angles, r_obs)
+    levels = _levels(params)
     for b in range(nb):
-        curves = model.build(lkp, t_hs, rng=streams[b][1])
-        write_curves(arrays, b, curves)
-        curve_obs[b] = resample_curves(curves, r_obs)
+        curves = _curves_from(arrays, b, levels)
         if robots_m is not None:
             robots[b] = place_outside(np.asarray(robots_m[b], dtype=np.float64),
                                       params.centers_m, params.radii_m, params.extent_m, 0.5,
@@ -267,12 +282,31 @@ def _step_live(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimSt
                      "curve_obs_m", "last_clue_m")
     }  # fmt: skip
     due = t1 >= state.next_prop_s - 1e-9
-    event = disc.any(axis=1) | new_clue.any(axis=1)
-    # pure propagations (the common case) as one array call; the rest search by search
-    batch = np.flatnonzero(due & ~event & state.arc_m.any(axis=(1, 2)))
-    if batch.size:
-        _propagate_batch(params, arrays, batch, t1[batch], known[batch])
-    need = np.flatnonzero(event | (due & ~np.isin(np.arange(nb), batch)))
+    any_disc = disc.any(axis=1)
+    n_new = new_clue.sum(axis=1)
+    # one array call each, in World's order, for the re-wraps after a discovery, the
+    # relocations to a single found clue and the propagations (the common case); searches
+    # that found several clues at once go search by search
+    few = n_new <= 1
+    rewrap = any_disc & few
+    prop = due & (n_new == 0) & state.arc_m.any(axis=(1, 2))
+    reloc = n_new == 1
+    if rewrap.any():
+        idx = np.flatnonzero(rewrap)
+        points = wrap_rays_many(arrays["origin_m"][idx], arrays["ray_angles_rad"][idx],
+                                arrays["arc_m"][idx], params.centers_m, params.radii_m,
+                                known[idx])  # fmt: skip
+        arrays["points_m"][idx] = points
+        arrays["version"][idx] += 1
+        arrays["curve_obs_m"][idx] = resample_many(
+            points, arrays["ray_angles_rad"][idx], cfg.observation.n_obs_rays
+        )
+    if prop.any():
+        _propagate_batch(params, arrays, np.flatnonzero(prop), t1, known)
+    if reloc.any():
+        _relocate_batch(params, arrays, np.flatnonzero(reloc), t1, known, new_clue, clue_m,
+                        clue_t, due)  # fmt: skip
+    need = np.flatnonzero(~few | (due & ~prop & ~reloc))
     for b in need:
         _update_prediction(params, arrays, int(b), known[b], disc[b], clue_m[b], clue_t[b],
                            np.flatnonzero(new_clue[b]), clue_first[b], float(t1[b]))  # fmt: skip
@@ -291,16 +325,18 @@ def _step_live(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimSt
     return new, events
 
 
-def _propagate_batch(
-    params: CoreParams, arrays: dict[str, Any], idx: NDArray[np.intp], t1: F64,
-    known: B8,
-) -> None:  # fmt: skip
-    """Propagate the curves of the searches ``idx`` to ``t1`` in one call, in place."""
-    cfg = params.config
-    arc, stopped, iters, points = propagate_many(
-        params, arrays["origin_m"][idx], arrays["ray_angles_rad"][idx], arrays["arc_m"][idx],
-        t1 - arrays["curve_time_s"][idx], known,
-    )  # fmt: skip
+def _next_propagation(params: CoreParams, t1: F64) -> F64:
+    """(G,) the first multiple of the period after ``t1`` (as ``World``)."""
+    period, t_hs = params.config.episode.propagation_period_s, params.config.target.head_start_s
+    k = np.floor((t1 + 1e-9 - t_hs) / period) + 1
+    for _ in range(3):  # at most once or twice (rounding)
+        k = np.where(t_hs + k * period <= t1 + 1e-9, k + 1, k)
+    return np.asarray(t_hs + k * period)
+
+
+def _store(params: CoreParams, arrays: dict[str, Any], idx: NDArray[np.intp], t1: F64,
+           new: tuple[F64, B8, NDArray[np.int64], F64]) -> None:  # fmt: skip
+    arc, stopped, iters, points = new
     arrays["arc_m"][idx] = arc
     arrays["stopped"][idx] = stopped
     arrays["iterations"][idx] = iters
@@ -308,13 +344,44 @@ def _propagate_batch(
     arrays["curve_time_s"][idx] = t1
     arrays["version"][idx] += 1
     arrays["curve_obs_m"][idx] = resample_many(
-        points, arrays["ray_angles_rad"][idx], cfg.observation.n_obs_rays
+        points, arrays["ray_angles_rad"][idx], params.config.observation.n_obs_rays
     )
-    period, t_hs = cfg.episode.propagation_period_s, cfg.target.head_start_s
-    k = np.floor((t1 + 1e-9 - t_hs) / period) + 1
-    for _ in range(3):  # at most once or twice (rounding), as World
-        k = np.where(t_hs + k * period <= t1 + 1e-9, k + 1, k)
-    arrays["next_prop_s"][idx] = t_hs + k * period
+
+
+def _propagate_batch(
+    params: CoreParams, arrays: dict[str, Any], idx: NDArray[np.intp], t1: F64, known: B8
+) -> None:
+    """Propagate the curves of the searches ``idx`` to ``t1`` in one call, in place."""
+    t = t1[idx]
+    new = propagate_many(
+        params, arrays["origin_m"][idx], arrays["ray_angles_rad"][idx], arrays["arc_m"][idx],
+        t - arrays["curve_time_s"][idx], known[idx],
+    )  # fmt: skip
+    _store(params, arrays, idx, t, new)
+    arrays["next_prop_s"][idx] = _next_propagation(params, t)
+
+
+def _relocate_batch(
+    params: CoreParams, arrays: dict[str, Any], idx: NDArray[np.intp], t1: F64, known: B8,
+    new_clue: B8, clue_m: F64, clue_t: F64, due: B8,
+) -> None:  # fmt: skip
+    """Relocate the curves of the searches ``idx`` (one clue found each) to that clue
+    (§III-D, as ``IsoprobabilityModel.relocate``), in one call, in place."""
+    t = t1[idx]
+    ci = new_clue[idx].argmax(axis=1)
+    xy = clue_m[idx, ci]
+    if params.config.episode.clue_drop_time_known:
+        t_drop = clue_t[idx, ci]
+    else:
+        t_drop = clue_times(params, arrays["origin_m"][idx], arrays["origin_time_s"][idx],
+                            arrays["curve_time_s"][idx], xy, t)  # fmt: skip
+    new = build_many(params, xy, arrays["ray_angles_rad"][idx], t - t_drop, known[idx])
+    arrays["origin_m"][idx] = xy
+    arrays["origin_time_s"][idx] = t_drop
+    _store(params, arrays, idx, t, new)
+    arrays["last_clue_m"][idx] = xy
+    d = due[idx]
+    arrays["next_prop_s"][idx[d]] = _next_propagation(params, t[d])
 
 
 def _update_prediction(
