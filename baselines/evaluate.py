@@ -44,7 +44,7 @@ from typing import Any
 import numpy as np
 
 import wisar_env
-from baselines import make_policy
+from baselines import POLICIES, make_policy
 from baselines.metrics import SweptMass
 from wisar_env.io import JsonLines, atomic_write_text, check_writable, read_json_lines
 
@@ -212,9 +212,37 @@ def _worker_run(task: Task) -> EpisodeResult:
     return run_episode(_WORKER["env"], _WORKER["policy"], spec)[0]
 
 
-def _worker_chunk(chunk: list[Task], allow_sb3_zip: bool = False) -> list[EpisodeResult]:
+def _worker_chunk(
+    chunk: list[Task], allow_sb3_zip: bool = False, batch: bool = False
+) -> list[EpisodeResult]:
     _WORKER["allow_sb3_zip"] = allow_sb3_zip
+    if batch and _batchable(chunk):
+        from baselines.batch import run_batch
+
+        policy, scenario, overrides, _ = chunk[0]
+        cfg = wisar_env.make_config(scenario, **overrides)
+        return run_batch(cfg, POLICIES[policy], [t[3] for t in chunk])
     return [_worker_run(t) for t in chunk]
+
+
+def _batchable(chunk: list[Task]) -> bool:
+    """All of one scripted policy, scenario and overrides (one batch on the core)."""
+    p, sc, ov, _ = chunk[0]
+    return p in POLICIES and all(t[0] == p and t[1] == sc and t[2] == ov for t in chunk)
+
+
+def _chunks(tasks: list[Task], size: int, batch: int) -> list[list[Task]]:
+    """Consecutive tasks in chunks of ``size``; with ``batch`` > 1, chunks of up to
+    ``batch`` tasks that share policy, scenario and overrides."""
+    if batch <= 1:
+        return [tasks[i : i + size] for i in range(0, len(tasks), size)]
+    out: list[list[Task]] = []
+    for t in tasks:
+        if out and len(out[-1]) < batch and _batchable([*out[-1][:1], t]):
+            out[-1].append(t)
+        else:
+            out.append([t])
+    return out
 
 
 class WorkerDied(RuntimeError):
@@ -240,24 +268,27 @@ def _run_tasks(
     bar: Any,
     sink: Callable[[Task, EpisodeResult], None],
     allow_sb3_zip: bool,
+    batch: int = 1,
 ) -> None:
-    """Run ``tasks``, handing each result to ``sink`` as soon as it is finished.
+    """Run ``tasks``, handing each result to ``sink`` as soon as it is finished (with
+    ``batch`` > 1, as soon as its batch is).
 
     Raises:
         WorkerDied: If a worker process dies (every result finished before went to ``sink``).
     """
     if workers <= 1:
         _WORKER["allow_sb3_zip"] = allow_sb3_zip
-        for t in tasks:
-            sink(t, _worker_run(t))
-            bar.update(1)
+        for chunk in _chunks(tasks, 1, batch):
+            for t, r in zip(chunk, _worker_chunk(chunk, allow_sb3_zip, batch > 1), strict=True):
+                sink(t, r)
+                bar.update(1)
         return
     size = max(1, min(4, len(tasks) // (8 * workers)))
-    chunks = [tasks[i : i + size] for i in range(0, len(tasks), size)]
+    chunks = _chunks(tasks, size, batch)
     done = 0
     pool = ProcessPoolExecutor(max_workers=workers)
     try:
-        pending = {pool.submit(_worker_chunk, c, allow_sb3_zip): c for c in chunks}
+        pending = {pool.submit(_worker_chunk, c, allow_sb3_zip, batch > 1): c for c in chunks}
         while pending:
             finished, _ = wait(pending, return_when=FIRST_COMPLETED)
             broken = False
@@ -301,6 +332,7 @@ def evaluate(
     sink: Callable[[Task, EpisodeResult], None] | None = None,
     done: dict[tuple[str, int | None, int, int], EpisodeResult] | None = None,
     allow_sb3_zip: bool = False,
+    batch: int = 1,
 ) -> list[EpisodeResult]:
     """Run every policy (and ray count) on the same episode grid.
 
@@ -321,6 +353,9 @@ def evaluate(
         sink: Called with ``(task, result)`` as each episode finishes (streaming).
         done: Results already finished, by :func:`task_key` (``--resume``); not run again.
         allow_sb3_zip: Let ``ppo:`` load stable-baselines3 zips (unpickled: trusted only).
+        batch: Episodes of a scripted policy stepped together per worker on the batched core
+            (:func:`baselines.batch.run_batch`; experimental); 1: each in its own env. The
+            results are the same.
 
     Returns:
         Results ordered by (policy, rays, episode index); identical for any worker count.
@@ -329,6 +364,12 @@ def evaluate(
         WorkerDied: If a worker process dies (results finished before went to ``sink``).
     """
     overrides = dict(overrides or {})
+    if isinstance(batch, bool) or not isinstance(batch, int) or batch < 1:
+        raise ValueError(f"batch={batch!r} is invalid: must be an integer >= 1")
+    if batch > 1:
+        from wisar_env.core import make_params
+
+        make_params(wisar_env.make_config(scenario, **overrides))  # the core supports it
     probe = wisar_env.parallel_env(scenario=scenario, **overrides)
     pdf = probe.unwrapped.config.target.profile.speed_pdf
     probe.close()
@@ -355,7 +396,7 @@ def evaluate(
 
     bar = _progress(len(todo), progress)
     try:
-        _run_tasks(todo, workers, bar, keep, allow_sb3_zip)
+        _run_tasks(todo, workers, bar, keep, allow_sb3_zip, batch)
     finally:
         bar.close()
     return [by_key[task_key(t)] for t in tasks]
@@ -635,6 +676,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         action="store_true",
         help="let ppo: load stable-baselines3 .zip files (unpickled: only files you trust)",
     )
+    parser.add_argument(
+        "--batch",
+        type=_int_at_least(1),
+        default=1,
+        help="episodes of a scripted policy stepped together per worker on the batched core "
+        "(experimental; same results; default 1)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     args = parser.parse_args(argv)
 
@@ -696,6 +744,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             sink=sink,
             done=done,
             allow_sb3_zip=args.allow_sb3_zip,
+            batch=args.batch,
         )
     except (ValueError, FileNotFoundError) as exc:
         parser.error(str(exc))

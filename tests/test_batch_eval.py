@@ -38,3 +38,25 @@ def test_batch_equals_single_env_episode_by_episode(scenario: str, policy: str, 
             if va is not None:
                 assert va == pytest.approx(vb, abs=1e-6)
         assert a == b
+
+
+def test_evaluate_batch_gives_the_same_results() -> None:
+    """evaluate(batch=4) (in-process and on 2 workers, policies mixed with ppo-free specs)
+    returns exactly what batch=1 does."""
+    from baselines.evaluate import evaluate
+
+    kw = {"scenario": "tiny", "n_speeds": 2, "n_directions": 4, "progress": False}
+    one = evaluate(["basic_motion", "sweep"], **kw)
+    four = evaluate(["basic_motion", "sweep"], batch=4, **kw)
+    two = evaluate(["basic_motion", "sweep"], batch=3, workers=2, **kw)
+    assert len(one) == 16
+    for a, b, c in zip(one, four, two, strict=True):
+        assert (a.policy, a.index, a.found, a.clues_found, a.steps) == (
+            b.policy, b.index, b.found, b.clues_found, b.steps
+        ) == (c.policy, c.index, c.found, c.clues_found, c.steps)  # fmt: skip
+        assert a.mass_swept == pytest.approx(b.mass_swept, rel=1e-9)
+        assert a.mass_swept == pytest.approx(c.mass_swept, rel=1e-9)
+    with pytest.raises(ValueError, match="batch"):
+        evaluate(["sweep"], batch=0, **kw)
+    with pytest.raises(ValueError, match="terrain_seed"):
+        evaluate(["sweep"], batch=2, overrides={"terrain_seed": None}, **kw)
