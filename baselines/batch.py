@@ -5,9 +5,12 @@
 :func:`wisar_env.core.view.team_view`. Episode by episode the results equal
 :func:`baselines.evaluate.run_episode` in its own single env (tested).
 
-The scripted policies are not yet ported to arrays: :class:`PerSearch` drives one scalar
-policy per search (its ``start(view, config, seed)`` / ``velocities(view)``) from that
-search's :class:`~baselines.common.TeamView`, so the policy part still loops over searches.
+A batched policy has ``start(view, config, seeds)`` and ``act(view, live) -> (B, n, 2)``.
+Sweep and random are ported to arrays (:class:`~baselines.reference.BatchSweepPolicy`,
+:class:`~baselines.reference.BatchRandomPolicy`, via the scalar policy's ``batched()``); basic
+motion and non-probabilistic are not yet: :class:`PerSearch` drives one scalar policy per
+search (its ``start(view, config, seed)`` / ``velocities(view)``) from that search's
+:class:`~baselines.common.TeamView`, so their policy part still loops over searches.
 """
 
 from __future__ import annotations
@@ -83,10 +86,11 @@ def run_batch(config: EnvConfig, make_policy: Callable[[], Any], specs: Sequence
 
     params = make_params(config)
     b = len(specs)
-    policy = PerSearch([make_policy() for _ in range(b)])
+    scalar = [make_policy() for _ in range(b)]
+    policy: Any = scalar[0].batched() if hasattr(scalar[0], "batched") else PerSearch(scalar)
     seeds = [int(s.seed) for s in specs]
     starts = [getattr(p, "deployment", lambda c, s: None)(config, s)
-              for p, s in zip(policy.policies, seeds, strict=True)]  # fmt: skip
+              for p, s in zip(scalar, seeds, strict=True)]  # fmt: skip
     if any(s is None for s in starts) and not all(s is None for s in starts):
         raise ValueError("the policies must all deploy, or all leave it to the env")
     robots = None if starts[0] is None else np.stack([np.asarray(s) for s in starts])

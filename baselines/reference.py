@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -18,7 +19,13 @@ from numpy.typing import NDArray
 
 from baselines.common import TeamView, velocity_towards
 
-__all__ = ["ParallelSweepPolicy", "RandomPolicy", "sweep_waypoints"]
+__all__ = [
+    "BatchRandomPolicy",
+    "BatchSweepPolicy",
+    "ParallelSweepPolicy",
+    "RandomPolicy",
+    "sweep_waypoints",
+]
 
 
 @dataclass
@@ -53,6 +60,34 @@ class RandomPolicy:
     def velocities(self, view: Any) -> NDArray[np.float64]:
         """(n, 2) actions for every robot (all are live until the episode ends)."""
         return np.array([self._draw() for _ in range(view.robots_m.shape[0])], dtype=np.float64)
+
+    def batched(self) -> BatchRandomPolicy:
+        """The batched version (``act(view, live) -> (B, n, 2)``, same draws)."""
+        return BatchRandomPolicy(name=self.name)
+
+
+@dataclass
+class BatchRandomPolicy:
+    """:class:`RandomPolicy` for B searches: one generator per search, seeded as there; each
+    step draws the same numbers (``2 n`` uniforms: radius, angle per robot)."""
+
+    name: str = "random"
+    _rngs: list[np.random.Generator] = field(default_factory=list, repr=False)
+
+    def start(self, view: Any, config: Any, seeds: Sequence[int]) -> None:
+        self._rngs = [np.random.default_rng([s, 0xA11]) for s in seeds]
+
+    def act(self, view: Any, live: NDArray[np.bool_]) -> NDArray[np.float32]:
+        """(B, n, 2) float32 actions (zeros for ended searches, which draw nothing)."""
+        b, n = view.robots_m.shape[:2]
+        out = np.zeros((b, n, 2), dtype=np.float32)
+        for i in np.flatnonzero(live):
+            u = self._rngs[i].random(2 * n)
+            r = np.sqrt(u[0::2])
+            a = 0.0 + (2.0 * np.pi - 0.0) * u[1::2]
+            out[i, :, 0] = r * np.cos(a)
+            out[i, :, 1] = r * np.sin(a)
+        return out
 
 
 def sweep_waypoints(
@@ -99,6 +134,10 @@ class ParallelSweepPolicy:
         """Each robot starts at the first waypoint of its strip (teams dropped at sectors)."""
         return np.array([r[0] for r in self.routes(config)])
 
+    def batched(self) -> BatchSweepPolicy:
+        """The batched version (``act(view, live) -> (B, n, 2)``, memory in arrays)."""
+        return BatchSweepPolicy(name=self.name)
+
     def reset(self, env: Any, seed: int) -> None:
         self.start(None, env.unwrapped.config, seed)
 
@@ -124,3 +163,38 @@ class ParallelSweepPolicy:
                 self._next[i] += 1
             goals[i] = route[self._next[i]]
         return velocity_towards(pos, goals, view.speed_mps, view.dt_s)
+
+
+@dataclass
+class BatchSweepPolicy:
+    """:class:`ParallelSweepPolicy` for B searches: routes (n, W, 2) shared, the next waypoint
+    of every robot of every search in one (B, n) array."""
+
+    name: str = "sweep"
+    _routes: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0, 2)), repr=False)
+    _next: NDArray[np.int64] = field(
+        default_factory=lambda: np.zeros((0, 0), dtype=np.int64), repr=False
+    )
+
+    def start(self, view: Any, config: Any, seeds: Sequence[int]) -> None:
+        self._routes = np.stack(ParallelSweepPolicy.routes(config))
+        self._next = np.zeros(view.robots_m.shape[:2], dtype=np.int64)
+
+    def act(self, view: Any, live: NDArray[np.bool_]) -> NDArray[np.float32]:
+        """(B, n, 2) float32 actions (zeros for ended searches)."""
+        pos = view.robots_m
+        n, w = self._routes.shape[:2]
+        robot = np.arange(n)
+        nxt = self._next
+        for _ in range(w):  # skip the waypoints reached (as the scalar while loop)
+            goal = self._routes[robot, nxt]
+            d = goal - pos
+            close = np.sqrt(d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1]) < 0.5
+            step = (nxt < w - 1) & close & live[:, None]
+            if not step.any():
+                break
+            nxt = nxt + step
+        self._next = nxt
+        goals = self._routes[robot, nxt]
+        vel = velocity_towards(pos, goals, view.speed_mps, view.dt_s)
+        return np.where(live[:, None, None], vel, 0.0).astype(np.float32)
