@@ -80,3 +80,45 @@ def test_actions_are_validated() -> None:
     dis.step(np.full((2, 4), 3))
     with pytest.raises(ValueError, match="0, 8"):
         dis.step(np.full((2, 4), 9))
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        {"n_robots": 1},
+        {"clue_period_s": None},
+        {"shelters_m": (), "shelter_after_s": None},
+        {"obstacle_centers_m": (), "obstacle_radii_m": (), "obstacle_known": ()},
+        {"action_type": "discrete", "clue_drop_time_known": True},
+        {"initial_deployment": "lkp", "decision_dt_s": 45.0, "propagation_period_s": 100.0},
+    ],
+)
+def test_edge_settings_equal_single_env(overrides: dict[str, object]) -> None:
+    """Corner settings (one robot, no clues / shelters / obstacles, discrete actions, known
+    drop times, steps that do not divide the periods) keep vector_env equal to WisarEnv."""
+    b = 2
+    venv = vector_env(b, "tiny", seed=3, **overrides)
+    obs, _ = venv.reset()
+    envs = [wisar_env.parallel_env("tiny", **overrides) for _ in range(b)]
+    for i, e in enumerate(envs):
+        o, _ = e.reset(seed=3 + i)
+        np.testing.assert_allclose(np.stack([o[a] for a in e.possible_agents]), obs[i], atol=1e-5)
+    rng = np.random.default_rng(5)
+    discrete = venv.config.robots.action_type == "discrete"
+    live = [True] * b
+    while any(live):
+        if discrete:
+            act = rng.integers(0, 9, (b, venv.n_agents))
+        else:
+            act = rng.uniform(-1, 1, (b, venv.n_agents, 2)).astype(np.float32)
+        obs, rew, term, trunc, info = venv.step(act)
+        for i, e in enumerate(envs):
+            if not live[i]:
+                continue
+            o, r, t, u, _ = e.step({a: act[i, j] for j, a in enumerate(e.possible_agents)})
+            a0 = e.possible_agents[0]
+            assert (r[a0], t[a0], u[a0]) == (rew[i, 0], term[i], trunc[i])
+            ended = t[a0] or u[a0]
+            got = info["final_observation"][i] if ended else obs[i]
+            np.testing.assert_allclose(np.stack([o[a] for a in e.possible_agents]), got, atol=1e-5)
+            live[i] = live[i] and not ended
