@@ -46,6 +46,7 @@ bench: $(STAMP_RUN)
 	$(BIN)/python bench/bench_prediction.py
 	$(BIN)/python bench/bench_env.py
 	$(BIN)/python bench/bench_evaluate.py
+	$(BIN)/python bench/bench_core.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -15,9 +15,13 @@ by wrapping the core's functions (µs per env-step = per search per step):
 * ``observations``: :func:`~wisar_env.core.observe.observe_batch`;
 * ``reset``: auto-resets of ended searches; ``other``: the rest of the step (bookkeeping).
 
+With ``--vmas`` it also steps VMAS ``simple_spread`` (N = 19, CPU, one torch thread, B = the
+largest size, random actions drawn up front) in the same run, the peer of issue 9 (``pip
+install vmas``; not in the ``bench`` extra, it needs torch).
+
 Run::
 
-    python bench/bench_core.py [--steps 30] [--sizes 1,64,256,1024]
+    python bench/bench_core.py [--steps 30] [--sizes 1,64,256,1024] [--vmas]
 """
 
 from __future__ import annotations
@@ -100,10 +104,31 @@ def run(b: int, steps: int, seed: int = 0) -> dict[str, float]:
     return out
 
 
+def run_vmas(b: int, steps: int, n: int = 19) -> float | None:
+    """VMAS simple_spread env-steps/s with ``b`` envs (None if VMAS is not installed)."""
+    try:
+        import torch
+        import vmas
+    except ImportError:
+        return None
+    torch.set_num_threads(1)
+    env = vmas.make_env("simple_spread", num_envs=b, device="cpu", continuous_actions=True,
+                        n_agents=n, seed=0)  # fmt: skip
+    env.reset()
+    gen = torch.Generator().manual_seed(0)
+    actions = [[torch.rand(b, 2, generator=gen) * 2 - 1 for _ in range(n)] for _ in range(10)]
+    env.step(actions[0])
+    t0 = time.perf_counter()
+    for k in range(steps):
+        env.step(actions[k % 10])
+    return steps * b / (time.perf_counter() - t0)
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--steps", type=int, default=30, help="timed steps per batch size")
     ap.add_argument("--sizes", default="1,64,256,1024", help="batch sizes, comma-separated")
+    ap.add_argument("--vmas", action="store_true", help="also time VMAS simple_spread")
     args = ap.parse_args(argv)
     _instrument()
     print(f"# batched core, paper_example, {platform.processor() or platform.machine()}, "
@@ -111,11 +136,19 @@ def main(argv: list[str] | None = None) -> None:
     head = ["B", "env-steps/s", "agent-steps/s", "µs/env-step", *PARTS]
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head))
-    for b in (int(s) for s in args.sizes.split(",")):
+    sizes = [int(s) for s in args.sizes.split(",")]
+    for b in sizes:
         r = run(b, args.steps)
         cells = [str(b), f"{r['env_steps_per_s']:,.0f}", f"{r['agent_steps_per_s']:,.0f}",
                  f"{r['total_us']:.0f}", *(f"{r[p]:.1f}" for p in PARTS)]  # fmt: skip
         print("| " + " | ".join(cells) + " |", flush=True)
+    if args.vmas:
+        rate = run_vmas(sizes[-1], args.steps)
+        if rate is None:
+            print("VMAS: not installed")
+        else:
+            print(f"VMAS simple_spread N=19 CPU B={sizes[-1]}: {rate:,.0f} env-steps/s, "
+                  f"{19 * rate:,.0f} agent-steps/s")  # fmt: skip
 
 
 if __name__ == "__main__":
