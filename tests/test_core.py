@@ -206,3 +206,36 @@ def test_propagate_many_equals_one_search_propagation(scenario: str) -> None:
         np.testing.assert_array_equal(iters[b], ref.iterations)
         np.testing.assert_allclose(points[b], ref.points_m, atol=1e-9, rtol=0)
         np.testing.assert_allclose(obs[b], resample_curves(ref, 16), atol=1e-9, rtol=0)
+
+
+def test_team_view_is_what_the_team_knows() -> None:
+    """team_view(state) slot b equals TeamView.from_env of the same episode in its own env
+    after some steps (curves, known obstacles, clues found), and holds no ground truth."""
+    from baselines.common import TeamView
+    from wisar_env.core.view import TeamViewBatch, team_view
+
+    names = {f.name for f in fields(TeamViewBatch)}
+    assert not {n for n in names if "person" in n or "target" in n} - {"target_radius_m"}
+    scenario = "paper_example"
+    params = make_params(make_config(scenario))
+    state = reset(params, [0, 1])
+    envs = [wisar_env.parallel_env(scenario) for _ in range(2)]
+    for i, e in enumerate(envs):
+        e.reset(seed=i)
+    rng = np.random.default_rng(4)
+    for _ in range(40):
+        vel = _random_velocities(params.config, rng, 2)
+        state, _ = step(params, state, vel)
+        for i, e in enumerate(envs):
+            if e.agents:
+                e.unwrapped.world.step(vel[i])
+    view = team_view(params, state)
+    for i, e in enumerate(envs):
+        ref, got = TeamView.from_env(e), TeamView.from_batch(view, i)
+        assert ref.t_s == got.t_s and ref.prediction_version == got.prediction_version
+        np.testing.assert_allclose(ref.robots_m, got.robots_m, atol=1e-9)
+        np.testing.assert_allclose(ref.curves.points_m, got.curves.points_m, atol=1e-6)
+        np.testing.assert_array_equal(ref.known_radii_m, got.known_radii_m)
+        np.testing.assert_allclose(ref.clues_found_m, got.clues_found_m, atol=1e-9)
+    alloc = view.allocation()
+    assert alloc.shape == (2, params.n_robots) and (alloc >= -1).all()

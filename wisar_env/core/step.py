@@ -11,9 +11,10 @@ simulates the head start and builds the curves. :func:`step` then needs no gener
    the target, the clues, and unknown obstacles (which become known);
 4. the prediction changes as in :class:`~wisar_env.world.World`: re-wrap on a discovery,
    relocation per found clue (in find order), propagation every ``propagation_period_s``.
-   Only the searches that need an update are touched; the update itself still loops over
-   those searches in Python, calling :class:`~wisar_env.prediction.IsoprobabilityModel`
-   (a batched propagate / relocate is the next lever, see docs/benchmarks.md).
+   Only the searches that need an update are touched, gathered into one array call per
+   kind (:mod:`wisar_env.core.predict`: re-wraps, relocations to a single found clue,
+   propagations) and scattered back; a search that found several clues in one step (rare)
+   is updated on its own with :class:`~wisar_env.prediction.IsoprobabilityModel`.
 
 Searches that have ended (target found or time up) are left unchanged by :func:`step`.
 """
