@@ -30,6 +30,7 @@ obstacles) and emits continuous actions (velocity as a fraction of the maximum s
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -156,6 +157,12 @@ class BasicMotionPolicy:
         self._shelter_of = np.full(n, -1, dtype=np.int64)
         self._n_known = view.known_radii_m.shape[0]
         self._inner_r = np.full(int((self._assign < 0).sum()), view.target_radius_m)
+
+    def batched(self, policies: Sequence[BasicMotionPolicy]) -> Any:
+        """The batched version over ``policies`` (one per search, this one first)."""
+        from baselines.basic_motion_batch import BatchBasicMotion
+
+        return BatchBasicMotion(policies)
 
     def _prepare(self, view: TeamView, seed: int) -> None:
         """Per-episode set-up for subclasses (e.g. drawing random circles)."""

@@ -6,11 +6,12 @@
 :func:`baselines.evaluate.run_episode` in its own single env (tested).
 
 A batched policy has ``start(view, config, seeds)`` and ``act(view, live) -> (B, n, 2)``.
-Sweep and random are ported to arrays (:class:`~baselines.reference.BatchSweepPolicy`,
-:class:`~baselines.reference.BatchRandomPolicy`, via the scalar policy's ``batched()``); basic
-motion and non-probabilistic are not yet: :class:`PerSearch` drives one scalar policy per
-search (its ``start(view, config, seed)`` / ``velocities(view)``) from that search's
-:class:`~baselines.common.TeamView`, so their policy part still loops over searches.
+Basic motion, non-probabilistic, sweep and random are ported to arrays
+(:class:`~baselines.basic_motion_batch.BatchBasicMotion`,
+:class:`~baselines.reference.BatchSweepPolicy`, :class:`~baselines.reference.BatchRandomPolicy`,
+via the scalar policy's ``batched(policies)``); any other scalar policy with
+``start(view, config, seed)`` / ``velocities(view)`` runs through :class:`PerSearch`, one
+instance per search fed that search's :class:`~baselines.common.TeamView`.
 """
 
 from __future__ import annotations
@@ -87,7 +88,7 @@ def run_batch(config: EnvConfig, make_policy: Callable[[], Any], specs: Sequence
     params = make_params(config)
     b = len(specs)
     scalar = [make_policy() for _ in range(b)]
-    policy: Any = scalar[0].batched() if hasattr(scalar[0], "batched") else PerSearch(scalar)
+    policy: Any = scalar[0].batched(scalar) if hasattr(scalar[0], "batched") else PerSearch(scalar)
     seeds = [int(s.seed) for s in specs]
     starts = [getattr(p, "deployment", lambda c, s: None)(config, s)
               for p, s in zip(scalar, seeds, strict=True)]  # fmt: skip

@@ -61,7 +61,7 @@ class RandomPolicy:
         """(n, 2) actions for every robot (all are live until the episode ends)."""
         return np.array([self._draw() for _ in range(view.robots_m.shape[0])], dtype=np.float64)
 
-    def batched(self) -> BatchRandomPolicy:
+    def batched(self, policies: Sequence[Any] = ()) -> BatchRandomPolicy:
         """The batched version (``act(view, live) -> (B, n, 2)``, same draws)."""
         return BatchRandomPolicy(name=self.name)
 
@@ -134,7 +134,7 @@ class ParallelSweepPolicy:
         """Each robot starts at the first waypoint of its strip (teams dropped at sectors)."""
         return np.array([r[0] for r in self.routes(config)])
 
-    def batched(self) -> BatchSweepPolicy:
+    def batched(self, policies: Sequence[Any] = ()) -> BatchSweepPolicy:
         """The batched version (``act(view, live) -> (B, n, 2)``, memory in arrays)."""
         return BatchSweepPolicy(name=self.name)
 

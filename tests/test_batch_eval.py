@@ -20,13 +20,17 @@ from baselines.evaluate import episode_grid, run_episode, stratified_slice
         ("tiny", "nonprobabilistic", 4),
         ("tiny", "sweep", 4),
         ("tiny", "random", 4),
-        ("paper_example", "basic_motion", 3),
+        ("paper_example", "basic_motion", 8),
+        ("paper_example", "nonprobabilistic", 4),
+        ("rugged", "basic_motion_no_shelters", 3),
     ],
 )
 def test_batch_equals_single_env_episode_by_episode(scenario: str, policy: str, n: int) -> None:
     cfg = wisar_env.make_config(scenario)
     specs = stratified_slice(episode_grid(cfg.target.profile.speed_pdf), 10, 50, n)
     got = run_batch(cfg, POLICIES[policy], specs)
+    probe = POLICIES[policy]()
+    assert hasattr(probe, "batched")  # the batched port is what ran
     for spec, res in zip(specs, got, strict=True):
         env = wisar_env.parallel_env(cfg)
         ref, _ = run_episode(env, POLICIES[policy](), spec)
