@@ -152,10 +152,12 @@ def _grid_fill(
     dy = np.where(by == ay, 1.0, by - ay)[:, None, :]
     xc = ax[:, None, :] + (y - ay[:, None, :]) * (bx - ax)[:, None, :] / dy
     col = np.clip(np.ceil((xc - ox) / cell_size_m), 0, cols).astype(np.int64)
-    toggles = np.zeros((k, rows, cols + 1), dtype=np.int64)
     kk, rr, mm = np.nonzero(straddle)
-    np.add.at(toggles, (kk, rr, col[kk, rr, mm]), 1)
-    return (np.cumsum(toggles[..., :cols], axis=2) % 2).astype(bool)
+    # crossings per (contour, row, column) as parities (bincount: the same counts as an
+    # unbuffered add), then the even-odd rule as a running parity along each row
+    flat = (kk * rows + rr) * (cols + 1) + col[kk, rr, mm]
+    odd = (np.bincount(flat, minlength=k * rows * (cols + 1)) & 1).astype(bool)
+    return np.logical_xor.accumulate(odd.reshape(k, rows, cols + 1)[..., :cols], axis=2)
 
 
 def density_grid(
@@ -184,7 +186,9 @@ def density_grid(
     """
     inside = _grid_fill(contour_polylines(curves, n_samples), shape, cell_size_m, origin_m)
     k = curves.n_contours
-    band = np.where(inside.any(axis=0), np.argmax(inside, axis=0), k)  # first containing contour
+    band = np.full(shape, k, dtype=np.int64)  # first containing contour (k: none)
+    for j in range(k - 1, -1, -1):
+        band[inside[j]] = j
     rows, cols = shape
     ox, oy = np.asarray(origin_m, dtype=np.float64)
     xs = ox + cell_size_m * np.arange(cols) - curves.origin_m[0]
