@@ -75,6 +75,16 @@ def test_actions_are_validated() -> None:
         venv.step(bad)
     with pytest.raises(ValueError, match="num_envs"):
         vector_env(0, "tiny")
+    with pytest.raises(ValueError, match="num_envs"):
+        vector_env(10**9, "tiny")
+    with pytest.raises(ValueError, match="seed"):
+        vector_env(2, "tiny", seed="0")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="seed"):
+        venv.reset(seed=-1)
+    with pytest.raises(ValueError, match="n_robotz"):
+        vector_env(2, "tiny", n_robotz=3)
+    with pytest.raises(ValueError, match="actions"):
+        venv.step(np.zeros((2, 4, 2), dtype=bool))
     dis = vector_env(2, "tiny", seed=0, action_type="discrete")
     dis.reset()
     dis.step(np.full((2, 4), 3))

@@ -31,9 +31,21 @@ from wisar_env.env import _HEADINGS
 from wisar_env.observations import ObservationLayout
 from wisar_env.scenarios import make_config
 
-__all__ = ["VectorEnv", "vector_env"]
+__all__ = ["MAX_ENVS", "VectorEnv", "vector_env"]
 
 F32 = NDArray[np.float32]
+
+
+#: Most searches of one vector env (memory grows linearly: ~0.1 MB per search).
+MAX_ENVS = 100_000
+
+
+def _check_seed(seed: object) -> int | None:
+    if seed is None:
+        return None
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or not 0 <= seed < 2**63:
+        raise ValueError(f"seed={seed!r} is invalid: must be an int in [0, 2**63) or None")
+    return int(seed)
 
 
 class VectorEnv:
@@ -53,6 +65,9 @@ class VectorEnv:
     ) -> None:  # fmt: skip
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or not num_envs >= 1:
             raise ValueError(f"num_envs={num_envs!r} is invalid: must be an int >= 1")
+        if num_envs > MAX_ENVS:
+            raise ValueError(f"num_envs={num_envs} is invalid: at most {MAX_ENVS}")
+        seed = _check_seed(seed)
         self.num_envs = num_envs
         self.config = make_config(scenario, **overrides)
         self.params = make_params(self.config)
@@ -85,10 +100,9 @@ class VectorEnv:
             ``(obs (B, n, D), infos)`` with (B,) arrays ``found``, ``time_s``,
             ``prediction_version``, ``clues_found``.
         """
+        seed = _check_seed(seed)
         if seed is not None:
-            if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-                raise ValueError(f"seed={seed!r} is invalid: must be an int >= 0 or None")
-            self._seed = int(seed)
+            self._seed = seed
         self._episodes[:] = 0
         self._entropy = (
             np.random.SeedSequence(self._seed).entropy  # type: ignore[assignment]
