@@ -308,9 +308,10 @@ def _step_live(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimSt
         _relocate_batch(params, arrays, np.flatnonzero(reloc), t1, known, new_clue, clue_m,
                         clue_t, due)  # fmt: skip
     need = np.flatnonzero(~few | (due & ~prop & ~reloc))
-    for b in need:
-        _update_prediction(params, arrays, int(b), known[b], disc[b], clue_m[b], clue_t[b],
-                           np.flatnonzero(new_clue[b]), clue_first[b], float(t1[b]))  # fmt: skip
+    for b in need:  # (a re-wrap done above is not repeated)
+        _update_prediction(params, arrays, int(b), known[b], disc[b] & ~rewrap[b], clue_m[b],
+                           clue_t[b], np.flatnonzero(new_clue[b]), clue_first[b],
+                           float(t1[b]))  # fmt: skip
     changed = arrays["version"] != state.version
     new = SimState(
         step=rows.astype(np.int64), t_s=t1, robots_m=robots, robot_vel_mps=vel, person=person,
