@@ -30,9 +30,10 @@ from pathlib import Path
 from typing import Any
 
 from baselines.evaluate import EpisodeResult, evaluate, summarise
+from wisar_env import SCENARIOS
 from wisar_env.io import atomic_write_text
 
-__all__ = ["Condition", "main", "rays_conditions", "run_study", "vb_conditions"]
+__all__ = ["Condition", "main", "rays_conditions", "replot", "run_study", "vb_conditions"]
 
 HEAD_STARTS_S = (900.0, 1800.0, 3600.0, 5400.0)
 TEAMS = (6, 10, 19)
@@ -68,10 +69,12 @@ def vb_conditions(n_rays: int = 40) -> list[Condition]:
     return out
 
 
-def rays_conditions(scenarios: Sequence[str] = RAY_SCENARIOS) -> list[Condition]:
-    """Table II: basic motion with 3 ... 40 rays on each scenario."""
+def rays_conditions(
+    scenarios: Sequence[str] = RAY_SCENARIOS, policy: str = "basic_motion"
+) -> list[Condition]:
+    """Table II: a curve-following policy with 3 ... 40 rays on each scenario."""
     return [
-        Condition("basic_motion", sc, {"n_rays": r}, {"scenario": sc, "n_rays": r})
+        Condition(policy, sc, {"n_rays": r}, {"scenario": sc, "n_rays": r})
         for sc in scenarios
         for r in RAYS
     ]
@@ -176,12 +179,14 @@ def plot_vb(records: Sequence[dict[str, Any]], path: Path) -> Path:
                         100 * s["ci95"][1],
                     )
                 )
-        for policy, pts in lines.items():
+        for policy, pts in sorted(lines.items()):
             pts.sort()
             x, y, lo, hi = (list(v) for v in zip(*pts, strict=True))
-            style = "--" if policy.endswith("no_shelters") else "-"
-            ax.plot(x, y, style, marker="o", label=policy)
-            ax.fill_between(x, lo, hi, alpha=0.12)
+            family = policy.removesuffix("_no_shelters")
+            color = {"basic_motion": "C0", "nonprobabilistic": "C1"}.get(family, "C7")
+            style = "--" if policy != family else "-"
+            ax.plot(x, y, style, color=color, marker="o", label=policy)
+            ax.fill_between(x, lo, hi, color=color, alpha=0.10)
         ax.set(title=f"{n} robots", xlabel="head start (min)", ylim=(0, 100))
     axes[0].set_ylabel("found within 2 h (%)")
     axes[-1].legend(fontsize=7, loc="lower left")
@@ -229,6 +234,15 @@ def plot_rays(records: Sequence[dict[str, Any]], path: Path) -> Path:
     return path
 
 
+PLOTS = {"vb": plot_vb, "rays": plot_rays}
+
+
+def replot(study: str, folder: Path) -> Path:
+    """Redraw ``folder/study.png`` from ``folder/study.json`` (no episodes are run)."""
+    data = json.loads((folder / "study.json").read_text())
+    return PLOTS[study](data["records"], folder / "study.png")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m baselines.studies",
@@ -251,14 +265,30 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--no-progress", action="store_true", help="do not print a line per condition"
     )
+    parser.add_argument(
+        "--policy", default="basic_motion", help="rays study: the policy (default basic_motion)"
+    )
+    parser.add_argument(
+        "--scenarios",
+        nargs="+",
+        default=list(RAY_SCENARIOS),
+        choices=sorted(SCENARIOS),
+        help="rays study: the scenarios (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--replot", action="store_true", help="only redraw the figure from OUT/study.json"
+    )
     args = parser.parse_args(argv)
+    if args.replot:
+        print(replot(args.study, args.out))
+        return 0
     if args.episodes < 1:
         parser.error("--episodes must be >= 1")
     target = args.out / "study.json"
     if target.exists() and not args.overwrite:
         parser.error(f"{target} exists; pass --overwrite to replace it")
     args.out.mkdir(parents=True, exist_ok=True)
-    conds = vb_conditions() if args.study == "vb" else rays_conditions()
+    conds = vb_conditions() if args.study == "vb" else rays_conditions(args.scenarios, args.policy)
     t0 = time.perf_counter()
     records = run_study(
         conds,
@@ -269,7 +299,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     wall = time.perf_counter() - t0
     table = vb_table(records) if args.study == "vb" else rays_table(records)
-    plot = (plot_vb if args.study == "vb" else plot_rays)(records, args.out / "study.png")
+    plot = PLOTS[args.study](records, args.out / "study.png")
     command = "python -m baselines.studies " + " ".join(argv if argv is not None else sys.argv[1:])
     atomic_write_text(target, json.dumps({"command": command, "wall_s": wall, "records": records}))
     atomic_write_text(args.out / "study.md", f"```bash\n{command}\n```\n\n{table}")
