@@ -71,6 +71,7 @@ class BatchBasicMotion:
         self.inner_fraction = p.inner_fraction
         self.clearance_m = p.clearance_m
         self.n_polyline = p.n_polyline
+        self.follow_curve = p.follow_curve
 
     # ------------------------------------------------------------------ set-up
     def start(self, view: Any, config: Any, seeds: Sequence[int]) -> None:
@@ -139,7 +140,8 @@ class BatchBasicMotion:
         # mode transitions that take effect from the next decision on
         arrived = np.linalg.norm(self._goal - pos, axis=-1) <= step
         new_mode = np.where((mode == RETURN) & arrived & sel, TANGENT, mode)
-        new_mode = np.where((mode == TANGENT) & sel, CIRCLE, new_mode)
+        if not self.follow_curve:
+            new_mode = np.where((mode == TANGENT) & sel, CIRCLE, new_mode)
         back = (mode == SHELTER) & arrived & sel
         new_mode[back] = RETURN
         self._goal[back] = near[back]

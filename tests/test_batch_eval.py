@@ -23,6 +23,7 @@ from baselines.evaluate import episode_grid, run_episode, stratified_slice
         ("paper_example", "basic_motion", 8),
         ("paper_example", "nonprobabilistic", 4),
         ("rugged", "basic_motion_no_shelters", 3),
+        ("likely_direction", "basic_motion_follow_curve", 3),
     ],
 )
 def test_batch_equals_single_env_episode_by_episode(scenario: str, policy: str, n: int) -> None:
