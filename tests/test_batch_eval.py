@@ -1,0 +1,67 @@
+"""Tests for baselines.batch: B evaluation episodes at once on the core equal, episode by
+episode, the same episodes each in its own single env."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+import wisar_env
+from baselines import POLICIES
+from baselines.batch import run_batch
+from baselines.evaluate import episode_grid, run_episode, stratified_slice
+
+
+@pytest.mark.parametrize(
+    ("scenario", "policy", "n"),
+    [
+        ("tiny", "basic_motion", 6),
+        ("tiny", "nonprobabilistic", 4),
+        ("tiny", "sweep", 4),
+        ("tiny", "random", 4),
+        ("paper_example", "basic_motion", 8),
+        ("paper_example", "nonprobabilistic", 4),
+        ("rugged", "basic_motion_no_shelters", 3),
+        ("likely_direction", "basic_motion_follow_curve", 3),
+    ],
+)
+def test_batch_equals_single_env_episode_by_episode(scenario: str, policy: str, n: int) -> None:
+    cfg = wisar_env.make_config(scenario)
+    specs = stratified_slice(episode_grid(cfg.target.profile.speed_pdf), 10, 50, n)
+    got = run_batch(cfg, POLICIES[policy], specs)
+    probe = POLICIES[policy]()
+    assert hasattr(probe, "batched")  # the batched port is what ran
+    for spec, res in zip(specs, got, strict=True):
+        env = wisar_env.parallel_env(cfg)
+        ref, _ = run_episode(env, POLICIES[policy](), spec)
+        a, b = dataclasses.asdict(res), dataclasses.asdict(ref)
+        assert a.pop("mass_swept") == pytest.approx(b.pop("mass_swept"), rel=1e-9, abs=1e-12)
+        for key in ("found_at_s", "time_to_find_s"):
+            va, vb = a.pop(key), b.pop(key)
+            assert (va is None) == (vb is None)
+            if va is not None:
+                assert va == pytest.approx(vb, abs=1e-6)
+        assert a == b
+
+
+def test_evaluate_batch_gives_the_same_results() -> None:
+    """evaluate(batch=4) (in-process and on 2 workers, policies mixed with ppo-free specs)
+    returns exactly what batch=1 does."""
+    from baselines.evaluate import evaluate
+
+    kw = {"scenario": "tiny", "n_speeds": 2, "n_directions": 4, "progress": False}
+    one = evaluate(["basic_motion", "sweep"], **kw)
+    four = evaluate(["basic_motion", "sweep"], batch=4, **kw)
+    two = evaluate(["basic_motion", "sweep"], batch=3, workers=2, **kw)
+    assert len(one) == 16
+    for a, b, c in zip(one, four, two, strict=True):
+        assert (a.policy, a.index, a.found, a.clues_found, a.steps) == (
+            b.policy, b.index, b.found, b.clues_found, b.steps
+        ) == (c.policy, c.index, c.found, c.clues_found, c.steps)  # fmt: skip
+        assert a.mass_swept == pytest.approx(b.mass_swept, rel=1e-9)
+        assert a.mass_swept == pytest.approx(c.mass_swept, rel=1e-9)
+    with pytest.raises(ValueError, match="batch"):
+        evaluate(["sweep"], batch=0, **kw)
+    with pytest.raises(ValueError, match="terrain_seed"):
+        evaluate(["sweep"], batch=2, overrides={"terrain_seed": None}, **kw)
