@@ -14,5 +14,6 @@ run wisar-eval --policy ppo:training/checkpoints/ppo_paper6_8M --out results/ppo
 run wisar-eval --policy ppo:training/checkpoints/ppo_paper6 --out results/ppo6_final
 run python -m baselines.studies vb --episodes 100 --out results/study_vb --overwrite
 run python -m baselines.studies rays --episodes 200 --out results/study_rays --overwrite
+run python -m baselines.studies rays --policy basic_motion_follow_curve --scenarios paper_example likely_direction --episodes 200 --out results/study_rays_follow --overwrite
 echo "+ python docs/make_real_terrain.py results --workers $W"
 python docs/make_real_terrain.py results --workers "$W"
