@@ -1,9 +1,10 @@
 """Slope statistics of the procedural terrain against a real DEM, at matched length scales.
 
-The real DEM is the Jacksboro fault tile that matplotlib ships as sample data (USGS, public
-domain; Cumberland Mountains, Tennessee: forested ridges; 3 arc-second cells, about 74 m x
-93 m). Slopes are the gradient magnitude of each map at its own cells, and of the procedural
-map block-averaged to ~80 m cells so the two are compared at the same scale. Prints a table.
+The real DEM is the Jacksboro fault tile that matplotlib ships as sample data (Cumberland
+Mountains, Tennessee: forested ridges; 3 arc-second cells, about 74 m x 93 m; commonly
+described as USGS elevation data, a provenance matplotlib does not state). Slopes are the
+gradient magnitude of each map at its own cells, and of the procedural map block-averaged to
+~80 m cells so the two are compared at the same scale. Prints a table.
 
     python bench/terrain_slopes.py
 """
@@ -43,9 +44,7 @@ def main() -> None:
     tc = SCENARIOS["paper_example"].terrain
     print("| terrain (cell) | median slope, deg | 95th percentile, deg |")
     print("|---|---|---|")
-    print(
-        row(f"Jacksboro DEM, USGS ({dx:.0f} m x {dy:.0f} m)", slope_deg(dem["elevation"], dy, dx))
-    )
+    print(row(f"Jacksboro DEM ({dx:.0f} m x {dy:.0f} m)", slope_deg(dem["elevation"], dy, dx)))
     for beta in (2.2, tc.roughness):
         hm = HeightMap.generate(
             np.random.default_rng(tc.terrain_seed), shape=tc.grid_shape,

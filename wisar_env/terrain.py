@@ -249,7 +249,7 @@ class HeightMap:
         Defaults (250 m relief over the 3000 m [M11] grid, roughness 3, i.e. Hurst 1): forested
         hills. On ``paper_example``'s map (seed 0) the grid-scale (5.8 m) slope has median
         13.8 deg and 95th percentile 27.0 deg; block-averaged to 82 m cells, 8.7 / 16.8 deg,
-        a little gentler than a real forested ridge landscape at that scale (the USGS
+        a little gentler than a real forested ridge landscape at that scale (the
         Jacksboro fault DEM shipped with matplotlib, 74 m x 93 m cells: 13.3 / 24.9 deg;
         ``bench/terrain_slopes.py`` prints the table). v0.1's roughness 2.2 gave 31.9 / 52.5
         deg at grid scale, steeper than real hills. Slopes scale linearly with ``relief_m``.
