@@ -43,7 +43,7 @@ from wisar_env.deployment import allocate_robots
 from wisar_env.geometry import circle_entry
 from wisar_env.prediction import Curves, contour_polylines, points_in_contours
 
-__all__ = ["BasicMotionPolicy", "nearest_on_polyline"]
+__all__ = ["BasicMotionPolicy", "nearest_on_polyline", "shelter_inspectors"]
 
 RETURN, TANGENT, CIRCLE, SHELTER, INNER = range(5)
 
@@ -255,21 +255,11 @@ class BasicMotionPolicy:
                 continue
             if not _inside(outer, shelter):
                 continue
-            gaps = np.array(
-                [
-                    np.linalg.norm(nearest_on_polyline(shelter[None], p)[0] - shelter)
-                    for p in self._poly
-                ]
-            )
             sent = False
-            for k in np.argsort(gaps)[:2]:
-                cand = np.flatnonzero((self._assign == k) & (self._mode != SHELTER))
-                if cand.size == 0:
-                    continue
-                dist = np.linalg.norm(pos[cand] - shelter, axis=-1)
-                if dist.min() > self.shelter_radius_m:
-                    continue
-                r = cand[np.argmin(dist)]
+            for r in shelter_inspectors(
+                shelter, self._poly, self._assign, self._mode != SHELTER, pos,
+                self.shelter_radius_m,
+            ):  # fmt: skip
                 self._mode[r] = SHELTER
                 self._goal[r] = shelter
                 self._shelter_of[r] = s_idx
@@ -327,6 +317,38 @@ class BasicMotionPolicy:
                 route.extend(arc_waypoints(c, r, start, vel[i], clearance_m=self.clearance_m))
             vel[i] = velocity_towards(pos[i][None], route[0][None], view.speed_mps, view.dt_s)[0]
         return vel
+
+
+def shelter_inspectors(
+    shelter_m: NDArray[np.float64],
+    polylines_m: NDArray[np.float64],
+    assign: NDArray[np.int64],
+    free: NDArray[np.bool_],
+    robots_m: NDArray[np.float64],
+    radius_m: float,
+) -> list[int]:
+    """Robots sent to inspect a shelter (§IV-E of [M11]): on each of the two curves nearest
+    to it, the nearest free robot of that curve, if it is within ``radius_m``.
+
+    Args:
+        shelter_m: (2,) the shelter.
+        polylines_m: (K, M, 2) the curves as closed polylines.
+        assign: (n,) each robot's curve (-1: the inner robot).
+        free: (n,) robots that may be sent (not already on a shelter trip).
+        robots_m: (n, 2) robot positions.
+        radius_m: robots farther than this are not sent.
+    """
+    gaps = [float(np.linalg.norm(nearest_on_polyline(shelter_m[None], p)[0] - shelter_m))
+            for p in polylines_m]  # fmt: skip
+    sent = []
+    for k in np.argsort(np.array(gaps))[:2]:
+        cand = np.flatnonzero((assign == k) & free)
+        if cand.size == 0:
+            continue
+        dist = np.linalg.norm(robots_m[cand] - shelter_m, axis=-1)
+        if dist.min() <= radius_m:
+            sent.append(int(cand[np.argmin(dist)]))
+    return sent
 
 
 def _inside(polyline: NDArray[np.float64], point: NDArray[np.float64]) -> bool:

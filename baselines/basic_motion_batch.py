@@ -29,6 +29,7 @@ from baselines.basic_motion import (
     BasicMotionPolicy,
     _inside,
     nearest_on_polyline,
+    shelter_inspectors,
 )
 from baselines.common import TeamView, velocity_towards
 from baselines.detours import arc_waypoints
@@ -211,18 +212,11 @@ class BatchBasicMotion:
                 continue
             if not _inside(poly[-1], shelter):
                 continue
-            gaps = np.array(
-                [np.linalg.norm(nearest_on_polyline(shelter[None], p)[0] - shelter) for p in poly]
-            )
             sent = False
-            for k in np.argsort(gaps)[:2]:
-                cand = np.flatnonzero((self._assign[b] == k) & (self._mode[b] != SHELTER))
-                if cand.size == 0:
-                    continue
-                dist = np.linalg.norm(pos[cand] - shelter, axis=-1)
-                if dist.min() > self.shelter_radius_m:
-                    continue
-                r = cand[np.argmin(dist)]
+            for r in shelter_inspectors(
+                shelter, poly, self._assign[b], self._mode[b] != SHELTER, pos,
+                self.shelter_radius_m,
+            ):  # fmt: skip
                 self._mode[b, r] = SHELTER
                 self._goal[b, r] = shelter
                 self._shelter_of[b, r] = s_idx

@@ -23,6 +23,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvS
 
 from training.env_spec import EnvSpec
 from training.vec_env import EpisodeBook
+from wisar_env._checks import check_int
 from wisar_env.vector import VectorEnv
 
 __all__ = ["CoreVecEnv"]
@@ -46,8 +47,7 @@ class CoreVecEnv(VecEnv):
         seed: int | None = None,
         monitor_path: str | Path | None = None,
     ) -> None:
-        if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
-            raise ValueError(f"n_envs={n_envs!r} is invalid: must be an int >= 1")
+        n_envs = check_int("n_envs", n_envs, lo=1)
         self.spec = EnvSpec(spec) if isinstance(spec, str) else spec
         self.venv = VectorEnv(n_envs, self.spec.scenario, seed=seed, **self.spec.overrides)
         self.n_envs = n_envs

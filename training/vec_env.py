@@ -33,6 +33,7 @@ from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
 from training.env_spec import EnvSpec
+from wisar_env._checks import check_int
 
 __all__ = ["EpisodeBook", "WisarVecEnv"]
 
@@ -180,8 +181,7 @@ class WisarVecEnv(CopyAttributes, VecEnv):
         seed: int | None = None,
         monitor_path: str | Path | None = None,
     ) -> None:
-        if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
-            raise ValueError(f"n_envs={n_envs!r} is invalid: must be an int >= 1")
+        n_envs = check_int("n_envs", n_envs, lo=1)
         self.spec = EnvSpec(spec) if isinstance(spec, str) else spec
         self.envs = [self.spec.make() for _ in range(n_envs)]
         self.copies = self.envs
