@@ -39,9 +39,9 @@ from numpy.typing import NDArray
 
 from baselines.common import TeamView, velocity_towards
 from baselines.detours import arc_waypoints
+from wisar_env.contours import Curves, contour_polylines, points_in_contours
 from wisar_env.deployment import allocate_robots
 from wisar_env.geometry import circle_entry
-from wisar_env.prediction import Curves, contour_polylines, points_in_contours
 
 __all__ = ["BasicMotionPolicy", "nearest_on_polyline", "shelter_inspectors"]
 

@@ -13,7 +13,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from wisar_env.prediction import Curves, contour_polylines
+from wisar_env.contours import Curves, contour_polylines
 
 __all__ = ["Policy", "TeamView", "velocity_towards"]
 

@@ -20,8 +20,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from baselines.basic_motion import BasicMotionPolicy
 from baselines.common import TeamView
+from wisar_env.contours import Curves
 from wisar_env.deployment import allocate_robots
-from wisar_env.prediction import Curves
 
 __all__ = ["NonProbabilisticPolicy", "random_circle_curves"]
 

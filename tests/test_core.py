@@ -130,8 +130,6 @@ def test_ended_searches_are_not_stepped() -> None:
 def test_unsupported_settings_are_refused() -> None:
     with pytest.raises(ValueError, match="terrain_seed"):
         make_params(make_config("tiny", terrain_seed=None))
-    with pytest.raises(ValueError, match="w_coverage"):
-        make_params(make_config("tiny", w_coverage=1.0))
     with pytest.raises(ValueError, match="seeds"):
         reset(make_params(make_config("tiny")), [])
 
@@ -239,3 +237,42 @@ def test_team_view_is_what_the_team_knows() -> None:
         np.testing.assert_allclose(ref.clues_found_m, got.clues_found_m, atol=1e-9)
     alloc = view.allocation()
     assert alloc.shape == (2, params.n_robots) and (alloc >= -1).all()
+
+
+@pytest.mark.parametrize("scenario", ["tiny", "paper_example"])
+def test_coverage_term_follows_world(scenario: str) -> None:
+    """With the coverage reward on, each search's newly swept mass and swept fractions follow
+    World's (the same density of the current curves, decay at every prediction change,
+    negative information) step by step, and the batch slots equal their B = 1 runs bit for
+    bit; the gains are positive while robots move and the fractions stay in [0, 1]."""
+    cfg = make_config(scenario, w_coverage=50.0, coverage_decay=0.5)
+    params = make_params(cfg)
+    seeds = [4, 9]
+    state = reset(params, seeds)
+    singles = [reset(params, [s]) for s in seeds]
+    worlds = []
+    for s in seeds:
+        w = World(cfg)
+        w.reset(make_streams(np.random.SeedSequence(s).spawn(5)[0]))
+        worlds.append(w)
+    for b, w in enumerate(worlds):
+        np.testing.assert_array_equal(w._density, state.cov_density[b])
+    rng = np.random.default_rng(8)
+    gains = []
+    changes = 0
+    for _ in range(40):
+        vel = _random_velocities(cfg, rng, len(seeds))
+        state, ev = step(params, state, vel)
+        singles = [step(params, one, vel[i : i + 1])[0] for i, one in enumerate(singles)]
+        for b, w in enumerate(worlds):
+            if not ev.stepped[b]:
+                continue
+            e = w.step(vel[b])
+            assert e.coverage_gain == pytest.approx(ev.coverage_gain[b], rel=1e-9, abs=1e-12)
+            np.testing.assert_allclose(w.state.swept_frac, state.cov_swept[b], atol=1e-9)
+            gains.append(e.coverage_gain)
+            changes += bool(e.prediction_changed)
+    for i, one in enumerate(singles):
+        _assert_same_state(state.take(np.array([i])), one)
+    assert changes > 0 and sum(gains) > 0.0
+    assert ((state.cov_swept >= 0.0) & (state.cov_swept <= 1.0)).all()

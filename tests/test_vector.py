@@ -132,3 +132,30 @@ def test_edge_settings_equal_single_env(overrides: dict[str, object]) -> None:
             got = info["final_observation"][i] if ended else obs[i]
             np.testing.assert_allclose(np.stack([o[a] for a in e.possible_agents]), got, atol=1e-5)
             live[i] = live[i] and not ended
+
+
+def test_coverage_reward_equals_single_env() -> None:
+    """With the coverage reward on (the shipped PPO setting, w_coverage = 50), vector_env's
+    rewards equal WisarEnv's to 1e-9 (the positions agree to 1e-9 m, see test_core) and
+    contain the swept-mass term (they differ from the rewards without it)."""
+    b = 2
+    venv = vector_env(b, "paper_example", seed=0, w_coverage=50.0)
+    plain = vector_env(b, "paper_example", seed=0)
+    venv.reset()
+    plain.reset()
+    envs = [wisar_env.parallel_env("paper_example", w_coverage=50.0) for _ in range(b)]
+    for i, e in enumerate(envs):
+        e.reset(seed=i)
+    rng = np.random.default_rng(3)
+    extra = 0.0
+    for _ in range(25):
+        act = rng.uniform(-1, 1, (b, venv.n_agents, 2)).astype(np.float32)
+        _, rew, term, trunc, _ = venv.step(act)
+        _, rew0, *_ = plain.step(act)
+        extra += float((rew - rew0).sum())
+        for i, e in enumerate(envs):
+            if not e.agents:
+                continue
+            _, r, *_ = e.step({a: act[i, j] for j, a in enumerate(e.possible_agents)})
+            assert r[e.possible_agents[0]] == pytest.approx(rew[i, 0], abs=1e-9)
+    assert extra > 0.1

@@ -1,6 +1,6 @@
 """Geometry of isoprobability contours: splines, containment, density, fit error ([M11] §V-A).
 
-Given a :class:`~wisar_env.prediction.Curves` snapshot (control points on ``N`` rays x ``K``
+Given a :class:`Curves` snapshot (control points on ``N`` rays x ``K``
 levels), each level's contour is the periodic cubic spline through its control points,
 parametrised by ray angle. Because the rays are uniformly spaced, the spline is a fixed linear
 operator on the control points: sampling it is one cached matrix product.
@@ -12,16 +12,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from functools import lru_cache
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-if TYPE_CHECKING:
-    from wisar_env.prediction import Curves
-
 __all__ = [
+    "Curves",
     "contour_polylines",
     "curve_fit_error",
     "density_grid",
@@ -31,6 +29,47 @@ __all__ = [
 ]
 
 TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Curves:
+    """One snapshot of the isoprobability curves.
+
+    Attributes:
+        origin_m: (2,) ray origin (LKP or clue), m.
+        origin_time_s: time the person was (or is estimated to have been) at the origin, s.
+        time_s: time of the snapshot, s.
+        ray_angles_rad: (N,) ray directions.
+        levels: (K,) cumulative levels.
+        arc_m: (N, K) arc length of each control point along its ray, m.
+        stopped: (N, K) control points held by an impassable slope in the last update; the
+            hold ends with that update (Step 4 of [M11] stops one iteration, not the point).
+        iterations: (N, K) Steps 2-6 iterations used by the last update.
+        points_m: (N, K, 2) control-point positions after wrapping around known obstacles, m.
+    """
+
+    origin_m: NDArray[np.float64]
+    origin_time_s: float
+    time_s: float
+    ray_angles_rad: NDArray[np.float64]
+    levels: NDArray[np.float64]
+    arc_m: NDArray[np.float64]
+    stopped: NDArray[np.bool_]
+    iterations: NDArray[np.int64]
+    points_m: NDArray[np.float64]
+
+    @property
+    def n_rays(self) -> int:
+        return int(self.ray_angles_rad.shape[0])
+
+    @property
+    def n_contours(self) -> int:
+        return int(self.levels.shape[0])
+
+    @property
+    def elapsed_s(self) -> float:
+        """Time since the person was at the origin, s."""
+        return self.time_s - self.origin_time_s
 
 
 @lru_cache(maxsize=64)

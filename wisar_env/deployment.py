@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from wisar_env.prediction import Curves
+from wisar_env.contours import Curves
 
 __all__ = ["INNER", "allocate_robots", "deployment_positions", "search_curves"]
 

@@ -15,7 +15,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from wisar_env.prediction import Curves, contour_polylines, density_grid, wrap_rays
+from wisar_env.contours import Curves, contour_polylines, density_grid
+from wisar_env.prediction import wrap_rays
 from wisar_env.terrain import HeightMap, Obstacles
 
 if TYPE_CHECKING:

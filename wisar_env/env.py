@@ -224,7 +224,7 @@ class WisarEnv(ParallelEnv[str, NDArray[np.float32], Any]):
         events = self.world.step(vel)
         state = self.world.state
         assert state is not None
-        reward = team_reward(events, self.config.reward)
+        reward = float(team_reward(events, self.config.reward))
         term = events.found
         trunc = (not term) and state.t_s >= self.config.search_end_s - 1e-9
         agents = self.agents

@@ -7,8 +7,9 @@ the way (Steps 1-6 with Eqs. (5)-(7)), by the likely travel direction (Eq. (8)),
 around known obstacles without stretching. Connecting equal levels with a periodic cubic spline
 gives the closed isoprobability curves.
 
-State is an immutable :class:`Curves` snapshot; :class:`IsoprobabilityModel` builds, propagates
-and relocates snapshots. Everything is vectorised over rays x contours, float64.
+State is an immutable :class:`~wisar_env.contours.Curves` snapshot;
+:class:`IsoprobabilityModel` builds, propagates and relocates snapshots.
+Everything is vectorised over rays x contours, float64.
 
 Shapes: ``N`` rays, ``K`` contours, ``M`` polyline samples per contour, ``P`` query points.
 """
@@ -24,6 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from wisar_env import _checks
 from wisar_env.contours import (
+    Curves,
     contour_polylines,
     curve_fit_error,
     density_grid,
@@ -126,47 +128,6 @@ class PredictionConfig:
         )
         put(self, "contour_samples",
             _checks.check_int("contour_samples", self.contour_samples, lo=8, hi=4096))  # fmt: skip
-
-
-@dataclass(frozen=True, slots=True, eq=False)
-class Curves:
-    """One snapshot of the isoprobability curves.
-
-    Attributes:
-        origin_m: (2,) ray origin (LKP or clue), m.
-        origin_time_s: time the person was (or is estimated to have been) at the origin, s.
-        time_s: time of the snapshot, s.
-        ray_angles_rad: (N,) ray directions.
-        levels: (K,) cumulative levels.
-        arc_m: (N, K) arc length of each control point along its ray, m.
-        stopped: (N, K) control points held by an impassable slope in the last update; the
-            hold ends with that update (Step 4 of [M11] stops one iteration, not the point).
-        iterations: (N, K) Steps 2-6 iterations used by the last update.
-        points_m: (N, K, 2) control-point positions after wrapping around known obstacles, m.
-    """
-
-    origin_m: NDArray[np.float64]
-    origin_time_s: float
-    time_s: float
-    ray_angles_rad: NDArray[np.float64]
-    levels: NDArray[np.float64]
-    arc_m: NDArray[np.float64]
-    stopped: NDArray[np.bool_]
-    iterations: NDArray[np.int64]
-    points_m: NDArray[np.float64]
-
-    @property
-    def n_rays(self) -> int:
-        return int(self.ray_angles_rad.shape[0])
-
-    @property
-    def n_contours(self) -> int:
-        return int(self.levels.shape[0])
-
-    @property
-    def elapsed_s(self) -> float:
-        """Time since the person was at the origin, s."""
-        return self.time_s - self.origin_time_s
 
 
 def location_moments(

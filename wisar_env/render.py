@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from wisar_env.contours import Curves, contour_polylines
 from wisar_env.draw import (
     MARKERS,
     OBSTACLE_COLOR,
@@ -45,7 +46,6 @@ from wisar_env.draw import (
     plot_terrain,
     shaded_terrain,
 )
-from wisar_env.prediction import Curves, contour_polylines
 from wisar_env.terrain import HeightMap, Obstacles
 
 if TYPE_CHECKING:

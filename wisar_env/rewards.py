@@ -21,19 +21,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from wisar_env.config import RewardConfig
-from wisar_env.prediction import Curves, density_grid
-
-if TYPE_CHECKING:
-    from wisar_env.world import StepEvents
+from wisar_env.contours import Curves, density_grid
 
 __all__ = [
     "CoverageGrid",
+    "RewardEvents",
     "clue_reward",
     "coverage_reward",
     "coverage_step",
@@ -45,12 +43,25 @@ __all__ = [
 F64 = NDArray[np.float64]
 
 
-def find_reward(found: bool, cfg: RewardConfig) -> float:
-    """``w_find`` if the target was detected this step, else 0."""
-    return cfg.w_find if found else 0.0
+class RewardEvents(Protocol):
+    """What the reward reads of a step's events: scalars for one search
+    (:class:`wisar_env.world.StepEvents`) or (B,) arrays for a batch
+    (:class:`wisar_env.core.step.StepEvents`)."""
+
+    @property
+    def found(self) -> Any: ...
+    @property
+    def new_clues(self) -> Any: ...
+    @property
+    def coverage_gain(self) -> Any: ...
 
 
-def clue_reward(new_clues: int, cfg: RewardConfig) -> float:
+def find_reward(found: Any, cfg: RewardConfig) -> Any:
+    """``w_find`` if the target was detected this step, else 0 (elementwise for arrays)."""
+    return np.where(found, cfg.w_find, 0.0)[()]
+
+
+def clue_reward(new_clues: Any, cfg: RewardConfig) -> Any:
     """``w_clue`` per clue found this step."""
     return cfg.w_clue * new_clues
 
@@ -60,13 +71,13 @@ def time_cost(cfg: RewardConfig) -> float:
     return -cfg.w_time
 
 
-def coverage_reward(gain: float, cfg: RewardConfig) -> float:
+def coverage_reward(gain: Any, cfg: RewardConfig) -> Any:
     """``w_coverage`` times the newly swept probability mass ``gain`` (in [0, 1])."""
     return cfg.w_coverage * gain
 
 
-def team_reward(events: StepEvents, cfg: RewardConfig) -> float:
-    """Sum of the four terms for one step's events."""
+def team_reward(events: RewardEvents, cfg: RewardConfig) -> Any:
+    """Sum of the four terms for one step's events (a float, or (B,) for a batch)."""
     return (
         find_reward(events.found, cfg)
         + clue_reward(events.new_clues, cfg)
@@ -109,30 +120,44 @@ def coverage_step(
     p0_m: F64,
     p1_m: F64,
     radius_m: float,
-) -> tuple[float, F64]:
+) -> tuple[F64, F64]:
     """Probability mass newly swept by the robots' paths, and the updated swept fractions.
+
+    Any leading axes ``...`` are independent searches (``()`` for one search): each has its
+    own sampling of the paths, so a search's result does not depend on the others.
 
     Args:
         grid: The coverage grid.
-        density: (rows, cols) probability per cell.
-        swept: (rows, cols) swept fraction per cell in [0, 1] (not modified).
-        p0_m, p1_m: (n, P, 2) start / end of each robot's path pieces this step, m.
+        density: (..., rows, cols) probability per cell.
+        swept: (..., rows, cols) swept fraction per cell in [0, 1] (not modified).
+        p0_m, p1_m: (..., n, P, 2) start / end of each robot's path pieces this step, m.
         radius_m: Detection radius, m.
 
     Returns:
-        ``(gain, new_swept)``: mass in [0, 1] and the new (rows, cols) fractions.
+        ``(gain, new_swept)``: (...) masses in [0, 1] and the new (..., rows, cols) fractions.
     """
     rows, cols = grid.shape
-    seg = p1_m - p0_m
-    length = np.hypot(seg[..., 0], seg[..., 1])  # (n, P)
-    n_s = max(2, math.ceil(float(length.max(initial=0.0)) / (grid.cell_size_m / 4.0)) + 1)
-    f = (np.arange(n_s) + 0.5) / n_s
-    pts = p0_m[..., None, :] + f[:, None] * seg[..., None, :]  # (n, P, n_s, 2)
-    w = np.broadcast_to((2.0 * radius_m * length / n_s)[..., None], pts.shape[:-1])
+    lead = swept.shape[:-2]
+    nb = math.prod(lead)
+    seg = (p1_m - p0_m).reshape(nb, -1, 2)  # (B, n P, 2)
+    p0 = p0_m.reshape(nb, -1, 2)
+    length = np.hypot(seg[..., 0], seg[..., 1])  # (B, n P)
+    quarter = grid.cell_size_m / 4.0
+    n_s = np.maximum(2, np.ceil(length.max(axis=1, initial=0.0) / quarter).astype(np.int64) + 1)
+    area = np.empty((nb, rows * cols))
     ox, oy = grid.origin_m
-    c = np.clip(np.rint((pts[..., 0] - ox) / grid.cell_size_m), 0, cols - 1).astype(np.intp)
-    r = np.clip(np.rint((pts[..., 1] - oy) / grid.cell_size_m), 0, rows - 1).astype(np.intp)
-    area = np.bincount((r * cols + c).ravel(), weights=w.ravel(), minlength=rows * cols)
-    delta = area.reshape(rows, cols) / grid.cell_size_m**2
+    for s in np.unique(n_s):  # the searches sampled alike (at most a few path lengths)
+        b = np.flatnonzero(n_s == s)
+        f = (np.arange(s) + 0.5) / s
+        pts = p0[b, :, None, :] + f[:, None] * seg[b, :, None, :]  # (G, n P, s, 2)
+        w = np.broadcast_to((2.0 * radius_m * length[b] / s)[..., None], pts.shape[:-1])
+        c = np.clip(np.rint((pts[..., 0] - ox) / grid.cell_size_m), 0, cols - 1).astype(np.intp)
+        r = np.clip(np.rint((pts[..., 1] - oy) / grid.cell_size_m), 0, rows - 1).astype(np.intp)
+        cell = (np.arange(b.size)[:, None, None] * rows + r) * cols + c
+        area[b] = np.bincount(
+            cell.ravel(), weights=w.ravel(), minlength=b.size * rows * cols
+        ).reshape(b.size, rows * cols)
+    delta = area.reshape(swept.shape) / grid.cell_size_m**2
     fresh = np.minimum(delta, 1.0 - swept)
-    return float((density * fresh).sum()), np.minimum(swept + delta, 1.0)
+    gain = (density * fresh).reshape(nb, rows * cols).sum(axis=1).reshape(lead)
+    return gain, np.minimum(swept + delta, 1.0)

@@ -22,13 +22,14 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from wisar_env.config import EnvConfig
-from wisar_env.core.observe import observe_batch, team_rewards
+from wisar_env.core.observe import observe_batch
 from wisar_env.core.params import make_params
 from wisar_env.core.state import SimState
 from wisar_env.core.step import reset as core_reset
 from wisar_env.core.step import step as core_step
 from wisar_env.env import _HEADINGS
 from wisar_env.observations import ObservationLayout
+from wisar_env.rewards import team_reward
 from wisar_env.scenarios import make_config
 
 __all__ = ["MAX_ENVS", "VectorEnv", "vector_env"]
@@ -146,7 +147,7 @@ class VectorEnv:
             raise RuntimeError("step() called before reset()")
         vel = self.velocities(actions)
         state, ev = core_step(self.params, self.state, vel)
-        reward = team_rewards(ev, self.config.reward)
+        reward = team_reward(ev, self.config.reward)
         obs = observe_batch(self.params, self.layout, state)
         infos: dict[str, Any] = self._infos(state)
         done = ev.terminated | ev.truncated

@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wisar_env.config import EnvConfig
+from wisar_env.contours import Curves, contour_polylines
 from wisar_env.core.sensing import move_robots
 from wisar_env.deployment import allocate_robots, deployment_positions
 from wisar_env.geometry import (
@@ -35,7 +36,7 @@ from wisar_env.geometry import (
     first_contact_times,
     place_outside,
 )
-from wisar_env.prediction import Curves, IsoprobabilityModel, contour_polylines
+from wisar_env.prediction import IsoprobabilityModel
 from wisar_env.rewards import CoverageGrid, coverage_step
 from wisar_env.target import (
     TargetMove,
@@ -364,10 +365,11 @@ class World:
             if changed:
                 self._density = self._coverage.density(s.curves)
                 s.swept_frac = s.swept_frac * cfg.reward.coverage_decay  # type: ignore[operator, assignment]
-            gain, s.swept_frac = coverage_step(  # type: ignore[assignment]
+            swept_gain, s.swept_frac = coverage_step(
                 self._coverage, self._density, s.swept_frac, pieces[2], pieces[3],  # type: ignore[arg-type]
                 rc.target_detection_radius_m,
             )  # fmt: skip
+            gain = float(swept_gain)
         return StepEvents(
             found=s.target_found, new_clues=int(found_clues.size), discovered=int(disc.size),
             prediction_changed=changed, coverage_gain=gain,

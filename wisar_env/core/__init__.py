@@ -11,8 +11,8 @@ other searches of its batch (tested bit for bit).
 
 Experimental: ``WisarEnv`` (PettingZoo) still steps :class:`~wisar_env.world.World`, which is
 faster for one search; :func:`wisar_env.vector_env`, ``training.core_vec_env.CoreVecEnv`` and
-``baselines.batch.run_batch`` (``wisar-eval --batch``) run on this core. Not supported yet:
-a terrain drawn per episode (``terrain_seed=None``) and the coverage reward.
+``baselines.batch.run_batch`` (``wisar-eval --batch``) run on this core, coverage reward
+included. Not supported yet: a terrain drawn per episode (``terrain_seed=None``).
 """
 
 from wisar_env.core.params import CoreParams, make_params

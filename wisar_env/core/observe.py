@@ -1,8 +1,9 @@
-"""Observations and rewards of ``B`` searches at once (experimental batched core).
+"""Observations of ``B`` searches at once (experimental batched core).
 
 :func:`observe_batch` is :func:`wisar_env.observations.observe` (see its table of slices and
 scaling) with a leading batch axis: (B, n, D) float32, search ``b`` equal to ``observe`` on
-that search. :func:`team_rewards` is :func:`wisar_env.rewards.team_reward` per search.
+that search.
+(The rewards are :func:`wisar_env.rewards.team_reward`, which takes (B,) events.)
 """
 
 from __future__ import annotations
@@ -10,13 +11,11 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from wisar_env.config import RewardConfig
 from wisar_env.core.params import CoreParams
 from wisar_env.core.state import SimState
-from wisar_env.core.step import StepEvents
 from wisar_env.observations import ObservationLayout
 
-__all__ = ["observe_batch", "team_rewards"]
+__all__ = ["observe_batch"]
 
 F64 = NDArray[np.float64]
 F32 = NDArray[np.float32]
@@ -91,8 +90,3 @@ def observe_batch(params: CoreParams, layout: ObservationLayout, state: SimState
     out[..., c.stop - 1] = any_found[:, None]
     np.clip(out, -layout.clip, layout.clip, out=out)
     return out
-
-
-def team_rewards(events: StepEvents, cfg: RewardConfig) -> F64:
-    """(B,) the shared team reward of each search (the coverage term is not ported)."""
-    return np.where(events.found, cfg.w_find, 0.0) + cfg.w_clue * events.new_clues - cfg.w_time

@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 from wisar_env.config import EnvConfig
 from wisar_env.lost_person import SlopeSpeedLaw
 from wisar_env.prediction import IsoprobabilityModel
+from wisar_env.rewards import CoverageGrid
 from wisar_env.target import _multiples, speed_quantile_table
 from wisar_env.terrain import HeightMap
 
@@ -74,6 +75,7 @@ class CoreParams:
         ahead_r, ahead_w: (L,) slope-ahead offsets, m, and least-squares weights, 1/m.
         slope_law: Eq. (6) parameters of the person.
         timeline: The motion cuts.
+        coverage: Grid of the coverage reward (None when ``w_coverage`` is 0).
         models: Cache of :meth:`model_for`.
     """
 
@@ -98,6 +100,7 @@ class CoreParams:
     ahead_w: F64
     slope_law: SlopeSpeedLaw
     timeline: Timeline
+    coverage: CoverageGrid | None
     models: dict[bytes, IsoprobabilityModel] = field(default_factory=dict, repr=False)
 
     def model_for(self, known: NDArray[np.bool_]) -> IsoprobabilityModel:
@@ -188,14 +191,9 @@ def make_params(cfg: EnvConfig) -> CoreParams:
     """Derive the batched core's parameters from a scenario.
 
     Raises:
-        ValueError: For settings the core does not support yet: terrain drawn per episode
-            (``terrain_seed=None``) and the coverage reward (``w_coverage != 0``).
+        ValueError: For terrain drawn per episode (``terrain_seed=None``), which the core
+            does not support yet.
     """
-    if cfg.reward.w_coverage != 0.0:
-        raise ValueError(
-            f"w_coverage={cfg.reward.w_coverage:g} is invalid for the batched core: the "
-            "coverage term is not ported yet (use WisarEnv)"
-        )
     hm = _static_heightmap(cfg)
     obst = cfg.layout.obstacles
     known = obst.select(obst.known)
@@ -221,4 +219,6 @@ def make_params(cfg: EnvConfig) -> CoreParams:
         speed_u=u, speed_v=v, n_perturb=math.floor(cfg.search_end_s / period + 1e-9) + 1,
         ahead_r=j * spacing, ahead_w=(j - 0.5 * n) * 12.0 / (spacing * n * (n + 1.0) * (n + 2.0)),
         slope_law=cfg.target.profile.slope_law, timeline=timeline,
+        coverage=(CoverageGrid.for_extent(hm.extent_m, cfg.reward.coverage_cell_m)
+                  if cfg.reward.w_coverage != 0.0 else None),
     )  # fmt: skip

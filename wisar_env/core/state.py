@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from wisar_env.contours import Curves
 from wisar_env.core.person import Person
-from wisar_env.prediction import Curves
 
 __all__ = ["SimState"]
 
@@ -49,6 +49,9 @@ class SimState:
         next_prop_s: (B,) time of the next scheduled propagation, s.
         curve_obs_m: (B, R, K, 2) the curves resampled at the observation angles (derived
             from the curves whenever they change; kept so a step need not redo it).
+        cov_density, cov_swept: (B, rows, cols) the coverage term's density of the current
+            curves and swept fractions (:mod:`wisar_env.rewards`; (B, 0, 0) when
+            ``w_coverage`` is 0).
     """
 
     step: I64
@@ -76,6 +79,8 @@ class SimState:
     version: I64
     next_prop_s: F64
     curve_obs_m: F64
+    cov_density: F64
+    cov_swept: F64
 
     @property
     def batch_size(self) -> int:

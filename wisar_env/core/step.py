@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from wisar_env.contours import contour_polylines, resample_curves
+from wisar_env.contours import Curves, contour_polylines, resample_curves
 from wisar_env.core.params import CoreParams
 from wisar_env.core.person import advance_person, draw_person
 from wisar_env.core.predict import (
@@ -43,7 +43,7 @@ from wisar_env.core.sensing import detect, move_robots
 from wisar_env.core.state import SimState, write_curves
 from wisar_env.deployment import allocate_robots, deployment_positions
 from wisar_env.geometry import NEVER, place_outside
-from wisar_env.prediction import Curves
+from wisar_env.rewards import coverage_step
 
 __all__ = ["StepEvents", "reset", "seed_streams", "step"]
 
@@ -64,6 +64,8 @@ class StepEvents:
         terminated: The target has been found.
         truncated: Time is up without a find.
         stepped: The search was live at the start of the step (ended ones are not stepped).
+        coverage_gain: Probability mass newly swept (the coverage reward's term; 0 when
+            ``w_coverage`` is 0).
     """
 
     found: B8
@@ -73,6 +75,7 @@ class StepEvents:
     terminated: B8
     truncated: B8
     stepped: B8
+    coverage_gain: F64
 
 
 def seed_streams(seed: Seed) -> tuple[np.random.Generator, np.random.Generator]:
@@ -159,6 +162,7 @@ def reset(
                                       0.5, lkp)  # fmt: skip
         else:
             robots[b] = lkp
+    density = _coverage_density(params, arrays, np.arange(nb), np.zeros((nb, 0, 0)))
     return SimState(
         step=np.zeros(nb, dtype=np.int64), t_s=np.full(nb, t_hs), robots_m=robots,
         robot_vel_mps=np.zeros((nb, n, 2)), person=person, found=np.zeros(nb, dtype=bool),
@@ -168,7 +172,8 @@ def reset(
         known=np.broadcast_to(params.known0, (nb, params.known0.shape[0])).copy(),
         version=np.zeros(nb, dtype=np.int64),
         next_prop_s=np.full(nb, t_hs + cfg.episode.propagation_period_s),
-        curve_obs_m=curve_obs, **arrays,  # type: ignore[arg-type]
+        curve_obs_m=curve_obs, cov_density=density, cov_swept=np.zeros_like(density),
+        **arrays,  # type: ignore[arg-type]
     )  # fmt: skip
 
 
@@ -204,7 +209,11 @@ def step(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimState, S
     nb = state.batch_size
     zi = np.zeros(nb, dtype=np.int64)
     zb = np.zeros(nb, dtype=bool)
-    ended = StepEvents(zb, zi, zi.copy(), zb.copy(), state.found.copy(), ~state.found, zb.copy())
+    ended = StepEvents(
+        found=zb, new_clues=zi, discovered=zi.copy(), prediction_changed=zb.copy(),
+        terminated=state.found.copy(), truncated=~state.found, stepped=zb.copy(),
+        coverage_gain=np.zeros(nb),
+    )  # fmt: skip
     if idx.size == 0:
         return state, ended
     sub, ev = _step_live(params, state.take(idx), vel_mps[idx])
@@ -313,18 +322,46 @@ def _step_live(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimSt
                            clue_t[b], np.flatnonzero(new_clue[b]), clue_first[b],
                            float(t1[b]))  # fmt: skip
     changed = arrays["version"] != state.version
+    # ---- the coverage term (as World: the density of the new curves, the swept fractions
+    # decayed, then this step's sweep)
+    density, swept, gain = state.cov_density, state.cov_swept, np.zeros(nb)
+    if params.coverage is not None:
+        idx = np.flatnonzero(changed)
+        if idx.size:
+            density = _coverage_density(params, arrays, idx, density.copy())
+            swept = swept.copy()
+            swept[idx] = swept[idx] * cfg.reward.coverage_decay
+        gain, swept = coverage_step(params.coverage, density, swept, pieces[2], pieces[3],
+                                    rc.target_detection_radius_m)  # fmt: skip
     new = SimState(
         step=rows.astype(np.int64), t_s=t1, robots_m=robots, robot_vel_mps=vel, person=person,
         found=found, found_s=found_s, clue_m=clue_m, clue_drop_s=clue_t, n_clues=n_clues,
-        clue_found=clue_found, clue_found_s=clue_found_s, known=known,
-        **arrays,  # type: ignore[arg-type]
+        clue_found=clue_found, clue_found_s=clue_found_s, known=known, cov_density=density,
+        cov_swept=swept, **arrays,  # type: ignore[arg-type]
     )  # fmt: skip
     events = StepEvents(
         found=hit, new_clues=new_clue.sum(axis=1), discovered=disc.sum(axis=1),
         prediction_changed=changed, terminated=found,
         truncated=~found & (t1 >= cfg.search_end_s - 1e-9), stepped=np.ones(nb, dtype=bool),
+        coverage_gain=gain,
     )  # fmt: skip
     return new, events
+
+
+def _coverage_density(
+    params: CoreParams, arrays: dict[str, Any], idx: NDArray[np.intp], density: F64
+) -> F64:
+    """``density`` with the searches ``idx`` set to the coverage density of their curves
+    (returned as is, (B, 0, 0), when the coverage term is off)."""
+    grid = params.coverage
+    if grid is None:
+        return density
+    if density.shape[1:] != grid.shape:
+        density = np.zeros((arrays["arc_m"].shape[0], *grid.shape))
+    levels = _levels(params)
+    for b in idx:  # one density fill per changed search (bounded by B)
+        density[b] = grid.density(_curves_from(arrays, int(b), levels))
+    return density
 
 
 def _next_propagation(params: CoreParams, t1: F64) -> F64:

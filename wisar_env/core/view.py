@@ -13,10 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from wisar_env.contours import Curves
 from wisar_env.core.params import CoreParams
 from wisar_env.core.state import SimState
 from wisar_env.deployment import allocate_robots
-from wisar_env.prediction import Curves
 
 __all__ = ["TeamViewBatch", "team_view"]
 
