@@ -23,8 +23,9 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
 __all__ = [
-    "MARKERS", "auto_bounds", "marker_style", "plot_curves", "plot_density", "plot_marker",
-    "plot_obstacles", "plot_terrain", "shaded_terrain",
+    "MARKERS", "as_xy", "auto_bounds", "closed_polylines", "density_image", "fit_aspect",
+    "marker_style", "pixel_extent", "plot_curves", "plot_density", "plot_marker",
+    "plot_obstacles", "plot_terrain", "shaded_terrain", "state_title", "terrain_raster",
 ]  # fmt: skip
 
 Bounds = tuple[float, float, float, float]  # (xmin, xmax, ymin, ymax), m
@@ -97,14 +98,14 @@ def shaded_terrain(heightmap: HeightMap) -> NDArray[np.uint8]:
     return _cached("shade", heightmap, _shade)
 
 
-def _pixel_extent(heightmap: HeightMap) -> Bounds:
+def pixel_extent(heightmap: HeightMap) -> Bounds:
     """Outer edges of the cells, m."""
     xmin, xmax, ymin, ymax = heightmap.extent_m
     half = 0.5 * heightmap.cell_size_m
     return (xmin - half, xmax + half, ymin - half, ymax + half)
 
 
-def _terrain_raster(hm: HeightMap, rect_m: Bounds, width: int, height: int) -> NDArray[np.uint8]:
+def terrain_raster(hm: HeightMap, rect_m: Bounds, width: int, height: int) -> NDArray[np.uint8]:
     """(height, width, 3) terrain resampled by Pillow (bilinear) onto pixels covering ``rect_m``.
 
     Row 0 is the north edge; off-map pixels are :data:`OFF_MAP_COLOR`. Several times cheaper
@@ -116,7 +117,7 @@ def _terrain_raster(hm: HeightMap, rect_m: Bounds, width: int, height: int) -> N
     out = np.empty((height, width, 3), dtype=np.uint8)
     out[...] = OFF_MAP_COLOR
     x0, x1, y0, y1 = rect_m
-    left, right, bottom, top = _pixel_extent(hm)
+    left, right, bottom, top = pixel_extent(hm)
     ix0, ix1, iy0, iy1 = max(x0, left), min(x1, right), max(y0, bottom), min(y1, top)
     sx, sy = width / (x1 - x0), height / (y1 - y0)
     c0, c1 = round((ix0 - x0) * sx), round((ix1 - x0) * sx)
@@ -131,7 +132,7 @@ def _terrain_raster(hm: HeightMap, rect_m: Bounds, width: int, height: int) -> N
 
 def plot_terrain(ax: Axes, heightmap: HeightMap, *, zorder: float = 0.0) -> Any:
     """Draw the hill-shaded terrain in metres (x east, y north), equal aspect; the AxesImage."""
-    extent = _pixel_extent(heightmap)
+    extent = pixel_extent(heightmap)
     kw: dict[str, Any] = {"origin": "lower", "extent": extent, "interpolation": "bilinear"}
     im = ax.imshow(shaded_terrain(heightmap), zorder=zorder, **kw)
     ax.set_aspect("equal")
@@ -153,7 +154,7 @@ def plot_marker(ax: Axes, points_m: ArrayLike, name: str, scale: float = 1.0, **
     return ax.scatter(p[:, 0], p[:, 1], **marker_style(name, scale, **kw))
 
 
-def _closed(polylines: NDArray[np.float64]) -> list[NDArray[np.float64]]:
+def closed_polylines(polylines: NDArray[np.float64]) -> list[NDArray[np.float64]]:
     """Each (M, 2) contour with its first point repeated at the end."""
     return list(np.concatenate([polylines, polylines[:, :1]], axis=1))
 
@@ -200,14 +201,15 @@ def plot_curves(
         rays_lc = LineCollection(list(paths), zorder=3.5, **style)
         out.append(ax.add_collection(rays_lc, autolim=False))
     style = {"colors": color, "linewidths": linewidth, "alpha": alpha}
-    out.append(ax.add_collection(LineCollection(_closed(poly), zorder=4, **style), autolim=False))
+    lines = LineCollection(closed_polylines(poly), zorder=4, **style)
+    out.append(ax.add_collection(lines, autolim=False))
     if points:
         kw = {"facecolors": color, "alpha": alpha}
         out.append(plot_marker(ax, curves.points_m, "points", scale, **kw))
     return out
 
 
-def _density_image(
+def density_image(
     curves: Curves, bounds: Bounds, resolution: int
 ) -> tuple[NDArray[np.float64], Bounds] | None:
     """Density over ``bounds`` relative to its densest cell (masked where 0), and its extent."""
@@ -231,7 +233,7 @@ def plot_density(ax: Axes, curves: Curves, bounds: Bounds, *, resolution: int = 
     Returns:
         The AxesImage, or None when no cell holds mass.
     """
-    img = _density_image(curves, bounds, resolution)
+    img = density_image(curves, bounds, resolution)
     if img is None:
         return None
     kw: dict[str, Any] = {"cmap": "inferno_r", "alpha": 0.5, "vmin": 0.0, "vmax": 1.0}
@@ -270,13 +272,13 @@ def auto_bounds(state: Any, polylines: NDArray[np.float64], margin: float = 0.08
     pts = np.concatenate([polylines[-1], robots, target])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     pad = margin * float((hi - lo).max()) + 10.0
-    left, right, bottom, top = _pixel_extent(state.heightmap)
+    left, right, bottom, top = pixel_extent(state.heightmap)
     x0, x1 = max(lo[0] - pad, left), min(hi[0] + pad, right)
     y0, y1 = max(lo[1] - pad, bottom), min(hi[1] + pad, top)
     return (x0, x1, y0, y1) if x1 > x0 and y1 > y0 else (left, right, bottom, top)
 
 
-def _fit_aspect(bounds: Bounds, ratio: float) -> Bounds:
+def fit_aspect(bounds: Bounds, ratio: float) -> Bounds:
     """Grow ``bounds`` about its centre so that height / width == ``ratio`` (equal aspect)."""
     x0, x1, y0, y1 = bounds
     w, h = x1 - x0, y1 - y0
@@ -285,7 +287,9 @@ def _fit_aspect(bounds: Bounds, ratio: float) -> Bounds:
     return (cx - 0.5 * w, cx + 0.5 * w, cy - 0.5 * h, cy + 0.5 * h)
 
 
-def _title(state: Any) -> str:
+def state_title(state: Any) -> str:
+    """The frame title of a world state: the time, and whether the target is found or
+    sheltered."""
     text = f"t = {float(state.t_s):.0f} s"
     if bool(state.target_found):
         return text + "  (target found)"
@@ -294,5 +298,6 @@ def _title(state: Any) -> str:
     return text
 
 
-def _xy(value: Any) -> NDArray[np.float64]:
+def as_xy(value: Any) -> NDArray[np.float64]:
+    """``value`` as a (P, 2) float64 array of points (one point gives (1, 2))."""
     return np.asarray(value, dtype=np.float64).reshape(-1, 2)

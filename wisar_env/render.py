@@ -30,21 +30,21 @@ from wisar_env.draw import (
     ROBOT_COLOR,
     TARGET_COLOR,
     Bounds,
-    _closed,
-    _density_image,
-    _fit_aspect,
-    _pixel_extent,
-    _terrain_raster,
-    _title,
-    _xy,
+    as_xy,
     auto_bounds,
+    closed_polylines,
+    density_image,
+    fit_aspect,
     marker_style,
+    pixel_extent,
     plot_curves,
     plot_density,
     plot_marker,
     plot_obstacles,
     plot_terrain,
     shaded_terrain,
+    state_title,
+    terrain_raster,
 )
 from wisar_env.terrain import HeightMap, Obstacles
 
@@ -105,11 +105,11 @@ class _Scene:
             self.terrain = plot_terrain(self.ax, hm)
         elif self.terrain_image:
             self.terrain.set_data(shaded_terrain(hm))
-            self.terrain.set_extent(_pixel_extent(hm))
+            self.terrain.set_extent(pixel_extent(hm))
         self.heightmap = hm
 
     def _set_density(self, curves: Curves, bounds: Bounds, on: bool) -> None:
-        img = _density_image(curves, bounds, 160) if on else None
+        img = density_image(curves, bounds, 160) if on else None
         if img is not None and self.density is None:
             self.density = plot_density(self.ax, curves, bounds)
         elif img is not None:
@@ -147,31 +147,31 @@ class _Scene:
         if state.obstacles is not self.obstacles:
             self._set_obstacles(state.obstacles)
         poly = contour_polylines(curves)
-        bounds = auto_bounds(state, poly) if view == "auto" else _pixel_extent(state.heightmap)
+        bounds = auto_bounds(state, poly) if view == "auto" else pixel_extent(state.heightmap)
         box = ax.get_window_extent()
-        bounds = _fit_aspect(bounds, box.height / max(box.width, 1.0))
+        bounds = fit_aspect(bounds, box.height / max(box.width, 1.0))
         self._set_density(curves, bounds, density)
-        self.contours.set_segments(_closed(poly))
+        self.contours.set_segments(closed_polylines(poly))
         m["points"].set_offsets(curves.points_m.reshape(-1, 2))
-        m["shelters"].set_offsets(_xy(state.shelters_m))
-        paths = [_xy(p) for p in state.robot_trail_m] if trails else []
+        m["shelters"].set_offsets(as_xy(state.shelters_m))
+        paths = [as_xy(p) for p in state.robot_trail_m] if trails else []
         self.trails.set_segments(list(np.stack(paths, axis=1)) if len(paths) > 1 else [])
-        self.target_trail.set_segments([_xy(state.target_trail_m)] if trails else [])
+        self.target_trail.set_segments([as_xy(state.target_trail_m)] if trails else [])
         found = np.asarray(state.clue_found, dtype=bool).reshape(-1)
-        clues = _xy(state.clues_m)
+        clues = as_xy(state.clues_m)
         m["clues"].set_offsets(clues[~found])
         m["found"].set_offsets(clues[found])
-        robots = _xy(state.robots_m)
+        robots = as_xy(state.robots_m)
         m["robots"].set_offsets(robots)
         self._set_labels(robots, labels)
-        m["target"].set_offsets(_xy(state.target_m))
-        lkp = _xy(state.lkp_m)
+        m["target"].set_offsets(as_xy(state.target_m))
+        lkp = as_xy(state.lkp_m)
         m["lkp"].set_offsets(lkp)
         moved = float(np.abs(curves.origin_m - lkp[0]).max()) > 1e-6
-        m["origin"].set_offsets(_xy(curves.origin_m) if moved else np.zeros((0, 2)))
+        m["origin"].set_offsets(as_xy(curves.origin_m) if moved else np.zeros((0, 2)))
         ax.set_xlim(bounds[0], bounds[1])
         ax.set_ylim(bounds[2], bounds[3])
-        ax.set_title(_title(state), fontsize=10 * self.scale, pad=4 * self.scale)
+        ax.set_title(state_title(state), fontsize=10 * self.scale, pad=4 * self.scale)
         return bounds
 
 
@@ -224,7 +224,7 @@ class _Frame:
     """A figure of a fixed pixel size holding one :class:`_Scene` (fixed layout, no engine).
 
     Off-screen (``composite``), matplotlib draws everything but the terrain on a transparent
-    page, which is then laid over a Pillow-resampled terrain raster (:func:`_terrain_raster`).
+    page, which is then laid over a Pillow-resampled terrain raster (:func:`terrain_raster`).
     """
 
     def __init__(self, fig: Figure, width: int, height: int, *, composite: bool = False) -> None:
@@ -262,7 +262,7 @@ class _Frame:
         r0, r1 = round(h - bbox.y1), round(h - bbox.y0)
         (xa, ya), (xb, yb) = self.ax.transData.inverted().transform([(c0, h - r1), (c1, h - r0)])
         out = np.full((*shape, 3), 255, dtype=np.uint8)
-        out[r0:r1, c0:c1] = _terrain_raster(heightmap, (xa, xb, ya, yb), c1 - c0, r1 - r0)
+        out[r0:r1, c0:c1] = terrain_raster(heightmap, (xa, xb, ya, yb), c1 - c0, r1 - r0)
         return out
 
     def draw(self, state: Any, kw: dict[str, Any]) -> NDArray[np.uint8]:
