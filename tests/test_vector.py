@@ -150,7 +150,7 @@ def test_coverage_reward_equals_single_env() -> None:
     extra = 0.0
     for _ in range(25):
         act = rng.uniform(-1, 1, (b, venv.n_agents, 2)).astype(np.float32)
-        _, rew, term, trunc, _ = venv.step(act)
+        _, rew, *_ = venv.step(act)
         _, rew0, *_ = plain.step(act)
         extra += float((rew - rew0).sum())
         for i, e in enumerate(envs):

@@ -63,7 +63,8 @@ from wisar_env.observations import ObservationLayout, global_state, observe
 from wisar_env.prediction import resample_curves
 from wisar_env.rewards import team_reward
 from wisar_env.scenarios import make_config
-from wisar_env.world import World, WorldState, make_streams
+from wisar_env.seeding import SIMULATION, SPACES, child, make_streams
+from wisar_env.world import World, WorldState
 
 __all__ = ["WisarEnv", "env", "parallel_env", "raw_env"]
 
@@ -154,8 +155,8 @@ class WisarEnv(ParallelEnv[str, NDArray[np.float32], Any]):
         """Start an episode.
 
         Args:
-            seed: Seeds the env's generator (split into terrain, target, clue/feature and
-                robot/prediction streams) and the action and observation spaces. ``None``
+            seed: Seeds the env's generators (terrain, lost person, robots / ray offset; see
+                :mod:`wisar_env.seeding`) and the action and observation spaces. ``None``
                 continues the current streams (fresh OS entropy on the first reset).
             options: Optional ``target_speed_mps`` (>= 0) and ``target_heading_rad``
                 overriding the config for this episode, and ``robots_m`` ((n, 2) start
@@ -193,9 +194,9 @@ class WisarEnv(ParallelEnv[str, NDArray[np.float32], Any]):
                 raise ValueError(f"{msg}, got non-finite entries")
             opts["robots_m"] = arr
         if seed is not None or self._streams is None:
-            kids = np.random.SeedSequence(seed).spawn(5)
-            self._streams = make_streams(kids[0])  # type: ignore[assignment]
-            space_seeds = kids[4].generate_state(2 * len(self.possible_agents))
+            root = np.random.SeedSequence(seed)
+            self._streams = make_streams(child(root, SIMULATION))  # type: ignore[assignment]
+            space_seeds = child(root, SPACES).generate_state(2 * len(self.possible_agents))
             for i, a in enumerate(self.possible_agents):
                 self._act_spaces[a].seed(int(space_seeds[2 * i]))
                 self._obs_spaces[a].seed(int(space_seeds[2 * i + 1]))

@@ -38,6 +38,7 @@ from wisar_env.geometry import (
 )
 from wisar_env.prediction import IsoprobabilityModel
 from wisar_env.rewards import CoverageGrid, coverage_step
+from wisar_env.seeding import Streams, make_streams
 from wisar_env.target import (
     TargetMove,
     TargetState,
@@ -55,22 +56,6 @@ _EPS_M = 1e-6  # stand-off from an obstacle boundary after a contact, m
 _FAR_M = 1e15  # position of empty broad-phase slots, m
 _NO_INDEX = np.zeros(0, dtype=np.intp)
 _NO_TIMES = np.zeros(0)
-
-
-@dataclass(slots=True)
-class Streams:
-    """Independent random streams of one episode (children of one ``SeedSequence``)."""
-
-    terrain: np.random.Generator
-    target: np.random.Generator
-    features: np.random.Generator
-    robots: np.random.Generator
-
-
-def make_streams(seed_seq: np.random.SeedSequence) -> Streams:
-    """Spawn the four streams: terrain, target, clues/features, robots/prediction offset."""
-    kids = seed_seq.spawn(4)
-    return Streams(*(np.random.Generator(np.random.PCG64(k)) for k in kids))
 
 
 @dataclass(eq=False)

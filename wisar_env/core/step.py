@@ -44,6 +44,7 @@ from wisar_env.core.state import SimState, write_curves
 from wisar_env.deployment import allocate_robots, deployment_positions
 from wisar_env.geometry import NEVER, place_outside
 from wisar_env.rewards import coverage_step
+from wisar_env.seeding import SIMULATION, child, make_streams
 
 __all__ = ["StepEvents", "reset", "seed_streams", "step"]
 
@@ -81,9 +82,8 @@ class StepEvents:
 def seed_streams(seed: Seed) -> tuple[np.random.Generator, np.random.Generator]:
     """The target and robot streams of a search, as ``WisarEnv.reset(seed=seed)`` makes them."""
     ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-    kids = ss.spawn(5)[0].spawn(4)  # wisar_env.world.make_streams: terrain, target, ..., robots
-    return (np.random.Generator(np.random.PCG64(kids[1])),
-            np.random.Generator(np.random.PCG64(kids[3])))  # fmt: skip
+    streams = make_streams(child(ss, SIMULATION))
+    return streams.target, streams.robots
 
 
 def _levels(params: CoreParams) -> F64:

@@ -1,0 +1,47 @@
+"""How one seed becomes an episode's random streams (one place for the layout).
+
+``WisarEnv.reset(seed=s)`` (and search ``b`` of the batched core reset with seed ``s``) take
+children of ``SeedSequence(s)``: child 0 for the simulation, child 4 for the action and
+observation spaces. The simulation child gives three generators: the terrain (child 0), the
+lost person (child 1) and the robots / ray offset (child 3). The other children (once a clue
+stream and spare streams) are never drawn; they keep their numbers so that a seed gives the
+same episode as before.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["SIMULATION", "SPACES", "Streams", "child", "make_streams"]
+
+#: Children of ``SeedSequence(seed)``: the simulation and the agents' spaces.
+SIMULATION, SPACES = 0, 4
+#: Children of the simulation's sequence: terrain, lost person, robots / ray offset.
+_TERRAIN, _TARGET, _ROBOTS = 0, 1, 3
+
+
+def child(seed_seq: np.random.SeedSequence, i: int) -> np.random.SeedSequence:
+    """Child ``i`` of ``seed_seq``, as ``seed_seq.spawn(i + 1)[i]`` on a fresh sequence
+    (without spawning, so it can be called any number of times)."""
+    return np.random.SeedSequence(
+        seed_seq.entropy, spawn_key=(*seed_seq.spawn_key, i), pool_size=seed_seq.pool_size
+    )
+
+
+@dataclass(slots=True)
+class Streams:
+    """Independent random streams of one episode."""
+
+    terrain: np.random.Generator
+    target: np.random.Generator
+    robots: np.random.Generator
+
+
+def make_streams(seed_seq: np.random.SeedSequence) -> Streams:
+    """The terrain, lost-person and robot streams of the simulation sequence ``seed_seq``."""
+    return Streams(
+        *(np.random.Generator(np.random.PCG64(child(seed_seq, i)))
+          for i in (_TERRAIN, _TARGET, _ROBOTS))
+    )  # fmt: skip
