@@ -3,7 +3,7 @@
 :func:`run_batch` plays ``B`` episodes of one scenario together: one
 :func:`wisar_env.core.step` per decision for all of them, the policies reading only
 :func:`wisar_env.core.view.team_view`. Episode by episode the results equal
-:func:`baselines.evaluate.run_episode` in its own single env (tested).
+:func:`baselines.episodes.run_episode` in its own single env (tested).
 
 A batched policy has ``start(view, config, seeds)`` and ``act(view, live) -> (B, n, 2)``.
 Basic motion, non-probabilistic, sweep and random are ported to arrays
@@ -73,7 +73,7 @@ def _velocities(params: CoreParams, actions: NDArray[np.float32]) -> F64:
 
 
 def run_batch(config: EnvConfig, make_policy: Callable[[], Any], specs: Sequence[Any]) -> list[Any]:
-    """Play the episodes ``specs`` (:class:`~baselines.evaluate.EpisodeSpec`) together.
+    """Play the episodes ``specs`` (:class:`~baselines.episodes.EpisodeSpec`) together.
 
     Args:
         config: The scenario (continuous actions).
@@ -81,9 +81,9 @@ def run_batch(config: EnvConfig, make_policy: Callable[[], Any], specs: Sequence
         specs: The episodes (seed, person speed and heading).
 
     Returns:
-        One :class:`~baselines.evaluate.EpisodeResult` per spec, in order.
+        One :class:`~baselines.episodes.EpisodeResult` per spec, in order.
     """
-    from baselines.evaluate import EpisodeResult
+    from baselines.episodes import EpisodeResult
 
     params = make_params(config)
     b = len(specs)

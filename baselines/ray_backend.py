@@ -1,7 +1,7 @@
 """The evaluator's episode grid as Ray tasks (``wisar-eval --backend ray [--address ADDR]``).
 
 Each Ray task plays a chunk of episodes with the same worker function as the local backend
-(:func:`baselines.evaluate._worker_run`: one env and one policy cached per worker process), so
+(:func:`baselines.runner.run_task`: one env and one policy cached per worker process), so
 every episode is seeded exactly as locally and the results are identical, in the same order,
 whatever the cluster. Chunks are gathered as they finish (``ray.wait``), which drives the
 progress bar and the optional per-episode callback.
@@ -40,7 +40,7 @@ def run_tasks(
 
     Args:
         tasks: ``(policy_spec, scenario, overrides, EpisodeSpec)`` tuples, as built by
-            :func:`baselines.evaluate.evaluate`.
+            :func:`baselines.runner.evaluate`.
         address: A Ray address (``"auto"``, ``"ray://host:10001"``, ``"host:6379"``); None
             starts a local instance.
         num_cpus: CPUs of the local instance (ignored with ``address``).
@@ -53,7 +53,7 @@ def run_tasks(
     require_extra("ray", "wisar-eval --backend ray")
     import ray
 
-    from baselines.evaluate import _worker_run
+    from baselines.runner import run_task
 
     started = not ray.is_initialized()
     if started:
@@ -66,7 +66,7 @@ def run_tasks(
 
         @ray.remote(num_cpus=1)
         def play(chunk: list[Any]) -> list[Any]:
-            return [_worker_run(t) for t in chunk]
+            return [run_task(t) for t in chunk]
 
         parts = _chunks(len(tasks), cpus * chunks_per_cpu)
         pending = {play.remote([tasks[i] for i in r]): k for k, r in enumerate(parts)}

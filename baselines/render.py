@@ -136,7 +136,7 @@ def _progress(total: int, enabled: bool) -> Any:
         from tqdm.auto import tqdm
 
         return tqdm(total=total, desc="steps", unit="step", file=sys.stderr)
-    from baselines.evaluate import _progress as null_bar
+    from baselines.runner import progress_bar as null_bar
 
     return null_bar(total, False)
 

@@ -1,7 +1,7 @@
 """The paper's search studies as measured grids ([M11] §V-A Table II, §V-B).
 
 Each study is a list of *conditions* (a policy and config overrides) run on the same seeded,
-stratified episodes (:func:`baselines.evaluate.stratified_slice`), so every policy and setting
+stratified episodes (:func:`baselines.episodes.stratified_slice`), so every policy and setting
 meets exactly the same people. Results: one JSON record per episode with its condition,
 a markdown table with Wilson intervals, and one figure.
 
