@@ -339,6 +339,11 @@ def test_geotiff(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="square pixels"):
         HeightMap.from_file(rect)
 
+    # the size cap is read from the header: one cell fewer than the raster is refused
+    with pytest.raises(ValueError, match=rf"{ROWS} x {COLS} cells, more than max_cells"):
+        HeightMap.from_file(good, max_cells=ROWS * COLS - 1)
+    assert HeightMap.from_file(good, max_cells=ROWS * COLS).shape == (ROWS, COLS)
+
 
 # ------------------------------------------------------------------ Obstacles
 def obs3() -> Obstacles:

@@ -12,6 +12,9 @@ import numbers
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+Pair = tuple[float, float]
 
 __all__ = [
     "check_bool",
@@ -22,6 +25,12 @@ __all__ = [
     "check_points",
     "check_real",
     "check_reals",
+    "finite_float",
+    "finite_points",
+    "fmt_point",
+    "grid_shape",
+    "readonly",
+    "real_pair",
     "set_field",
 ]
 
@@ -145,3 +154,56 @@ def check_points(
 def check_optional(name: str, value: Any, **kw: Any) -> float | None:
     """None, or :func:`check_real`."""
     return None if value is None else check_real(name, value, **kw)
+
+
+# ---- terrain and obstacle inputs (TypeError for a wrong type, as numpy would)
+def finite_float(value: Any, name: str, *, positive: bool = False, nonneg: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
+    out = float(value)
+    if not np.isfinite(out):
+        raise ValueError(f"{name} must be finite, got {out}")
+    if positive and out <= 0.0:
+        raise ValueError(f"{name} must be > 0, got {out}")
+    if nonneg and out < 0.0:
+        raise ValueError(f"{name} must be >= 0, got {out}")
+    return out
+
+
+def real_pair(value: Any, name: str) -> Pair:
+    arr = np.asarray(value)
+    if arr.shape != (2,) or arr.dtype.kind not in "iuf":
+        raise ValueError(f"{name} must be a pair of real numbers (x, y), got {value!r}")
+    x, y = (float(v) for v in arr)
+    if not (np.isfinite(x) and np.isfinite(y)):
+        raise ValueError(f"{name} must be finite, got ({x}, {y})")
+    return x, y
+
+
+def grid_shape(shape: Any) -> tuple[int, int]:
+    ints = isinstance(shape, (tuple, list)) and len(shape) == 2
+    if not ints or any(isinstance(s, bool) or not isinstance(s, (int, np.integer)) for s in shape):
+        raise TypeError(f"shape must be a (rows, cols) pair of ints, got {shape!r}")
+    rows, cols = int(shape[0]), int(shape[1])
+    if rows < 2 or cols < 2:
+        raise ValueError(f"shape must be at least (2, 2), got ({rows}, {cols})")
+    return rows, cols
+
+
+def finite_points(points_m: ArrayLike, name: str = "points_m") -> NDArray[np.float64]:
+    pts = np.asarray(points_m, dtype=np.float64)
+    if pts.ndim == 0 or pts.shape[-1] != 2:
+        raise ValueError(f"{name} must have shape (..., 2) of (x, y), got shape {pts.shape}")
+    if not np.isfinite(pts).all():
+        bad = np.argwhere(~np.isfinite(pts))[0][:-1]
+        raise ValueError(f"{name} must be finite; first non-finite point at index {tuple(bad)}")
+    return pts
+
+
+def fmt_point(p: ArrayLike) -> str:
+    return "(" + ", ".join(f"{float(v):.6g}" for v in np.ravel(p)) + ")"
+
+
+def readonly(arr: NDArray[Any]) -> NDArray[Any]:
+    arr.flags.writeable = False
+    return arr

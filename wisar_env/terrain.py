@@ -24,7 +24,17 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from wisar_env._checks import (
+    finite_float,
+    finite_points,
+    grid_shape,
+    readonly,
+    real_pair,
+)
+from wisar_env.obstacles import Obstacles, validate_layout  # re-exported (first defined here)
+
 __all__ = ["DEFAULT_CELL_SIZE_M", "DEFAULT_SHAPE", "HeightMap", "Obstacles", "validate_layout"]
+
 
 DEFAULT_SHAPE: tuple[int, int] = (513, 513)
 DEFAULT_CELL_SIZE_M: float = 3000.0 / 513
@@ -33,58 +43,6 @@ _SUFFIXES = (".npy", ".npz", ".tif", ".tiff")
 #: Most cells a height-map file may hold (``from_file(max_cells=...)`` raises it): a
 #: compressed ``.npz`` can expand to many gigabytes, so the header is read first.
 MAX_FILE_CELLS = 4097 * 4097
-
-
-def _finite_float(value: Any, name: str, *, positive: bool = False, nonneg: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
-    out = float(value)
-    if not np.isfinite(out):
-        raise ValueError(f"{name} must be finite, got {out}")
-    if positive and out <= 0.0:
-        raise ValueError(f"{name} must be > 0, got {out}")
-    if nonneg and out < 0.0:
-        raise ValueError(f"{name} must be >= 0, got {out}")
-    return out
-
-
-def _pair(value: Any, name: str) -> Pair:
-    arr = np.asarray(value)
-    if arr.shape != (2,) or arr.dtype.kind not in "iuf":
-        raise ValueError(f"{name} must be a pair of real numbers (x, y), got {value!r}")
-    x, y = (float(v) for v in arr)
-    if not (np.isfinite(x) and np.isfinite(y)):
-        raise ValueError(f"{name} must be finite, got ({x}, {y})")
-    return x, y
-
-
-def _shape(shape: Any) -> tuple[int, int]:
-    ints = isinstance(shape, (tuple, list)) and len(shape) == 2
-    if not ints or any(isinstance(s, bool) or not isinstance(s, (int, np.integer)) for s in shape):
-        raise TypeError(f"shape must be a (rows, cols) pair of ints, got {shape!r}")
-    rows, cols = int(shape[0]), int(shape[1])
-    if rows < 2 or cols < 2:
-        raise ValueError(f"shape must be at least (2, 2), got ({rows}, {cols})")
-    return rows, cols
-
-
-def _points(points_m: ArrayLike, name: str = "points_m") -> NDArray[np.float64]:
-    pts = np.asarray(points_m, dtype=np.float64)
-    if pts.ndim == 0 or pts.shape[-1] != 2:
-        raise ValueError(f"{name} must have shape (..., 2) of (x, y), got shape {pts.shape}")
-    if not np.isfinite(pts).all():
-        bad = np.argwhere(~np.isfinite(pts))[0][:-1]
-        raise ValueError(f"{name} must be finite; first non-finite point at index {tuple(bad)}")
-    return pts
-
-
-def _fmt(p: ArrayLike) -> str:
-    return "(" + ", ".join(f"{float(v):.6g}" for v in np.ravel(p)) + ")"
-
-
-def _readonly(arr: NDArray[Any]) -> NDArray[Any]:
-    arr.flags.writeable = False
-    return arr
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -118,16 +76,16 @@ class HeightMap:
             raise ValueError(
                 f"heights_m must be finite: {int(bad.sum())} non-finite cell(s), first at {first}"
             )
-        object.__setattr__(self, "heights_m", _readonly(h))
+        object.__setattr__(self, "heights_m", readonly(h))
         object.__setattr__(
-            self, "cell_size_m", _finite_float(self.cell_size_m, "cell_size_m", positive=True)
+            self, "cell_size_m", finite_float(self.cell_size_m, "cell_size_m", positive=True)
         )
-        object.__setattr__(self, "origin_m", _pair(self.origin_m, "origin_m"))
+        object.__setattr__(self, "origin_m", real_pair(self.origin_m, "origin_m"))
         # Per-cell bilinear coefficients h = a + b*fx + c*fy + d*fx*fy, interleaved (cells, 4)
         # so that sampling gathers one cache line per point.
         h00, h01, h10, h11 = h[:-1, :-1], h[:-1, 1:], h[1:, :-1], h[1:, 1:]
         coef = np.stack([h00, h01 - h00, h10 - h00, h11 - h10 - h01 + h00], axis=-1)
-        object.__setattr__(self, "_coef", _readonly(np.ascontiguousarray(coef.reshape(-1, 4))))
+        object.__setattr__(self, "_coef", readonly(np.ascontiguousarray(coef.reshape(-1, 4))))
 
     def __reduce__(self) -> tuple[Any, ...]:
         # Pickle only the defining fields (the cache is rebuilt; works on Python 3.10 too).
@@ -156,7 +114,7 @@ class HeightMap:
         if origin_m is None:
             if arr.ndim != 2:
                 raise ValueError(f"heights_m must be 2-D (rows, cols), got ndim={arr.ndim}")
-            cs = _finite_float(cell_size_m, "cell_size_m", positive=True)
+            cs = finite_float(cell_size_m, "cell_size_m", positive=True)
             origin_m = cls._centred((arr.shape[0], arr.shape[1]), cs)
         return cls(arr, cell_size_m, origin_m)
 
@@ -192,8 +150,8 @@ class HeightMap:
             origin_m: (x, y) of the centre of cell [0, 0], m.
             origin: ``"file"`` (default): the file's georeferencing (or ``origin_m``);
                 ``"center"``: centre the map on (0, 0), ignoring it.
-            max_cells: Refuse a ``.npy``/``.npz`` grid of more cells than this (checked from
-                the array header, before anything is decompressed).
+            max_cells: Refuse a grid of more cells than this (checked from the file's header,
+                before anything is decompressed or read).
 
         Raises:
             FileNotFoundError: If ``path`` does not exist.
@@ -220,7 +178,7 @@ class HeightMap:
                     f"corrupt): {type(exc).__name__}: {exc}"
                 ) from None
         else:
-            heights, cs_tif, origin_tif = _read_geotiff(p)
+            heights, cs_tif, origin_tif = _read_geotiff(p, max_cells)
             cell_size_m = cs_tif if cell_size_m is None else cell_size_m
             origin_m = origin_tif if origin_m is None else origin_m
         if np.ndim(heights) != 2:
@@ -267,9 +225,9 @@ class HeightMap:
         """
         if not isinstance(rng, np.random.Generator):
             raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-        rows, cols = _shape(shape)
-        relief = _finite_float(relief_m, "relief_m", nonneg=True)
-        beta = _finite_float(roughness, "roughness")
+        rows, cols = grid_shape(shape)
+        relief = finite_float(relief_m, "relief_m", nonneg=True)
+        beta = finite_float(roughness, "roughness")
         if not 1.0 <= beta <= 4.0:
             raise ValueError(f"roughness must be in [1, 4], got {beta}")
         f2 = np.fft.fftfreq(rows)[:, None] ** 2 + np.fft.rfftfreq(cols)[None, :] ** 2
@@ -310,11 +268,13 @@ class HeightMap:
             shape, cell_size_m, origin_m: As for :meth:`from_array`.
             height_m: Height at (x, y) = (0, 0), m.
         """
-        sx, sy = _pair(slope_xy, "slope_xy")
-        h0 = _finite_float(height_m, "height_m")
-        rows, cols = _shape(shape)
-        cs = _finite_float(cell_size_m, "cell_size_m", positive=True)
-        ox, oy = cls._centred((rows, cols), cs) if origin_m is None else _pair(origin_m, "origin_m")
+        sx, sy = real_pair(slope_xy, "slope_xy")
+        h0 = finite_float(height_m, "height_m")
+        rows, cols = grid_shape(shape)
+        cs = finite_float(cell_size_m, "cell_size_m", positive=True)
+        ox, oy = (
+            cls._centred((rows, cols), cs) if origin_m is None else real_pair(origin_m, "origin_m")
+        )
         x = ox + np.arange(cols) * cs
         y = oy + np.arange(rows) * cs
         return cls.from_array(h0 + sx * x[None, :] + sy * y[:, None], cs, (ox, oy))
@@ -341,7 +301,7 @@ class HeightMap:
         self, points_m: ArrayLike
     ) -> tuple[NDArray[np.intp], NDArray[np.float64], NDArray[np.float64], tuple[int, ...]]:
         """Flat cell index, fractional offsets (fx, fy) in [0, 1] of clamped points, lead shape."""
-        pts = _points(points_m)
+        pts = finite_points(points_m)
         lead = pts.shape[:-1]
         flat = pts.reshape(-1, 2)
         rows, cols = self.heights_m.shape
@@ -392,7 +352,7 @@ class HeightMap:
         Outside the extent the surface is the clamped one: the component across the violated
         bound is 0.
         """
-        pts = _points(points_m)
+        pts = finite_points(points_m)
         idx, fx, fy, lead = self._locate(pts)
         k = self._coef.take(idx, axis=0)
         g = np.empty((idx.size, 2))
@@ -406,7 +366,7 @@ class HeightMap:
 
     def contains(self, points_m: ArrayLike) -> NDArray[np.bool_]:
         """(...) True where (x, y) lies inside the extent (bounds inclusive)."""
-        pts = _points(points_m)
+        pts = finite_points(points_m)
         xmin, xmax, ymin, ymax = self.extent_m
         x, y = pts[..., 0], pts[..., 1]
         return np.asarray((x >= xmin) & (x <= xmax) & (y >= ymin) & (y <= ymax))
@@ -437,11 +397,11 @@ def _read_numpy(
         if cell_size_m is None:
             if "cell_size_m" not in z.files:
                 raise ValueError(f"{p} has no 'cell_size_m'; pass cell_size_m=")
-            cell_size_m = _finite_float(
+            cell_size_m = finite_float(
                 np.asarray(z["cell_size_m"]).reshape(()).item(), "cell_size_m", positive=True
             )
         if origin_m is None and "origin_m" in z.files:
-            origin_m = _pair(z["origin_m"], "origin_m")
+            origin_m = real_pair(z["origin_m"], "origin_m")
     assert cell_size_m is not None  # set above or raised
     return heights, cell_size_m, origin_m
 
@@ -465,14 +425,21 @@ def _check_npy_header(f: Any, p: Path, name: str, max_cells: int) -> None:
         )
 
 
-def _read_geotiff(p: Path) -> tuple[NDArray[np.float64], float, Pair]:
-    """Read band 1 of a GeoTIFF as south-up heights, cell size and cell-[0, 0] centre."""
+def _read_geotiff(p: Path, max_cells: int) -> tuple[NDArray[np.float64], float, Pair]:
+    """Read band 1 of a GeoTIFF as south-up heights, cell size and cell-[0, 0] centre (the
+    size checked from the header first)."""
     from wisar_env._optional import require_extra
 
     require_extra("geo", "GeoTIFF heightmaps")
     import rasterio  # type: ignore[import-not-found, import-untyped, unused-ignore]
 
     with rasterio.open(p) as ds:
+        cells = int(ds.width) * int(ds.height)
+        if cells > max_cells:
+            raise ValueError(
+                f"heightmap file {p}: the raster has {ds.height} x {ds.width} cells, more than "
+                f"max_cells={max_cells}; pass a larger max_cells= if it is intended"
+            )
         band = ds.read(1, masked=True)
         t = ds.transform
         crs = ds.crs
@@ -491,171 +458,3 @@ def _read_geotiff(p: Path) -> tuple[NDArray[np.float64], float, Pair]:
     ys = (t.f + t.e * 0.5, t.f + t.e * (rows - 0.5))
     h = h[:: -1 if t.e < 0 else 1, :: -1 if t.a < 0 else 1]  # to south-up, east-increasing
     return h, float(abs(t.a)), (float(min(xs)), float(min(ys)))
-
-
-@dataclass(frozen=True, slots=True, eq=False)
-class Obstacles:
-    """Circular non-traversable obstacles; each is known a priori to the search team or not.
-
-    Attributes:
-        centers_m: (n, 2) circle centres (x, y), m.
-        radii_m: (n,) radii, m, > 0.
-        known: (n,) bool, True if the obstacle is on the team's a-priori map.
-    """
-
-    centers_m: NDArray[np.float64]
-    radii_m: NDArray[np.float64]
-    known: NDArray[np.bool_]
-
-    def __post_init__(self) -> None:
-        c = np.array(self.centers_m, dtype=np.float64, copy=True)
-        c = c.reshape(0, 2) if c.size == 0 else c
-        if c.ndim != 2 or c.shape[1] != 2:
-            raise ValueError(f"centers_m must have shape (n, 2), got {c.shape}")
-        r = np.array(self.radii_m, dtype=np.float64, copy=True)
-        k = np.array(self.known, copy=True)
-        if k.dtype != np.bool_:
-            raise TypeError(f"known must be a bool array, got dtype {k.dtype}")
-        for name, arr in (("radii_m", r), ("known", k)):
-            if arr.shape != (len(c),):
-                raise ValueError(
-                    f"{name} must have shape ({len(c)},) like centers_m, got {arr.shape}"
-                )
-        bad = np.flatnonzero(~np.isfinite(c).all(axis=1))
-        if bad.size:
-            raise ValueError(f"centers_m[{bad[0]}]={_fmt(c[bad[0]])} must be finite")
-        bad = np.flatnonzero(~(np.isfinite(r) & (r > 0.0)))
-        if bad.size:
-            raise ValueError(f"radii_m[{bad[0]}]={r[bad[0]]} must be finite and > 0")
-        object.__setattr__(self, "centers_m", _readonly(c))
-        object.__setattr__(self, "radii_m", _readonly(r))
-        object.__setattr__(self, "known", _readonly(k))
-
-    def __reduce__(self) -> tuple[Any, ...]:
-        return (Obstacles, (self.centers_m, self.radii_m, self.known))
-
-    @classmethod
-    def empty(cls) -> Obstacles:
-        """No obstacles."""
-        return cls(np.zeros((0, 2)), np.zeros(0), np.zeros(0, dtype=bool))
-
-    @classmethod
-    def from_lists(
-        cls, centers_m: ArrayLike, radii_m: ArrayLike, known: ArrayLike | None = None
-    ) -> Obstacles:
-        """Build from sequences; a scalar radius applies to all; ``known=None`` means all known."""
-        c = np.asarray(centers_m, dtype=np.float64)
-        n = 0 if c.size == 0 else (c.shape[0] if c.ndim == 2 else -1)
-        r = np.asarray(radii_m, dtype=np.float64)
-        if r.ndim == 0 and n >= 0:
-            r = np.full(n, float(r))
-        k = np.ones(max(n, 0), dtype=bool) if known is None else np.asarray(known)
-        return cls(c, r, k)
-
-    def __len__(self) -> int:
-        return int(self.radii_m.shape[0])
-
-    def _selector(self, sel: ArrayLike, name: str) -> NDArray[Any]:
-        s = np.asarray(sel)
-        n = len(self)
-        if s.dtype == np.bool_:
-            if s.shape != (n,):
-                raise ValueError(f"{name} bool mask must have shape ({n},), got {s.shape}")
-            return s
-        if s.dtype.kind not in "iu" or s.ndim > 1:
-            raise TypeError(f"{name} must be an int index/array or a bool mask, got {s.dtype}")
-        if s.size and (s.min() < -n or s.max() >= n):
-            raise ValueError(f"{name} indices must be in [{-n}, {n - 1}], got {s.tolist()}")
-        return s
-
-    def select(self, mask: ArrayLike) -> Obstacles:
-        """Subset by bool mask (n,) or integer indices, e.g. ``obs.select(obs.known)``."""
-        s = np.atleast_1d(self._selector(mask, "mask"))
-        return Obstacles(self.centers_m[s], self.radii_m[s], self.known[s])
-
-    def mark_known(self, index_or_mask: ArrayLike) -> Obstacles:
-        """Copy with the selected obstacles (int, int array or bool mask) marked known."""
-        k = self.known.copy()
-        k[self._selector(index_or_mask, "index_or_mask")] = True
-        return Obstacles(self.centers_m, self.radii_m, k)
-
-    def signed_distance(self, points_m: ArrayLike) -> NDArray[np.float64]:
-        """(..., n) distance, m, from (..., 2) points (x, y) to each circle (negative inside)."""
-        pts = _points(points_m)[..., None, :]
-        c = self.centers_m
-        return np.hypot(pts[..., 0] - c[:, 0], pts[..., 1] - c[:, 1]) - self.radii_m
-
-    def contains(self, points_m: ArrayLike, margin_m: float = 0.0) -> NDArray[np.bool_]:
-        """(...) True where a point is strictly inside any circle grown by ``margin_m`` (>= 0) m."""
-        margin = _finite_float(margin_m, "margin_m", nonneg=True)
-        pts = _points(points_m)
-        if len(self) == 0:
-            return np.zeros(pts.shape[:-1], dtype=bool)
-        dx = pts[..., None, 0] - self.centers_m[:, 0]
-        dy = pts[..., None, 1] - self.centers_m[:, 1]
-        rr = (self.radii_m + margin) ** 2
-        return np.asarray((dx * dx + dy * dy < rr).any(axis=-1))
-
-
-def validate_layout(
-    heightmap: HeightMap, obstacles: Obstacles, shelters_m: ArrayLike, lkp_m: ArrayLike
-) -> NDArray[np.float64]:
-    """Check a scenario's features against the map and the obstacles.
-
-    Obstacle centres, the last known position (LKP) and the shelters must lie inside the map
-    extent; the LKP must not lie inside or on the edge of any obstacle, and shelters must not
-    lie strictly inside one.
-
-    Args:
-        heightmap: The terrain.
-        obstacles: All obstacles (known or not).
-        shelters_m: (m, 2) shelter positions (x, y), m (m may be 0).
-        lkp_m: (2,) last known position of the lost person, m.
-
-    Returns:
-        (m, 2) float64 array of the shelters.
-
-    Raises:
-        TypeError: If ``heightmap`` or ``obstacles`` has the wrong type.
-        ValueError: Naming the offending field and the allowed range.
-    """
-    if not isinstance(heightmap, HeightMap):
-        raise TypeError(f"heightmap must be a HeightMap, got {type(heightmap).__name__}")
-    if not isinstance(obstacles, Obstacles):
-        raise TypeError(f"obstacles must be an Obstacles, got {type(obstacles).__name__}")
-    xmin, xmax, ymin, ymax = heightmap.extent_m
-    ext = f"the map extent x in [{xmin:.6g}, {xmax:.6g}], y in [{ymin:.6g}, {ymax:.6g}]"
-    shel = np.array(shelters_m, dtype=np.float64, copy=True)
-    if shel.size == 0:
-        shel = shel.reshape(0, 2)
-    if shel.ndim != 2 or shel.shape[1] != 2:
-        raise ValueError(f"shelters_m must have shape (m, 2), got {shel.shape}")
-    lkp = np.asarray(lkp_m, dtype=np.float64)
-    if lkp.shape != (2,):
-        raise ValueError(f"lkp_m must have shape (2,), got {lkp.shape}")
-    if not np.isfinite(lkp).all():
-        raise ValueError(f"lkp_m={_fmt(lkp)} must be finite")
-    bad = np.flatnonzero(~np.isfinite(shel).all(axis=1))
-    if bad.size:
-        raise ValueError(f"shelters_m[{bad[0]}]={_fmt(shel[bad[0]])} must be finite")
-    hint = (
-        ""
-        if heightmap.contains(np.zeros(2))
-        else " (a georeferenced map keeps its map coordinates: give the LKP and layout in them, "
-        "or load it with HeightMap.from_file(..., origin='center'))"
-    )
-    for name, pts in (("obstacles.centers_m", obstacles.centers_m), ("shelters_m", shel)):
-        out = np.flatnonzero(~heightmap.contains(pts))
-        if out.size:
-            raise ValueError(f"{name}[{out[0]}]={_fmt(pts[out[0]])} lies outside {ext}{hint}")
-    if not heightmap.contains(lkp):
-        raise ValueError(f"lkp_m={_fmt(lkp)} lies outside {ext}{hint}")
-
-    sd = obstacles.signed_distance(np.vstack([lkp, shel]))  # (1 + m, n)
-    hits = np.argwhere(np.vstack([sd[:1] <= 0.0, sd[1:] < 0.0]))
-    if hits.size:
-        i, j = (int(v) for v in hits[0])
-        c, r = obstacles.centers_m[j], obstacles.radii_m[j]
-        what = f"lkp_m={_fmt(lkp)}" if i == 0 else f"shelters_m[{i - 1}]={_fmt(shel[i - 1])}"
-        raise ValueError(f"{what} lies inside obstacle {j} (centre {_fmt(c)}, radius {r:.6g})")
-    return shel
