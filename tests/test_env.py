@@ -324,3 +324,33 @@ def test_observations_in_space_for_random_configs(
             break
         obs, *_ = env.step({a: env.action_space(a).sample() for a in env.agents})
     assert env.state_space.contains(env.state())
+
+
+@pytest.mark.parametrize("n_robots", [1, 2, 6, 19])
+def test_nearest_teammates_observation_fits_any_team_size(n_robots: int) -> None:
+    """With n_obs_teammates = 5 the observation has one size for every team, and its teammate
+    block holds the 5 nearest teammates (brute force over all pairs), nearest first, with
+    present flags and zero rows when the team has fewer; the PettingZoo checker passes."""
+    k = 5
+    e = wisar_env.parallel_env("paper_example", n_robots=n_robots, n_obs_teammates=k)
+    ref = wisar_env.parallel_env("paper_example", n_robots=19, n_obs_teammates=k)
+    assert e.observation_space("robot_0").shape == ref.observation_space("robot_0").shape
+    obs, _ = e.reset(seed=3)
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        obs, *_ = e.step({a: rng.uniform(-1, 1, 2) for a in e.agents})
+    pos = e.world.state.robots_m / e.config.obs_scale_m
+    sl = e.observation_slices["teammates"]
+    for i, a in enumerate(e.possible_agents):
+        block = obs[a][sl].reshape(k, 3)
+        others = [j for j in range(n_robots) if j != i]
+        d = [math.dist(pos[j], pos[i]) for j in others]
+        near = [others[j] for j in sorted(range(len(others)), key=lambda j: (d[j], j))[:k]]
+        want = np.zeros((k, 3))
+        for row, j in enumerate(near):
+            want[row] = (*(pos[j] - pos[i]), 1.0)
+        np.testing.assert_allclose(block, want, atol=1e-6)
+    if n_robots <= 2:
+        parallel_api_test(
+            wisar_env.parallel_env("tiny", n_robots=n_robots, n_obs_teammates=2), num_cycles=30
+        )

@@ -101,6 +101,8 @@ def test_actions_are_validated() -> None:
         {"obstacle_centers_m": (), "obstacle_radii_m": (), "obstacle_known": ()},
         {"action_type": "discrete", "clue_drop_time_known": True},
         {"initial_deployment": "lkp", "decision_dt_s": 45.0, "propagation_period_s": 100.0},
+        {"n_obs_teammates": 2},
+        {"n_obs_teammates": 6, "initial_deployment": "lkp"},
     ],
 )
 def test_edge_settings_equal_single_env(overrides: dict[str, object]) -> None:

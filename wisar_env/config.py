@@ -396,12 +396,17 @@ class ObservationConfig:
     Attributes:
         n_obs_rays: Angles at which each curve is resampled for the observation, in [3, 4096].
         n_obs_obstacles: Nearest known obstacles observed, in [0, 256].
+        n_obs_teammates: ``None`` (default): every teammate's relative position, in index
+            order (the observation grows with ``n_robots``); ``k`` in [0, 256]: the ``k``
+            nearest teammates as (x, y, present), nearest first, zero-padded, so one policy
+            fits any team size.
         obs_clip: Every observation entry is clipped to ``[-obs_clip, obs_clip]``, in
             (1, 1e6].
     """
 
     n_obs_rays: int = 16
     n_obs_obstacles: int = 4
+    n_obs_teammates: int | None = None
     obs_clip: float = 10.0
 
     def __post_init__(self) -> None:
@@ -410,6 +415,11 @@ class ObservationConfig:
             self,
             "n_obs_obstacles",
             check_int("n_obs_obstacles", self.n_obs_obstacles, lo=0, hi=256),
+        )
+        set_field(
+            self,
+            "n_obs_teammates",
+            check_optional_int("n_obs_teammates", self.n_obs_teammates, lo=0, hi=256),
         )
         set_field(
             self, "obs_clip", check_real("obs_clip", self.obs_clip, lo=1.0, lo_open=True, hi=1e6)

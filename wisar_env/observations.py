@@ -15,7 +15,9 @@ velocity       own mean velocity           v / robot_speed_mps
 curves         R x K x (x, y)              (curve point - p) / L; R = n_obs_rays angles
                                            ``2 pi i / R`` (absolute), K contours, inner first
 origin         (x, y)                      (curve origin - p) / L (LKP, or the last clue)
-teammates      (n - 1) x (x, y)            (p_j - p) / L, j in index order without self
+teammates      (n - 1) x (x, y)            (p_j - p) / L, j in index order without self;
+               or k x (x, y, present)      with ``n_obs_teammates = k``: the k nearest,
+                                           nearest first, 0 pad (size independent of n)
 obstacles      n_o x (x, y, r, present)    nearest known, by boundary distance; / L; 0 pad
 shelter        (x, y, present)             nearest shelter, / L
 time           3                           search time / time_limit_s; time to next
@@ -26,7 +28,8 @@ clues          (count, x, y, present)      clues found / 10; last found clue (- 
 
 Everything is finally clipped to ``[-obs_clip, obs_clip]`` (10 by default), the bounds of the
 Box, so an observation always lies in its space (values stay well inside in practice).
-The size does not depend on the model's ray count.
+The size does not depend on the model's ray count, and with ``n_obs_teammates`` set not on
+the team size either.
 """
 
 from __future__ import annotations
@@ -42,7 +45,7 @@ from numpy.typing import NDArray
 
 from wisar_env.config import EnvConfig
 
-__all__ = ["ObservationLayout", "global_state", "observe"]
+__all__ = ["ObservationLayout", "global_state", "nearest_teammates", "observe"]
 
 F64 = NDArray[np.float64]
 _N_TIME = 3
@@ -81,6 +84,7 @@ class ObservationLayout:
         state_slices: Name -> slice of the global state vector.
         state_size: Its length.
         n_robots, n_obs_rays, n_contours, n_obs_obstacles, max_clues: Shape constants.
+        n_obs_teammates: Nearest teammates observed (None: all, in index order).
         clip: Bound of every entry.
         scale_m: ``L``, half the map diagonal, m.
         centre_m, half_size_m: (2,) map centre and half extent, m.
@@ -97,6 +101,7 @@ class ObservationLayout:
     n_obs_rays: int
     n_contours: int
     n_obs_obstacles: int
+    n_obs_teammates: int | None
     max_clues: int
     clip: float
     scale_m: float
@@ -125,9 +130,11 @@ class ObservationLayout:
             len(cfg.prediction.levels),
             cfg.observation.n_obs_obstacles,
         )
+        n_t = cfg.observation.n_obs_teammates
+        mates = 2 * (n - 1) if n_t is None else 3 * n_t
         sl, size = _slices([
             ("position", 2), ("velocity", 2), ("curves", r * k * 2), ("origin", 2),
-            ("teammates", 2 * (n - 1)), ("obstacles", 4 * n_o), ("shelter", 3), ("time", _N_TIME),
+            ("teammates", mates), ("obstacles", 4 * n_o), ("shelter", 3), ("time", _N_TIME),
             ("clues", 4),
         ])  # fmt: skip
         m, s_n = len(cfg.layout.obstacle_radii_m), len(cfg.layout.shelters_m)
@@ -139,7 +146,8 @@ class ObservationLayout:
         xmin, xmax, ymin, ymax = cfg.terrain.extent_m
         return cls(
             slices=sl, size=size, state_slices=ssl, state_size=ssize, n_robots=n,
-            n_obs_rays=r, n_contours=k, n_obs_obstacles=n_o, max_clues=cfg.max_clues,
+            n_obs_rays=r, n_contours=k, n_obs_obstacles=n_o, n_obs_teammates=n_t,
+            max_clues=cfg.max_clues,
             clip=cfg.observation.obs_clip, scale_m=cfg.obs_scale_m,
             centre_m=np.array([(xmin + xmax) / 2, (ymin + ymax) / 2]),
             half_size_m=np.array([max((xmax - xmin) / 2, 1e-9), max((ymax - ymin) / 2, 1e-9)]),
@@ -164,6 +172,28 @@ class ObservationLayout:
             (next_prop_s - t_s) / self.period_s,
             (t_s - origin_time_s) / self.time_limit_s,
         ])  # fmt: skip
+
+
+def nearest_teammates(zp: NDArray[np.complex128], count: int, out: NDArray[np.float32]) -> None:
+    """Fill ``out`` (..., n, count, 3) with each robot's ``count`` nearest teammates: relative
+    x, y and present (1), nearest first (ties in index order), zero rows past ``n - 1``.
+
+    ``zp`` (..., n) holds the robots' scaled positions as complex numbers; leading axes are
+    independent searches (the batched core passes (B, n)).
+    """
+    n = zp.shape[-1]
+    take = min(count, n - 1)
+    out[...] = 0.0
+    if take <= 0:
+        return
+    rel = zp[..., None, :] - zp[..., :, None]  # (..., n, n): teammate j relative to robot i
+    dist = np.abs(rel)
+    dist[..., np.arange(n), np.arange(n)] = np.inf  # never oneself
+    order = np.argsort(dist, axis=-1, kind="stable")[..., :take]
+    sel = np.take_along_axis(rel, order, axis=-1)
+    out[..., :take, 0] = sel.real
+    out[..., :take, 1] = sel.imag
+    out[..., :take, 2] = 1.0
 
 
 def _nearest(
@@ -231,8 +261,13 @@ def observe(
     rs32 = rs.astype(np.float32)
     np.subtract(pts[:, 0].astype(np.float32), rs32[:, 0:1], out=block[:, 0::2])
     np.subtract(pts[:, 1].astype(np.float32), rs32[:, 1:2], out=block[:, 1::2])
-    mates = out[:, sl["teammates"]].reshape(n, n - 1, 2)
-    np.subtract(rs32[layout._mates], rs32[:, None, :], out=mates)
+    if layout.n_obs_teammates is None:
+        mates = out[:, sl["teammates"]].reshape(n, n - 1, 2)
+        np.subtract(rs32[layout._mates], rs32[:, None, :], out=mates)
+    else:
+        near = np.empty((n, layout.n_obs_teammates, 3), dtype=np.float32)
+        nearest_teammates(zp, layout.n_obs_teammates, near)
+        out[:, sl["teammates"]] = near.reshape(n, -1)
     known = np.ascontiguousarray(known_centers_m * inv).view(np.complex128).ravel()
     _nearest(zp, known, known_radii_m * inv, layout.n_obs_obstacles,
              out[:, sl["obstacles"]].reshape(n, layout.n_obs_obstacles, 4))  # fmt: skip

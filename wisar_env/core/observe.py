@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 
 from wisar_env.core.params import CoreParams
 from wisar_env.core.state import SimState
-from wisar_env.observations import ObservationLayout
+from wisar_env.observations import ObservationLayout, nearest_teammates
 
 __all__ = ["observe_batch"]
 
@@ -63,8 +63,13 @@ def observe_batch(params: CoreParams, layout: ObservationLayout, state: SimState
     rs32 = rs.astype(np.float32)
     np.subtract(pts[:, None, :, 0].astype(np.float32), rs32[..., 0:1], out=block[..., 0::2])
     np.subtract(pts[:, None, :, 1].astype(np.float32), rs32[..., 1:2], out=block[..., 1::2])
-    mates = out[..., sl["teammates"]].reshape(nb, n, n - 1, 2)
-    np.subtract(rs32[:, layout._mates], rs32[:, :, None, :], out=mates)
+    if layout.n_obs_teammates is None:
+        mates = out[..., sl["teammates"]].reshape(nb, n, n - 1, 2)
+        np.subtract(rs32[:, layout._mates], rs32[:, :, None, :], out=mates)
+    else:
+        near = np.empty((nb, n, layout.n_obs_teammates, 3), dtype=np.float32)
+        nearest_teammates(zp, layout.n_obs_teammates, near)
+        out[..., sl["teammates"]] = near.reshape(nb, n, -1)
     cen = np.ascontiguousarray(params.centers_m * inv).view(np.complex128).ravel()
     n_o = layout.n_obs_obstacles
     obs_o = out[..., sl["obstacles"]].reshape(nb, n, n_o, 4)
