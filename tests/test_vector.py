@@ -136,28 +136,42 @@ def test_edge_settings_equal_single_env(overrides: dict[str, object]) -> None:
             live[i] = live[i] and not ended
 
 
-def test_coverage_reward_equals_single_env() -> None:
+@pytest.mark.parametrize("credit", [0.0, 1.0])
+def test_coverage_reward_equals_single_env(credit: float) -> None:
     """With the coverage reward on (the shipped PPO setting, w_coverage = 50), vector_env's
-    rewards equal WisarEnv's to 1e-9 (the positions agree to 1e-9 m, see test_core) and
-    contain the swept-mass term (they differ from the rewards without it)."""
+    per-robot rewards and coverage shares equal WisarEnv's to 1e-9 (the positions agree to
+    1e-9 m, see test_core); they contain the swept-mass term (they differ from the rewards
+    without it), and with coverage_credit = 1 the robots' rewards differ but sum to n times
+    the team reward."""
     b = 2
-    venv = vector_env(b, "paper_example", seed=0, w_coverage=50.0)
+    kw = {"w_coverage": 50.0, "coverage_credit": credit}
+    venv = vector_env(b, "paper_example", seed=0, **kw)
     plain = vector_env(b, "paper_example", seed=0)
     venv.reset()
     plain.reset()
-    envs = [wisar_env.parallel_env("paper_example", w_coverage=50.0) for _ in range(b)]
+    envs = [wisar_env.parallel_env("paper_example", **kw) for _ in range(b)]
     for i, e in enumerate(envs):
         e.reset(seed=i)
     rng = np.random.default_rng(3)
-    extra = 0.0
+    extra, spread = 0.0, 0.0
     for _ in range(25):
         act = rng.uniform(-1, 1, (b, venv.n_agents, 2)).astype(np.float32)
-        _, rew, *_ = venv.step(act)
+        _, rew, term, trunc, info = venv.step(act)
         _, rew0, *_ = plain.step(act)
         extra += float((rew - rew0).sum())
+        spread += float((rew.max(axis=1) - rew.min(axis=1)).sum())
+        share = info["coverage_share"].copy()  # this step's, also for the searches that ended
+        ended = term | trunc
+        if ended.any():
+            share[ended] = info["final_info"]["coverage_share"][ended]
+        team = rew0[:, 0] + 50.0 * share.sum(axis=1)
+        np.testing.assert_allclose(rew.sum(axis=1), venv.n_agents * team, rtol=1e-9)
         for i, e in enumerate(envs):
             if not e.agents:
                 continue
-            _, r, *_ = e.step({a: act[i, j] for j, a in enumerate(e.possible_agents)})
-            assert r[e.possible_agents[0]] == pytest.approx(rew[i, 0], abs=1e-9)
+            _, r, _, _, inf = e.step({a: act[i, j] for j, a in enumerate(e.possible_agents)})
+            np.testing.assert_allclose([r[a] for a in e.possible_agents], rew[i], atol=1e-9)
+            shares = [inf[a]["coverage_share"] for a in e.possible_agents]
+            np.testing.assert_allclose(shares, share[i], atol=1e-12)
     assert extra > 0.1
+    assert (spread > 0.1) == (credit > 0.0)

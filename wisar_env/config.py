@@ -439,6 +439,10 @@ class RewardConfig:
             2**22 cells over the map when ``w_coverage != 0``).
         coverage_decay: At each prediction change the swept fraction of every cell is
             multiplied by this, in [0, 1] (negative information fades as the person moves).
+        coverage_credit: How much of the coverage term each robot gets for its own sweep, in
+            [0, 1]: 0 (default) pays every robot the team's newly swept mass; 1 pays robot i
+            ``n`` times its own share (the mass it swept first); between, a mix. The team's
+            total is the same for every value (:func:`wisar_env.rewards.robot_rewards`).
     """
 
     w_find: float = 10.0
@@ -447,6 +451,7 @@ class RewardConfig:
     w_coverage: float = 0.0
     coverage_cell_m: float = 30.0
     coverage_decay: float = 0.5
+    coverage_credit: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("w_find", "w_clue", "w_time", "w_coverage"):
@@ -460,6 +465,11 @@ class RewardConfig:
             self,
             "coverage_decay",
             check_real("coverage_decay", self.coverage_decay, lo=0.0, hi=1.0),
+        )
+        set_field(
+            self,
+            "coverage_credit",
+            check_real("coverage_credit", self.coverage_credit, lo=0.0, hi=1.0),
         )
 
 

@@ -27,13 +27,15 @@ slide along it) and are clamped to the map.
 
 **Rewards** (shared by all agents, :mod:`wisar_env.rewards`): ``+w_find`` (10) when the target
 is detected, ``+w_clue`` (1) per clue found, ``-w_time`` (0.01) per step, optional
-``w_coverage`` (0) x newly swept probability mass.
+``w_coverage`` (0) x newly swept probability mass, credited per robot by ``coverage_credit``
+(0: every robot gets the team's mass).
 
 **Episode end.** One step = ``decision_dt_s`` (30 s). Termination (all agents) when any
 robot passes within ``target_detection_radius_m`` (10 m) of the person, detected exactly over
 the swept motion; truncation at ``head_start_s + time_limit_s`` (1800 s + 2 h of search).
 After either, ``agents`` is empty. ``infos[agent]`` = ``{"found", "time_s",
-"prediction_version", "clues_found"}``.
+"prediction_version", "clues_found"}``, plus ``"coverage_share"`` (the robot's own part of
+the newly swept mass) after a step.
 
 **Arguments.** ``parallel_env(scenario="paper_example", render_mode=None, **overrides)``:
 ``scenario`` is a name in ``wisar_env.SCENARIOS`` or an ``EnvConfig``; ``overrides`` are any
@@ -61,7 +63,7 @@ from wisar_env._checks import check_int, check_optional
 from wisar_env.config import EnvConfig
 from wisar_env.observations import ObservationLayout, global_state, observe
 from wisar_env.prediction import resample_curves
-from wisar_env.rewards import team_reward
+from wisar_env.rewards import robot_rewards
 from wisar_env.scenarios import make_config
 from wisar_env.seeding import SIMULATION, SPACES, child, make_streams
 from wisar_env.world import World, WorldState
@@ -225,18 +227,20 @@ class WisarEnv(ParallelEnv[str, NDArray[np.float32], Any]):
         events = self.world.step(vel)
         state = self.world.state
         assert state is not None
-        reward = float(team_reward(events, self.config.reward))
+        n = len(self.possible_agents)
+        rewards = robot_rewards(events, self.config.reward, n).tolist()
         term = events.found
         trunc = (not term) and state.t_s >= self.config.search_end_s - 1e-9
         agents = self.agents
         obs = dict(zip(agents, self._observe(state), strict=True))
         info = self._info(state)
+        shares = events.coverage_shares.tolist()
         out = (
             obs,
-            dict.fromkeys(agents, reward),
+            dict(zip(agents, rewards, strict=True)),
             dict.fromkeys(agents, term),
             dict.fromkeys(agents, trunc),
-            {a: dict(info) for a in agents},
+            {a: {**info, "coverage_share": shares[i]} for i, a in enumerate(agents)},
         )
         if term or trunc:
             self.agents = []

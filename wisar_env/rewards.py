@@ -31,11 +31,14 @@ from wisar_env.contours import Curves, density_grid
 
 __all__ = [
     "CoverageGrid",
+    "CoverageSweep",
     "RewardEvents",
     "clue_reward",
     "coverage_reward",
     "coverage_step",
+    "coverage_sweep",
     "find_reward",
+    "robot_rewards",
     "team_reward",
     "time_cost",
 ]
@@ -54,6 +57,8 @@ class RewardEvents(Protocol):
     def new_clues(self) -> Any: ...
     @property
     def coverage_gain(self) -> Any: ...
+    @property
+    def coverage_shares(self) -> Any: ...
 
 
 def find_reward(found: Any, cfg: RewardConfig) -> Any:
@@ -113,15 +118,32 @@ class CoverageGrid:
         return density_grid(curves, self.shape, self.cell_size_m, self.origin_m)
 
 
-def coverage_step(
+@dataclass(frozen=True, slots=True, eq=False)
+class CoverageSweep:
+    """One step of the coverage term (leading axes ``...`` are independent searches).
+
+    Attributes:
+        gain: (...) probability mass newly swept by the team, in [0, 1].
+        swept: (..., rows, cols) the updated swept fractions.
+        shares: (..., n) each robot's part of ``gain``: a cell's new mass is split over the
+            robots in proportion to the area each swept in it (they sum to ``gain``).
+    """
+
+    gain: F64
+    swept: F64
+    shares: F64
+
+
+def coverage_sweep(
     grid: CoverageGrid,
     density: F64,
     swept: F64,
     p0_m: F64,
     p1_m: F64,
     radius_m: float,
-) -> tuple[F64, F64]:
-    """Probability mass newly swept by the robots' paths, and the updated swept fractions.
+) -> CoverageSweep:
+    """Probability mass newly swept by the robots' paths, the updated swept fractions and
+    each robot's share.
 
     Any leading axes ``...`` are independent searches (``()`` for one search): each has its
     own sampling of the paths, so a search's result does not depend on the others.
@@ -132,19 +154,17 @@ def coverage_step(
         swept: (..., rows, cols) swept fraction per cell in [0, 1] (not modified).
         p0_m, p1_m: (..., n, P, 2) start / end of each robot's path pieces this step, m.
         radius_m: Detection radius, m.
-
-    Returns:
-        ``(gain, new_swept)``: (...) masses in [0, 1] and the new (..., rows, cols) fractions.
     """
     rows, cols = grid.shape
     lead = swept.shape[:-2]
-    nb = math.prod(lead)
+    nb, n = math.prod(lead), p0_m.shape[-3]
     seg = (p1_m - p0_m).reshape(nb, -1, 2)  # (B, n P, 2)
     p0 = p0_m.reshape(nb, -1, 2)
     length = np.hypot(seg[..., 0], seg[..., 1])  # (B, n P)
     quarter = grid.cell_size_m / 4.0
     n_s = np.maximum(2, np.ceil(length.max(axis=1, initial=0.0) / quarter).astype(np.int64) + 1)
     area = np.empty((nb, rows * cols))
+    groups = []
     ox, oy = grid.origin_m
     for s in np.unique(n_s):  # the searches sampled alike (at most a few path lengths)
         b = np.flatnonzero(n_s == s)
@@ -157,7 +177,43 @@ def coverage_step(
         area[b] = np.bincount(
             cell.ravel(), weights=w.ravel(), minlength=b.size * rows * cols
         ).reshape(b.size, rows * cols)
+        groups.append((b, r * cols + c, w))
     delta = area.reshape(swept.shape) / grid.cell_size_m**2
     fresh = np.minimum(delta, 1.0 - swept)
-    gain = (density * fresh).reshape(nb, rows * cols).sum(axis=1).reshape(lead)
-    return gain, np.minimum(swept + delta, 1.0)
+    new_mass = (density * fresh).reshape(nb, rows * cols)
+    gain = new_mass.sum(axis=1).reshape(lead)
+    # each sample takes its weight's part of its cell's new mass
+    with np.errstate(invalid="ignore", divide="ignore"):
+        per_area = np.where(area > 0.0, new_mass / area, 0.0)  # (B, cells)
+    shares = np.empty((nb, n))
+    for b, cell, w in groups:
+        part = np.take_along_axis(per_area[b], cell.reshape(b.size, -1), axis=1)
+        shares[b] = (part.reshape(w.shape) * w).reshape(b.size, n, -1).sum(axis=2)
+    return CoverageSweep(gain, np.minimum(swept + delta, 1.0), shares.reshape(*lead, n))
+
+
+def coverage_step(
+    grid: CoverageGrid,
+    density: F64,
+    swept: F64,
+    p0_m: F64,
+    p1_m: F64,
+    radius_m: float,
+) -> tuple[F64, F64]:
+    """``(gain, new_swept)`` of :func:`coverage_sweep` (the team's newly swept mass in
+    [0, 1] and the new (..., rows, cols) fractions)."""
+    out = coverage_sweep(grid, density, swept, p0_m, p1_m, radius_m)
+    return out.gain, out.swept
+
+
+def robot_rewards(events: RewardEvents, cfg: RewardConfig, n_robots: int) -> F64:
+    """(..., n) each robot's reward: the team reward, with the coverage term credited per
+    robot by ``coverage_credit`` = c: ``w_coverage ((1 - c) gain + c n share_i)`` (the team's
+    total is unchanged; c = 0 gives every robot the team reward)."""
+    team = np.asarray(team_reward(events, cfg), dtype=np.float64)
+    out = np.repeat(team[..., None], n_robots, axis=-1)
+    c = cfg.coverage_credit
+    if c != 0.0 and cfg.w_coverage != 0.0:
+        gain = np.asarray(events.coverage_gain, dtype=np.float64)[..., None]
+        out += cfg.w_coverage * c * (n_robots * np.asarray(events.coverage_shares) - gain)
+    return out

@@ -29,7 +29,7 @@ from wisar_env.core.step import reset as core_reset
 from wisar_env.core.step import step as core_step
 from wisar_env.env import _HEADINGS
 from wisar_env.observations import ObservationLayout
-from wisar_env.rewards import team_reward
+from wisar_env.rewards import robot_rewards
 from wisar_env.scenarios import make_config
 
 __all__ = ["MAX_ENVS", "VectorEnv", "vector_env"]
@@ -140,16 +140,19 @@ class VectorEnv:
 
         Returns:
             ``(obs (B, n, D), rewards (B, n), terminated (B,), truncated (B,), infos)``;
-            ``infos`` has the (B,) arrays of :meth:`reset` and, where a search ended,
+            ``infos`` has the (B,) arrays of :meth:`reset`, ``coverage_share`` (B, n) (each
+            robot's part of the newly swept mass, see :func:`~wisar_env.rewards.robot_rewards`)
+            and, where a search ended,
             ``final_observation`` (B, n, D) and ``final_info`` (dict of (B,) arrays).
         """
         if self.state is None:
             raise RuntimeError("step() called before reset()")
         vel = self.velocities(actions)
         state, ev = core_step(self.params, self.state, vel)
-        reward = team_reward(ev, self.config.reward)
+        rewards = robot_rewards(ev, self.config.reward, self.n_agents)
         obs = observe_batch(self.params, self.layout, state)
         infos: dict[str, Any] = self._infos(state)
+        infos["coverage_share"] = ev.coverage_shares.copy()
         done = ev.terminated | ev.truncated
         if done.any():
             idx = np.flatnonzero(done)
@@ -162,8 +165,8 @@ class VectorEnv:
             obs[idx] = observe_batch(self.params, self.layout, fresh)
             for k, v in self._infos(fresh).items():
                 infos[k][idx] = v
+            infos["coverage_share"][idx] = 0.0
         self.state = state
-        rewards = np.repeat(reward[:, None], self.n_agents, axis=1)
         return obs, rewards, ev.terminated.copy(), ev.truncated.copy(), infos
 
     @staticmethod

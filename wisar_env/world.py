@@ -37,7 +37,7 @@ from wisar_env.geometry import (
     place_outside,
 )
 from wisar_env.prediction import IsoprobabilityModel
-from wisar_env.rewards import CoverageGrid, coverage_step
+from wisar_env.rewards import CoverageGrid, coverage_sweep
 from wisar_env.seeding import Streams, make_streams
 from wisar_env.target import (
     TargetMove,
@@ -118,6 +118,7 @@ class StepEvents:
     discovered: int
     prediction_changed: bool
     coverage_gain: float
+    coverage_shares: F64 = field(default_factory=lambda: np.zeros(0))  # (n,) parts of the gain
 
 
 def _dist(points_m: F64, refs_m: F64) -> F64:
@@ -153,6 +154,8 @@ class World:
         self._refs[:m] = self._centers
         self._within = np.concatenate([self._obs_within, [0.0], self._clue_within])
         self._quantiles = speed_quantile_table(config.target)
+        self._no_shares = np.zeros(config.robots.n_robots)
+        self._no_shares.flags.writeable = False
         self.state: WorldState | None = None
 
     # ----------------------------------------------------------------- set-up
@@ -345,19 +348,19 @@ class World:
         changed = self._update_prediction(disc, found_clues, found_t, t1)
         if self._n_clues != n_old or found_clues.size:
             self._sync_clues()
-        gain = 0.0
+        gain, shares = 0.0, self._no_shares
         if cfg.reward.w_coverage != 0.0:
             if changed:
                 self._density = self._coverage.density(s.curves)
                 s.swept_frac = s.swept_frac * cfg.reward.coverage_decay  # type: ignore[operator, assignment]
-            swept_gain, s.swept_frac = coverage_step(
+            sweep = coverage_sweep(
                 self._coverage, self._density, s.swept_frac, pieces[2], pieces[3],  # type: ignore[arg-type]
                 rc.target_detection_radius_m,
             )  # fmt: skip
-            gain = float(swept_gain)
+            gain, s.swept_frac, shares = float(sweep.gain), sweep.swept, sweep.shares
         return StepEvents(
             found=s.target_found, new_clues=int(found_clues.size), discovered=int(disc.size),
-            prediction_changed=changed, coverage_gain=gain,
+            prediction_changed=changed, coverage_gain=gain, coverage_shares=shares,
         )  # fmt: skip
 
     def _exact(

@@ -43,7 +43,7 @@ from wisar_env.core.sensing import detect, move_robots
 from wisar_env.core.state import SimState, write_curves
 from wisar_env.deployment import allocate_robots, deployment_positions
 from wisar_env.geometry import NEVER, place_outside
-from wisar_env.rewards import coverage_step
+from wisar_env.rewards import coverage_sweep
 from wisar_env.seeding import SIMULATION, child, make_streams
 
 __all__ = ["StepEvents", "reset", "seed_streams", "step"]
@@ -67,6 +67,7 @@ class StepEvents:
         stepped: The search was live at the start of the step (ended ones are not stepped).
         coverage_gain: Probability mass newly swept (the coverage reward's term; 0 when
             ``w_coverage`` is 0).
+        coverage_shares: (B, n) each robot's part of ``coverage_gain``.
     """
 
     found: B8
@@ -77,6 +78,7 @@ class StepEvents:
     truncated: B8
     stepped: B8
     coverage_gain: F64
+    coverage_shares: F64
 
 
 def seed_streams(seed: Seed) -> tuple[np.random.Generator, np.random.Generator]:
@@ -212,7 +214,7 @@ def step(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimState, S
     ended = StepEvents(
         found=zb, new_clues=zi, discovered=zi.copy(), prediction_changed=zb.copy(),
         terminated=state.found.copy(), truncated=~state.found, stepped=zb.copy(),
-        coverage_gain=np.zeros(nb),
+        coverage_gain=np.zeros(nb), coverage_shares=np.zeros((nb, state.robots_m.shape[1])),
     )  # fmt: skip
     if idx.size == 0:
         return state, ended
@@ -324,15 +326,17 @@ def _step_live(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimSt
     changed = arrays["version"] != state.version
     # ---- the coverage term (as World: the density of the new curves, the swept fractions
     # decayed, then this step's sweep)
-    density, swept, gain = state.cov_density, state.cov_swept, np.zeros(nb)
+    density, swept = state.cov_density, state.cov_swept
+    gain, shares = np.zeros(nb), np.zeros((nb, n))
     if params.coverage is not None:
         idx = np.flatnonzero(changed)
         if idx.size:
             density = _coverage_density(params, arrays, idx, density.copy())
             swept = swept.copy()
             swept[idx] = swept[idx] * cfg.reward.coverage_decay
-        gain, swept = coverage_step(params.coverage, density, swept, pieces[2], pieces[3],
-                                    rc.target_detection_radius_m)  # fmt: skip
+        sweep = coverage_sweep(params.coverage, density, swept, pieces[2], pieces[3],
+                               rc.target_detection_radius_m)  # fmt: skip
+        gain, swept, shares = sweep.gain, sweep.swept, sweep.shares
     new = SimState(
         step=rows.astype(np.int64), t_s=t1, robots_m=robots, robot_vel_mps=vel, person=person,
         found=found, found_s=found_s, clue_m=clue_m, clue_drop_s=clue_t, n_clues=n_clues,
@@ -343,7 +347,7 @@ def _step_live(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimSt
         found=hit, new_clues=new_clue.sum(axis=1), discovered=disc.sum(axis=1),
         prediction_changed=changed, terminated=found,
         truncated=~found & (t1 >= cfg.search_end_s - 1e-9), stepped=np.ones(nb, dtype=bool),
-        coverage_gain=gain,
+        coverage_gain=gain, coverage_shares=shares,
     )  # fmt: skip
     return new, events
 
