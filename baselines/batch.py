@@ -5,7 +5,9 @@
 :func:`wisar_env.core.view.team_view`. Episode by episode the results equal
 :func:`baselines.episodes.run_episode` in its own single env (tested).
 
-A batched policy has ``start(view, config, seeds)`` and ``act(view, live) -> (B, n, 2)``.
+A batched policy has ``start(view, config, seeds)`` and ``act(view, live) -> (B, n, 2)``;
+one with ``observe = True`` (a learned policy, :class:`training.policy.BatchPPOPolicy`) gets
+the robots' observations too, ``act(view, live, obs)`` with ``obs`` (B, n, D).
 Basic motion, non-probabilistic, sweep and random are ported to arrays
 (:class:`~baselines.basic_motion_batch.BatchBasicMotion`,
 :class:`~baselines.reference.BatchSweepPolicy`, :class:`~baselines.reference.BatchRandomPolicy`,
@@ -25,10 +27,12 @@ from numpy.typing import NDArray
 from baselines.common import TeamView
 from baselines.metrics import SweptMass
 from wisar_env.config import EnvConfig
+from wisar_env.core.observe import observe_batch
 from wisar_env.core.params import CoreParams, make_params
 from wisar_env.core.step import reset as core_reset
 from wisar_env.core.step import step as core_step
 from wisar_env.core.view import TeamViewBatch, team_view
+from wisar_env.observations import ObservationLayout
 
 __all__ = ["PerSearch", "run_batch"]
 
@@ -115,8 +119,13 @@ def run_batch(config: EnvConfig, make_policy: Callable[[], Any], specs: Sequence
     steps = np.zeros(b, dtype=np.int64)
     end = config.search_end_s - 1e-9
     live = ~state.found & (state.t_s < end)
+    observe = bool(getattr(policy, "observe", False))
+    layout = ObservationLayout.from_config(config) if observe else None
     while live.any():
-        act = policy.act(view, live)
+        if layout is not None:
+            act = policy.act(view, live, observe_batch(params, layout, state))
+        else:
+            act = policy.act(view, live)
         before = state.robots_m
         state, ev = core_step(params, state, _velocities(params, act))
         view = team_view(params, state)

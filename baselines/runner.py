@@ -51,14 +51,21 @@ def _worker_chunk(
 
         policy, scenario, overrides, _ = chunk[0]
         cfg = wisar_env.make_config(scenario, **overrides)
-        return run_batch(cfg, POLICIES[policy], [t[3] for t in chunk])
+        if policy in POLICIES:
+            factory = POLICIES[policy]
+        else:  # a checkpoint: loaded once, shared by the batch
+            loaded = make_policy(policy, allow_sb3_zip=allow_sb3_zip)
+            factory = lambda: loaded  # noqa: E731
+        return run_batch(cfg, factory, [t[3] for t in chunk])
     return [run_task(t) for t in chunk]
 
 
 def _batchable(chunk: list[Task]) -> bool:
-    """All of one scripted policy, scenario and overrides (one batch on the core)."""
+    """All of one scripted policy or checkpoint, scenario and overrides (one batch on the
+    core)."""
     p, sc, ov, _ = chunk[0]
-    return p in POLICIES and all(t[0] == p and t[1] == sc and t[2] == ov for t in chunk)
+    known = p in POLICIES or p.startswith("ppo:")
+    return known and all(t[0] == p and t[1] == sc and t[2] == ov for t in chunk)
 
 
 def _chunks(tasks: list[Task], size: int, batch: int) -> list[list[Task]]:

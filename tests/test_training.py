@@ -329,3 +329,34 @@ def test_shipped_checkpoints_load_and_play(name: str) -> None:
     env = wisar_env.parallel_env("paper_example", n_robots=6, time_limit_s=600.0)
     result, _ = run_episode(env, policy, EpisodeSpec(0, 0, 0.14, 1.0))
     assert result.steps >= 1 and result.policy.startswith("ppo:")
+
+
+def test_batched_ppo_evaluation_follows_the_single_env() -> None:
+    """``wisar-eval --batch`` runs a checkpoint on the batched core: the same episodes as the
+    single env, up to float32 rounding of the observations (the core's positions agree with
+    World's to 1e-9 m) — the same finds and clues, times within a step."""
+    import dataclasses
+
+    import wisar_env
+    from baselines import make_policy
+    from baselines.batch import run_batch
+    from baselines.evaluate import episode_grid, run_episode, stratified_slice
+
+    root = Path(__file__).resolve().parents[1]
+    spec_name = f"ppo:{root / 'training' / 'checkpoints' / 'ppo_paper6'}"
+    policy = make_policy(spec_name)
+    cfg = wisar_env.make_config("paper_example", n_robots=6, time_limit_s=1800.0)
+    specs = stratified_slice(episode_grid(cfg.target.profile.speed_pdf), 10, 50, 6)
+    got = run_batch(cfg, lambda: policy, specs)
+    found = 0
+    for spec, res in zip(specs, got, strict=True):
+        ref, _ = run_episode(wisar_env.parallel_env(cfg), policy, spec)
+        a, b = dataclasses.asdict(res), dataclasses.asdict(ref)
+        assert (a["found"], a["clues_found"]) == (b["found"], b["clues_found"])
+        assert abs(a["steps"] - b["steps"]) <= 1
+        if a["found"]:
+            assert a["time_to_find_s"] == pytest.approx(b["time_to_find_s"], abs=30.0)
+        found += a["found"]
+    assert found >= 1 and res.policy == spec_name
+    with pytest.raises(ValueError, match="observation shape"):
+        run_batch(wisar_env.make_config("paper_example"), lambda: policy, specs[:1])

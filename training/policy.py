@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from training.env_spec import EnvSpec
 
-__all__ = ["PPOPolicy"]
+__all__ = ["BatchPPOPolicy", "PPOPolicy"]
 
 
 class PPOPolicy:
@@ -121,3 +121,50 @@ class PPOPolicy:
         batch = np.stack([observations[a] for a in agents])
         actions, _ = self.model.predict(batch, deterministic=self.deterministic)
         return dict(zip(agents, actions, strict=True))
+
+    def batched(self, policies: Any) -> BatchPPOPolicy:
+        """The batched version (:func:`baselines.batch.run_batch`): one ``predict`` for every
+        robot of every search (``policies`` are this policy's copies, one per search)."""
+        return BatchPPOPolicy(self)
+
+
+class BatchPPOPolicy:
+    """:class:`PPOPolicy` over ``B`` searches of the batched core: it reads the robots'
+    observations (``observe = True``: :func:`~baselines.batch.run_batch` passes the (B, n, D)
+    array of :func:`wisar_env.core.observe.observe_batch`), never the simulator."""
+
+    observe = True
+
+    def __init__(self, policy: PPOPolicy) -> None:
+        self.policy = policy
+        self.name = policy.name
+
+    def start(self, view: Any, config: Any, seeds: Any) -> None:
+        """Check that the scenario's observation size is the model's.
+
+        Raises:
+            ValueError: If it differs (evaluate on the training env).
+        """
+        from wisar_env.observations import ObservationLayout
+
+        size = ObservationLayout.from_config(config).size
+        want = self.policy.model.observation_space.shape
+        if (size,) != want:
+            raise ValueError(
+                f"{self.name}: observation shape ({size},) of the env differs from the "
+                f"model's {want}; evaluate on the training env ({self.policy.env_spec})"
+            )
+        if config.robots.action_type != "continuous":
+            raise ValueError(f"{self.name}: the batched evaluator needs continuous actions")
+
+    def act(self, view: Any, live: NDArray[np.bool_], obs: NDArray[np.float32]) -> NDArray[Any]:
+        """(B, n, 2) deterministic actions (zeros for the searches that have ended)."""
+        b, n, d = obs.shape
+        out = np.zeros((b, n, 2), dtype=np.float32)
+        idx = np.flatnonzero(live)
+        if idx.size:
+            act, _ = self.policy.model.predict(
+                obs[idx].reshape(-1, d), deterministic=self.policy.deterministic
+            )
+            out[idx] = np.asarray(act, dtype=np.float32).reshape(idx.size, n, 2)
+        return out
