@@ -360,3 +360,69 @@ def test_batched_ppo_evaluation_follows_the_single_env() -> None:
     assert found >= 1 and res.policy == spec_name
     with pytest.raises(ValueError, match="observation shape"):
         run_batch(wisar_env.make_config("paper_example"), lambda: policy, specs[:1])
+
+
+def test_protocol_run_validates_and_keeps_the_best(tmp_path: Path) -> None:
+    """A run with the terrain protocol trains on its train terrains (core route), validates
+    every val_every agent-steps on other terrains, keeps the best check as best/model.* and
+    saves the protocol; the checks in validation.jsonl follow the selection rule."""
+    from training.policy import PPOPolicy
+    from training.protocol import ValidationScore
+
+    out = _train(
+        tmp_path, "--vec", "core", "--n-envs", "2", "--set", "run.train_terrains=[1, 2]",
+        "--set", "run.val_terrains=[3]", "--set", "run.test_terrains=[4]",
+        "--set", "run.val_episodes=2", "--set", "run.val_every=128",
+        "--set", "ppo.lr_schedule='linear'",
+    )  # fmt: skip
+    protocol = json.loads((out / "protocol.json").read_text())
+    assert (protocol["train_terrains"], protocol["val_terrains"]) == ([1, 2], [3])
+    assert "highest success rate" in protocol["selection_rule"]
+    checks = [json.loads(x) for x in (out / "validation.jsonl").read_text().splitlines()]
+    assert len(checks) >= 3 and all(c["episodes"] == 2 for c in checks)
+    best = None
+    for c in checks:
+        s = ValidationScore(c["agent_steps"], c["episodes"], c["found"],
+                            c["median_time_to_find_s"])  # fmt: skip
+        assert c["best"] == s.better_than(best)
+        best = s if c["best"] else best
+    assert PPOPolicy.load(out / "best").num_timesteps in {c["agent_steps"] for c in checks}
+    # the test stage: the best policy and a scripted one on the test terrain, streamed
+    from training.protocol import main
+
+    assert main([str(out), "--robots", "4", "--policies", "random", "--episodes", "3"]) == 0
+    recs = [json.loads(x) for x in (out / "test_episodes.jsonl").read_text().splitlines()]
+    assert len(recs) == 6 and {r["terrain"] for r in recs} == {4}
+    assert {r["policy"] for r in recs} == {f"ppo:{out / 'best'}", "random"}
+    table = (out / "test_summary.md").read_text()
+    assert table.count("| 4 |") == 2 and "95 % CI" in table
+
+
+def test_protocol_settings_are_checked() -> None:
+    from training.ppo import load_settings
+
+    with pytest.raises(ValueError, match="vec = 'core'"):
+        load_settings(None, ["run.train_terrains=[1]"])
+    with pytest.raises(ValueError, match="disjoint"):
+        load_settings(None, ["run.vec='core'", "run.train_terrains=[1]", "run.val_terrains=[1]",
+                             "run.test_terrains=[2]"])  # fmt: skip
+    with pytest.raises(ValueError, match="test_terrains too"):
+        load_settings(None, ["run.vec='core'", "run.train_terrains=[1]", "run.val_terrains=[2]"])
+    with pytest.raises(ValueError, match="must differ"):
+        load_settings(None, ["run.val_terrains=[2, 2]"])
+
+
+def test_test_grid_spreads_every_speed_over_the_test_terrains() -> None:
+    """The 500-episode test grid over 10 terrains: 50 episodes each, every terrain meeting
+    all 10 speeds (5 directions each), no episode twice."""
+    import wisar_env
+    from training.protocol import grid_on_terrains
+
+    cfg = wisar_env.make_config("paper_example")
+    by = grid_on_terrains(cfg, list(range(300, 310)))
+    assert sorted(by) == list(range(300, 310))
+    assert all(len(v) == 50 for v in by.values())
+    assert len({s.index for v in by.values() for s in v}) == 500
+    for v in by.values():
+        speeds = [round(s.target_speed_mps, 9) for s in v]
+        assert len(set(speeds)) == 10 and all(speeds.count(x) == 5 for x in set(speeds))

@@ -175,3 +175,37 @@ def test_coverage_reward_equals_single_env(credit: float) -> None:
             np.testing.assert_allclose(shares, share[i], atol=1e-12)
     assert extra > 0.1
     assert (spread > 0.1) == (credit > 0.0)
+
+
+def test_terrain_mix_runs_each_search_on_its_terrain() -> None:
+    """vector_env(terrain_seeds=...) puts search i on terrain_seeds[i % G] with its first
+    episode seeded seed + i: each search equals WisarEnv(terrain_seed=...) reset with that
+    seed (observations, rewards, flags) until it ends, and the terrains differ."""
+    b, seeds = 5, [11, 12]
+    venv = vector_env(b, "tiny", seed=7, terrain_seeds=seeds)
+    h0, h1 = (v.params.heightmap.heights_m for v in venv.groups)
+    assert not np.array_equal(h0, h1)
+    obs, _ = venv.reset()
+    envs = [wisar_env.parallel_env("tiny", terrain_seed=seeds[i % 2]) for i in range(b)]
+    for i, e in enumerate(envs):
+        o, _ = e.reset(seed=7 + i)
+        np.testing.assert_allclose(np.stack([o[a] for a in e.possible_agents]), obs[i], atol=1e-5)
+    rng = np.random.default_rng(4)
+    live = [True] * b
+    while any(live):
+        act = rng.uniform(-1, 1, (b, venv.n_agents, 2)).astype(np.float32)
+        obs, rew, term, trunc, info = venv.step(act)
+        for i, e in enumerate(envs):
+            if not live[i]:
+                continue
+            o, r, t, u, _ = e.step({a: act[i, j] for j, a in enumerate(e.possible_agents)})
+            a0 = e.possible_agents[0]
+            assert (r[a0], t[a0], u[a0]) == (rew[i, 0], term[i], trunc[i])
+            ended = t[a0] or u[a0]
+            got = info["final_observation"][i] if ended else obs[i]
+            np.testing.assert_allclose(np.stack([o[a] for a in e.possible_agents]), got, atol=1e-5)
+            live[i] = not ended
+    with pytest.raises(ValueError, match="terrain_seeds"):
+        vector_env(2, "tiny", terrain_seeds=[1, 2, 3])
+    with pytest.raises(ValueError, match="must differ"):
+        vector_env(2, "tiny", terrain_seeds=[1, 1])

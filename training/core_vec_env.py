@@ -24,7 +24,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvS
 from training.env_spec import EnvSpec
 from training.vec_env import EpisodeBook
 from wisar_env._checks import check_int
-from wisar_env.vector import VectorEnv
+from wisar_env.vector import vector_env
 
 __all__ = ["CoreVecEnv"]
 
@@ -37,6 +37,8 @@ class CoreVecEnv(VecEnv):
         n_envs: Env copies (>= 1).
         seed: Base seed of the first reset (copy ``i`` gets ``seed + i``); None: OS entropy.
         monitor_path: Optional episode CSV (see :class:`~training.vec_env.EpisodeBook`).
+        terrain_seeds: Optional procedural terrains to train on: copy ``i`` runs on
+            ``terrain_seeds[i % G]`` (:class:`wisar_env.vector.TerrainMix`).
     """
 
     def __init__(
@@ -46,10 +48,12 @@ class CoreVecEnv(VecEnv):
         *,
         seed: int | None = None,
         monitor_path: str | Path | None = None,
+        terrain_seeds: Sequence[int] | None = None,
     ) -> None:
         n_envs = check_int("n_envs", n_envs, lo=1)
         self.spec = EnvSpec(spec) if isinstance(spec, str) else spec
-        self.venv = VectorEnv(n_envs, self.spec.scenario, seed=seed, **self.spec.overrides)
+        self.venv = vector_env(n_envs, self.spec.scenario, seed=seed, terrain_seeds=terrain_seeds,
+                               **self.spec.overrides)  # fmt: skip
         self.n_envs = n_envs
         self.n_agents = self.venv.n_agents
         super().__init__(

@@ -69,6 +69,11 @@ DEFAULTS: dict[str, dict[str, Any]] = {
         "checkpoint_every": 500_000,
         "max_minutes": 0.0,
         "progress": True,
+        "train_terrains": [],
+        "val_terrains": [],
+        "test_terrains": [],
+        "val_episodes": 10,
+        "val_every": 1_000_000,
     },
     "env": {},
     "ppo": {
@@ -82,6 +87,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
         "ent_coef": 0.0,
         "vf_coef": 0.5,
         "max_grad_norm": 0.5,
+        "lr_schedule": "constant",
     },
     "policy": {"net_arch": [128, 128], "activation": "tanh", "log_std_init": 0.0},
 }
@@ -113,6 +119,11 @@ _CHECKS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
         "checkpoint_every": lambda n, v: check_int(n, v, lo=1, hi=10**12),
         "max_minutes": lambda n, v: check_real(n, v, lo=0.0, hi=1e7),
         "progress": check_bool,
+        "train_terrains": lambda n, v: _seeds(n, v),
+        "val_terrains": lambda n, v: _seeds(n, v),
+        "test_terrains": lambda n, v: _seeds(n, v),
+        "val_episodes": lambda n, v: check_int(n, v, lo=1, hi=500),
+        "val_every": lambda n, v: check_int(n, v, lo=1, hi=10**12),
     },
     "ppo": {
         "learning_rate": _pos,
@@ -128,6 +139,7 @@ _CHECKS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
         "vf_coef": lambda n, v: check_real(n, v, lo=0.0, hi=1e6),
         "max_grad_norm": _pos,
         "target_kl": _optional_pos,
+        "lr_schedule": lambda n, v: check_choice(n, v, ("constant", "linear")),
     },
     "policy": {
         "net_arch": lambda n, v: _net_arch(n, v),
@@ -141,6 +153,15 @@ def _scenario(name: str, v: Any) -> str:
     import wisar_env
 
     return str(check_choice(name, v, tuple(wisar_env.SCENARIOS)))
+
+
+def _seeds(name: str, v: Any) -> list[int]:
+    if not isinstance(v, list | tuple) or len(v) > 1024:
+        raise ValueError(f"{name}={v!r} is invalid: must be a list of at most 1024 terrain seeds")
+    seeds = [check_int(f"{name}[{i}]", s, lo=0, hi=2**63 - 1) for i, s in enumerate(v)]
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"{name}={seeds} is invalid: the seeds must differ")
+    return seeds
 
 
 def _net_arch(name: str, v: Any) -> list[int]:
@@ -168,7 +189,29 @@ def check_settings(settings: dict[str, Any]) -> dict[str, Any]:
         make_config(out["run"]["scenario"], **out["env"])
     except ValueError as exc:
         raise ValueError(f"env: {exc}") from None
+    run = out["run"]
+    if run["train_terrains"] and run["vec"] != "core":
+        raise ValueError("run.train_terrains needs run.vec = 'core' (copies on several terrains)")
+    if run["val_terrains"]:
+        protocol_of(out)  # disjoint seeds, or a ValueError naming them
     return out
+
+
+def protocol_of(settings: dict[str, Any]) -> Any:
+    """The run's :class:`training.protocol.Protocol` (None without validation terrains)."""
+    from training.protocol import Protocol
+
+    run = settings["run"]
+    if not run["val_terrains"]:
+        return None
+    for name in ("train_terrains", "test_terrains"):
+        if not run[name]:
+            raise ValueError(f"run.val_terrains needs run.{name} too (disjoint terrain seeds)")
+    return Protocol(
+        train_terrains=tuple(run["train_terrains"]), val_terrains=tuple(run["val_terrains"]),
+        test_terrains=tuple(run["test_terrains"]), val_episodes=int(run["val_episodes"]),
+        val_every=int(run["val_every"]),
+    )  # fmt: skip
 
 
 def parse_set(item: str) -> tuple[str, str, Any]:
@@ -213,14 +256,17 @@ def load_settings(config: str | Path | None, sets: Sequence[str] = ()) -> dict[s
 
 
 def build_vec_env(
-    spec: EnvSpec, n_envs: int, vec: str, *, seed: int | None = None, monitor: Path | None = None
-) -> Any:
+    spec: EnvSpec, n_envs: int, vec: str, *, seed: int | None = None, monitor: Path | None = None,
+    terrain_seeds: Sequence[int] | None = None,
+) -> Any:  # fmt: skip
     """The SB3 vectorised env for ``spec`` by route ``"ours"``, ``"supersuit"`` or ``"core"``
-    (experimental: every copy stepped in one call on the batched core)."""
+    (every copy stepped in one call on the batched core; ``terrain_seeds`` spreads the copies
+    over those terrains)."""
     if vec == "core":
         from training.core_vec_env import CoreVecEnv
 
-        return CoreVecEnv(spec, n_envs, seed=seed, monitor_path=monitor)
+        return CoreVecEnv(spec, n_envs, seed=seed, monitor_path=monitor,
+                          terrain_seeds=terrain_seeds or None)  # fmt: skip
     if vec == "supersuit":
         from training.supersuit_route import make_supersuit_vec_env
 
@@ -230,7 +276,9 @@ def build_vec_env(
     return WisarVecEnv(spec, n_envs, seed=seed, monitor_path=monitor)
 
 
-def _callbacks(settings: dict[str, Any], out: Path, num_envs: int, spec: EnvSpec) -> list[Any]:
+def _callbacks(
+    settings: dict[str, Any], out: Path, num_envs: int, spec: EnvSpec, env_config: Any
+) -> list[Any]:
     from stable_baselines3.common.callbacks import BaseCallback
 
     class SafeCheckpoint(BaseCallback):
@@ -263,6 +311,13 @@ def _callbacks(settings: dict[str, Any], out: Path, num_envs: int, spec: EnvSpec
     cbs: list[Any] = [SafeCheckpoint(every)]
     if float(run["max_minutes"]) > 0:
         cbs.append(StopAfterMinutes(float(run["max_minutes"])))
+    protocol = protocol_of(settings)
+    if protocol is not None:
+        from training.protocol import validation_callback
+
+        protocol.save(out)
+        cbs.append(validation_callback(protocol, env_config, out,
+                                       lambda stem, model: _save(stem, model, spec)))  # fmt: skip
     return cbs
 
 
@@ -379,8 +434,9 @@ def train(
     out.mkdir(parents=True, exist_ok=True)
     seed = int(run["seed"])
     venv = build_vec_env(
-        spec, int(run["n_envs"]), str(run["vec"]), seed=seed, monitor=out / "episodes.csv"
-    )
+        spec, int(run["n_envs"]), str(run["vec"]), seed=seed, monitor=out / "episodes.csv",
+        terrain_seeds=run["train_terrains"],
+    )  # fmt: skip
     env_config = venv.get_attr("config", indices=0)[0]
     spec.save(out, env_config)
     record = {"settings": settings, "resume": str(resume) if resume else None}
@@ -398,8 +454,12 @@ def train(
         "activation_fn": torch.nn.Tanh if activation == "tanh" else torch.nn.ReLU,
         "log_std_init": float(log_std),
     }
+    ppo = dict(settings["ppo"])
+    if ppo.pop("lr_schedule", "constant") == "linear":  # decays to 0 at the last timestep
+        lr0 = float(ppo["learning_rate"])
+        ppo["learning_rate"] = lambda remaining: lr0 * remaining
     model = PPO("MlpPolicy", venv, seed=seed, device="cpu", policy_kwargs=policy_kwargs,
-                verbose=0, **settings["ppo"])  # fmt: skip
+                verbose=0, **ppo)  # fmt: skip
     if ck is not None:
         if ck.policy.observation_space.shape != model.observation_space.shape:
             venv.close()
@@ -419,7 +479,7 @@ def train(
         with _stop_on_signals():
             model.learn(
                 max(remaining, 0),
-                callback=_callbacks(settings, out, venv.num_envs, spec),
+                callback=_callbacks(settings, out, venv.num_envs, spec, env_config),
                 progress_bar=bool(run["progress"]),
                 reset_num_timesteps=ck is None,
             )

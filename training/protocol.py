@@ -1,0 +1,345 @@
+"""An honest protocol for learned teams: train, select and test on disjoint terrains.
+
+A run trains on the procedural terrains ``train_terrains`` (copy ``i`` of the batched env on
+``train_terrains[i % G]``, :class:`wisar_env.vector.TerrainMix`), is validated every
+``val_every`` agent-steps on ``val_terrains`` (deterministic actions, the same episodes every
+time), keeps the validation-best policy as ``best/model.pt`` + ``best/model.json`` (highest
+success rate, then shortest median time to find), and is tested on ``test_terrains``, which
+neither training nor selection saw. The episodes of a terrain are a stratified slice of the
+paper's 10 x 50 grid of speeds and directions (:func:`baselines.episodes.stratified_slice`)
+with seeds offset per terrain; the test takes the whole 500-episode grid spread over the test
+terrains (episode ``i`` on terrain ``i mod T``), so every terrain meets every speed.
+
+The protocol, the seeds and the selection rule are saved with the run (``protocol.json``)
+and every validation is appended to ``validation.jsonl`` (the learning curve of the selection).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from baselines.episodes import EpisodeResult, EpisodeSpec, episode_grid, stratified_slice
+from wisar_env._checks import check_int
+from wisar_env.config import EnvConfig
+from wisar_env.io import JsonLines, atomic_write_text
+
+__all__ = [
+    "SELECTION_RULE",
+    "Protocol",
+    "ValidationScore",
+    "run_episodes",
+    "score",
+    "terrain_specs",
+    "grid_on_terrains",
+    "validation_callback",
+]
+
+SELECTION_RULE = (
+    "the validation check with the highest success rate (deterministic actions, the same "
+    "episodes at every check); ties go to the shorter median time to find, then the earlier check"
+)
+
+
+@dataclass(frozen=True, slots=True)
+class Protocol:
+    """Disjoint terrain seeds for training, selection and test.
+
+    Attributes:
+        train_terrains: Terrains of the training env copies.
+        val_terrains: Terrains of the validation episodes (checkpoint selection).
+        test_terrains: Terrains of the final test (the 500-episode grid spread over them).
+        val_episodes: Validation episodes per validation terrain.
+        val_every: Agent-steps between validations.
+    """
+
+    train_terrains: tuple[int, ...] = tuple(range(100, 108))
+    val_terrains: tuple[int, ...] = (200, 201, 202, 203)
+    test_terrains: tuple[int, ...] = tuple(range(300, 310))
+    val_episodes: int = 10
+    val_every: int = 1_000_000
+
+    def __post_init__(self) -> None:
+        for name in ("train_terrains", "val_terrains", "test_terrains"):
+            seeds = tuple(check_int(f"{name}[{i}]", s, lo=0, hi=2**63 - 1)
+                          for i, s in enumerate(getattr(self, name)))  # fmt: skip
+            if not seeds or len(set(seeds)) != len(seeds):
+                raise ValueError(f"{name}={list(seeds)} is invalid: give distinct seeds")
+            object.__setattr__(self, name, seeds)
+        sets = [set(self.train_terrains), set(self.val_terrains), set(self.test_terrains)]
+        if sets[0] & sets[1] or sets[0] & sets[2] or sets[1] & sets[2]:
+            raise ValueError("train, validation and test terrains must be disjoint")
+        object.__setattr__(self, "val_episodes",
+                           check_int("val_episodes", self.val_episodes, lo=1, hi=500))  # fmt: skip
+        object.__setattr__(self, "val_every",
+                           check_int("val_every", self.val_every, lo=1, hi=10**12))  # fmt: skip
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready, with the selection rule."""
+        out = {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+        out["selection_rule"] = SELECTION_RULE
+        return out
+
+    def save(self, out: Path) -> Path:
+        """Write ``protocol.json`` (atomically) into the run folder."""
+        path = out / "protocol.json"
+        atomic_write_text(path, json.dumps(self.as_dict(), indent=1) + "\n")
+        return path
+
+
+def terrain_specs(config: EnvConfig, terrain: int, episodes: int, offset: int) -> list[EpisodeSpec]:
+    """``episodes`` episodes of the 10 x 50 grid spread over speeds and directions, seeded
+    ``offset + grid index`` (so two terrains never share a seed)."""
+    grid = episode_grid(config.target.profile.speed_pdf, 10, 50, seed=offset)
+    return stratified_slice(grid, 10, 50, episodes)
+
+
+def grid_on_terrains(
+    config: EnvConfig, terrains: Sequence[int], episodes: int | None = None
+) -> dict[int, list[EpisodeSpec]]:
+    """The 500-episode grid (or a stratified slice of ``episodes``) over the test terrains:
+    grid episode ``i`` on ``terrains[i mod T]``."""
+    grid = episode_grid(config.target.profile.speed_pdf, 10, 50, seed=0)
+    out: dict[int, list[EpisodeSpec]] = {t: [] for t in terrains}
+    for spec in stratified_slice(grid, 10, 50, episodes):
+        out[terrains[spec.index % len(terrains)]].append(spec)
+    return {t: v for t, v in out.items() if v}
+
+
+def run_episodes(
+    config: EnvConfig, make_policy: Callable[[], Any], by_terrain: dict[int, list[EpisodeSpec]]
+) -> list[EpisodeResult]:
+    """Every terrain's episodes as one batch on the core (:func:`baselines.batch.run_batch`)."""
+    from baselines.batch import run_batch
+
+    results: list[EpisodeResult] = []
+    for terrain, specs in by_terrain.items():
+        cfg = config.replace(terrain_seed=int(terrain))
+        results += run_batch(cfg, make_policy, specs)
+    return results
+
+
+@dataclass(frozen=True, slots=True)
+class ValidationScore:
+    """One validation check: success over the episodes and the median time to find."""
+
+    agent_steps: int
+    episodes: int
+    found: int
+    median_time_to_find_s: float | None
+
+    @property
+    def success_rate(self) -> float:
+        return self.found / self.episodes
+
+    def better_than(self, other: ValidationScore | None) -> bool:
+        """The selection rule (:data:`SELECTION_RULE`)."""
+        if other is None:
+            return True
+        if self.found != other.found:
+            return self.found > other.found
+        a = math.inf if self.median_time_to_find_s is None else self.median_time_to_find_s
+        b = math.inf if other.median_time_to_find_s is None else other.median_time_to_find_s
+        return a < b
+
+
+def score(results: Sequence[EpisodeResult], agent_steps: int) -> ValidationScore:
+    """The validation score of a set of episodes."""
+    times = [r.time_to_find_s for r in results if r.time_to_find_s is not None]
+    return ValidationScore(
+        agent_steps=int(agent_steps), episodes=len(results), found=sum(r.found for r in results),
+        median_time_to_find_s=float(np.median(times)) if times else None,
+    )  # fmt: skip
+
+
+def validation_callback(
+    protocol: Protocol, config: EnvConfig, out: Path, save: Callable[[Path, Any], Path]
+) -> Any:
+    """An SB3 callback that validates every ``val_every`` agent-steps and keeps the best.
+
+    Args:
+        protocol: The seeds.
+        config: The training env's config (its ``terrain_seed`` is replaced per terrain).
+        out: The run folder (``validation.jsonl``, ``best/``).
+        save: ``save(stem, model)`` writes a safe checkpoint.
+    """
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from training.policy import PPOPolicy
+
+    specs = {
+        t: terrain_specs(config, t, protocol.val_episodes, offset=1_000_000 * (k + 1))
+        for k, t in enumerate(protocol.val_terrains)
+    }
+
+    class Validate(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.best: ValidationScore | None = None
+            self.next_at = protocol.val_every
+            self.log = JsonLines(out / "validation.jsonl")
+
+        def _on_training_start(self) -> None:
+            self.next_at = self.num_timesteps + protocol.val_every
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps >= self.next_at:
+                self.check()
+                self.next_at = self.num_timesteps + protocol.val_every
+            return True
+
+        def _on_training_end(self) -> None:
+            self.check()
+            self.log.close()
+
+        def check(self) -> None:
+            policy = PPOPolicy(self.model.policy, name="ppo")
+            results = run_episodes(config, lambda: policy, specs)
+            s = score(results, self.num_timesteps)
+            best = s.better_than(self.best)
+            if best:
+                self.best = s
+                save(out / "best" / "model", self.model)
+            self.log.write({**asdict(s), "success_rate": s.success_rate, "best": best})
+            self.logger.record("validation/success_rate", s.success_rate)
+            if s.median_time_to_find_s is not None:
+                self.logger.record("validation/median_time_to_find_s", s.median_time_to_find_s)
+
+    return Validate()
+
+
+# ----------------------------------------------------------------------------- the test stage
+def _test_task(
+    task: tuple[str, str, dict[str, Any], int, list[EpisodeSpec]],
+) -> list[dict[str, Any]]:
+    """One (policy, team, terrain) group of the test, played as one batch."""
+    from baselines import make_policy
+    from wisar_env.scenarios import make_config
+
+    policy_spec, scenario, overrides, terrain, specs = task
+    config = make_config(scenario, **overrides)
+    if policy_spec.startswith("ppo:"):  # one network for the batch
+        loaded = make_policy(policy_spec)
+        factory: Callable[[], Any] = lambda: loaded  # noqa: E731
+    else:
+        factory = lambda: make_policy(policy_spec)  # noqa: E731
+    results = run_episodes(config, factory, {terrain: specs})
+    n = config.robots.n_robots
+    return [{**asdict(r), "policy": policy_spec, "robots": n, "terrain": terrain} for r in results]
+
+
+def summary_rows(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Success (Wilson 95 % interval) and median time to find per (robots, policy)."""
+    from baselines.report import wilson_interval
+
+    groups: dict[tuple[int, str], list[dict[str, Any]]] = {}
+    for r in records:
+        groups.setdefault((int(r["robots"]), str(r["policy"])), []).append(r)
+    rows = []
+    for (n, policy), rs in sorted(groups.items()):
+        k = sum(bool(r["found"]) for r in rs)
+        lo, hi = wilson_interval(k, len(rs))
+        times = [r["time_to_find_s"] for r in rs if r["time_to_find_s"] is not None]
+        rows.append({
+            "robots": n, "policy": policy, "episodes": len(rs), "found": k,
+            "success_rate": k / len(rs), "ci95": [lo, hi],
+            "median_time_to_find_s": float(np.median(times)) if times else None,
+        })  # fmt: skip
+    return rows
+
+
+def summary_table(rows: Sequence[dict[str, Any]]) -> str:
+    """The test rows as a markdown table."""
+    lines = [
+        "| robots | policy | episodes | success | 95 % CI (Wilson) | median time to find (s) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        med = "—" if r["median_time_to_find_s"] is None else f"{r['median_time_to_find_s']:.0f}"
+        lines.append(
+            f"| {r['robots']} | {r['policy']} | {r['episodes']} | {100 * r['success_rate']:.1f} % "
+            f"| {100 * r['ci95'][0]:.1f}–{100 * r['ci95'][1]:.1f} % | {med} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m training.protocol``: the test stage of a protocol run."""
+    import argparse
+    import sys
+    from concurrent.futures import ProcessPoolExecutor
+
+    from training.env_spec import EnvSpec
+    from wisar_env.io import check_writable, read_json_lines
+
+    parser = argparse.ArgumentParser(
+        prog="python -m training.protocol",
+        description="Test a protocol run's validation-best policy on its test terrains (the "
+        "500-episode grid spread over them) beside scripted policies, at several team sizes; "
+        "streams every episode to OUT/test_episodes.jsonl and writes OUT/test_summary.md.",
+    )
+    parser.add_argument("run", type=Path, help="run folder (protocol.json, best/, env_config.json)")
+    parser.add_argument("--robots", type=int, nargs="+", default=[19], help="team sizes")
+    parser.add_argument("--policies", nargs="+",
+                        default=["basic_motion", "nonprobabilistic", "random"],
+                        help="scripted policies beside the learned one")  # fmt: skip
+    parser.add_argument("--checkpoint", default="best", help="checkpoint in the run folder")
+    parser.add_argument(
+        "--episodes",
+        type=int,
+        default=500,
+        help="episodes per policy and team (a stratified slice of the grid)",
+    )
+    parser.add_argument("--workers", type=int, default=1, help="processes (one group each)")
+    parser.add_argument("--out", type=Path, help="output folder (default: the run folder)")
+    parser.add_argument("--resume", action="store_true", help="keep the groups already done")
+    args = parser.parse_args(argv)
+    out = args.out or args.run
+    try:
+        proto = json.loads((args.run / "protocol.json").read_text())
+        spec = EnvSpec.load(args.run / "env_config.json")
+        check_writable(out)
+        for n in args.robots:
+            check_int("--robots", n, lo=1, hi=1000)
+        check_int("--workers", args.workers, lo=1, hi=256)
+        check_int("--episodes", args.episodes, lo=1, hi=500)
+    except (OSError, ValueError) as exc:
+        parser.error(str(exc))
+    base = spec.make().unwrapped.config
+    terrains = [int(t) for t in proto["test_terrains"]]
+    by_terrain = grid_on_terrains(base, terrains, args.episodes)
+    learned = f"ppo:{args.run / args.checkpoint}"
+    path = out / "test_episodes.jsonl"
+    done: set[tuple[str, int, int]] = set()
+    records: list[dict[str, Any]] = []
+    if args.resume and path.exists():
+        records = list(read_json_lines(path))
+        done = {(r["policy"], r["robots"], r["terrain"]) for r in records}
+    elif path.exists():
+        path.unlink()
+    tasks = [
+        (p, spec.scenario, {**spec.overrides, "n_robots": n}, t, by_terrain[t])
+        for n in args.robots for p in [learned, *args.policies] for t in by_terrain
+        if (p, n, t) not in done
+    ]  # fmt: skip
+    with JsonLines(path) as sink, ProcessPoolExecutor(args.workers) as pool:
+        for i, group in enumerate(pool.map(_test_task, tasks), 1):
+            for r in group:
+                sink.write(r)
+            records += group
+            print(f"[{i}/{len(tasks)}] {group[0]['policy']} robots={group[0]['robots']} "
+                  f"terrain={group[0]['terrain']}", file=sys.stderr, flush=True)  # fmt: skip
+    table = summary_table(summary_rows(records))
+    atomic_write_text(out / "test_summary.md", table)
+    print(table)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
