@@ -34,10 +34,13 @@ __all__ = [
     "SELECTION_RULE",
     "Protocol",
     "ValidationScore",
+    "grid_on_terrains",
+    "main",
     "run_episodes",
     "score",
+    "summary_rows",
+    "summary_table",
     "terrain_specs",
-    "grid_on_terrains",
     "validation_callback",
 ]
 
