@@ -426,3 +426,41 @@ def test_test_grid_spreads_every_speed_over_the_test_terrains() -> None:
     for v in by.values():
         speeds = [round(s.target_speed_mps, 9) for s in v]
         assert len(set(speeds)) == 10 and all(speeds.count(x) == 5 for x in set(speeds))
+
+
+def test_central_critic_trains_saves_and_acts_from_the_robot_observation(tmp_path: Path) -> None:
+    """policy.critic = 'central' (MAPPO-style): the core VecEnv appends the team state (equal
+    to WisarEnv.state()) to each robot's observation; the actor reads only the observation,
+    the critic only the state; the safe checkpoint rebuilds the same network, and the
+    evaluator runs it on the plain env (the actor never needs the state)."""
+    import torch
+
+    import wisar_env
+    from baselines.evaluate import EpisodeSpec, run_episode
+    from training.central_critic import CentralCriticPolicy
+    from training.core_vec_env import CoreVecEnv
+    from training.policy import PPOPolicy
+
+    vec = CoreVecEnv(SPEC, 2, seed=0, central_state=True)
+    obs = vec.reset()
+    env = wisar_env.parallel_env("tiny", time_limit_s=600.0)
+    o, _ = env.reset(seed=1)
+    d = vec.obs_dim
+    np.testing.assert_allclose(obs[vec.n_agents, :d], o["robot_0"], atol=1e-5)
+    np.testing.assert_allclose(obs[vec.n_agents, d:], env.state(), atol=1e-5)
+    out = _train(tmp_path, "--vec", "core", "--set", "policy.critic='central'")
+    policy = PPOPolicy.load(out)
+    net = policy.model
+    assert isinstance(net, CentralCriticPolicy) and net.obs_dim == d
+    x = torch.as_tensor(obs[:3])
+    y = x.clone()
+    y[:, d:] = 0.0  # a different team state: same actions, different values
+    assert torch.equal(net.get_distribution(x).distribution.mean,
+                       net.get_distribution(y).distribution.mean)  # fmt: skip
+    assert not torch.equal(net.predict_values(x), net.predict_values(y))
+    result, _ = run_episode(env, policy, EpisodeSpec(0, 0, 0.3, 1.0))
+    assert result.steps >= 1
+    with pytest.raises(ValueError, match="needs run.vec = 'core'"):
+        from training.ppo import load_settings
+
+        load_settings(None, ["policy.critic='central'"])

@@ -209,3 +209,32 @@ def test_terrain_mix_runs_each_search_on_its_terrain() -> None:
         vector_env(2, "tiny", terrain_seeds=[1, 2, 3])
     with pytest.raises(ValueError, match="must differ"):
         vector_env(2, "tiny", terrain_seeds=[1, 1])
+
+
+def test_team_states_equal_the_env_state() -> None:
+    """venv.team_states() is WisarEnv.state() of each search (to float32 rounding) at the
+    start and after steps with clue finds, and team_states(final=True) is the state of the
+    searches that ended, before their restart."""
+    b = 3
+    venv = vector_env(b, "tiny", seed=0)
+    venv.reset()
+    envs = [wisar_env.parallel_env("tiny") for _ in range(b)]
+    for i, e in enumerate(envs):
+        e.reset(seed=i)
+    rng = np.random.default_rng(1)
+    checked_final = 0
+    for _ in range(60):
+        st = venv.team_states()
+        for i, e in enumerate(envs):
+            if e.agents:
+                np.testing.assert_allclose(st[i], e.state(), atol=1e-5)
+        act = rng.uniform(-1, 1, (b, venv.n_agents, 2)).astype(np.float32)
+        _, _, term, trunc, _ = venv.step(act)
+        for i, e in enumerate(envs):
+            if e.agents:
+                e.step({a: act[i, j] for j, a in enumerate(e.possible_agents)})
+                if term[i] or trunc[i]:
+                    np.testing.assert_allclose(venv.team_states(final=True)[i], e.state(),
+                                               atol=1e-5)  # fmt: skip
+                    checked_final += 1
+    assert checked_final >= 1

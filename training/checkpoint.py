@@ -196,11 +196,15 @@ def _net_from_json(d: Any) -> dict[str, Any]:
     ortho = d.get("ortho_init", True)
     if not isinstance(ortho, bool):
         raise _bad("policy.ortho_init", f"must be a bool, got {ortho!r}")
+    obs_dim = d.get("critic_obs_dim")
+    if obs_dim is not None:
+        obs_dim = _int("policy.critic_obs_dim", obs_dim, 1, 10**7)
     return {
         "net_arch": net,
         "activation": act,
         "log_std_init": _num("policy.log_std_init", d.get("log_std_init", 0.0)),
         "ortho_init": ortho,
+        "critic_obs_dim": obs_dim,
     }
 
 
@@ -249,14 +253,25 @@ def build_policy(description: dict[str, Any]) -> Any:
     from stable_baselines3.common.policies import ActorCriticPolicy
 
     net = _net_from_json(description["policy"])
+    obs = _space_from_json("observation_space", description["observation_space"])
+    kwargs: dict[str, Any] = {
+        "net_arch": net["net_arch"], "activation_fn": _activation(net["activation"]),
+        "log_std_init": net["log_std_init"], "ortho_init": net["ortho_init"],
+    }  # fmt: skip
+    if net["critic_obs_dim"] is not None:  # a centralised critic (training.central_critic)
+        from training.central_critic import CentralCriticPolicy
+
+        if not net["critic_obs_dim"] < math.prod(obs.shape):
+            raise _bad("policy.critic_obs_dim", "must be below the observation size")
+        return CentralCriticPolicy(
+            obs, _space_from_json("action_space", description["action_space"]), lambda _: 0.0,
+            obs_dim=net["critic_obs_dim"], **kwargs,
+        )  # fmt: skip
     return ActorCriticPolicy(
-        _space_from_json("observation_space", description["observation_space"]),
+        obs,
         _space_from_json("action_space", description["action_space"]),
         lambda _: 0.0,
-        net_arch=net["net_arch"],
-        activation_fn=_activation(net["activation"]),
-        log_std_init=net["log_std_init"],
-        ortho_init=net["ortho_init"],
+        **kwargs,
     )
 
 
@@ -277,6 +292,7 @@ def describe(
             "activation": activation,
             "log_std_init": float(log_std),
             "ortho_init": bool(policy.ortho_init),
+            "critic_obs_dim": getattr(policy, "obs_dim", None),
         },
         "observation_space": _space_to_json(policy.observation_space),
         "action_space": _space_to_json(policy.action_space),

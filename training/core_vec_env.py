@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from gymnasium import spaces
 from numpy.typing import NDArray
 from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
@@ -39,6 +40,10 @@ class CoreVecEnv(VecEnv):
         monitor_path: Optional episode CSV (see :class:`~training.vec_env.EpisodeBook`).
         terrain_seeds: Optional procedural terrains to train on: copy ``i`` runs on
             ``terrain_seeds[i % G]`` (:class:`wisar_env.vector.TerrainMix`).
+        central_state: Append the copy's team state (``WisarEnv.state()``) to every robot's
+            observation, for a centralised critic
+            (:class:`training.central_critic.CentralCriticPolicy`; ``obs_dim`` is the
+            robot's own part).
     """
 
     def __init__(
@@ -49,6 +54,7 @@ class CoreVecEnv(VecEnv):
         seed: int | None = None,
         monitor_path: str | Path | None = None,
         terrain_seeds: Sequence[int] | None = None,
+        central_state: bool = False,
     ) -> None:
         n_envs = check_int("n_envs", n_envs, lo=1)
         self.spec = EnvSpec(spec) if isinstance(spec, str) else spec
@@ -56,9 +62,14 @@ class CoreVecEnv(VecEnv):
                                **self.spec.overrides)  # fmt: skip
         self.n_envs = n_envs
         self.n_agents = self.venv.n_agents
-        super().__init__(
-            n_envs * self.n_agents, self.venv.observation_space, self.venv.action_space
-        )
+        self.central_state = bool(central_state)
+        self.obs_dim = int(self.venv.observation_space.shape[0])
+        space = self.venv.observation_space
+        if self.central_state:
+            size = self.obs_dim + self.venv.layout.state_size
+            space = spaces.Box(float(space.low.min()), float(space.high.max()), (size,),
+                               np.float32)  # fmt: skip
+        super().__init__(n_envs * self.n_agents, space, self.venv.action_space)
         cfg = self.venv.config
         self._head_start_s = float(cfg.target.head_start_s)
         self._pending_seed = seed
@@ -80,7 +91,7 @@ class CoreVecEnv(VecEnv):
         self._reset_options()
         self.book.returns[:] = 0.0
         self.book.lengths[:] = 0
-        return obs.reshape(self.num_envs, -1)
+        return self._with_state(obs).reshape(self.num_envs, -1)
 
     def step_async(self, actions: NDArray[Any]) -> None:
         """Remember the (num_envs, 2) or (num_envs,) actions for :meth:`step_wait`."""
@@ -103,7 +114,7 @@ class CoreVecEnv(VecEnv):
             infos.extend(dict(base) for _ in range(n))
         if done.any():
             fin = info["final_info"]
-            final_obs = info["final_observation"]
+            final_obs = self._with_state(info["final_observation"], final=True)
             for i in map(int, np.flatnonzero(done)):
                 truncated = bool(trunc[i]) and not bool(term[i])
                 ok = bool(fin["found"][i])
@@ -115,7 +126,16 @@ class CoreVecEnv(VecEnv):
                 if ok:
                     infos[i * n]["time_to_find_s"] = float(fin["time_s"][i]) - self._head_start_s
         self.book.update(rewards, dones, infos, lambda _i, inf: bool(inf["found"]))
-        return obs.reshape(self.num_envs, -1), rewards, dones, infos
+        return self._with_state(obs).reshape(self.num_envs, -1), rewards, dones, infos
+
+    def _with_state(self, obs: NDArray[np.float32], final: bool = False) -> NDArray[np.float32]:
+        """(B, n, D) observations, with the team state appended when ``central_state``."""
+        if not self.central_state:
+            return obs
+        st = self.venv.team_states(final=final)  # (B, S)
+        b, n, _ = obs.shape
+        return np.concatenate([obs, np.broadcast_to(st[:, None, :], (b, n, st.shape[1]))],
+                              axis=2)  # fmt: skip
 
     def close(self) -> None:
         """Close the episode CSV."""

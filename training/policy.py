@@ -87,10 +87,10 @@ class PPOPolicy:
         agent = raw.possible_agents[0]
         obs_shape = raw.observation_space(agent).shape
         act_space = raw.action_space(agent)
-        if obs_shape != self.model.observation_space.shape:
+        if obs_shape != self.actor_shape:
             raise ValueError(
                 f"{self.name}: observation shape {obs_shape} of the env differs from the model's "
-                f"{self.model.observation_space.shape}; evaluate on the training env "
+                f"{self.actor_shape}; evaluate on the training env "
                 f"({self.env_spec})"
             )
         if type(act_space) is not type(self.model.action_space):
@@ -118,9 +118,25 @@ class PPOPolicy:
         agents = [a for a in env.agents if a in observations]
         if not agents:
             return {}
-        batch = np.stack([observations[a] for a in agents])
-        actions, _ = self.model.predict(batch, deterministic=self.deterministic)
+        actions = self.predict(np.stack([observations[a] for a in agents]))
         return dict(zip(agents, actions, strict=True))
+
+    @property
+    def actor_shape(self) -> tuple[int, ...]:
+        """The observation shape the actor reads (a centralised critic's model also takes
+        the team state, which acting does not need)."""
+        obs_dim = getattr(self.model, "obs_dim", None)
+        return tuple(self.model.observation_space.shape) if obs_dim is None else (int(obs_dim),)
+
+    def predict(self, obs: NDArray[np.float32]) -> NDArray[Any]:
+        """(m, 2) actions of ``m`` robots' observations (m, D) (zeros stand in for the team
+        state of a centralised critic: the actor never reads it)."""
+        full = self.model.observation_space.shape[0]
+        if obs.shape[1] != full:
+            obs = np.concatenate([obs, np.zeros((obs.shape[0], full - obs.shape[1]), obs.dtype)],
+                                 axis=1)  # fmt: skip
+        actions, _ = self.model.predict(obs, deterministic=self.deterministic)
+        return np.asarray(actions)
 
     def batched(self, policies: Any) -> BatchPPOPolicy:
         """The batched version (:func:`baselines.batch.run_batch`): one ``predict`` for every
@@ -148,7 +164,7 @@ class BatchPPOPolicy:
         from wisar_env.observations import ObservationLayout
 
         size = ObservationLayout.from_config(config).size
-        want = self.policy.model.observation_space.shape
+        want = self.policy.actor_shape
         if (size,) != want:
             raise ValueError(
                 f"{self.name}: observation shape ({size},) of the env differs from the "
@@ -163,8 +179,6 @@ class BatchPPOPolicy:
         out = np.zeros((b, n, 2), dtype=np.float32)
         idx = np.flatnonzero(live)
         if idx.size:
-            act, _ = self.policy.model.predict(
-                obs[idx].reshape(-1, d), deterministic=self.policy.deterministic
-            )
+            act = self.policy.predict(obs[idx].reshape(-1, d))
             out[idx] = np.asarray(act, dtype=np.float32).reshape(idx.size, n, 2)
         return out

@@ -89,7 +89,12 @@ DEFAULTS: dict[str, dict[str, Any]] = {
         "max_grad_norm": 0.5,
         "lr_schedule": "constant",
     },
-    "policy": {"net_arch": [128, 128], "activation": "tanh", "log_std_init": 0.0},
+    "policy": {
+        "net_arch": [128, 128],
+        "activation": "tanh",
+        "log_std_init": 0.0,
+        "critic": "shared",
+    },
 }
 
 _ACTIVATIONS = ("tanh", "relu")
@@ -145,6 +150,7 @@ _CHECKS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
         "net_arch": lambda n, v: _net_arch(n, v),
         "activation": lambda n, v: check_choice(n, v, _ACTIVATIONS),
         "log_std_init": lambda n, v: check_real(n, v, lo=-20.0, hi=20.0),
+        "critic": lambda n, v: check_choice(n, v, ("shared", "central")),
     },
 }
 
@@ -190,6 +196,8 @@ def check_settings(settings: dict[str, Any]) -> dict[str, Any]:
     except ValueError as exc:
         raise ValueError(f"env: {exc}") from None
     run = out["run"]
+    if out["policy"]["critic"] == "central" and run["vec"] != "core":
+        raise ValueError("policy.critic = 'central' needs run.vec = 'core' (the team state)")
     if run["train_terrains"] and run["vec"] != "core":
         raise ValueError("run.train_terrains needs run.vec = 'core' (copies on several terrains)")
     if run["val_terrains"]:
@@ -257,7 +265,7 @@ def load_settings(config: str | Path | None, sets: Sequence[str] = ()) -> dict[s
 
 def build_vec_env(
     spec: EnvSpec, n_envs: int, vec: str, *, seed: int | None = None, monitor: Path | None = None,
-    terrain_seeds: Sequence[int] | None = None,
+    terrain_seeds: Sequence[int] | None = None, central_state: bool = False,
 ) -> Any:  # fmt: skip
     """The SB3 vectorised env for ``spec`` by route ``"ours"``, ``"supersuit"`` or ``"core"``
     (every copy stepped in one call on the batched core; ``terrain_seeds`` spreads the copies
@@ -266,7 +274,8 @@ def build_vec_env(
         from training.core_vec_env import CoreVecEnv
 
         return CoreVecEnv(spec, n_envs, seed=seed, monitor_path=monitor,
-                          terrain_seeds=terrain_seeds or None)  # fmt: skip
+                          terrain_seeds=terrain_seeds or None,
+                          central_state=central_state)  # fmt: skip
     if vec == "supersuit":
         from training.supersuit_route import make_supersuit_vec_env
 
@@ -436,6 +445,7 @@ def train(
     venv = build_vec_env(
         spec, int(run["n_envs"]), str(run["vec"]), seed=seed, monitor=out / "episodes.csv",
         terrain_seeds=run["train_terrains"],
+        central_state=settings["policy"]["critic"] == "central",
     )  # fmt: skip
     env_config = venv.get_attr("config", indices=0)[0]
     spec.save(out, env_config)
@@ -458,7 +468,13 @@ def train(
     if ppo.pop("lr_schedule", "constant") == "linear":  # decays to 0 at the last timestep
         lr0 = float(ppo["learning_rate"])
         ppo["learning_rate"] = lambda remaining: lr0 * remaining
-    model = PPO("MlpPolicy", venv, seed=seed, device="cpu", policy_kwargs=policy_kwargs,
+    policy_class: Any = "MlpPolicy"
+    if settings["policy"]["critic"] == "central":  # actor: own observation; critic: team state
+        from training.central_critic import CentralCriticPolicy
+
+        policy_class = CentralCriticPolicy
+        policy_kwargs["obs_dim"] = int(venv.obs_dim)
+    model = PPO(policy_class, venv, seed=seed, device="cpu", policy_kwargs=policy_kwargs,
                 verbose=0, **ppo)  # fmt: skip
     if ck is not None:
         if ck.policy.observation_space.shape != model.observation_space.shape:

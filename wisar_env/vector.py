@@ -23,7 +23,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from wisar_env.config import EnvConfig
-from wisar_env.core.observe import observe_batch
+from wisar_env.core.observe import observe_batch, team_state_batch
 from wisar_env.core.params import make_params
 from wisar_env.core.state import SimState
 from wisar_env.core.step import reset as core_reset
@@ -85,6 +85,7 @@ class VectorEnv:
         self._entropy = 0
         self._episodes = np.zeros(num_envs, dtype=np.int64)
         self.state: SimState | None = None
+        self.final_state: SimState | None = None  # before the last auto-reset
         self.render_mode: str | None = None  # no renderer on the core
 
     # ------------------------------------------------------------------ seeds
@@ -163,6 +164,7 @@ class VectorEnv:
                 k: v.copy() for k, v in infos.items() if k != "final_observation"
             }
             fresh = core_reset(self.params, [self._seed_of(int(i)) for i in idx])
+            self.final_state = state
             state = state.put(idx, fresh)
             obs[idx] = observe_batch(self.params, self.layout, fresh)
             for k, v in self._infos(fresh).items():
@@ -170,6 +172,14 @@ class VectorEnv:
             infos["coverage_share"][idx] = 0.0
         self.state = state
         return obs, rewards, ev.terminated.copy(), ev.truncated.copy(), infos
+
+    def team_states(self, final: bool = False) -> F32:
+        """(B, S) every search's team state (``WisarEnv.state()``; ``final``: as it was before
+        the last step's auto-resets, valid for the searches that ended then)."""
+        state = self.final_state if final else self.state
+        if state is None:
+            raise RuntimeError("team_states() called before reset() / an auto-reset")
+        return team_state_batch(self.params, self.layout, state)
 
     @staticmethod
     def _infos(state: SimState) -> dict[str, NDArray[Any]]:
@@ -222,6 +232,7 @@ class TerrainMix:
             v._stride = g
         first = self.groups[0]
         self.config = first.config
+        self.layout = first.layout
         self.n_agents = first.n_agents
         self.observation_space = first.observation_space
         self.action_space = first.action_space
@@ -246,6 +257,13 @@ class TerrainMix:
         parts = [v.step(arr[idx]) for v, idx in zip(self.groups, self.index, strict=True)]
         out = tuple(self._merge([p[j] for p in parts]) for j in range(4))  # type: ignore[misc]
         return (*out, self._merge_infos([p[4] for p in parts]))  # type: ignore[return-value]
+
+    def team_states(self, final: bool = False) -> F32:
+        """(B, S) every search's team state, as :meth:`VectorEnv.team_states`."""
+        parts = [v.team_states(final) if (not final or v.final_state is not None)
+                 else np.zeros((v.num_envs, v.layout.state_size), dtype=np.float32)
+                 for v in self.groups]  # fmt: skip
+        return self._merge(parts)
 
     def _merge(self, parts: Sequence[NDArray[Any]]) -> NDArray[Any]:
         out = np.empty((self.num_envs, *parts[0].shape[1:]), dtype=parts[0].dtype)

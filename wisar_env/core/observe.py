@@ -13,9 +13,9 @@ from numpy.typing import NDArray
 
 from wisar_env.core.params import CoreParams
 from wisar_env.core.state import SimState
-from wisar_env.observations import ObservationLayout, nearest_teammates
+from wisar_env.observations import ObservationLayout, global_state, nearest_teammates
 
-__all__ = ["observe_batch"]
+__all__ = ["observe_batch", "team_state_batch"]
 
 F64 = NDArray[np.float64]
 F32 = NDArray[np.float32]
@@ -94,4 +94,26 @@ def observe_batch(params: CoreParams, layout: ObservationLayout, state: SimState
     out[..., c.start + 1 : c.start + 3] = np.where(any_found[:, None, None], rel, 0.0)
     out[..., c.stop - 1] = any_found[:, None]
     np.clip(out, -layout.clip, layout.clip, out=out)
+    return out
+
+
+def team_state_batch(params: CoreParams, layout: ObservationLayout, state: SimState) -> F32:
+    """(B, S) float32 team states, search ``b`` equal to ``WisarEnv.state()`` on that search
+    (:func:`wisar_env.observations.global_state` per search)."""
+    nb = state.batch_size
+    out = np.empty((nb, layout.state_size), dtype=np.float32)
+    obst = np.zeros((params.radii_m.shape[0], 4))
+    obst[:, :2], obst[:, 2] = params.centers_m, params.radii_m
+    clues = np.zeros((params.max_clues, 3))
+    for b in range(nb):  # one vector per search (B <= MAX_ENVS)
+        obst[:, 3] = state.known[b]
+        clues[:] = 0.0
+        found = state.clue_found[b]
+        clues[found, :2] = state.clue_m[b, found]
+        clues[found, 2] = 1.0
+        time = layout.time_features(float(state.t_s[b]), float(state.next_prop_s[b]),
+                                    float(state.origin_time_s[b]))  # fmt: skip
+        out[b] = global_state(layout, state.robots_m[b], state.robot_vel_mps[b],
+                              state.curve_obs_m[b], state.origin_m[b], obst, params.shelters_m,
+                              clues, time)  # fmt: skip
     return out
