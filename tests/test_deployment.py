@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from wisar_env.deployment import INNER, allocate_robots, deployment_positions, search_curves
@@ -30,6 +30,12 @@ def test_table_iii_allocation() -> None:
     n=st.integers(1, 60),
     d=st.lists(st.floats(0.0, 1e4, allow_nan=False), min_size=1, max_size=12),
 )
+@example(n=4, d=[1.0, 2.0, 3.0, 4.0])  # n = K: three of the four curves
+@example(n=5, d=[1.0, 2.0, 3.0, 4.0])  # n = K + 1: every curve, one robot each
+@example(n=5, d=[0.0, 0.0, 0.0, 9.0])  # n = K + 1 with three empty quotas
+@example(n=4, d=[1.0, 1.0])  # a tie of remainders
+@example(n=7, d=[0.0, 0.0, 4.0, 6.0])  # two empty curves filled by donors
+@example(n=1, d=[3.0])
 def test_allocation_invariants(n: int, d: list[float]) -> None:
     alloc = allocate_robots(n, d)
     k = len(d)
@@ -72,6 +78,41 @@ def test_every_searched_curve_staffed(n: int) -> None:
         assert staffed == expected
     assert len(staffed) == min(n - 1, 10)
     assert staffed[-1] == 9
+
+
+# Hand-computed allocations ([M11] §IV-A rule in the module docstring): n robots, distances d;
+# the n - 1 curve robots' quotas q = (n - 1) d / sum(d), floors, the leftover seats to the
+# largest remainders (a tie: the inner curve), then each empty curve (innermost first) takes
+# a robot from the curve with the largest count - quota among those holding two or more.
+_ALLOCATIONS = [
+    # n < K + 1: n - 1 curves at levels j / (n - 1), one robot each, plus the inner robot
+    (1, [1.0, 2.0, 3.0, 4.0], [3]),
+    (2, [1.0, 2.0, 3.0, 4.0], [3, -1]),
+    (3, [1.0, 2.0, 3.0, 4.0], [1, 3, -1]),  # levels 1/2, 1: curves 50 %, 100 %
+    (4, [1.0, 2.0, 3.0, 4.0], [1, 2, 3, -1]),  # n = K: levels 1/3, 2/3, 1: 50, 75, 100 %
+    # n = K + 1: one robot per curve, whatever the distances
+    (5, [1.0, 2.0, 3.0, 4.0], [0, 1, 2, 3, -1]),
+    (4, [1.0, 1.0, 10.0], [0, 1, 2, -1]),  # q = .25 .25 2.5 -> 0 0 3 -> donor 2 twice
+    # ties of remainders go to the inner curve
+    (4, [1.0, 1.0], [0, 0, 1, -1]),  # q = 1.5 1.5
+    (6, [1.0, 1.0, 1.0], [0, 0, 1, 1, 2, -1]),  # q = 5/3 each: leftover 2 -> curves 0, 1
+    (7, [1.0, 1.0, 2.0], [0, 0, 1, 2, 2, 2, -1]),  # q = 1.5 1.5 3 -> 1 1 3 + curve 0
+    # largest remainder: q = 3.5 1.75 1.75 -> 3 1 1, the two leftovers to curves 1 and 2
+    (8, [2.0, 1.0, 1.0], [0, 0, 0, 1, 1, 2, 2, -1]),
+    (7, [1.0, 3.0, 4.0], [0, 1, 1, 2, 2, 2, -1]),  # q = .75 2.25 3 -> 0 2 3 + curve 0
+    # donors: the largest surplus count - quota, not the largest count
+    (6, [0.1, 3.0, 6.9], [0, 1, 2, 2, 2, -1]),  # q = .05 1.5 3.45 -> 0 2 3 -> curve 1 gives
+    (7, [0.0, 0.0, 4.0, 6.0], [0, 1, 2, 3, 3, 3, -1]),  # q = 0 0 2.4 3.6 -> 0 0 2 4 -> 3, 2 give
+    (6, [0.0, 5.0, 0.0], [0, 1, 1, 1, 2, -1]),  # q = 0 5 0 -> 0 5 0 -> curve 1 gives twice
+    (5, [0.0, 5.0, 5.0], [0, 1, 2, 2, -1]),  # q = 0 2 2: a tie of surplus, the inner donor
+    # all-zero distances share equally
+    (7, [0.0, 0.0, 0.0], [0, 0, 1, 1, 2, 2, -1]),
+]
+
+
+@pytest.mark.parametrize(("n", "d", "expected"), _ALLOCATIONS)
+def test_allocation_by_hand(n: int, d: list[float], expected: list[int]) -> None:
+    assert allocate_robots(n, d).tolist() == expected
 
 
 def test_single_robot_searches_the_outer_curve() -> None:

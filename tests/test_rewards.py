@@ -58,3 +58,81 @@ def test_coverage_in_the_world() -> None:
     assert all(g >= 0.0 for g in gains) and sum(gains) > 0.0
     assert w.state is not None and w.state.swept_frac is not None
     assert (w.state.swept_frac >= 0.0).all() and (w.state.swept_frac <= 1.0).all()
+
+
+# ------------------------------------------------------------------ coverage in the world
+CALM = {"relief_m": 0.0, "speed_jitter_3sigma": 0.0, "heading_jitter_3sigma_rad": 0.0}
+
+
+def _coverage_world(**over: object) -> tuple[World, CoverageGrid]:
+    cfg = make_config("tiny", w_coverage=1.0, coverage_decay=0.5, shelters_m=(), **(CALM | over))
+    w = World(cfg)
+    s = w.reset(make_streams(np.random.SeedSequence(0)))
+    return w, CoverageGrid.for_extent(s.heightmap.extent_m, cfg.reward.coverage_cell_m)
+
+
+def _check_gain(w: World, grid: CoverageGrid, vel: np.ndarray) -> tuple[float, bool]:
+    """One step; its gain must be the mass of the newly swept fractions under the density of
+    the curves *now*, after the old fractions were multiplied by the decay if the prediction
+    changed: ``gain = sum(density(curves) * (swept_after - f * swept_before))``."""
+    s = w.state
+    assert s is not None and s.swept_frac is not None
+    before = s.swept_frac.copy()
+    ev = w.step(vel)
+    f = 0.5 if ev.prediction_changed else 1.0
+    after = s.swept_frac
+    assert (after >= f * before - 1e-15).all() and (after <= 1.0).all()
+    expected = float((grid.density(s.curves) * (after - f * before)).sum())
+    assert ev.coverage_gain == pytest.approx(expected, rel=1e-9, abs=1e-15)
+    return ev.coverage_gain, ev.prediction_changed
+
+
+def test_coverage_gain_uses_the_current_density_and_the_decay_after_propagations() -> None:
+    """Robots sweep the tiny map for 24 steps (two propagations, at 900 s and 1200 s): every
+    step pays the newly swept fractions under the density of the current curves, and each
+    prediction change halves every swept fraction (coverage_decay = 0.5) before the step's
+    sweep."""
+    w, grid = _coverage_world(clue_period_s=None)
+    rng = np.random.default_rng(3)
+    changes = 0
+    for _ in range(24):
+        ang = rng.uniform(-np.pi, np.pi, 4)
+        _, changed = _check_gain(w, grid, 1.4 * np.stack([np.cos(ang), np.sin(ang)], axis=1))
+        changes += changed
+    assert changes >= 2  # (an unknown obstacle met on the way also counts)
+
+
+def test_coverage_gain_after_a_clue_uses_the_relocated_density() -> None:
+    """A robot finds a clue (the curves jump to it): that step's gain is paid under the density
+    of the relocated curves, after the decay."""
+    w, grid = _coverage_world()
+    s = w.state
+    assert s is not None
+    vel = np.tile([1.4, 0.0], (4, 1))
+    for _ in range(3):  # sweep some cells first, so the decay has something to act on
+        _check_gain(w, grid, vel)
+    assert s.swept_frac is not None and s.swept_frac.max() > 0.0
+    s.robots_m = np.ascontiguousarray(np.repeat(s.clues_m[:1] + [[0.0, 1.0]], 4, axis=0))
+    old = grid.density(s.curves)
+    gain, changed = _check_gain(w, grid, np.zeros((4, 2)))
+    assert changed and s.clues_found == 1 and s.prediction_version == 1
+    assert np.abs(grid.density(s.curves) - old).max() > 1e-3  # the density did move
+    assert gain >= 0.0
+
+
+def test_negative_information_in_the_world() -> None:
+    """With no prediction change, robots shuttling along the same 42 m stretch are paid at most
+    the mass of the cells they touch, and nothing once those are fully swept."""
+    w, grid = _coverage_world(clue_period_s=None, propagation_period_s=1e6)
+    s = w.state
+    assert s is not None
+    gains = []
+    for k in range(40):
+        vel = np.tile([1.4 if k % 2 == 0 else -1.4, 0.0], (4, 1))
+        gain, changed = _check_gain(w, grid, vel)
+        assert not changed
+        gains.append(gain)
+    assert s.swept_frac is not None
+    touched = grid.density(s.curves)[s.swept_frac > 0.0].sum()
+    assert sum(gains) <= touched + 1e-12
+    assert max(gains[-4:]) == 0.0 and gains[0] > 0.0
