@@ -12,10 +12,12 @@ import pytest
 import wisar_env
 from baselines import make_policy
 from baselines.evaluate import (
+    EpisodeResult,
     EpisodeSpec,
     episode_grid,
     evaluate,
     main,
+    markdown_table,
     run_episode,
     summarise,
     wilson_interval,
@@ -170,3 +172,45 @@ def test_wilson_interval_matches_the_closed_form() -> None:
     lo, hi = wilson_interval(45, 50)
     assert lo == pytest.approx(0.7864, abs=1e-4)
     assert hi == pytest.approx(0.9565, abs=1e-4)
+
+
+def _record(
+    policy: str, n_rays: int, i: int, t: float | None, clues: int, mass: float
+) -> EpisodeResult:
+    return EpisodeResult(
+        policy=policy, n_rays=n_rays, index=i, seed=i, target_speed_mps=0.1,
+        target_heading_rad=0.0, found=t is not None,
+        found_at_s=None if t is None else 1800.0 + t, time_to_find_s=t, clues_found=clues,
+        mass_swept=mass, steps=10,
+    )  # fmt: skip
+
+
+def test_summary_statistics_of_synthetic_records() -> None:
+    """Two groups of hand-made records: success rate, Wilson interval, median time to find
+    (of the finds only, relative to the head start; an even count takes the mean of the middle
+    two), mean clues and mean swept mass over all episodes."""
+    recs = [
+        _record("a", 16, 0, 100.0, 1, 0.1), _record("a", 16, 1, 300.0, 2, 0.2),
+        _record("a", 16, 2, None, 3, 0.3), _record("a", 16, 3, 200.0, 0, 0.4),
+        _record("a", 16, 4, None, 4, 0.5),
+        _record("a", 40, 0, 400.0, 0, 0.0), _record("a", 40, 1, 100.0, 0, 0.0),
+        _record("a", 40, 2, 300.0, 1, 0.0), _record("a", 40, 3, 200.0, 1, 1.0),
+        _record("b", 16, 0, None, 5, 0.25),
+    ]  # fmt: skip
+    rows = {(r["policy"], r["n_rays"]): r for r in summarise(recs)}
+    assert set(rows) == {("a", 16), ("a", 40), ("b", 16)}
+    a16, a40, b16 = rows[("a", 16)], rows[("a", 40)], rows[("b", 16)]
+    assert (a16["episodes"], a16["found"], a16["success_rate"]) == (5, 3, 0.6)
+    assert a16["median_time_to_find_s"] == 200.0  # of 100, 300, 200 (not of found_at_s)
+    assert a16["mean_clues_found"] == pytest.approx(2.0)
+    assert a16["mean_mass_swept"] == pytest.approx(0.3)
+    lo, hi = a16["ci95"]  # Wilson 95 % for 3 of 5, by hand: 0.2307-0.8824
+    assert lo == pytest.approx(0.2307, abs=1e-4) and hi == pytest.approx(0.8824, abs=1e-4)
+    assert a40["success_rate"] == 1.0 and a40["median_time_to_find_s"] == 250.0
+    assert a40["mean_clues_found"] == 0.5 and a40["mean_mass_swept"] == 0.25
+    assert a40["ci95"][1] == pytest.approx(1.0) and a40["ci95"][0] == pytest.approx(0.5101, abs=1e-4)
+    assert b16["found"] == 0 and b16["median_time_to_find_s"] is None
+    assert b16["ci95"][0] == 0.0 and b16["ci95"][1] == pytest.approx(0.7935, abs=1e-4)
+    table = markdown_table([a16, b16])
+    assert "| a | 16 | 5 | 60.0 % | 23.1–88.2 % | 200 | 2.00 | 0.300 |" in table
+    assert "| b | 16 | 1 | 0.0 % | 0.0–79.3 % | — | 5.00 | 0.250 |" in table
