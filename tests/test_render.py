@@ -44,7 +44,6 @@ def test_frame_is_uint8_rgb_of_requested_size(state: Any, size_px: tuple[int, in
         img = render.render_frame(state, size_px=size_px, view=view)
         assert img.dtype == np.uint8
         assert img.shape == (size_px[1], size_px[0], 3)
-        assert img.std() > 10  # terrain, curves and markers, not a blank page
 
 
 def test_env_render_returns_a_frame(state: Any) -> None:
@@ -227,3 +226,56 @@ def test_figures_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     assert main(["--quick", "--out", str(out), "--only", "fig2b_rays_flat"]) == 0
     assert (out / "fig2b_rays_flat.png").is_file()
     assert "fig2b_rays_flat.png: Fig. 2(b)" in capsys.readouterr().out
+
+
+def _rgb(color: str) -> np.ndarray:
+    from matplotlib.colors import to_rgb
+
+    return np.array(to_rgb(color)) * 255.0
+
+
+def test_markers_are_drawn_where_the_things_are(state: Any) -> None:
+    """Map view of the non-square tiny map, with robots, person and LKP at chosen positions
+    (clear of each other, the obstacles and the shelters): the pixel under each robot has the
+    robot colour, the one under the person the person's red, the LKP's the white of its star;
+    and none of those colours where the same things would be with x and y swapped."""
+    from wisar_env.draw import ROBOT_COLOR, TARGET_COLOR
+
+    size = (480, 360)
+    robots = np.array([[-300.0, -200.0], [-300.0, 200.0], [330.0, 180.0], [260.0, -150.0]])
+    target = np.array([140.0, -250.0])
+    st = dataclasses.replace(state, robots_m=robots, target_m=target)
+    img = render.render_frame(st, size_px=size, view="map").astype(float)
+
+    def colour_at(xy: Any) -> np.ndarray:
+        r, c = _pixel(size, xy)
+        return img[r, c]
+
+    for xy in robots:
+        assert np.abs(colour_at(xy) - _rgb(ROBOT_COLOR)).max() < 12, xy
+        assert np.abs(colour_at(xy[::-1]) - _rgb(ROBOT_COLOR)).max() > 40, xy[::-1]
+    assert np.abs(colour_at(target) - _rgb(TARGET_COLOR)).max() < 12
+    assert np.abs(colour_at(target[::-1]) - _rgb(TARGET_COLOR)).max() > 40
+    assert colour_at(state.lkp_m).min() > 245  # the white star over the LKP
+
+
+def test_contours_are_drawn_along_the_curves(state: Any) -> None:
+    """Around each of 64 points along every curve's polyline some pixel is darker (the black
+    contour line) than there once the curves are moved clear of where they were, for nearly
+    all points."""
+    size = (480, 360)
+    state = dataclasses.replace(state, robots_m=np.full((4, 2), 450.0))  # off the curves
+    curves = state.curves
+    far = np.abs(contour_polylines(curves, 64)[..., 0] - curves.origin_m[0]).max()
+    d = np.array([2.0 * far + 20.0, 0.0])  # clear of every curve
+    moved = dataclasses.replace(curves, origin_m=curves.origin_m + d, points_m=curves.points_m + d)
+    a = render.render_frame(state, size_px=size, view="map").astype(float).sum(axis=-1)
+    pix = [_pixel(size, p) for p in contour_polylines(curves, 64).reshape(-1, 2)]
+    b = render.render_frame(
+        dataclasses.replace(state, curves=moved), size_px=size, view="map"
+    ).astype(float).sum(axis=-1)
+    darker = np.array(
+        [a[r - 1 : r + 2, c - 1 : c + 2].min() < b[r - 1 : r + 2, c - 1 : c + 2].min() - 100.0
+         for r, c in pix]
+    )  # fmt: skip
+    assert darker.mean() > 0.95
