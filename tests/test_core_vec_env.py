@@ -63,3 +63,74 @@ def test_ppo_collects_on_the_core_vec_env() -> None:
     assert model.num_timesteps >= 256
     with pytest.raises(ValueError, match="n_envs"):
         CoreVecEnv(SPEC, 0)
+
+
+# A big detection radius, so that most first episodes of random robots end in a find.
+FINDS = EnvSpec("tiny", {"time_limit_s": 600.0, "target_detection_radius_m": 60.0})
+
+
+def _first_episodes(cls: type, seed: int) -> list[tuple[dict, int, object]]:
+    """Run ``cls(FINDS, 4, seed=seed)`` on random actions until every copy's first episode has
+    ended; replay each copy on its own ``WisarEnv`` (reset with ``seed + i``, same actions).
+
+    Returns:
+        Per copy: (the first robot's info at the episode's end, its length, the env's state).
+    """
+    vec = cls(FINDS, 4, seed=seed)
+    envs = [FINDS.make() for _ in range(4)]
+    for i, env in enumerate(envs):
+        env.reset(seed=seed + i)
+    n = vec.n_agents
+    vec.reset()
+    rng = np.random.default_rng(seed)
+    out: list[tuple[dict, int, object] | None] = [None] * 4
+    steps = 0
+    while any(o is None for o in out):
+        act = rng.uniform(-1, 1, (vec.num_envs, 2)).astype(np.float32)
+        _, _, dones, infos = vec.step(act)
+        steps += 1
+        for i, env in enumerate(envs):
+            if out[i] is not None:
+                continue
+            env.step(dict(zip(env.possible_agents, act[i * n : (i + 1) * n], strict=True)))
+            assert dones[i * n] == (not env.agents)
+            if dones[i * n]:
+                out[i] = (infos[i * n], steps, env.unwrapped.world.state)
+    vec.close()
+    return out  # type: ignore[return-value]
+
+
+@pytest.mark.parametrize("cls", [WisarVecEnv, CoreVecEnv])
+def test_episode_infos_report_the_find_of_the_same_episode(cls: type) -> None:
+    """Each copy's first episode, replayed on its own WisarEnv: ``is_success`` is whether the
+    person was found, the episode's length is its steps, ``TimeLimit.truncated`` is set only
+    without a find, and ``time_to_find_s`` (finds only) is counted from the head start to the
+    end of the step of the find, i.e. length x 30 s."""
+    finds = 0
+    for seed in (0, 10):
+        for info, length, state in _first_episodes(cls, seed):
+            assert info["is_success"] is bool(state.target_found)  # type: ignore[attr-defined]
+            assert info["episode"]["l"] == length
+            assert info["TimeLimit.truncated"] is (not state.target_found)  # type: ignore[attr-defined]
+            if state.target_found:  # type: ignore[attr-defined]
+                finds += 1
+                assert info["time_to_find_s"] == pytest.approx(30.0 * length)
+                found_after = state.found_time_s - state.head_start_s  # type: ignore[attr-defined]
+                assert 30.0 * (length - 1) <= found_after <= info["time_to_find_s"]
+            else:
+                assert "time_to_find_s" not in info and length == 20
+    assert 2 <= finds <= 7  # both outcomes occur
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the VecEnvs' time_to_find_s is the end of the step of the find (info['time_s']), "
+    "not the contact time the evaluator records (found_time_s); training logs are up to one "
+    "decision interval (30 s) late",
+)
+@pytest.mark.parametrize("cls", [WisarVecEnv, CoreVecEnv])
+def test_episode_time_to_find_is_the_contact_time(cls: type) -> None:
+    for info, _, state in _first_episodes(cls, 0):
+        if state.target_found:  # type: ignore[attr-defined]
+            found_after = state.found_time_s - state.head_start_s  # type: ignore[attr-defined]
+            assert info["time_to_find_s"] == pytest.approx(found_after)
