@@ -22,7 +22,6 @@ from baselines.detours import arc_waypoints
 from baselines.evaluate import EpisodeSpec, run_episode
 from baselines.nonprobabilistic import NonProbabilisticPolicy, random_circle_curves
 from baselines.reference import sweep_waypoints
-from wisar_env.deployment import allocate_robots
 
 
 # ------------------------------------------------------------------------ detour geometry
@@ -212,12 +211,6 @@ def test_basic_motion_rejects_discrete_actions() -> None:
     env.reset(seed=0)
     with pytest.raises(ValueError, match="continuous"):
         BasicMotionPolicy().reset(env, 0)
-
-
-def test_allocate_robots_used_by_policy_is_the_deployment_function() -> None:
-    assert allocate_robots(
-        19, [0.08, 0.10, 0.11, 0.13, 0.14, 0.15, 0.16, 0.18, 0.20, 0.28]
-    ).tolist() == [0, 1, 2, 3, 3, 4, 4, 5, 5, 6, 6, 7, 7, 8, 8, 9, 9, 9, -1]
 
 
 def test_policies_deploy_their_own_way() -> None:

@@ -239,3 +239,17 @@ def test_team_view_is_what_the_team_knows() -> None:
         np.testing.assert_allclose(ref.clues_found_m, got.clues_found_m, atol=1e-9)
     alloc = view.allocation()
     assert alloc.shape == (2, params.n_robots) and (alloc >= -1).all()
+
+
+@pytest.mark.parametrize("length_m", [5.0, 20.0, 30.0, 123.0])
+def test_core_slope_weights_are_the_least_squares_slope(length_m: float) -> None:
+    """The core's own slope-ahead samples and weights give Eq. (5)'s least-squares slope over
+    ``slope_length_m`` (numpy's polyfit on the same offsets), down to the shortest segments
+    (one or two 10 m cells: 2 or 3 samples)."""
+    params = make_params(make_config("tiny", slope_length_m=length_m))
+    r, w = params.ahead_r, params.ahead_w
+    assert r[0] == 0.0 and r[-1] == pytest.approx(length_m)
+    assert r.size == max(1, round(length_m / 10.0)) + 1
+    rng = np.random.default_rng(4)
+    for h in rng.normal(0.0, 5.0, (10, r.size)):
+        assert h @ w == pytest.approx(np.polyfit(r, h, 1)[0], rel=1e-9, abs=1e-12)

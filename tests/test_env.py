@@ -286,7 +286,6 @@ def test_docs_quick_start_runs(doc: str) -> None:
     exec(compile(blocks[0], doc, "exec"), {})
 
 
-@pytest.mark.skipif(not (ROOT / "wisar_env" / "render.py").exists(), reason="no renderer")
 def test_render_api() -> None:
     """PettingZoo's render_test on the AEC env (human mode on the Agg backend)."""
     code = (

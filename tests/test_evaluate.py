@@ -167,7 +167,7 @@ def test_time_to_find_is_the_contact_time() -> None:
     pytest.fail("no episode of the tiny scenario found the person")
 
 
-def test_wilson_interval_matches_the_closed_form() -> None:
+def test_wilson_interval_for_45_of_50_by_hand() -> None:
     """Wilson (1927) score interval for 45 of 50 at 95 %, computed by hand: 0.7864-0.9565."""
     lo, hi = wilson_interval(45, 50)
     assert lo == pytest.approx(0.7864, abs=1e-4)

@@ -583,9 +583,9 @@ SINGLE_RIGHT = Obstacles.from_lists([[50.0, -5.0]], 10.0)  # centre right of the
 DOUBLE = Obstacles.from_lists([[40.0, 3.0], [90.0, -4.0]], [8.0, 10.0])
 
 
-# Regression (xfail until fixed): wrap_rays turns the wrong way at the entry point (sense =
-# -1 for a centre on the left is clockwise, i.e. onto the major arc), then jumps to the exit point
-# after a minor arc's length: a 17.3 m jump, path length 167.3 m for 150 m of arc (two obstacles:
+# Regression (fixed): wrap_rays turned the wrong way at the entry point (sense = -1 for a
+# centre on the left is clockwise, i.e. onto the major arc), then jumped to the exit point after
+# a minor arc's length: a 17.3 m jump, path length 167.3 m for 150 m of arc (two obstacles:
 # 14.7 m jump, 175.8 m)
 @pytest.mark.parametrize("obs", [SINGLE_LEFT, SINGLE_RIGHT, DOUBLE], ids=["left", "right", "two"])
 def test_wrap_keeps_arc_length(obs: Obstacles) -> None:
@@ -600,9 +600,9 @@ def test_wrap_keeps_arc_length(obs: Obstacles) -> None:
     assert 150.0 - 2 * 0.01 * len(obs) - 1e-4 <= seg.sum() <= 150.0 + 1e-9
 
 
-# Regression (xfail until fixed): wrap_rays goes around the far (major-arc) side: for the
-# centre (50, +-5) r 10 the path bulges to |y| = 15.0 on the centre's side (over the top of the
-# circle) instead of 5.0 on the other side, and is not at the exit point after the minor arc
+# Regression (fixed): wrap_rays went around the far (major-arc) side: for the centre
+# (50, +-5) r 10 the path bulged to |y| = 15.0 on the centre's side (over the top of the circle)
+# instead of 5.0 on the other side, and was not at the exit point after the minor arc
 @pytest.mark.parametrize(
     ("obs", "side"), [(SINGLE_LEFT, -1.0), (SINGLE_RIGHT, 1.0)], ids=["left", "right"]
 )
@@ -829,11 +829,11 @@ def test_fit_error_falls_as_rays_grow() -> None:
     assert means[0] > 3.0 * means[2] > 3.0 * means[5]  # the early, rapid drop
 
 
-# Regression (xfail until fixed): curve_fit_error's ray/polyline intersection (_ray_hits: 0
-# <= s < 1) misses a reference ray that passes exactly through a polyline vertex (s rounds to
-# -1e-16 on one edge and 1 + 1e-16 on the other) and counts the full radius as error: the 360-ray
-# reference against itself scores 25.5 km instead of 0; 40 rays at offset 0 score 3570 m but 526 m
-# at offset 1e-9
+# Regression (fixed): curve_fit_error's ray/polyline intersection (_ray_hits: 0 <= s < 1)
+# missed a reference ray that passes exactly through a polyline vertex (s rounds to -1e-16 on one
+# edge and 1 + 1e-16 on the other) and counted the full radius as error: the 360-ray reference
+# against itself scored 25.5 km instead of 0; 40 rays at offset 0 scored 3570 m but 526 m at
+# offset 1e-9
 def test_fit_error_zero_against_itself_and_continuous_in_offset() -> None:
     """§V-A metric ("sum of the distances between corresponding points on the 360 rays
     intersecting the approximated and the true curves"): the reference has zero error against
