@@ -1,6 +1,7 @@
 # Two commands on a fresh machine; each creates and fills its own venv.
 #   make demo   the main job: scripted-baseline evaluation of paper_example (torch-free)
-#   make test   the test suite (make test-slow: the slow paper-result checks, ~10 min)
+#   make test   the test suite with line + branch coverage and its floors (docs/testing.md)
+#               (make test-slow: the slow paper-result checks, ~10 min)
 #   make figures / bench / lint / docs   extras
 # TORCH_SPEC picks the torch wheel installed before the [train] extra (CI sets it to the CPU build).
 # It is passed to pip unquoted, so it may carry pip arguments, e.g. the CPU-only build:
@@ -12,6 +13,11 @@ TORCH_SPEC ?= "torch>=2.8"
 BIN := $(VENV)/bin
 STAMP_RUN := $(VENV)/.installed-run
 STAMP_DEV := $(VENV)/.installed-dev
+# Coverage floors, set just under the measured values (docs/testing.md): the combined line +
+# branch total of the three packages (pytest-cov), then the lines of each package.
+COV_FLAGS := --cov=wisar_env --cov=baselines --cov=training --cov-branch --cov-report=term \
+	--cov-fail-under=92
+LINE_FLOORS := wisar_env=97 baselines=89 training=81
 
 .PHONY: demo test test-slow figures lint bench docs clean
 
@@ -35,7 +41,8 @@ figures: $(STAMP_RUN)
 	$(BIN)/python docs/make_figures.py --out docs/figures
 
 test: $(STAMP_DEV)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q $(COV_FLAGS)
+	$(BIN)/python .ci/coverage_floor.py $(LINE_FLOORS)
 
 test-slow: $(STAMP_DEV)
 	$(BIN)/python -m pytest -q -m slow
@@ -55,4 +62,4 @@ bench: $(STAMP_RUN)
 	$(BIN)/python bench/bench_core.py
 
 clean:
-	rm -rf $(VENV) build site *.egg-info
+	rm -rf $(VENV) build site *.egg-info .coverage .coverage.*

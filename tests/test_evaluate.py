@@ -208,7 +208,8 @@ def test_summary_statistics_of_synthetic_records() -> None:
     assert lo == pytest.approx(0.2307, abs=1e-4) and hi == pytest.approx(0.8824, abs=1e-4)
     assert a40["success_rate"] == 1.0 and a40["median_time_to_find_s"] == 250.0
     assert a40["mean_clues_found"] == 0.5 and a40["mean_mass_swept"] == 0.25
-    assert a40["ci95"][1] == pytest.approx(1.0) and a40["ci95"][0] == pytest.approx(0.5101, abs=1e-4)
+    assert a40["ci95"][0] == pytest.approx(0.5101, abs=1e-4)  # 4 of 4
+    assert a40["ci95"][1] == pytest.approx(1.0)
     assert b16["found"] == 0 and b16["median_time_to_find_s"] is None
     assert b16["ci95"][0] == 0.0 and b16["ci95"][1] == pytest.approx(0.7935, abs=1e-4)
     table = markdown_table([a16, b16])

@@ -271,9 +271,11 @@ def test_contours_are_drawn_along_the_curves(state: Any) -> None:
     moved = dataclasses.replace(curves, origin_m=curves.origin_m + d, points_m=curves.points_m + d)
     a = render.render_frame(state, size_px=size, view="map").astype(float).sum(axis=-1)
     pix = [_pixel(size, p) for p in contour_polylines(curves, 64).reshape(-1, 2)]
-    b = render.render_frame(
-        dataclasses.replace(state, curves=moved), size_px=size, view="map"
-    ).astype(float).sum(axis=-1)
+    b = (
+        render.render_frame(dataclasses.replace(state, curves=moved), size_px=size, view="map")
+        .astype(float)
+        .sum(axis=-1)
+    )
     darker = np.array(
         [a[r - 1 : r + 2, c - 1 : c + 2].min() < b[r - 1 : r + 2, c - 1 : c + 2].min() - 100.0
          for r, c in pix]

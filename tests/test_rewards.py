@@ -112,7 +112,7 @@ def test_coverage_gain_after_a_clue_uses_the_relocated_density() -> None:
     for _ in range(3):  # sweep some cells first, so the decay has something to act on
         _check_gain(w, grid, vel)
     assert s.swept_frac is not None and s.swept_frac.max() > 0.0
-    s.robots_m = np.ascontiguousarray(np.repeat(s.clues_m[:1] + [[0.0, 1.0]], 4, axis=0))
+    s.robots_m = np.ascontiguousarray(np.repeat(s.clues_m[:1] + np.array([[0.0, 1.0]]), 4, axis=0))
     old = grid.density(s.curves)
     gain, changed = _check_gain(w, grid, np.zeros((4, 2)))
     assert changed and s.clues_found == 1 and s.prediction_version == 1
