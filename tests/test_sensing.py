@@ -62,6 +62,18 @@ def run_step(
     Returns:
         ``(person_start, person_end, t0, t1, found, found_s)``.
     """
+    return _run(backend, speed_mps, heading_rad, offsets_m, vel_mps, obstacle)[:6]
+
+
+def _run(
+    backend: str,
+    speed_mps: float,
+    heading_rad: float,
+    offsets_m: np.ndarray,
+    vel_mps: np.ndarray,
+    obstacle: tuple[float, float, float] | None = None,
+) -> tuple[np.ndarray, np.ndarray, float, float, bool, float, bool]:
+    """:func:`run_step`, and whether the obstacle (if any) was discovered in the step."""
     n = offsets_m.shape[0]
     if backend == "world":
         obs = OPEN if obstacle is None else _one_obstacle(obstacle)
@@ -72,7 +84,8 @@ def run_step(
         s.robots_m = np.ascontiguousarray(p_start + offsets_m)
         t0 = s.t_s
         w.step(vel_mps)
-        return p_start, s.target_m.copy(), t0, s.t_s, s.target_found, s.found_time_s
+        known = bool(s.obstacles.known.any())
+        return p_start, s.target_m.copy(), t0, s.t_s, s.target_found, s.found_time_s, known
     params = _params(n, obstacle)
     st0 = reset(params, [0], target_speed_mps=np.array([speed_mps]),
                 target_heading_rad=np.array([heading_rad]))  # fmt: skip
@@ -81,7 +94,7 @@ def run_step(
     st1, ev = step(params, st0, vel_mps[None])
     p_end = np.array([st1.person.x_m[0], st1.person.y_m[0]])
     return (p_start, p_end, float(st0.t_s[0]), float(st1.t_s[0]), bool(ev.found[0]),
-            float(st1.found_s[0]))  # fmt: skip
+            float(st1.found_s[0]), bool(st1.known.any()))  # fmt: skip
 
 
 def oracle(
@@ -201,3 +214,17 @@ def test_a_person_beside_the_obstacle_is_found_before_the_stop(backend: str) -> 
     _, _, t0, _, found, found_s = run_step(backend, 0.0, 0.0, off, vel, obstacle=(*c, 15.0))
     assert found
     assert found_s - t0 == pytest.approx((5.0 - math.sqrt(100.0 - 9.5**2)) / SPEED_MPS)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize(("gap_m", "discovered"), [(0.9, True), (1.1, False), (30.0, False)])
+def test_an_obstacle_passed_within_the_contact_distance_is_discovered(
+    backend: str, gap_m: float, discovered: bool
+) -> None:
+    """A robot drives 42 m east along y = 100 m past an unknown obstacle (radius 15 m) whose
+    boundary comes within ``gap_m`` of its path at mid-step: discovered iff the gap is at most
+    ``obstacle_contact_m`` = 1 m (the robot never touches it, so it goes straight on)."""
+    off, vel = np.array([[-21.0, 100.0]]), np.array([[SPEED_MPS, 0.0]])
+    obstacle = (0.0, 100.0 - 15.0 - gap_m, 15.0)
+    *_, found, _, known = _run(backend, 0.0, 0.0, off, vel, obstacle=obstacle)
+    assert not found and known is discovered
