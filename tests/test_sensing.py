@@ -228,3 +228,95 @@ def test_an_obstacle_passed_within_the_contact_distance_is_discovered(
     obstacle = (0.0, 100.0 - 15.0 - gap_m, 15.0)
     *_, found, _, known = _run(backend, 0.0, 0.0, off, vel, obstacle=obstacle)
     assert not found and known is discovered
+
+
+# The person re-draws speed and heading every 10 s (three straight pieces per 30 s step).
+ZIGZAG = {"speed_jitter_3sigma": 0.9, "heading_jitter_3sigma_rad": 3.0,
+          "perturbation_period_s": 10.0}  # fmt: skip
+
+
+@cache
+def _zigzag_params(n_robots: int) -> CoreParams:
+    return make_params(make_config("tiny", n_robots=n_robots, **(NO_FEATURES | OPEN | ZIGZAG)))
+
+
+def _zigzag_step(
+    backend: str, seed: int, offsets_m: np.ndarray, vel_mps: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, float, bool, float]:
+    """One step against a zigzagging person (the same walk in World and the core, seed
+    ``seed``); the person's knots come from World's trail, their times from the 10 s period.
+
+    Returns:
+        ``(knot_times (4,), knot_positions (4, 2), t0, found, found_s)``.
+    """
+    n = offsets_m.shape[0]
+    cfg = make_config("tiny", n_robots=n, **(NO_FEATURES | OPEN | ZIGZAG))
+    w = World(cfg)
+    s = w.reset(make_streams(np.random.SeedSequence(seed).spawn(5)[0]), target_speed_mps=0.3)
+    p0 = s.target_m.copy()
+    k0 = len(s.target_trail_m)
+    s.robots_m = np.ascontiguousarray(p0 + offsets_m)
+    t0 = s.t_s
+    w.step(vel_mps)
+    knots = np.array([p0, *s.target_trail_m[k0:]])
+    assert knots.shape == (4, 2)  # re-drawn at 610 s and 620 s: three pieces
+    times = t0 + np.array([0.0, 10.0, 20.0, 30.0])
+    if backend == "world":
+        return times, knots, t0, s.target_found, s.found_time_s
+    params = _zigzag_params(n)
+    st0 = reset(params, [seed], target_speed_mps=np.array([0.3]))
+    np.testing.assert_allclose([st0.person.x_m[0], st0.person.y_m[0]], p0, atol=1e-9)
+    st0 = st0.replace(robots_m=(p0 + offsets_m)[None].copy())
+    st1, ev = step(params, st0, vel_mps[None])
+    np.testing.assert_allclose([st1.person.x_m[0], st1.person.y_m[0]], knots[-1], atol=1e-9)
+    return times, knots, t0, bool(ev.found[0]), float(st1.found_s[0])
+
+
+def _zigzag_oracle(
+    times: np.ndarray, knots: np.ndarray, t0: float, off: np.ndarray, vel: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(30 001,) sample times from the step start and the nearest robot's distance then."""
+    tau = np.linspace(0.0, DT_S, 30_001)
+    person = np.stack([np.interp(t0 + tau, times, knots[:, i]) for i in (0, 1)], axis=-1)
+    robots = knots[0] + off[None] + tau[:, None, None] * vel[None]
+    return tau, np.hypot(*(robots - person[:, None]).transpose(2, 0, 1)).min(axis=1)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_person_walking_up_to_a_parked_robot_in_the_last_piece_is_found(backend: str) -> None:
+    """A robot parked 9 m beyond where the person ends the step, on the line from where they
+    started it: out of reach during the first 10 s piece (checked by the oracle), found in a
+    later piece at the oracle's time."""
+    for seed in range(20):
+        far = np.array([[400.0, 0.0]])
+        times, knots, t0, *_ = _zigzag_step(backend, seed, far, np.zeros((1, 2)))
+        u = (knots[3] - knots[0]) / np.linalg.norm(knots[3] - knots[0])
+        off = (knots[3] - knots[0] + 9.0 * u)[None]
+        tau, d = _zigzag_oracle(times, knots, t0, off, np.zeros((1, 2)))
+        if d[tau <= 10.0].min() > R_M + 0.5:
+            break
+    else:
+        pytest.fail("no seed puts the robot out of reach of the first piece")
+    *_, found, found_s = _zigzag_step(backend, seed, off, np.zeros((1, 2)))
+    t_in = tau[np.flatnonzero(d <= R_M)[0]]
+    assert found and t_in > 10.0
+    assert t_in - 1e-3 - 1e-9 <= found_s - t0 <= t_in + 1e-9
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@settings(max_examples=20)
+@given(seed=st.integers(0, 1000), spec=_offsets)
+def test_detection_of_a_zigzagging_person_against_brute_force(
+    backend: str, seed: int, spec: list[tuple[float, float, float, float, bool]]
+) -> None:
+    """As above with the person turning twice within the step: every piece of the person's
+    path counts (not just the first or the last)."""
+    off, vel = _robots(spec)
+    times, knots, t0, found, found_s = _zigzag_step(backend, seed, off, vel)
+    tau, d = _zigzag_oracle(times, knots, t0, off, vel)
+    inside = np.flatnonzero(d <= R_M)
+    if d.min() < R_M - 0.02:
+        assert found
+        assert tau[inside[0]] - 1e-3 - 1e-9 <= found_s - t0 <= tau[inside[0]] + 1e-9
+    elif d.min() > R_M + 0.02:
+        assert not found
