@@ -460,7 +460,7 @@ def test_central_critic_trains_saves_and_acts_from_the_robot_observation(tmp_pat
     assert not torch.equal(net.predict_values(x), net.predict_values(y))
     result, _ = run_episode(env, policy, EpisodeSpec(0, 0, 0.3, 1.0))
     assert result.steps >= 1
-    with pytest.raises(ValueError, match="needs run.vec = 'core'"):
+    with pytest.raises(ValueError, match=r"needs run\.vec = 'core'"):
         from training.ppo import load_settings
 
         load_settings(None, ["policy.critic='central'"])
