@@ -105,7 +105,7 @@ def test_episode_infos_report_the_find_of_the_same_episode(cls: type) -> None:
     """Each copy's first episode, replayed on its own WisarEnv: ``is_success`` is whether the
     person was found, the episode's length is its steps, ``TimeLimit.truncated`` is set only
     without a find, and ``time_to_find_s`` (finds only) is counted from the head start to the
-    end of the step of the find, i.e. length x 30 s."""
+    contact, within the episode's last step."""
     finds = 0
     for seed in (0, 10):
         for info, length, state in _first_episodes(cls, seed):
@@ -114,20 +114,13 @@ def test_episode_infos_report_the_find_of_the_same_episode(cls: type) -> None:
             assert info["TimeLimit.truncated"] is (not state.target_found)  # type: ignore[attr-defined]
             if state.target_found:  # type: ignore[attr-defined]
                 finds += 1
-                assert info["time_to_find_s"] == pytest.approx(30.0 * length)
-                found_after = state.found_time_s - state.head_start_s  # type: ignore[attr-defined]
-                assert 30.0 * (length - 1) <= found_after <= info["time_to_find_s"]
+                found_after = info["time_to_find_s"]
+                assert 30.0 * (length - 1) <= found_after <= 30.0 * length
             else:
                 assert "time_to_find_s" not in info and length == 20
     assert 2 <= finds <= 7  # both outcomes occur
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the VecEnvs' time_to_find_s is the end of the step of the find (info['time_s']), "
-    "not the contact time the evaluator records (found_time_s); training logs are up to one "
-    "decision interval (30 s) late",
-)
 @pytest.mark.parametrize("cls", [WisarVecEnv, CoreVecEnv])
 def test_episode_time_to_find_is_the_contact_time(cls: type) -> None:
     for info, _, state in _first_episodes(cls, 0):

@@ -124,7 +124,8 @@ class CoreVecEnv(VecEnv):
                     d["terminal_observation"] = final_obs[i, k]
                     d["TimeLimit.truncated"] = truncated
                 if ok:
-                    infos[i * n]["time_to_find_s"] = float(fin["time_s"][i]) - self._head_start_s
+                    # the contact time, as the evaluator records it
+                    infos[i * n]["time_to_find_s"] = float(fin["found_s"][i]) - self._head_start_s
         self.book.update(rewards, dones, infos, lambda _i, inf: bool(inf["found"]))
         return self._with_state(obs).reshape(self.num_envs, -1), rewards, dones, infos
 

@@ -253,10 +253,9 @@ class WisarVecEnv(CopyAttributes, VecEnv):
                     infos[i * n + k]["terminal_observation"] = obs[a]
                     infos[i * n + k]["TimeLimit.truncated"] = truncated
                 found = bool(inf[self.agents[0]]["found"])
-                if found:
-                    infos[i * n]["time_to_find_s"] = (
-                        inf[self.agents[0]]["time_s"] - self._head_start_s
-                    )
+                if found:  # the contact time, as the evaluator records it
+                    state = env.unwrapped.world.state
+                    infos[i * n]["time_to_find_s"] = state.found_time_s - state.head_start_s
                 obs, reset_infos = env.reset()
                 self._store(i, obs, reset_infos, reset=True)
             else:

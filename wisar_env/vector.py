@@ -101,8 +101,8 @@ class VectorEnv:
         """Start every search; ``seed`` replaces the constructor's (search i: ``seed + i``).
 
         Returns:
-            ``(obs (B, n, D), infos)`` with (B,) arrays ``found``, ``time_s``,
-            ``prediction_version``, ``clues_found``.
+            ``(obs (B, n, D), infos)`` with (B,) arrays ``found``, ``found_s`` (the contact
+            time, NaN before a find), ``time_s``, ``prediction_version``, ``clues_found``.
         """
         seed = _check_seed(seed)
         if seed is not None:
@@ -185,6 +185,7 @@ class VectorEnv:
     def _infos(state: SimState) -> dict[str, NDArray[Any]]:
         return {
             "found": state.found.copy(),
+            "found_s": state.found_s.copy(),
             "time_s": state.t_s.copy(),
             "prediction_version": state.version.copy(),
             "clues_found": state.clue_found.sum(axis=1),
