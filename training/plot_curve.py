@@ -2,8 +2,10 @@
 
 Reads ``episodes.csv`` (one row per finished episode, written by the vec env) when present,
 else SB3's ``progress.csv`` (``rollout/ep_rew_mean`` and ``rollout/success_rate``, the
-100-episode means). Optional horizontal reference lines mark the scripted baselines' success
-rates (e.g. from ``wisar-eval``). Run::
+100-episode means). A protocol run's validation checks (``validation.jsonl``: deterministic
+actions on the validation terrains) are drawn on the success panel with their Wilson 95 %
+intervals, the kept (best) one ringed. Optional horizontal reference lines mark the scripted
+baselines' success rates (e.g. from ``wisar-eval``). Run::
 
     python -m training.plot_curve runs/main --out docs/figures/learning_curve.png \
         --ref basic_motion=0.95 --ref nonprobabilistic=0.925
@@ -74,6 +76,16 @@ def load_curve(run: str | Path, window: int = 200) -> dict[str, F64]:
     }
 
 
+def _validation(run: Path) -> list[dict[str, object]]:
+    """The validation checks of a protocol run (empty without ``validation.jsonl``)."""
+    path = run / "validation.jsonl"
+    if not path.is_file():
+        return []
+    from wisar_env.io import read_json_lines
+
+    return list(read_json_lines(path))
+
+
 def plot_curve(
     run: str | Path, out: str | Path, refs: dict[str, float] | None = None, window: int = 200
 ) -> Path:
@@ -88,8 +100,21 @@ def plot_curve(
     ax_r.plot(c["steps"] / 1e6, c["return"], color="C0")
     ax_r.set(xlabel="agent-steps (millions)", ylabel="team return per episode", title="Return")
     ax_s.plot(c["steps"] / 1e6, 100 * c["success"], color="C0", label="PPO (training episodes)")
+    checks = _validation(Path(run))
+    if checks:
+        from baselines.report import wilson_interval
+
+        x = np.array([c["agent_steps"] for c in checks]) / 1e6
+        k = np.array([c["found"] for c in checks])
+        m = np.array([c["episodes"] for c in checks])
+        ci = np.array([wilson_interval(int(a), int(b)) for a, b in zip(k, m, strict=True)])
+        y = 100 * k / m
+        ax_s.errorbar(x, y, yerr=[y - 100 * ci[:, 0], 100 * ci[:, 1] - y], fmt="o", ms=3,
+                      color="C3", capsize=2, label="validation (unseen terrain)")  # fmt: skip
+        best = max(range(len(checks)), key=lambda i: (checks[i]["best"], checks[i]["agent_steps"]))
+        ax_s.plot(x[best], y[best], "o", mfc="none", mec="black", ms=9, label="kept (best)")
     for i, (name, value) in enumerate((refs or {}).items()):
-        ax_s.axhline(100 * value, color=f"C{i + 1}", ls="--", label=name)
+        ax_s.axhline(100 * value, color=f"C{i + 4}", ls="--", label=name)
     ax_s.set(xlabel="agent-steps (millions)", ylabel="target found (%)", title="Success rate")
     ax_s.set_ylim(0, 100)
     ax_s.legend(loc="lower right", fontsize=8)
