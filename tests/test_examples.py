@@ -14,7 +14,7 @@ from typing import Any
 import pytest
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-tested = Path(__file__).read_text().count
+_mentions = Path(__file__).read_text().count  # how often this file names a string
 
 
 def _main(name: str) -> Any:
@@ -34,7 +34,7 @@ def test_every_example_is_listed_and_tested() -> None:
     readme = (EXAMPLES / "README.md").read_text()
     for s in scripts:
         assert f"`{s}.py`" in readme, f"examples/README.md does not list {s}.py"
-        assert tested(f'_main("{s}")') == 1, f"{s}.py has no test"
+        assert _mentions(f'_main("{s}")') == 1, f"{s}.py has no test"
 
 
 def test_sb3_ppo_vecenv() -> None:
@@ -62,7 +62,7 @@ def test_rllib_shared_policy() -> None:
     """One iteration with two env runners on a local Ray (3 CPUs). Run as a script: Ray's
     workers must be able to load the env creator (``__main__`` is pickled by value)."""
     pytest.importorskip("ray.rllib", reason='needs the rllib extra: pip install -e ".[rllib]"')
-    assert tested('_main("rllib_shared_policy")') == 1  # this test runs it as a script:
+    assert _mentions('_main("rllib_shared_policy")') == 1  # this test runs it as a script:
     args = ["--env-runners", "2", "--batch", "128"]
     done = subprocess.run(
         [sys.executable, str(EXAMPLES / "rllib_shared_policy.py"), *args],
