@@ -2,6 +2,8 @@
 #   make demo   the main job: scripted-baseline evaluation of paper_example (torch-free)
 #   make test   the test suite (make test-slow: the slow paper-result checks, ~10 min)
 #   make figures / bench / lint / docs   extras
+#   make mutation [MODULE=deployment]   mutation testing of the model/core modules (slow, not in
+#     CI; one worker; docs/testing.md). MODULE picks one of [tool.wisar-mutation.modules].
 # TORCH_SPEC picks the torch wheel installed before the [train] extra (CI sets it to the CPU build).
 # It is passed to pip unquoted, so it may carry pip arguments, e.g. the CPU-only build:
 #   make test TORCH_SPEC='torch --index-url https://download.pytorch.org/whl/cpu'
@@ -12,8 +14,10 @@ TORCH_SPEC ?= "torch>=2.8"
 BIN := $(VENV)/bin
 STAMP_RUN := $(VENV)/.installed-run
 STAMP_DEV := $(VENV)/.installed-dev
+STAMP_MUT := $(VENV)/.installed-mutation
+MODULE ?=
 
-.PHONY: demo test test-slow figures lint bench docs clean
+.PHONY: demo test test-slow figures lint bench docs mutation clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -26,6 +30,10 @@ $(STAMP_RUN): pyproject.toml | $(BIN)/python
 $(STAMP_DEV): pyproject.toml | $(BIN)/python
 	$(BIN)/pip install --quiet $(TORCH_SPEC)
 	$(BIN)/pip install --quiet -e ".[dev,train,geo,docs]"
+	touch $(STAMP_RUN) $@
+
+$(STAMP_MUT): pyproject.toml | $(BIN)/python
+	$(BIN)/pip install --quiet -e ".[dev,mutation]"
 	touch $(STAMP_RUN) $@
 
 demo: $(STAMP_RUN)
@@ -54,5 +62,9 @@ bench: $(STAMP_RUN)
 	$(BIN)/python bench/bench_evaluate.py
 	$(BIN)/python bench/bench_core.py
 
+mutation: $(STAMP_MUT)
+	nice -n 10 $(BIN)/python .ci/mutation.py run $(subst wisar_env/,,$(MODULE:.py=))
+	$(BIN)/python .ci/mutation.py report
+
 clean:
-	rm -rf $(VENV) build site *.egg-info
+	rm -rf $(VENV) build site *.egg-info .mutation

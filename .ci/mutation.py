@@ -177,13 +177,14 @@ def main(argv: list[str] | None = None) -> int:
     sub = ap.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="run mutmut per module")
     r.add_argument("modules", nargs="*", help="e.g. deployment core/step (default: all)")
-    sub.add_parser("report", help="write docs/mutation_report.md")
+    rep = sub.add_parser("report", help="write docs/mutation_report.md")
+    rep.add_argument("--out", type=Path, default=REPORT)
     args = ap.parse_args(argv)
     if args.cmd == "run":
         run(args.modules or list(settings()[0]))
     else:
-        atomic_write_text(REPORT, render())
-        print(REPORT.read_text("utf-8"))
+        atomic_write_text(args.out, render())
+        print(args.out.read_text("utf-8"))
     return 0
 
 
