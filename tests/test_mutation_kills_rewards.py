@@ -70,3 +70,12 @@ def test_a_long_path_splits_by_length_within_a_quarter_cell() -> None:
     area = swept[0] * 4.0
     assert area.sum() == pytest.approx(2.0 * R * 10.0)
     assert np.abs(area - true_area).max() <= 2.0 * R * 2.0 / 4.0 + 1e-12
+
+
+def test_no_robot_sweeps_nothing() -> None:
+    empty = np.zeros((0, 1, 2))
+    gain, swept = coverage_step(
+        GRID, np.full(GRID.shape, 1 / 6), np.zeros(GRID.shape), empty, empty, R
+    )
+    assert gain == 0.0
+    np.testing.assert_array_equal(swept, np.zeros(GRID.shape))
