@@ -18,6 +18,7 @@ nav:
   - Examples: examples.md
   - Scaling out on Ray: scaling.md
   - Benchmarks: benchmarks.md
+  - Testing: testing.md
   - API:
       - Public names: api.md
       - wisar_env: reference/wisar_env.md

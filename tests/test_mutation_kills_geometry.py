@@ -35,35 +35,37 @@ def _contact(a_t: tuple[float, float], a_p0, a_p1, b_t: tuple[float, float], b_p
     return float(t[0, 0])
 
 
-@pytest.mark.parametrize(
-    ("a_t", "a_p0", "a_p1", "b_t", "b_p", "radius", "expected"),
-    [
-        # along x at 1 m/s past (5, 3), R = 5: (t - 5)^2 + 9 = 25 -> t = 1
-        ((0, 10), (0, 0), (10, 0), (0, 10), (5, 3), 5.0, 1.0),
-        # along y from t = 2, B only from t = 4: y = t - 2, (y - 9)^2 + 9 = 25 -> y = 5, t = 7
-        ((2, 12), (0, 0), (0, 10), (4, 20), (3, 9), 5.0, 7.0),
-        # a 1-s piece at 10 m/s towards (5, 0), R = 1: x = 4 at t = 0.4
-        ((0, 1), (0, 0), (10, 0), (0, 1), (5, 0), 1.0, 0.4),
-        # slow: 0.5 m/s towards (5, 0), R = 1: x = 4 at t = 8
-        ((0, 10), (0, 0), (5, 0), (0, 10), (5, 0), 1.0, 8.0),
-        # tangent: y = 1 past (5, 0), R = 1: touches at t = 5
-        ((0, 10), (0, 1), (10, 1), (0, 10), (5, 0), 1.0, 5.0),
-        # starts exactly at R and moves away: contact at the start
-        ((0, 9), (1, 0), (10, 0), (0, 9), (0, 0), 1.0, 0.0),
-        # starts at 1.2 m and approaches at 1 m/s: R = 1 reached at t = 0.2
-        ((0, 11.2), (-1.2, 0), (10, 0), (0, 11.2), (0, 0), 1.0, 0.2),
-        # near miss at 1.2 m, R = 1
-        ((0, 10), (0, 1.2), (10, 1.2), (0, 10), (5, 0), 1.0, INF),
-        # disjoint windows at the same place
-        ((0, 1), (0, 0), (0, 0), (5, 6), (0, 0), 1.0, INF),
-        # the piece ends before reaching the circle (would touch at t = 19)
-        ((0, 10), (0, 0), (10, 0), (0, 10), (20, 0), 1.0, INF),
-        # a 0.5-s piece at 10 m/s ends at x = 5, the circle starts at x = 6
-        ((0, 0.5), (0, 0), (5, 0), (0, 0.5), (7, 0), 1.0, INF),
-        # moving away from outside
-        ((0, 8), (2, 0), (10, 0), (0, 8), (0, 0), 1.0, INF),
-    ],
-)
+#: (A window, A start, A end, B window, B position, R, first contact): one moving A piece
+#: against one static B piece (also used for core.sensing.pair_contact_times).
+CONTACT_CASES = [
+    # along x at 1 m/s past (5, 3), R = 5: (t - 5)^2 + 9 = 25 -> t = 1
+    ((0, 10), (0, 0), (10, 0), (0, 10), (5, 3), 5.0, 1.0),
+    # along y from t = 2, B only from t = 4: y = t - 2, (y - 9)^2 + 9 = 25 -> y = 5, t = 7
+    ((2, 12), (0, 0), (0, 10), (4, 20), (3, 9), 5.0, 7.0),
+    # a 1-s piece at 10 m/s towards (5, 0), R = 1: x = 4 at t = 0.4
+    ((0, 1), (0, 0), (10, 0), (0, 1), (5, 0), 1.0, 0.4),
+    # slow: 0.5 m/s towards (5, 0), R = 1: x = 4 at t = 8
+    ((0, 10), (0, 0), (5, 0), (0, 10), (5, 0), 1.0, 8.0),
+    # tangent: y = 1 past (5, 0), R = 1: touches at t = 5
+    ((0, 10), (0, 1), (10, 1), (0, 10), (5, 0), 1.0, 5.0),
+    # starts exactly at R and moves away: contact at the start
+    ((0, 9), (1, 0), (10, 0), (0, 9), (0, 0), 1.0, 0.0),
+    # starts at 1.2 m and approaches at 1 m/s: R = 1 reached at t = 0.2
+    ((0, 11.2), (-1.2, 0), (10, 0), (0, 11.2), (0, 0), 1.0, 0.2),
+    # near miss at 1.2 m, R = 1
+    ((0, 10), (0, 1.2), (10, 1.2), (0, 10), (5, 0), 1.0, INF),
+    # disjoint windows at the same place
+    ((0, 1), (0, 0), (0, 0), (5, 6), (0, 0), 1.0, INF),
+    # the piece ends before reaching the circle (would touch at t = 19)
+    ((0, 10), (0, 0), (10, 0), (0, 10), (20, 0), 1.0, INF),
+    # a 0.5-s piece at 10 m/s ends at x = 5, the circle starts at x = 6
+    ((0, 0.5), (0, 0), (5, 0), (0, 0.5), (7, 0), 1.0, INF),
+    # moving away from outside
+    ((0, 8), (2, 0), (10, 0), (0, 8), (0, 0), 1.0, INF),
+]
+
+
+@pytest.mark.parametrize(("a_t", "a_p0", "a_p1", "b_t", "b_p", "radius", "expected"), CONTACT_CASES)
 def test_first_contact_closed_forms(a_t, a_p0, a_p1, b_t, b_p, radius, expected) -> None:
     assert _contact(a_t, a_p0, a_p1, b_t, b_p, radius) == pytest.approx(expected, abs=1e-9)
 
