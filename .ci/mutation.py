@@ -26,9 +26,10 @@ import subprocess
 import sys
 import tempfile
 import time
-import tomllib
 from collections import Counter
 from pathlib import Path
+
+import tomllib
 
 ROOT = Path(__file__).resolve().parent.parent
 WORK = ROOT / ".mutation"
@@ -147,7 +148,8 @@ def render() -> str:
         [
             "# Mutation report",
             "",
-            "Written by `make mutation` (`.ci/mutation.py`, mutmut); how to read it: docs/testing.md.",
+            "Written by `make mutation` (`.ci/mutation.py`, mutmut); how to read it:",
+            "[testing.md](testing.md#mutation-testing).",
             "Score = (killed + timeout) / (tried − equivalent); *survived* counts every mutant no",
             "selected test failed on (mutmut's survived, no tests, suspicious).",
             "",

@@ -79,7 +79,7 @@ def test_a_robot_stops_on_an_obstacle_and_slides_along_its_tangent() -> None:
 def test_a_robot_is_clamped_to_the_map_and_misses_far_obstacles() -> None:
     p0 = np.array([[95.0, 50.0], [50.0, 50.0]])
     vel = np.array([[2.0, 0.0], [0.0, -1.0]])
-    (tt0, tt1, pp0, pp1), centre, radius = move_robots(
+    (_, tt1, _, pp1), centre, radius = move_robots(
         p0, vel, np.zeros(2), np.full(2, 5.0), np.array([[10.0, 90.0]]), np.array([1.0]), EXT
     )
     np.testing.assert_array_equal(pp1[:, 0], [[100.0, 50.0], [50.0, 45.0]])

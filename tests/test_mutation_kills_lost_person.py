@@ -54,7 +54,7 @@ def test_bounds_and_factors_at_the_edge_of_validity() -> None:
         SlopeSpeedLaw(q_max_decline=0.0)
     # low = -high: distinct directions (their sum is 0, their difference is not)
     DirectionPrior(high_rad=1.0, low_rad=-1.0, ratio=2.0)
-    with pytest.raises(ValueError, match="^low_rad must differ from high_rad$"):
+    with pytest.raises(ValueError, match=r"^low_rad must differ from high_rad$"):
         DirectionPrior(high_rad=1.0, low_rad=1.0 + 2.0 * math.pi, ratio=2.0)
 
 
