@@ -119,6 +119,7 @@ def _entry(p0, d, centers=((0.0, 0.0),), radii=(1.0,)):
         ((-3.0, 0.0), (6.0, 0.0), 1.0 / 3.0),  # enters at x = -1
         ((-1.3, 0.0), (0.6, 0.0), 0.5),  # a short segment: x = -1 halfway
         ((-3.0, 0.0), (1.0, 0.0), INF),  # stops at x = -2
+        ((-3.0, 0.0), (1.5, 0.0), INF),  # stops at x = -1.5 (past the end it would enter)
         ((-3.0, 1.0), (6.0, 0.0), INF),  # tangent: touching is not entering
         ((-(1.0 - 1e-6), 0.0), (-0.5, 0.0), INF),  # 1e-6 m inside (numerically), leaving
         ((0.0, -(1.0 - 1e-6)), (1.0, 0.0), INF),  # 1e-6 m inside, moving along the boundary
@@ -178,24 +179,29 @@ def test_place_outside_uses_the_margin_and_returns_float64() -> None:
     _pushed_to(p[0], (5, 5), 2.5, (-1, 0))
 
 
-def test_place_outside_falls_back_to_the_nearest_free_ring_point() -> None:
-    """A circle at (5, 8.5), r = 3, crossing the top edge y = 10 of a map 7 m wide: the point
-    (5, 9.5) is pushed straight up off the map and clamped back in, three times, so it takes
-    the nearest of the 64 points (every 5.625 deg) of the circle grown to 3.25 m that lie on
-    the map: 157.5 deg (3.01 m from (5, 10)); its twin at 22.5 deg has x = 8 > 7, angles in
-    (27.5, 152.5) deg are above y = 10, 163.125 deg is 3.16 m away."""
+@pytest.mark.parametrize(
+    ("extent", "margin", "angle_deg"),
+    [
+        ((0.0, 7.0, 0.0, 10.0), 0.25, 157.5),
+        ((3.0, 10.0, 0.0, 10.0), 0.25, 22.5),
+        ((0.0, 7.0, 0.0, 10.0), 0.0, 151.875),
+        ((3.0, 10.0, 0.0, 10.0), 0.0, 28.125),
+    ],
+)
+def test_place_outside_falls_back_to_the_nearest_free_ring_point(
+    extent: tuple[float, float, float, float], margin: float, angle_deg: float
+) -> None:
+    """A circle at (5, 8.5), r = 3, crossing the top edge y = 10: the point (5, 9.5) is pushed
+    straight up off the map and clamped back to (5, 10), three times, so it takes the nearest
+    of the 64 points (every 5.625 deg) of the circle grown to g = 3 + margin that lie on the
+    map. Above y = 10 are the angles with g sin > 1.5 ((27.5, 152.5) deg for g = 3.25,
+    (30, 150) for g = 3); of the two nearest twins (22.5 / 157.5 deg, or 28.125 / 151.875)
+    the map's side edge (x <= 7 or x >= 3) removes one."""
     p = place_outside(
-        np.array([[5.0, 9.5]]),
-        np.array([[5.0, 8.5]]),
-        np.array([3.0]),
-        (0.0, 7.0, 0.0, 10.0),
-        0.25,
-        np.zeros(2),
+        np.array([[5.0, 9.5]]), np.array([[5.0, 8.5]]), np.array([3.0]), extent, margin, np.zeros(2)
     )
-    a = math.radians(157.5)
-    np.testing.assert_allclose(
-        p[0], [5.0 + 3.25 * math.cos(a), 8.5 + 3.25 * math.sin(a)], atol=_HAIR
-    )
+    a, g = math.radians(angle_deg), 3.0 + margin
+    np.testing.assert_allclose(p[0], [5.0 + g * math.cos(a), 8.5 + g * math.sin(a)], atol=_HAIR)
 
 
 def test_place_outside_takes_the_fallback_when_no_ring_point_is_free() -> None:
