@@ -35,10 +35,13 @@ def test_pair_contact_closed_forms(a_t, a_p0, a_p1, b_t, b_p, radius, expected) 
     assert t[1] == math.inf
 
 
-def test_pair_contact_with_a_moving_b_on_a_short_piece() -> None:
-    """B moves at 10 m/s for 1 s towards a static A at (5, 0), R = 1: contact at t = 0.4."""
+@pytest.mark.parametrize(("a_start", "expected"), [(0.0, 0.4), (0.2, 0.4), (0.5, 0.5)])
+def test_pair_contact_with_a_moving_b_on_a_short_piece(a_start: float, expected: float) -> None:
+    """B moves at 10 m/s for 1 s from (0, 0) towards a static A at (5, 0), R = 1: contact at
+    t = 0.4 (x = 4), whether A's window opens at 0 or at 0.2 (B is then already at x = 2);
+    a window opening at 0.5 finds B already within R (x = 5)."""
     t = pair_contact_times(
-        np.zeros((1, 1)),
+        np.full((1, 1), a_start),
         np.ones((1, 1)),
         np.array([[[5.0, 0.0]]]),
         np.array([[[5.0, 0.0]]]),
@@ -48,7 +51,7 @@ def test_pair_contact_with_a_moving_b_on_a_short_piece() -> None:
         np.array([[10.0, 0.0]]),
         np.array([1.0]),
     )
-    assert t[0] == pytest.approx(0.4)
+    assert t[0] == pytest.approx(expected)
 
 
 EXT = (0.0, 100.0, 0.0, 100.0)
