@@ -11,8 +11,9 @@ import math
 import numpy as np
 import pytest
 
-from wisar_env.prediction import PredictionConfig, wrap_rays
-from wisar_env.terrain import Obstacles
+from wisar_env.lost_person import CHILD_1_6
+from wisar_env.prediction import IsoprobabilityModel, PredictionConfig, wrap_rays
+from wisar_env.terrain import HeightMap, Obstacles
 
 #: field, values on the bounds (accepted), values just past them (rejected)
 BOUNDS = [
@@ -72,3 +73,34 @@ def test_wrap_around_one_circle_closed_form(theta: float) -> None:
     got = wrap_rays(t, [theta], arcs, obs)[0]
     want = t + np.array(list(local.values())) @ rot.T
     np.testing.assert_allclose(got, want, atol=1e-9)
+
+
+def _model(**kw: object) -> IsoprobabilityModel:
+    return IsoprobabilityModel.from_profile(HeightMap.flat((9, 11), 10.0), CHILD_1_6, **kw)
+
+
+def test_model_speeds_may_start_at_zero_and_repeat_and_are_frozen() -> None:
+    """Docstring: contour speeds finite, >= 0, non-decreasing (0 and ties allowed)."""
+    speeds = [0.0, 0.0, 0.05, 0.05, 0.1, 0.1, 0.15, 0.2, 0.25, 0.28]
+    m = _model(contour_speeds_mps=speeds)
+    np.testing.assert_array_equal(m.contour_speeds_mps, speeds)
+    assert not m.contour_speeds_mps.flags.writeable
+    assert not _model().contour_speeds_mps.flags.writeable
+
+
+def test_model_keeps_the_profile_and_the_obstacles() -> None:
+    obs = Obstacles(
+        centers_m=np.array([[30.0, 30.0]]), radii_m=np.array([5.0]), known=np.ones(1, bool)
+    )
+    m = _model(obstacles=obs)
+    assert m.obstacles is obs
+    assert m.slope_law == CHILD_1_6.slope_law
+    assert m.max_speed_mps == CHILD_1_6.speed_pdf.max_speed_mps
+
+
+def test_random_ray_offset_needs_an_rng_by_name() -> None:
+    m = _model(config=PredictionConfig(ray_offset_rad=None))
+    with pytest.raises(
+        ValueError, match=r"^ray_offset_rad is None \(random\), so an rng is required$"
+    ):
+        m.ray_angles()
