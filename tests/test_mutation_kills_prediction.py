@@ -104,3 +104,59 @@ def test_random_ray_offset_needs_an_rng_by_name() -> None:
         ValueError, match=r"^ray_offset_rad is None \(random\), so an rng is required$"
     ):
         m.ray_angles()
+
+
+# Flat terrain, no direction prior: a contour k lies at arc V_k * elapsed on every ray.
+V = CHILD_1_6.speed_pdf.contour_speeds(PredictionConfig().levels)
+VMAX = CHILD_1_6.speed_pdf.max_speed_mps
+
+
+def _flat() -> IsoprobabilityModel:
+    return IsoprobabilityModel.from_profile(
+        HeightMap.flat((41, 61), 50.0), CHILD_1_6, PredictionConfig(ray_offset_rad=0.3)
+    )
+
+
+def test_relocate_keeps_the_ray_directions_and_a_known_drop_time() -> None:
+    m = _flat()
+    angles = 0.123 + 2.0 * np.pi * np.arange(16) / 16
+    c0 = m.build((100.0, 50.0), 600.0, ray_angles_rad=angles)
+    np.testing.assert_allclose(c0.ray_angles_rad, angles)
+    c1 = m.relocate(c0, (200.0, 80.0), 900.0, drop_time_s=500.0)
+    np.testing.assert_allclose(c1.ray_angles_rad, angles)
+    assert c1.origin_time_s == 500.0
+    np.testing.assert_allclose(c1.arc_m, np.broadcast_to(V * 400.0, c1.arc_m.shape), rtol=1e-9)
+    old, new = m.relocate_uncertain(c0, (200.0, 80.0), 900.0, drop_time_s=500.0)
+    assert new.origin_time_s == 500.0
+    np.testing.assert_allclose(old.arc_m, np.broadcast_to(V * 900.0, old.arc_m.shape), rtol=1e-9)
+
+
+def test_clue_time_is_the_earlier_straight_line_at_vmax() -> None:
+    """Clue 300 m from the current origin (at t = 100 s) and 500 m from the LKP:
+    min(100 + 300 / Vmax, 500 / Vmax, snapshot time)."""
+    m = _flat()
+    c = m.build((100.0, 0.0), 5000.0, origin_time_s=100.0)
+    clue = (100.0, 300.0)
+    lkp = (-300.0, 0.0)  # |clue - lkp| = 500
+    assert m.clue_time(c, clue) == pytest.approx(100.0 + 300.0 / VMAX)
+    assert m.clue_time(c, clue, lkp_m=lkp) == pytest.approx(min(100.0 + 300.0 / VMAX, 500.0 / VMAX))
+    for name, kw in (("clue_m", {"clue_m": (np.nan, 0.0)}), ("lkp_m", {"lkp_m": (np.nan, 0.0)})):
+        args = {"clue_m": clue, **kw}
+        with pytest.raises(ValueError, match=rf"^{name}"):
+            m.clue_time(c, **args)
+
+
+def test_build_checks_times_and_origin_by_name() -> None:
+    m = _flat()
+    with pytest.raises(ValueError, match=r"^t_s=nan must be finite"):
+        m.build((0.0, 0.0), math.nan)
+    with pytest.raises(ValueError, match=r"^origin_m"):
+        m.build((0.0, math.inf), 10.0)
+
+
+def test_propagate_reports_int_iterations_per_point() -> None:
+    m = _flat()
+    c = m.propagate(m.build((0.0, 0.0), 300.0), 600.0)
+    assert c.iterations.dtype == np.int64 and c.iterations.shape == (16, 10)
+    assert c.stopped.dtype == np.bool_ and c.stopped.shape == (16, 10)
+    np.testing.assert_allclose(c.arc_m, np.broadcast_to(V * 600.0, c.arc_m.shape), rtol=1e-9)
