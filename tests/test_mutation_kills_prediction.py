@@ -132,14 +132,15 @@ def test_relocate_keeps_the_ray_directions_and_a_known_drop_time() -> None:
 
 
 def test_clue_time_is_the_earlier_straight_line_at_vmax() -> None:
-    """Clue 300 m from the current origin (at t = 100 s) and 500 m from the LKP:
-    min(100 + 300 / Vmax, 500 / Vmax, snapshot time)."""
+    """Clue 300 m from the current origin (at t = 1000 s) and 500 m from the LKP:
+    min(1000 + 300 / Vmax, 500 / Vmax, snapshot time); the LKP's bound is the smaller."""
     m = _flat()
-    c = m.build((100.0, 0.0), 5000.0, origin_time_s=100.0)
+    c = m.build((100.0, 0.0), 5000.0, origin_time_s=1000.0)
     clue = (100.0, 300.0)
     lkp = (-300.0, 0.0)  # |clue - lkp| = 500
-    assert m.clue_time(c, clue) == pytest.approx(100.0 + 300.0 / VMAX)
-    assert m.clue_time(c, clue, lkp_m=lkp) == pytest.approx(min(100.0 + 300.0 / VMAX, 500.0 / VMAX))
+    assert m.clue_time(c, clue) == pytest.approx(1000.0 + 300.0 / VMAX)
+    assert 500.0 / VMAX < 1000.0 + 300.0 / VMAX
+    assert m.clue_time(c, clue, lkp_m=lkp) == pytest.approx(500.0 / VMAX)
     for name, kw in (("clue_m", {"clue_m": (np.nan, 0.0)}), ("lkp_m", {"lkp_m": (np.nan, 0.0)})):
         args = {"clue_m": clue, **kw}
         with pytest.raises(ValueError, match=rf"^{name}"):
