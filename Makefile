@@ -3,6 +3,8 @@
 #   make test   the test suite with line + branch coverage and its floors (docs/testing.md)
 #               (make test-slow: the slow paper-result checks, ~10 min)
 #   make figures / bench / lint / docs   extras
+#   make mutation [MODULE=deployment]   mutation testing of the model/core modules (slow, not in
+#     CI; one worker; docs/testing.md). MODULE picks one of [tool.wisar-mutation.modules].
 # TORCH_SPEC picks the torch wheel installed before the [train] extra (CI sets it to the CPU build).
 # It is passed to pip unquoted, so it may carry pip arguments, e.g. the CPU-only build:
 #   make test TORCH_SPEC='torch --index-url https://download.pytorch.org/whl/cpu'
@@ -18,8 +20,10 @@ STAMP_DEV := $(VENV)/.installed-dev
 COV_FLAGS := --cov=wisar_env --cov=baselines --cov=training --cov-branch --cov-report=term \
 	--cov-fail-under=92
 LINE_FLOORS := wisar_env=97 baselines=89 training=81
+STAMP_MUT := $(VENV)/.installed-mutation
+MODULE ?=
 
-.PHONY: demo test test-slow figures lint bench docs clean
+.PHONY: demo test test-slow figures lint bench docs mutation clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -32,6 +36,10 @@ $(STAMP_RUN): pyproject.toml | $(BIN)/python
 $(STAMP_DEV): pyproject.toml | $(BIN)/python
 	$(BIN)/pip install --quiet $(TORCH_SPEC)
 	$(BIN)/pip install --quiet -e ".[dev,train,geo,docs]"
+	touch $(STAMP_RUN) $@
+
+$(STAMP_MUT): pyproject.toml | $(BIN)/python
+	$(BIN)/pip install --quiet -e ".[dev,mutation]"
 	touch $(STAMP_RUN) $@
 
 demo: $(STAMP_RUN)
@@ -61,5 +69,9 @@ bench: $(STAMP_RUN)
 	$(BIN)/python bench/bench_evaluate.py
 	$(BIN)/python bench/bench_core.py
 
+mutation: $(STAMP_MUT)
+	nice -n 10 $(BIN)/python .ci/mutation.py run $(subst wisar_env/,,$(MODULE:.py=))
+	$(BIN)/python .ci/mutation.py report
+
 clean:
-	rm -rf $(VENV) build site *.egg-info .coverage .coverage.*
+	rm -rf $(VENV) build site *.egg-info .coverage .coverage.* .mutation
