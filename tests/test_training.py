@@ -464,3 +464,26 @@ def test_central_critic_trains_saves_and_acts_from_the_robot_observation(tmp_pat
         from training.ppo import load_settings
 
         load_settings(None, ["policy.critic='central'"])
+
+
+@pytest.mark.parametrize("n_robots", [6, 10, 19])
+def test_shipped_team19_policy_plays_any_team_size(n_robots: int) -> None:
+    """The shipped protocol checkpoint (trained with 19 robots, the validation-best policy)
+    loads through wisar-eval's route and plays teams of 6, 10 and 19 (one observation size),
+    and its protocol keeps training, selection and test terrains apart."""
+    import wisar_env
+    from baselines import make_policy
+    from baselines.evaluate import EpisodeSpec, run_episode
+
+    root = Path(__file__).resolve().parents[1] / "training" / "checkpoints" / "team19"
+    protocol = json.loads((root / "protocol.json").read_text())
+    sets = [set(protocol[k]) for k in ("train_terrains", "val_terrains", "test_terrains")]
+    assert not (sets[0] & sets[1] or sets[0] & sets[2] or sets[1] & sets[2])
+    checks = [json.loads(x) for x in (root / "validation.jsonl").read_text().splitlines()]
+    best = [c for c in checks if c["best"]][-1]
+    policy = make_policy(f"ppo:{root}")
+    assert policy.num_timesteps == best["agent_steps"]
+    env = wisar_env.parallel_env("paper_example", n_robots=n_robots, n_obs_teammates=5,
+                                 terrain_seed=300, time_limit_s=600.0)  # fmt: skip
+    result, _ = run_episode(env, policy, EpisodeSpec(0, 0, 0.3, 1.0))
+    assert result.steps >= 1
