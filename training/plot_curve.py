@@ -116,7 +116,7 @@ def plot_curve(
     for i, (name, value) in enumerate((refs or {}).items()):
         ax_s.axhline(100 * value, color=f"C{i + 4}", ls="--", label=name)
     ax_s.set(xlabel="agent-steps (millions)", ylabel="target found (%)", title="Success rate")
-    ax_s.set_ylim(0, 100)
+    ax_s.set_ylim(0, 102)
     ax_s.legend(loc="lower right", fontsize=8)
     for ax in (ax_r, ax_s):
         ax.grid(alpha=0.3)
