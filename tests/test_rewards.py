@@ -189,3 +189,16 @@ def test_negative_information_in_the_world() -> None:
     touched = grid.density(s.curves)[s.swept_frac > 0.0].sum()
     assert sum(gains) <= touched + 1e-12
     assert max(gains[-4:]) == 0.0 and gains[0] > 0.0
+
+
+def test_robot_rewards_of_a_batch() -> None:
+    """(B,) events give (B, n) rewards, each search credited with its own shares (here with
+    w_coverage = 1, the weight an off-by-one would skip)."""
+    from types import SimpleNamespace
+
+    cfg = RewardConfig(w_find=10.0, w_clue=0.0, w_time=0.0, w_coverage=1.0, coverage_credit=1.0)
+    ev = SimpleNamespace(
+        found=np.array([True, False]), new_clues=np.array([0, 0]),
+        coverage_gain=np.array([0.2, 0.1]), coverage_shares=np.array([[0.2, 0.0], [0.05, 0.05]]),
+    )  # fmt: skip
+    np.testing.assert_allclose(robot_rewards(ev, cfg, 2), [[10.4, 10.0], [0.1, 0.1]])
