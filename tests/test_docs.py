@@ -45,6 +45,11 @@ NOT_RUN: dict[str, str] = {
     "python docs/make_real_terrain.py": "regenerates the published numbers (minutes)",
     "python -m baselines.studies": "regenerates a published study (tens of minutes); its "
     "machinery runs small in tests/test_studies.py",
+    "wisar-train --config training/configs/team19.toml": "the 75-minute protocol run; its "
+    "machinery runs small in tests/test_training.py (protocol, validation, best policy)",
+    "python -m training.protocol runs/team19": "tests that finished run (12 minutes); it runs "
+    "small in tests/test_training.py",
+    "python -m training.plot_curve runs/team19": "draws that finished run's curve",
 }
 
 
