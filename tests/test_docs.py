@@ -50,6 +50,7 @@ NOT_RUN: dict[str, str] = {
     "python -m training.protocol runs/team19": "tests that finished run (12 minutes); it runs "
     "small in tests/test_training.py",
     "python -m training.plot_curve runs/team19": "draws that finished run's curve",
+    "wisar-train --out runs/tp_old --max-minutes 2.5": "a 2.5-minute throughput measurement",
 }
 
 
