@@ -97,3 +97,34 @@ def test_propagation_schedule_and_version_counter() -> None:
                                    atol=1e-9)  # fmt: skip
     assert changed_at == [3, 5, 7, 9]
     assert state.version[0] == 4
+
+
+def test_two_clues_found_in_one_step_follow_world() -> None:
+    """Robots started on both clues of the head start find them in the first step: the core
+    takes its per-search path (several clues at once) and must relocate in find order as
+    World does: the same version count, origin, curve time, last clue, next propagation and
+    curves."""
+    from wisar_env.world import World, make_streams
+
+    cfg = make_config("tiny")
+    params = make_params(cfg)
+    probe = reset(params, [0])
+    assert probe.n_clues[0] == 2
+    robots = np.repeat(probe.clue_m[0, :1], params.n_robots, axis=0)
+    robots[1] = probe.clue_m[0, 1]
+    state = reset(params, [0], robots_m=robots[None])
+    world = World(cfg)
+    world.reset(make_streams(np.random.SeedSequence(0).spawn(5)[0]), robots_m=robots)
+    vel = _still(params, 1)
+    state, ev = step(params, state, vel)
+    e = world.step(vel[0])
+    assert ev.new_clues[0] == e.new_clues == 2
+    ws = world.state
+    assert ws is not None
+    assert state.version[0] == ws.prediction_version == 2
+    np.testing.assert_allclose(state.origin_m[0], ws.curves.origin_m, atol=1e-9)
+    assert state.origin_time_s[0] == pytest.approx(ws.curves.origin_time_s, abs=1e-6)
+    assert state.curve_time_s[0] == ws.curves.time_s
+    np.testing.assert_allclose(state.last_clue_m[0], ws.last_clue_m, atol=1e-12)
+    np.testing.assert_allclose(state.points_m[0], ws.curves.points_m, atol=1e-6)
+    assert state.next_prop_s[0] == world.next_propagation_s
