@@ -395,7 +395,11 @@ def test_protocol_run_validates_and_keeps_the_best(tmp_path: Path) -> None:
     assert len(recs) == 6 and {r["terrain"] for r in recs} == {4}
     assert {r["policy"] for r in recs} == {f"ppo:{out / 'best'}", "random"}
     table = (out / "test_summary.md").read_text()
-    assert table.count("| 4 |") == 2 and "95 % CI" in table
+    assert table.count("**4 robots**") == 1 and "95 % CI" in table
+    rows = [x for x in table.splitlines() if x.startswith("| ") and "| 3 |" in x]  # 3 episodes
+    assert sorted(x.split(" | ")[0] for x in rows) == sorted(
+        f"| {p}" for p in (f"ppo:{out / 'best'}", "random")
+    )
 
 
 def test_protocol_settings_are_checked() -> None:

@@ -2,11 +2,43 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
 import wisar_env
 from wisar_env.vector import vector_env
+
+
+def _assert_follows_single_envs(
+    venv: Any, envs: list[Any], *, seed: int, rng: np.random.Generator
+) -> None:
+    """Search i of ``venv`` and ``envs[i].reset(seed=seed + i)``, driven by the same random
+    actions, give the same observations (to float32 rounding), rewards and flags until each
+    episode ends (the final observation kept in the infos)."""
+    obs, _ = venv.reset()
+    for i, e in enumerate(envs):
+        o, _ = e.reset(seed=seed + i)
+        np.testing.assert_allclose(np.stack([o[a] for a in e.possible_agents]), obs[i], atol=1e-5)
+    discrete = venv.config.robots.action_type == "discrete"
+    b, live = len(envs), [True] * len(envs)
+    while any(live):
+        if discrete:
+            act = rng.integers(0, 9, (b, venv.n_agents))
+        else:
+            act = rng.uniform(-1, 1, (b, venv.n_agents, 2)).astype(np.float32)
+        obs, rew, term, trunc, info = venv.step(act)
+        for i, e in enumerate(envs):
+            if not live[i]:
+                continue
+            o, r, t, u, _ = e.step({a: act[i, j] for j, a in enumerate(e.possible_agents)})
+            a0 = e.possible_agents[0]
+            assert (r[a0], t[a0], u[a0]) == (rew[i, 0], term[i], trunc[i])
+            ended = t[a0] or u[a0]
+            got = info["final_observation"][i] if ended else obs[i]
+            np.testing.assert_allclose(np.stack([o[a] for a in e.possible_agents]), got, atol=1e-5)
+            live[i] = not ended
 
 
 @pytest.mark.parametrize("scenario", sorted(wisar_env.SCENARIOS))
@@ -108,32 +140,9 @@ def test_actions_are_validated() -> None:
 def test_edge_settings_equal_single_env(overrides: dict[str, object]) -> None:
     """Corner settings (one robot, no clues / shelters / obstacles, discrete actions, known
     drop times, steps that do not divide the periods) keep vector_env equal to WisarEnv."""
-    b = 2
-    venv = vector_env(b, "tiny", seed=3, **overrides)
-    obs, _ = venv.reset()
-    envs = [wisar_env.parallel_env("tiny", **overrides) for _ in range(b)]
-    for i, e in enumerate(envs):
-        o, _ = e.reset(seed=3 + i)
-        np.testing.assert_allclose(np.stack([o[a] for a in e.possible_agents]), obs[i], atol=1e-5)
-    rng = np.random.default_rng(5)
-    discrete = venv.config.robots.action_type == "discrete"
-    live = [True] * b
-    while any(live):
-        if discrete:
-            act = rng.integers(0, 9, (b, venv.n_agents))
-        else:
-            act = rng.uniform(-1, 1, (b, venv.n_agents, 2)).astype(np.float32)
-        obs, rew, term, trunc, info = venv.step(act)
-        for i, e in enumerate(envs):
-            if not live[i]:
-                continue
-            o, r, t, u, _ = e.step({a: act[i, j] for j, a in enumerate(e.possible_agents)})
-            a0 = e.possible_agents[0]
-            assert (r[a0], t[a0], u[a0]) == (rew[i, 0], term[i], trunc[i])
-            ended = t[a0] or u[a0]
-            got = info["final_observation"][i] if ended else obs[i]
-            np.testing.assert_allclose(np.stack([o[a] for a in e.possible_agents]), got, atol=1e-5)
-            live[i] = live[i] and not ended
+    venv = vector_env(2, "tiny", seed=3, **overrides)
+    envs = [wisar_env.parallel_env("tiny", **overrides) for _ in range(2)]
+    _assert_follows_single_envs(venv, envs, seed=3, rng=np.random.default_rng(5))
 
 
 @pytest.mark.parametrize("credit", [0.0, 1.0])
@@ -185,26 +194,8 @@ def test_terrain_mix_runs_each_search_on_its_terrain() -> None:
     venv = vector_env(b, "tiny", seed=7, terrain_seeds=seeds)
     h0, h1 = (v.params.heightmap.heights_m for v in venv.groups)
     assert not np.array_equal(h0, h1)
-    obs, _ = venv.reset()
     envs = [wisar_env.parallel_env("tiny", terrain_seed=seeds[i % 2]) for i in range(b)]
-    for i, e in enumerate(envs):
-        o, _ = e.reset(seed=7 + i)
-        np.testing.assert_allclose(np.stack([o[a] for a in e.possible_agents]), obs[i], atol=1e-5)
-    rng = np.random.default_rng(4)
-    live = [True] * b
-    while any(live):
-        act = rng.uniform(-1, 1, (b, venv.n_agents, 2)).astype(np.float32)
-        obs, rew, term, trunc, info = venv.step(act)
-        for i, e in enumerate(envs):
-            if not live[i]:
-                continue
-            o, r, t, u, _ = e.step({a: act[i, j] for j, a in enumerate(e.possible_agents)})
-            a0 = e.possible_agents[0]
-            assert (r[a0], t[a0], u[a0]) == (rew[i, 0], term[i], trunc[i])
-            ended = t[a0] or u[a0]
-            got = info["final_observation"][i] if ended else obs[i]
-            np.testing.assert_allclose(np.stack([o[a] for a in e.possible_agents]), got, atol=1e-5)
-            live[i] = not ended
+    _assert_follows_single_envs(venv, envs, seed=7, rng=np.random.default_rng(4))
     with pytest.raises(ValueError, match="terrain_seeds"):
         vector_env(2, "tiny", terrain_seeds=[1, 2, 3])
     with pytest.raises(ValueError, match="must differ"):

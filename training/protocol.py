@@ -96,7 +96,7 @@ class Protocol:
         return path
 
 
-def terrain_specs(config: EnvConfig, terrain: int, episodes: int, offset: int) -> list[EpisodeSpec]:
+def terrain_specs(config: EnvConfig, episodes: int, offset: int) -> list[EpisodeSpec]:
     """``episodes`` episodes of the 10 x 50 grid spread over speeds and directions, seeded
     ``offset + grid index`` (so two terrains never share a seed)."""
     grid = episode_grid(config.target.profile.speed_pdf, 10, 50, seed=offset)
@@ -177,7 +177,7 @@ def validation_callback(
     from training.policy import PPOPolicy
 
     specs = {
-        t: terrain_specs(config, t, protocol.val_episodes, offset=1_000_000 * (k + 1))
+        t: terrain_specs(config, protocol.val_episodes, offset=1_000_000 * (k + 1))
         for k, t in enumerate(protocol.val_terrains)
     }
 
@@ -238,38 +238,28 @@ def _test_task(
 
 
 def summary_rows(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Success (Wilson 95 % interval) and median time to find per (robots, policy)."""
-    from baselines.report import wilson_interval
+    """:func:`baselines.report.summarise` per team size (success with its Wilson 95 % interval,
+    median time to find, ...), each row with its ``robots``."""
+    from dataclasses import fields
 
-    groups: dict[tuple[int, str], list[dict[str, Any]]] = {}
-    for r in records:
-        groups.setdefault((int(r["robots"]), str(r["policy"])), []).append(r)
+    from baselines.report import summarise
+
+    names = [f.name for f in fields(EpisodeResult)]
     rows = []
-    for (n, policy), rs in sorted(groups.items()):
-        k = sum(bool(r["found"]) for r in rs)
-        lo, hi = wilson_interval(k, len(rs))
-        times = [r["time_to_find_s"] for r in rs if r["time_to_find_s"] is not None]
-        rows.append({
-            "robots": n, "policy": policy, "episodes": len(rs), "found": k,
-            "success_rate": k / len(rs), "ci95": [lo, hi],
-            "median_time_to_find_s": float(np.median(times)) if times else None,
-        })  # fmt: skip
+    for n in sorted({int(r["robots"]) for r in records}):
+        team = [EpisodeResult(**{k: r[k] for k in names}) for r in records if r["robots"] == n]
+        rows += [{"robots": n, **row} for row in summarise(team)]
     return rows
 
 
 def summary_table(rows: Sequence[dict[str, Any]]) -> str:
-    """The test rows as a markdown table."""
-    lines = [
-        "| robots | policy | episodes | success | 95 % CI (Wilson) | median time to find (s) |",
-        "|---|---|---|---|---|---|",
-    ]
-    for r in rows:
-        med = "—" if r["median_time_to_find_s"] is None else f"{r['median_time_to_find_s']:.0f}"
-        lines.append(
-            f"| {r['robots']} | {r['policy']} | {r['episodes']} | {100 * r['success_rate']:.1f} % "
-            f"| {100 * r['ci95'][0]:.1f}–{100 * r['ci95'][1]:.1f} % | {med} |"
-        )
-    return "\n".join(lines) + "\n"
+    """The rows as markdown: one :func:`baselines.report.markdown_table` per team size."""
+    from baselines.report import markdown_table
+
+    parts = []
+    for n in sorted({r["robots"] for r in rows}):
+        parts.append(f"**{n} robots**\n\n" + markdown_table([r for r in rows if r["robots"] == n]))
+    return "\n".join(parts)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

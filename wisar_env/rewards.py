@@ -186,9 +186,10 @@ def coverage_sweep(
     with np.errstate(invalid="ignore", divide="ignore"):
         per_area = np.where(area > 0.0, new_mass / area, 0.0)  # (B, cells)
     shares = np.zeros((nb, n))
-    for b, cell, w in groups if n else ():  # (an empty team has no shares)
+    pieces = p0_m.shape[-2]
+    for b, cell, w in groups:
         part = np.take_along_axis(per_area[b], cell.reshape(b.size, -1), axis=1)
-        shares[b] = (part.reshape(w.shape) * w).reshape(b.size, n, -1).sum(axis=2)
+        shares[b] = (part.reshape(w.shape) * w).reshape(b.size, n, pieces * w.shape[-1]).sum(2)
     return CoverageSweep(gain, np.minimum(swept + delta, 1.0), shares.reshape(*lead, n))
 
 
