@@ -391,6 +391,8 @@ def test_protocol_run_validates_and_keeps_the_best(tmp_path: Path) -> None:
     from training.protocol import main
 
     assert main([str(out), "--robots", "4", "--policies", "random", "--episodes", "3"]) == 0
+    with pytest.raises(SystemExit):  # an earlier test is never replaced without being asked
+        main([str(out), "--robots", "4", "--policies", "random", "--episodes", "3"])
     recs = [json.loads(x) for x in (out / "test_episodes.jsonl").read_text().splitlines()]
     assert len(recs) == 6 and {r["terrain"] for r in recs} == {4}
     assert {r["policy"] for r in recs} == {f"ppo:{out / 'best'}", "random"}

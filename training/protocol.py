@@ -292,6 +292,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=1, help="processes (one group each)")
     parser.add_argument("--out", type=Path, help="output folder (default: the run folder)")
     parser.add_argument("--resume", action="store_true", help="keep the groups already done")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace an earlier test's episodes in the output folder")  # fmt: skip
     args = parser.parse_args(argv)
     out = args.out or args.run
     try:
@@ -315,6 +317,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         records = list(read_json_lines(path))
         done = {(r["policy"], r["robots"], r["terrain"]) for r in records}
     elif path.exists():
+        if not args.overwrite:
+            parser.error(f"{path} exists: pass --resume to keep its groups or --overwrite")
         path.unlink()
     tasks = [
         (p, spec.scenario, {**spec.overrides, "n_robots": n}, t, by_terrain[t])
