@@ -128,7 +128,7 @@ def test_robots_never_inside_obstacles_and_obs_in_space(
             pos = env.unwrapped.world.state.robots_m
             d = np.hypot(pos[:, None, 0] - c[None, :, 0], pos[:, None, 1] - c[None, :, 1])
             assert (d >= r - 1e-9).all(), "a robot is inside an obstacle"
-            lo, hi = env.unwrapped.world._lo, env.unwrapped.world._hi
+            lo, hi = env.unwrapped.world.params.lo_m, env.unwrapped.world.params.hi_m
             assert ((pos >= lo) & (pos <= hi)).all(), "a robot is off the map"
             assert all(env.observation_space(a).contains(o) for a, o in obs.items())
             if not env.agents:

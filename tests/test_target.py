@@ -222,7 +222,8 @@ def test_person_keeps_the_paper_speed_band_on_paper_example() -> None:
     (random headings) the median ground speed is within 3 % of nominal and 90 % of the time
     within +-15 %. v0.1's grid-scale slopes (median 31 deg) gave a median near 0.8 v."""
     import wisar_env
-    from wisar_env.world import World, make_streams
+    from wisar_env.reference_world import ReferenceWorld as World
+    from wisar_env.seeding import make_streams
 
     cfg = wisar_env.make_config("paper_example", shelter_after_s=None, clue_period_s=None)
     wld = World(cfg)

@@ -10,6 +10,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+from wisar_env.core.sensing import move_robots
 from wisar_env.geometry import NEVER, first_contact_times
 from wisar_env.scenarios import make_config
 from wisar_env.world import World, make_streams
@@ -133,12 +134,17 @@ def test_robots_never_inside_obstacles(acts: np.ndarray, seed: int) -> None:
                    obstacle_known=(True,) * 3 + (False,) * 4, shelters_m=())  # fmt: skip
     s = w.state
     assert s is not None
-    obst = w._all_obstacles
+    obst = w.config.layout.obstacles
+    pr = w.params
     xmin, xmax, ymin, ymax = s.heightmap.extent_m
     f = np.linspace(0.0, 1.0, 21)[:, None, None]
     for a in acts:
         vel = 1.4 * a / np.maximum(1.0, np.hypot(*a.T))[:, None]
-        (_, _, p0, p1), centre, radius = w._move_robots(s.robots_m, vel, s.t_s, 30.0)
+        n = s.robots_m.shape[0]
+        (_, _, p0, p1), centre, radius = move_robots(
+            s.robots_m, vel, np.full(n, s.t_s), np.full(n, 30.0), pr.centers_m, pr.radii_m,
+            pr.extent_m,
+        )
         assert (np.hypot(*(p1 - centre[:, None]).T) <= radius.T + 1e-9).all()
         samples = p0[None] + f[..., None] * (p1 - p0)[None]
         assert (obst.signed_distance(samples) >= -1e-6).all()

@@ -187,14 +187,19 @@ def _timeline(cfg: EnvConfig) -> Timeline:
     return Timeline(a, b, valid, perturb, drop, seek, np.array(t0s), np.array(t1s))
 
 
-def make_params(cfg: EnvConfig) -> CoreParams:
+def make_params(cfg: EnvConfig, heightmap: HeightMap | None = None) -> CoreParams:
     """Derive the batched core's parameters from a scenario.
 
+    Args:
+        cfg: The scenario.
+        heightmap: The terrain, when the scenario draws one per episode (``terrain_seed=None``;
+            ``World`` gives each episode's); None: the scenario's own.
+
     Raises:
-        ValueError: For terrain drawn per episode (``terrain_seed=None``), which the core
-            does not support yet.
+        ValueError: For terrain drawn per episode (``terrain_seed=None``) without a
+            ``heightmap``: one batch steps every search on one terrain.
     """
-    hm = _static_heightmap(cfg)
+    hm = _static_heightmap(cfg) if heightmap is None else heightmap
     obst = cfg.layout.obstacles
     known = obst.select(obst.known)
     model = IsoprobabilityModel.from_profile(

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from wisar_env.contours import Curves, contour_polylines, resample_curves
 from wisar_env.core.params import CoreParams
-from wisar_env.core.person import advance_person, draw_person
+from wisar_env.core.person import PersonMove, advance_person, draw_person
 from wisar_env.core.predict import (
     build_many,
     clue_times,
@@ -44,13 +44,13 @@ from wisar_env.core.state import SimState, write_curves
 from wisar_env.deployment import allocate_robots, deployment_positions
 from wisar_env.geometry import NEVER, place_outside
 from wisar_env.rewards import coverage_sweep
-from wisar_env.seeding import SIMULATION, child, make_streams
+from wisar_env.seeding import SIMULATION, Streams, child, make_streams
 
-__all__ = ["StepEvents", "reset", "seed_streams", "step"]
+__all__ = ["StepEvents", "reset", "reset_recorded", "seed_streams", "step"]
 
 F64 = NDArray[np.float64]
 B8 = NDArray[np.bool_]
-Seed = int | np.random.SeedSequence | None
+Seed = int | np.random.SeedSequence | Streams | None
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -68,6 +68,9 @@ class StepEvents:
         coverage_gain: Probability mass newly swept (the coverage reward's term; 0 when
             ``w_coverage`` is 0).
         coverage_shares: (B, n) each robot's part of ``coverage_gain``.
+        path_m: (B, Q, 2) the person's path over the step: straight lines between knots
+            (the start, contacts, sub-interval ends), the first ``path_n`` (B,) valid (what a
+            recorder draws as the person's trail; none for searches not stepped).
     """
 
     found: B8
@@ -79,10 +82,15 @@ class StepEvents:
     stepped: B8
     coverage_gain: F64
     coverage_shares: F64
+    path_m: F64
+    path_n: NDArray[np.intp]
 
 
 def seed_streams(seed: Seed) -> tuple[np.random.Generator, np.random.Generator]:
-    """The target and robot streams of a search, as ``WisarEnv.reset(seed=seed)`` makes them."""
+    """The target and robot streams of a search, as ``WisarEnv.reset(seed=seed)`` makes them
+    (given :class:`~wisar_env.seeding.Streams`, the next draws of those streams)."""
+    if isinstance(seed, Streams):
+        return seed.target, seed.robots
     ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     streams = make_streams(child(ss, SIMULATION))
     return streams.target, streams.robots
@@ -112,13 +120,31 @@ def reset(
     Returns:
         The state at the start of the search.
     """
+    return _start(params, seeds, target_speed_mps, target_heading_rad, robots_m, False)[0]
+
+
+def reset_recorded(
+    params: CoreParams,
+    seeds: Sequence[Seed],
+    *,
+    target_speed_mps: F64 | None = None,
+    target_heading_rad: F64 | None = None,
+    robots_m: F64 | None = None,
+) -> tuple[SimState, PersonMove]:
+    """:func:`reset`, also returning the person's path over the head start (for a trail)."""
+    return _start(params, seeds, target_speed_mps, target_heading_rad, robots_m, True)
+
+
+def _start(params: CoreParams, seeds: Sequence[Seed], target_speed_mps: F64 | None,
+           target_heading_rad: F64 | None, robots_m: F64 | None,
+           knots: bool) -> tuple[SimState, PersonMove]:  # fmt: skip
     cfg = params.config
     nb = len(seeds)
     if nb == 0:
         raise ValueError("seeds is invalid: give at least one seed")
     streams = [seed_streams(s) for s in seeds]
     person = draw_person(params, [t for t, _ in streams], target_speed_mps, target_heading_rad)
-    person, mv = advance_person(params, person, np.zeros(nb, dtype=np.intp), knots=False)
+    person, mv = advance_person(params, person, np.zeros(nb, dtype=np.intp), knots=knots)
     cap = params.max_clues
     clue_m = np.zeros((nb, cap, 2))
     clue_t = np.zeros((nb, cap))
@@ -165,7 +191,7 @@ def reset(
         else:
             robots[b] = lkp
     density = _coverage_density(params, arrays, np.arange(nb), np.zeros((nb, 0, 0)))
-    return SimState(
+    state = SimState(
         step=np.zeros(nb, dtype=np.int64), t_s=np.full(nb, t_hs), robots_m=robots,
         robot_vel_mps=np.zeros((nb, n, 2)), person=person, found=np.zeros(nb, dtype=bool),
         found_s=np.full(nb, math.nan), clue_m=clue_m, clue_drop_s=clue_t, n_clues=n_clues,
@@ -177,6 +203,7 @@ def reset(
         curve_obs_m=curve_obs, cov_density=density, cov_swept=np.zeros_like(density),
         **arrays,  # type: ignore[arg-type]
     )  # fmt: skip
+    return state, mv
 
 
 def _drop(clue_m: F64, clue_t: F64, n_clues: NDArray[np.int64], drop: B8, drop_t: F64,
@@ -215,14 +242,16 @@ def step(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimState, S
         found=zb, new_clues=zi, discovered=zi.copy(), prediction_changed=zb.copy(),
         terminated=state.found.copy(), truncated=~state.found, stepped=zb.copy(),
         coverage_gain=np.zeros(nb), coverage_shares=np.zeros((nb, state.robots_m.shape[1])),
+        path_m=np.zeros((nb, 1, 2)), path_n=np.zeros(nb, dtype=np.intp),
     )  # fmt: skip
     if idx.size == 0:
         return state, ended
     sub, ev = _step_live(params, state.take(idx), vel_mps[idx])
     out = {}
     for f in fields(StepEvents):
-        arr = getattr(ended, f.name).copy()
-        arr[idx] = getattr(ev, f.name)
+        mine, theirs = getattr(ended, f.name), getattr(ev, f.name)
+        arr = np.zeros((nb, *theirs.shape[1:]), mine.dtype) if f.name == "path_m" else mine.copy()
+        arr[idx] = theirs
         out[f.name] = arr
     return state.put(idx, sub), StepEvents(**out)
 
@@ -347,7 +376,7 @@ def _step_live(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimSt
         found=hit, new_clues=new_clue.sum(axis=1), discovered=disc.sum(axis=1),
         prediction_changed=changed, terminated=found,
         truncated=~found & (t1 >= cfg.search_end_s - 1e-9), stepped=np.ones(nb, dtype=bool),
-        coverage_gain=gain, coverage_shares=shares,
+        coverage_gain=gain, coverage_shares=shares, path_m=km, path_n=mv.n_knots,
     )  # fmt: skip
     return new, events
 
