@@ -297,18 +297,15 @@ class HeightMap:
         rows, cols = self.shape
         return ((cols - 1) * self.cell_size_m, (rows - 1) * self.cell_size_m)
 
-    def _locate(
-        self, points_m: ArrayLike
-    ) -> tuple[NDArray[np.intp], NDArray[np.float64], NDArray[np.float64], tuple[int, ...]]:
-        """Flat cell index, fractional offsets (fx, fy) in [0, 1] of clamped points, lead shape."""
-        pts = finite_points(points_m)
-        lead = pts.shape[:-1]
-        flat = pts.reshape(-1, 2)
+    def _cells(
+        self, x: NDArray[np.float64], y: NDArray[np.float64]
+    ) -> tuple[NDArray[np.intp], NDArray[np.float64], NDArray[np.float64]]:
+        """Flat cell index and fractional offsets (fx, fy) in [0, 1] of clamped (flat) x, y."""
         rows, cols = self.heights_m.shape
         inv = 1.0 / self.cell_size_m
-        u = flat[:, 0] - self.origin_m[0]
+        u = x - self.origin_m[0]
         u *= inv
-        v = flat[:, 1] - self.origin_m[1]
+        v = y - self.origin_m[1]
         v *= inv
         np.clip(u, 0.0, cols - 1.0, out=u)
         np.clip(v, 0.0, rows - 1.0, out=v)
@@ -320,7 +317,27 @@ class HeightMap:
         v -= r0
         r0 *= cols - 1.0
         r0 += c0
-        return r0.astype(np.intp), u, v, lead
+        return r0.astype(np.intp), u, v
+
+    def _locate(
+        self, points_m: ArrayLike
+    ) -> tuple[NDArray[np.intp], NDArray[np.float64], NDArray[np.float64], tuple[int, ...]]:
+        """Flat cell index, fractional offsets (fx, fy) in [0, 1] of clamped points, lead shape."""
+        pts = finite_points(points_m)
+        flat = pts.reshape(-1, 2)
+        return (*self._cells(flat[:, 0], flat[:, 1]), pts.shape[:-1])
+
+    def _bilinear(
+        self, idx: NDArray[np.intp], fx: NDArray[np.float64], fy: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        g = self._coef.take(idx, axis=0)  # one gather of (a, b, c, d) per point
+        out = g[:, 3] * fx
+        out += g[:, 2]
+        out *= fy
+        t = g[:, 1] * fx
+        out += t
+        out += g[:, 0]
+        return out
 
     def sample(self, points_m: ArrayLike) -> NDArray[np.float64]:
         """Bilinear height at points; points outside the extent are clamped to its edge.
@@ -336,14 +353,14 @@ class HeightMap:
                 other point queries below).
         """
         idx, fx, fy, lead = self._locate(points_m)
-        g = self._coef.take(idx, axis=0)  # one gather of (a, b, c, d) per point
-        out = g[:, 3] * fx
-        out += g[:, 2]
-        out *= fy
-        t = g[:, 1] * fx
-        out += t
-        out += g[:, 0]
-        return out.reshape(lead)
+        return self._bilinear(idx, fx, fy).reshape(lead)
+
+    def sample_xy(self, x_m: NDArray[np.float64], y_m: NDArray[np.float64]) -> NDArray[np.float64]:
+        """:meth:`sample` at coordinate arrays ``x_m``, ``y_m`` of one shape, equal to it bit
+        for bit; unchecked (finite float64 expected): the simulator's fast path."""
+        shape = np.shape(x_m)
+        idx, fx, fy = self._cells(np.ravel(x_m), np.ravel(y_m))
+        return self._bilinear(idx, fx, fy).reshape(shape)
 
     def gradient(self, points_m: ArrayLike) -> NDArray[np.float64]:
         """(..., 2) gradient (dh/dx, dh/dy), dimensionless, of the surface at (..., 2) points.

@@ -45,6 +45,7 @@ class Timeline:
         drop: (R, S) a clue is dropped at ``b`` (unless sheltered).
         seek: (R, S) shelter seeking is on at ``a``.
         t0_s, t1_s: (R,) phase start / end, s.
+        n_cuts: (R,) real sub-intervals of each row (packed first).
     """
 
     a_s: F64
@@ -55,6 +56,7 @@ class Timeline:
     seek: NDArray[np.bool_]
     t0_s: F64
     t1_s: F64
+    n_cuts: NDArray[np.intp]
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -184,7 +186,8 @@ def _timeline(cfg: EnvConfig) -> Timeline:
             a[i, j], b[i, j], valid[i, j], perturb[i, j], drop[i, j], seek[i, j] = (
                 aa, bb, True, k, dr, sk
             )  # fmt: skip
-    return Timeline(a, b, valid, perturb, drop, seek, np.array(t0s), np.array(t1s))
+    return Timeline(a, b, valid, perturb, drop, seek, np.array(t0s), np.array(t1s),
+                    valid.sum(axis=1).astype(np.intp))  # fmt: skip
 
 
 def make_params(cfg: EnvConfig, heightmap: HeightMap | None = None) -> CoreParams:

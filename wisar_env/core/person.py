@@ -136,7 +136,7 @@ def _slope_factor(params: CoreParams, x: F64, y: F64, heading: F64) -> F64:
     r = params.ahead_r
     px = x[:, None, None] + r * ux[..., None]
     py = y[:, None, None] + r * uy[..., None]
-    hts = params.heightmap.sample(np.stack([px, py], axis=-1))  # (W, H, L)
+    hts = params.heightmap.sample_xy(px, py)  # (W, H, L)
     gamma = np.arctan((hts * params.ahead_w).sum(axis=-1))
     return slope_speed_factor(gamma, params.slope_law)
 
@@ -154,8 +154,10 @@ def _edge_fraction(params: CoreParams, x: F64, y: F64, dx: F64, dy: F64) -> tupl
     """(W,) fraction after which each move leaves the map, and whether across y (else x)."""
     xmin, xmax, ymin, ymax = params.extent_m
     with np.errstate(divide="ignore", invalid="ignore"):
-        bx = np.where(dx > 0.0, (xmax - x) / dx, np.where(dx < 0.0, (xmin - x) / dx, np.inf))
-        by = np.where(dy > 0.0, (ymax - y) / dy, np.where(dy < 0.0, (ymin - y) / dy, np.inf))
+        bx = (np.where(dx > 0.0, xmax, xmin) - x) / dx
+        by = (np.where(dy > 0.0, ymax, ymin) - y) / dy
+    bx[dx == 0.0] = np.inf
+    by[dy == 0.0] = np.inf
     on_y = by < bx
     return np.maximum(np.where(on_y, by, bx), 0.0), on_y
 
@@ -192,6 +194,8 @@ def _walk(
                                 centers, radii)  # fmt: skip
         tau_e, on_y = _edge_fraction(params, xi, yi, dx, dy)
         done = np.minimum(tau_o, tau_e) >= 1.0
+        if it == 0 and done.all():  # the common case: no contact at all
+            return (xi + dx, yi + dy, np.arctan2(uy, ux), frac, kx, ky, kvalid)
         obst = ~done & (tau_o <= tau_e)
         edge = ~done & ~obst
         # finished: the whole remaining move
@@ -257,7 +261,7 @@ def advance_person(
     """
     tl, tg = params.timeline, params.config.target
     nb = rows.shape[0]
-    width = int(tl.valid[rows].sum(axis=1).max())  # sub-intervals are packed first
+    width = int(tl.n_cuts[rows].max())  # sub-intervals are packed first
     x, y = person.x_m.copy(), person.y_m.copy()
     heading, speed = person.heading_rad.copy(), person.speed_mps.copy()
     sheltered, blocked = person.sheltered.copy(), person.blocked.copy()
@@ -336,7 +340,7 @@ def advance_person(
                 wx, wy, wh, frac, kx, ky, kv = _walk(params, xa[k], ya[k], ha[k], reach[k])
                 if knots:
                     inner = kv & (frac < 1.0)
-                    for c in range(_MAX_CONTACTS):
+                    for c in np.flatnonzero(inner.any(axis=0)):
                         r = np.flatnonzero(inner[:, c])
                         if r.size:
                             g = k[r]
