@@ -1,0 +1,262 @@
+"""The sub-configs of the search area and the lost person: terrain, layout, target.
+
+Part of :class:`~wisar_env.config.EnvConfig` (re-exported by :mod:`wisar_env.config`). Every
+field is checked at construction: a bad value raises ``ValueError`` naming the field and the
+allowed range. Positions are map coordinates in metres (x east, y north).
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from wisar_env._checks import (
+    check_int,
+    check_optional,
+    check_optional_int,
+    check_points,
+    check_real,
+    check_reals,
+    set_field,
+)
+from wisar_env.config_limits import MAX_ITEMS, MAX_TIME_S
+from wisar_env.lost_person import CHILD_1_6, PROFILES, LostPersonProfile
+from wisar_env.terrain import DEFAULT_CELL_SIZE_M, DEFAULT_SHAPE, HeightMap, Obstacles
+
+__all__ = ["LayoutConfig", "TargetConfig", "TerrainConfig"]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TerrainConfig:
+    """The height map: procedural ([M11] §III-B grid) or the user's own.
+
+    Attributes:
+        grid_shape: (rows, cols) of the procedural grid, each in [2, 4097] (rows are y).
+        cell_size_m: Cell spacing of the procedural grid, m, in [0.01, 10000]. The defaults
+            give the paper's 513 x 513 cells over 3000 m.
+        relief_m: Max - min height of the procedural terrain, m, in [0, 10000] (0 is flat).
+        roughness: Spectral exponent of the procedural terrain, in [1, 4].
+        terrain_seed: Seed of the procedural terrain, in [0, 2**63 - 1]; the same map every
+            episode. ``None`` draws a new map from the episode's terrain stream at every reset.
+        heightmap: The user's own map (e.g. ``HeightMap.from_file(dem)``); overrides the four
+            procedural fields above.
+    """
+
+    grid_shape: tuple[int, int] = DEFAULT_SHAPE
+    cell_size_m: float = DEFAULT_CELL_SIZE_M
+    relief_m: float = 250.0
+    roughness: float = 3.0
+    terrain_seed: int | None = 0
+    heightmap: HeightMap | None = None
+
+    def __post_init__(self) -> None:
+        shape = self.grid_shape
+        if not (isinstance(shape, tuple | list) and len(shape) == 2):
+            raise ValueError(
+                f"grid_shape={shape!r} is invalid: must be a (rows, cols) pair of integers "
+                "in [2, 4097]"
+            )
+        rows = check_int("grid_shape[0]", shape[0], lo=2, hi=4097)
+        cols = check_int("grid_shape[1]", shape[1], lo=2, hi=4097)
+        set_field(self, "grid_shape", (rows, cols))
+        set_field(self, "cell_size_m", check_real("cell_size_m", self.cell_size_m, lo=0.01, hi=1e4))
+        set_field(self, "relief_m", check_real("relief_m", self.relief_m, lo=0.0, hi=1e4))
+        set_field(self, "roughness", check_real("roughness", self.roughness, lo=1.0, hi=4.0))
+        set_field(
+            self,
+            "terrain_seed",
+            check_optional_int("terrain_seed", self.terrain_seed, lo=0, hi=2**63 - 1),
+        )
+        if self.heightmap is not None and not isinstance(self.heightmap, HeightMap):
+            raise ValueError(
+                f"heightmap is invalid: must be a wisar_env.terrain.HeightMap or None, "
+                f"got {type(self.heightmap).__name__}"
+            )
+
+    @property
+    def extent_m(self) -> tuple[float, float, float, float]:
+        """(xmin, xmax, ymin, ymax) of the map, m, without generating it."""
+        if self.heightmap is not None:
+            return self.heightmap.extent_m
+        rows, cols = self.grid_shape
+        hx, hy = (cols - 1) * self.cell_size_m / 2.0, (rows - 1) * self.cell_size_m / 2.0
+        return (-hx, hx, -hy, hy)
+
+    def extent_proxy(self) -> HeightMap:
+        """The user's map, or a coarse flat map with exactly the procedural extent (cheap
+        layout checks without generating the terrain)."""
+        if self.heightmap is not None:
+            return self.heightmap
+        rows, cols = self.grid_shape
+        g = math.gcd(rows - 1, cols - 1)
+        shape = ((rows - 1) // g + 1, (cols - 1) // g + 1)
+        return HeightMap.flat(shape, self.cell_size_m * g)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class LayoutConfig:
+    """Where things are: LKP, circular obstacles (known or not), shelters.
+
+    Attributes:
+        lkp_m: Last known position (x, y), m; ``None`` = the centre of the map ([M11] §VI).
+        obstacle_centers_m: Obstacle centres, m (at most 10000; inside the map, checked by
+            :class:`EnvConfig`).
+        obstacle_radii_m: Obstacle radii, m, in (0, 1e9], one per centre.
+        obstacle_known: Whether each obstacle is on the team's a-priori map (one bool per
+            centre); empty = all known.
+        shelters_m: Shelter positions, m ([M11] §IV-E; at most 10000).
+    """
+
+    lkp_m: tuple[float, float] | None = None
+    obstacle_centers_m: tuple[tuple[float, float], ...] = ()
+    obstacle_radii_m: tuple[float, ...] = ()
+    obstacle_known: tuple[bool, ...] = ()
+    shelters_m: tuple[tuple[float, float], ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.lkp_m is not None:
+            set_field(self, "lkp_m", check_points("lkp_m", [self.lkp_m], max_len=1)[0])
+        centers = check_points("obstacle_centers_m", self.obstacle_centers_m, max_len=MAX_ITEMS)
+        n = len(centers)
+        radii = self.obstacle_radii_m
+        if isinstance(radii, numbers.Real) and not isinstance(radii, bool | np.bool_):
+            radii = (radii,)  # one obstacle may give its radius bare
+        radii = check_reals("obstacle_radii_m", radii, max_len=MAX_ITEMS, lo=0.0, hi=1e9,
+                            lo_open=True)  # fmt: skip
+        if len(radii) != n:
+            raise ValueError(
+                f"obstacle_radii_m is invalid: needs one radius per obstacle centre ({n}), "
+                f"got {len(radii)}"
+            )
+        known_in = self.obstacle_known
+        bad_known = isinstance(known_in, str | bytes | dict | set) or not hasattr(
+            known_in, "__len__"
+        )
+        known = () if bad_known else tuple(known_in)
+        if not known and not bad_known:
+            known = (True,) * n
+        if bad_known or len(known) != n or not all(isinstance(k, bool | np.bool_) for k in known):
+            raise ValueError(
+                f"obstacle_known={known_in!r} is invalid: must be one bool per obstacle centre "
+                f"({n}), or empty for all known"
+            )
+        set_field(self, "obstacle_centers_m", centers)
+        set_field(self, "obstacle_radii_m", radii)
+        set_field(self, "obstacle_known", tuple(bool(k) for k in known))
+        set_field(
+            self, "shelters_m", check_points("shelters_m", self.shelters_m, max_len=MAX_ITEMS)
+        )
+
+    @property
+    def obstacles(self) -> Obstacles:
+        """All obstacles with their a-priori known flags."""
+        if not self.obstacle_centers_m:
+            return Obstacles.empty()
+        return Obstacles(
+            np.asarray(self.obstacle_centers_m),
+            np.asarray(self.obstacle_radii_m),
+            np.asarray(self.obstacle_known, dtype=bool),
+        )
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TargetConfig:
+    """The simulated lost person ([M11] §VI-A/B).
+
+    Attributes:
+        profile: Peer-group profile (speed PDF, Eq. (6) slope law) or its name in ``PROFILES``.
+        head_start_s: Time from the LKP to the start of the search, s, in (0, 30 days].
+        clue_period_s: A clue is dropped every this many seconds (first at this time), s, in
+            [1, 30 days]; ``None`` = no clues. At most 1000 clues per episode.
+        shelter_after_s: Shelter seeking starts at this time, s, in [0, 30 days];
+            ``None`` = never.
+        shelter_perception_m: A shelter this close is seen and walked to, m, in [0, 1e9].
+        perturbation_period_s: Speed and heading are perturbed every this many seconds, s, in
+            [1, 30 days].
+        speed_jitter_3sigma: 3 sigma of the speed perturbation as a fraction of the nominal
+            speed, in [0, 3] (the paper's 10 %: N(v, (0.1 v / 3)^2)).
+        heading_jitter_3sigma_rad: 3 sigma of the heading shift, rad, in [0, pi] (the
+            paper's 15 deg).
+        target_speed_mps: Nominal speed, m/s, in [0, 20]; ``None`` draws it from the profile's
+            PDF.
+        target_heading_rad: Initial heading, rad (0 = east), in [-1e6, 1e6]; ``None`` draws
+            it uniformly.
+        slope_length_m: The person's speed follows the Eq. (6) law for the least-squares
+            slope of the terrain over this distance ahead, m, in [1, 1000]; 40 m matches what
+            the prediction averages over per propagation at the median speed.
+    """
+
+    profile: LostPersonProfile = CHILD_1_6
+    head_start_s: float = 1800.0
+    clue_period_s: float | None = 300.0
+    shelter_after_s: float | None = 900.0
+    shelter_perception_m: float = 250.0
+    perturbation_period_s: float = 120.0
+    speed_jitter_3sigma: float = 0.10
+    heading_jitter_3sigma_rad: float = math.radians(15.0)
+    target_speed_mps: float | None = None
+    target_heading_rad: float | None = None
+    slope_length_m: float = 40.0
+
+    def __post_init__(self) -> None:
+        prof = self.profile
+        if isinstance(prof, str):
+            if prof not in PROFILES:
+                raise ValueError(f"profile={prof!r} is invalid: must be one of {tuple(PROFILES)}")
+            set_field(self, "profile", PROFILES[prof])
+        elif not isinstance(prof, LostPersonProfile):
+            raise ValueError(
+                f"profile is invalid: must be a LostPersonProfile or one of {tuple(PROFILES)}"
+            )
+        pos: dict[str, Any] = {"lo": 0.0, "lo_open": True, "hi": MAX_TIME_S}
+        period: dict[str, Any] = {"lo": 1.0, "hi": MAX_TIME_S}
+        set_field(self, "head_start_s", check_real("head_start_s", self.head_start_s, **pos))
+        set_field(
+            self,
+            "slope_length_m",
+            check_real("slope_length_m", self.slope_length_m, lo=1.0, hi=1e3),
+        )
+        set_field(
+            self, "clue_period_s", check_optional("clue_period_s", self.clue_period_s, **period)
+        )
+        set_field(
+            self,
+            "shelter_after_s",
+            check_optional("shelter_after_s", self.shelter_after_s, lo=0.0, hi=MAX_TIME_S),
+        )
+        set_field(
+            self,
+            "shelter_perception_m",
+            check_real("shelter_perception_m", self.shelter_perception_m, lo=0.0, hi=1e9),
+        )
+        set_field(
+            self,
+            "perturbation_period_s",
+            check_real("perturbation_period_s", self.perturbation_period_s, **period),
+        )
+        set_field(
+            self,
+            "speed_jitter_3sigma",
+            check_real("speed_jitter_3sigma", self.speed_jitter_3sigma, lo=0.0, hi=3.0),
+        )
+        set_field(
+            self,
+            "heading_jitter_3sigma_rad",
+            check_real(
+                "heading_jitter_3sigma_rad", self.heading_jitter_3sigma_rad, lo=0.0, hi=math.pi
+            ),
+        )
+        set_field(
+            self,
+            "target_speed_mps",
+            check_optional("target_speed_mps", self.target_speed_mps, lo=0.0, hi=20.0),
+        )
+        set_field(
+            self,
+            "target_heading_rad",
+            check_optional("target_heading_rad", self.target_heading_rad, lo=-1e6, hi=1e6),
+        )
