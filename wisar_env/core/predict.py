@@ -2,7 +2,7 @@
 
 :func:`propagate_many` is :meth:`wisar_env.prediction.IsoprobabilityModel.propagate` for ``G``
 searches at once: every control point of every search goes through one call of the Steps 1-6
-iteration (:func:`wisar_env.prediction._advance`, whose per-profile prefix sums make each
+iteration (:func:`wisar_env.rays._advance`, whose per-profile prefix sums make each
 point's result independent of the others), then :func:`wrap_rays_many` bends the rays around
 each search's known obstacles and :func:`resample_many` gives the observation samples. Search
 ``g``'s result equals the one-search call (tested).
@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 from wisar_env.contours import _second_derivative_operator
 from wisar_env.core.params import CoreParams
 from wisar_env.lost_person import direction_speed_factor
-from wisar_env.prediction import _advance
+from wisar_env.rays import _advance
 
 __all__ = ["build_many", "clue_times", "propagate_many", "resample_many", "wrap_rays_many"]
 
