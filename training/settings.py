@@ -1,0 +1,239 @@
+"""The settings of a ``wisar-train`` run: defaults, the TOML file, ``--set`` items, checks.
+
+Four tables: ``[run]``, ``[env]`` (``wisar_env`` config overrides by field name), ``[ppo]`` and
+``[policy]``; :data:`DEFAULTS` holds the built-in values, :func:`load_settings` updates them from
+a TOML file and ``--set table.key=value`` items, :func:`check_settings` checks every entry.
+Used by :mod:`training.ppo`, which re-exports these names.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Callable, Sequence
+from importlib.resources import files
+from pathlib import Path
+from typing import Any
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+    import tomli as tomllib  # type: ignore[no-redef]
+
+from wisar_env._checks import check_bool, check_choice, check_int, check_real
+
+__all__ = [
+    "DEFAULTS",
+    "DEFAULT_CONFIG",
+    "check_settings",
+    "load_settings",
+    "parse_set",
+    "protocol_of",
+]
+
+#: The shipped settings file (package data, so it is found from a wheel install too).
+DEFAULT_CONFIG = Path(str(files("training") / "configs" / "default.toml"))
+
+#: Built-in settings (the config file and ``--set`` override them).
+DEFAULTS: dict[str, dict[str, Any]] = {
+    "run": {
+        "scenario": "paper_example",
+        "timesteps": 1_000_000,
+        "seed": 0,
+        "n_envs": 1,
+        "vec": "ours",
+        "threads": 1,
+        "checkpoint_every": 500_000,
+        "max_minutes": 0.0,
+        "progress": True,
+        "train_terrains": [],
+        "val_terrains": [],
+        "test_terrains": [],
+        "val_episodes": 10,
+        "val_every": 1_000_000,
+    },
+    "env": {},
+    "ppo": {
+        "learning_rate": 3e-4,
+        "n_steps": 128,
+        "batch_size": 1024,
+        "n_epochs": 5,
+        "gamma": 0.99,
+        "gae_lambda": 0.95,
+        "clip_range": 0.2,
+        "ent_coef": 0.0,
+        "vf_coef": 0.5,
+        "max_grad_norm": 0.5,
+        "lr_schedule": "constant",
+    },
+    "policy": {
+        "net_arch": [128, 128],
+        "activation": "tanh",
+        "log_std_init": 0.0,
+        "critic": "shared",
+    },
+}
+
+_ACTIVATIONS = ("tanh", "relu")
+
+
+def _pos(name: str, v: Any) -> float:
+    return check_real(name, v, lo=0.0, lo_open=True, hi=1e6)
+
+
+def _unit(name: str, v: Any) -> float:
+    return check_real(name, v, lo=0.0, hi=1.0)
+
+
+def _optional_pos(name: str, v: Any) -> float | None:
+    return None if v is None else _pos(name, v)
+
+
+#: Every accepted setting and its check (a value in range, or ValueError naming it).
+_CHECKS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
+    "run": {
+        "scenario": lambda n, v: _scenario(n, v),
+        "timesteps": lambda n, v: check_int(n, v, lo=1, hi=10**12),
+        "seed": lambda n, v: check_int(n, v, lo=0, hi=2**32 - 1),
+        "n_envs": lambda n, v: check_int(n, v, lo=1, hi=1024),
+        "vec": lambda n, v: check_choice(n, v, ("ours", "supersuit", "core")),
+        "threads": lambda n, v: check_int(n, v, lo=1, hi=1024),
+        "checkpoint_every": lambda n, v: check_int(n, v, lo=1, hi=10**12),
+        "max_minutes": lambda n, v: check_real(n, v, lo=0.0, hi=1e7),
+        "progress": check_bool,
+        "train_terrains": lambda n, v: _seeds(n, v),
+        "val_terrains": lambda n, v: _seeds(n, v),
+        "test_terrains": lambda n, v: _seeds(n, v),
+        "val_episodes": lambda n, v: check_int(n, v, lo=1, hi=500),
+        "val_every": lambda n, v: check_int(n, v, lo=1, hi=10**12),
+    },
+    "ppo": {
+        "learning_rate": _pos,
+        "n_steps": lambda n, v: check_int(n, v, lo=1, hi=10**7),
+        "batch_size": lambda n, v: check_int(n, v, lo=2, hi=10**8),
+        "n_epochs": lambda n, v: check_int(n, v, lo=1, hi=10_000),
+        "gamma": _unit,
+        "gae_lambda": _unit,
+        "clip_range": _pos,
+        "clip_range_vf": _optional_pos,
+        "normalize_advantage": check_bool,
+        "ent_coef": lambda n, v: check_real(n, v, lo=-1e6, hi=1e6),
+        "vf_coef": lambda n, v: check_real(n, v, lo=0.0, hi=1e6),
+        "max_grad_norm": _pos,
+        "target_kl": _optional_pos,
+        "lr_schedule": lambda n, v: check_choice(n, v, ("constant", "linear")),
+    },
+    "policy": {
+        "net_arch": lambda n, v: _net_arch(n, v),
+        "activation": lambda n, v: check_choice(n, v, _ACTIVATIONS),
+        "log_std_init": lambda n, v: check_real(n, v, lo=-20.0, hi=20.0),
+        "critic": lambda n, v: check_choice(n, v, ("shared", "central")),
+    },
+}
+
+
+def _scenario(name: str, v: Any) -> str:
+    import wisar_env
+
+    return str(check_choice(name, v, tuple(wisar_env.SCENARIOS)))
+
+
+def _seeds(name: str, v: Any) -> list[int]:
+    if not isinstance(v, list | tuple) or len(v) > 1024:
+        raise ValueError(f"{name}={v!r} is invalid: must be a list of at most 1024 terrain seeds")
+    seeds = [check_int(f"{name}[{i}]", s, lo=0, hi=2**63 - 1) for i, s in enumerate(v)]
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"{name}={seeds} is invalid: the seeds must differ")
+    return seeds
+
+
+def _net_arch(name: str, v: Any) -> list[int]:
+    if not isinstance(v, list | tuple) or not 1 <= len(v) <= 16:
+        raise ValueError(f"{name}={v!r} is invalid: must be a list of 1 to 16 layer widths")
+    return [check_int(f"{name}[{i}]", w, lo=1, hi=65_536) for i, w in enumerate(v)]
+
+
+def check_settings(settings: dict[str, Any]) -> dict[str, Any]:
+    """Every entry checked (and normalised: ``10.0`` -> ``10`` for integers); the env overrides
+    are checked by building the config.
+
+    Raises:
+        ValueError: Naming ``table.key`` and the allowed range.
+    """
+    from wisar_env.scenarios import make_config
+
+    out = copy.deepcopy(settings)
+    for table, checks in _CHECKS.items():
+        for key, value in settings[table].items():
+            if key not in checks:
+                raise ValueError(f"unknown setting {table}.{key}; known: {sorted(checks)}")
+            out[table][key] = checks[key](f"{table}.{key}", value)
+    try:
+        make_config(out["run"]["scenario"], **out["env"])
+    except ValueError as exc:
+        raise ValueError(f"env: {exc}") from None
+    run = out["run"]
+    if out["policy"]["critic"] == "central" and run["vec"] != "core":
+        raise ValueError("policy.critic = 'central' needs run.vec = 'core' (the team state)")
+    if run["train_terrains"] and run["vec"] != "core":
+        raise ValueError("run.train_terrains needs run.vec = 'core' (copies on several terrains)")
+    if run["val_terrains"]:
+        protocol_of(out)  # disjoint seeds, or a ValueError naming them
+    return out
+
+
+def protocol_of(settings: dict[str, Any]) -> Any:
+    """The run's :class:`training.protocol.Protocol` (None without validation terrains)."""
+    from training.protocol import Protocol
+
+    run = settings["run"]
+    if not run["val_terrains"]:
+        return None
+    for name in ("train_terrains", "test_terrains"):
+        if not run[name]:
+            raise ValueError(f"run.val_terrains needs run.{name} too (disjoint terrain seeds)")
+    return Protocol(
+        train_terrains=tuple(run["train_terrains"]), val_terrains=tuple(run["val_terrains"]),
+        test_terrains=tuple(run["test_terrains"]), val_episodes=int(run["val_episodes"]),
+        val_every=int(run["val_every"]),
+    )  # fmt: skip
+
+
+def parse_set(item: str) -> tuple[str, str, Any]:
+    """``"table.key=value"`` -> ``(table, key, value)``; the value in TOML syntax, else a string.
+
+    Raises:
+        ValueError: Without ``=`` or a known ``table.`` prefix.
+    """
+    name, sep, raw = item.partition("=")
+    table, dot, key = name.strip().partition(".")
+    if not sep or not dot or table not in DEFAULTS or not key:
+        raise ValueError(
+            f"--set {item!r} is invalid: expected TABLE.KEY=VALUE with TABLE in {sorted(DEFAULTS)}"
+        )
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return table, key, value
+
+
+def load_settings(config: str | Path | None, sets: Sequence[str] = ()) -> dict[str, Any]:
+    """:data:`DEFAULTS`, updated by the TOML file and then by the ``--set`` items.
+
+    Raises:
+        ValueError: On an unknown table or key, or a value out of range (named).
+    """
+    settings = copy.deepcopy(DEFAULTS)
+    updates: list[tuple[str, str, Any]] = []
+    if config is not None:
+        data = tomllib.loads(Path(config).read_text())
+        for table, entries in data.items():
+            if table not in DEFAULTS or not isinstance(entries, dict):
+                raise ValueError(
+                    f"{config}: unknown table [{table}]; tables are {sorted(DEFAULTS)}"
+                )
+            updates += [(table, k, v) for k, v in entries.items()]
+    updates += [parse_set(s) for s in sets]
+    for table, key, value in updates:
+        settings[table][key] = value
+    return check_settings(settings)
