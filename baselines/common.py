@@ -1,8 +1,9 @@
 """What a scripted search team may know, and the policy interface the evaluator drives.
 
 Scripted policies never see the lost person's true state or the obstacles nobody has met yet.
-:class:`TeamView` copies exactly the team's knowledge out of the env's world state: time,
-robot poses, the current prediction, the LKP, known obstacles, shelters and the clues found.
+:class:`TeamView` is one search's :func:`wisar_env.core.view.team_view` (the team's knowledge:
+time, robot poses, the current prediction, the LKP, known obstacles, shelters and the clues
+found).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wisar_env.contours import Curves, contour_polylines
+from wisar_env.core.view import team_view
 
 __all__ = ["Policy", "TeamView", "velocity_towards"]
 
@@ -56,31 +58,10 @@ class TeamView:
 
     @classmethod
     def from_env(cls, env: Any) -> TeamView:
-        """Read the team's knowledge from a ``wisar_env`` env (parallel or AEC, any wrapper)."""
-        raw = env.unwrapped
-        state = raw.world.state
-        cfg = raw.config
-        known = np.asarray(state.obstacles.known, dtype=bool)
-        return cls(
-            t_s=float(state.t_s),
-            head_start_s=float(state.head_start_s),
-            dt_s=float(cfg.episode.decision_dt_s),
-            speed_mps=float(cfg.robots.robot_speed_mps),
-            target_radius_m=float(cfg.robots.target_detection_radius_m),
-            max_speed_mps=float(cfg.target.profile.speed_pdf.max_speed_mps),
-            robots_m=np.array(state.robots_m, dtype=np.float64),
-            lkp_m=np.array(state.lkp_m, dtype=np.float64),
-            curves=state.curves,
-            prediction_version=int(state.prediction_version),
-            known_centers_m=np.array(state.obstacles.centers_m[known], dtype=np.float64).reshape(
-                -1, 2
-            ),
-            known_radii_m=np.array(state.obstacles.radii_m[known], dtype=np.float64),
-            shelters_m=np.array(state.shelters_m, dtype=np.float64).reshape(-1, 2),
-            clues_found_m=np.array(state.clues_m[state.clue_found], dtype=np.float64).reshape(
-                -1, 2
-            ),
-        )
+        """Read the team's knowledge from a ``wisar_env`` env (parallel or AEC, any wrapper):
+        its search's :func:`~wisar_env.core.view.team_view` (never the person's state)."""
+        world = env.unwrapped.world
+        return cls.from_batch(team_view(world.params, world.sim), 0)
 
     @classmethod
     def from_batch(cls, view: Any, b: int) -> TeamView:
