@@ -14,8 +14,8 @@ import wisar_env
 from wisar_env.core import SimState, make_params, reset, step
 from wisar_env.core.sensing import pair_contact_times
 from wisar_env.core.step import seed_streams
-from wisar_env.scenarios import make_config
 from wisar_env.reference_world import ReferenceWorld as World
+from wisar_env.scenarios import make_config
 from wisar_env.seeding import make_streams
 
 SEEDS = (0, 1, 2)

@@ -142,7 +142,12 @@ def test_robots_never_inside_obstacles(acts: np.ndarray, seed: int) -> None:
         vel = 1.4 * a / np.maximum(1.0, np.hypot(*a.T))[:, None]
         n = s.robots_m.shape[0]
         (_, _, p0, p1), centre, radius = move_robots(
-            s.robots_m, vel, np.full(n, s.t_s), np.full(n, 30.0), pr.centers_m, pr.radii_m,
+            s.robots_m,
+            vel,
+            np.full(n, s.t_s),
+            np.full(n, 30.0),
+            pr.centers_m,
+            pr.radii_m,
             pr.extent_m,
         )
         assert (np.hypot(*(p1 - centre[:, None]).T) <= radius.T + 1e-9).all()

@@ -1,4 +1,5 @@
-"""The PettingZoo ParallelEnv ``wisar_v0``: a thin shell over :mod:`wisar_env.world`.
+"""The PettingZoo ParallelEnv ``wisar_v0``: a thin shell over :mod:`wisar_env.world` (one search
+on the batched core, :mod:`wisar_env.core`).
 
 Multi-robot wilderness search and rescue after Macwan, Nejat & Benhabib (2011) [M11]: a team of
 holonomic robots searches a forested height map for a lost child who keeps walking, guided by
@@ -80,7 +81,9 @@ class WisarEnv(ParallelEnv[str, NDArray[np.float32], Any]):
 
     Attributes:
         config: The frozen scenario configuration.
-        world: The simulator (``world.state`` is the :class:`~wisar_env.world.WorldState`).
+        world: The env's search on the batched core (``world.sim`` its ``B = 1``
+            :class:`~wisar_env.core.state.SimState`; ``world.state`` the readable
+            :class:`~wisar_env.world.WorldState` with the trails).
         observation_slices: Name -> slice of the observation vector.
         state_space: Box of :meth:`state`.
     """

@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wisar_env.config import EnvConfig
-from wisar_env.contours import Curves, contour_polylines
+from wisar_env.contours import contour_polylines
 from wisar_env.core.sensing import move_robots
 from wisar_env.deployment import allocate_robots, deployment_positions
 from wisar_env.geometry import (
@@ -47,7 +47,6 @@ from wisar_env.rewards import CoverageGrid, coverage_sweep
 from wisar_env.seeding import Streams, make_streams
 from wisar_env.target import (
     TargetMove,
-    TargetState,
     TargetWorld,
     advance_target,
     init_target,

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -108,7 +107,6 @@ class StepEvents:
     prediction_changed: bool
     coverage_gain: float
     coverage_shares: F64 = field(default_factory=lambda: np.zeros(0))  # (n,) parts of the gain
-
 
 
 class World:

@@ -1,18 +1,19 @@
-"""Experimental batched simulation core: ``B`` searches stepped as arrays.
+"""The batched simulation core: ``B`` searches stepped as arrays.
 
 ``make_params(config)`` derives the static arrays once; ``reset(params, seeds)`` and
 ``step(params, state, velocities)`` are pure functions over a :class:`SimState` whose every
 field has a leading batch axis (modules: ``params``, ``state``, ``person``, ``sensing``,
 ``predict``, ``step``, ``observe``, ``view``). Search ``b`` reset with seed ``s`` follows the
-episode of :class:`wisar_env.world.World` driven by ``WisarEnv.reset(seed=s)``'s streams (same
-draws, same rules; tests/test_core.py checks the same events every step and positions within
-1e-9 m over whole episodes of every scenario), and a search's result never depends on the
-other searches of its batch (tested bit for bit).
+episode of ``WisarEnv.reset(seed=s)`` (same draws, same rules; tests/test_core.py checks the
+same events every step and positions within 1e-9 m against the scalar
+:class:`~wisar_env.reference_world.ReferenceWorld` over whole episodes of every scenario), and
+a search's result never depends on the other searches of its batch (tested bit for bit).
 
-Experimental: ``WisarEnv`` (PettingZoo) still steps :class:`~wisar_env.world.World`, which is
-faster for one search; :func:`wisar_env.vector_env`, ``training.core_vec_env.CoreVecEnv`` and
-``baselines.batch.run_batch`` (``wisar-eval --batch``) run on this core, coverage reward
-included. Not supported yet: a terrain drawn per episode (``terrain_seed=None``).
+Everything runs on this core: ``WisarEnv`` (PettingZoo) through :class:`wisar_env.world.World`
+(``B = 1``, with the trails), :func:`wisar_env.vector_env`, ``training.core_vec_env.CoreVecEnv``
+and ``baselines.batch.run_batch`` (``wisar-eval --batch``). One batch steps one terrain (a
+terrain drawn per episode, ``terrain_seed=None``, needs ``World``, which rebuilds the
+parameters at each reset).
 """
 
 from wisar_env.core.params import CoreParams, make_params

@@ -1,4 +1,4 @@
-"""Observations of ``B`` searches at once (experimental batched core).
+"""Observations of ``B`` searches at once (the batched core).
 
 :func:`observe_batch` is :func:`wisar_env.observations.observe` (see its table of slices and
 scaling) with a leading batch axis: (B, n, D) float32, search ``b`` equal to ``observe`` on

@@ -1,5 +1,5 @@
 """Everything :func:`~wisar_env.core.step.reset` and :func:`~wisar_env.core.step.step` need,
-derived once from an :class:`~wisar_env.config.EnvConfig` (experimental batched core).
+derived once from an :class:`~wisar_env.config.EnvConfig` (the batched core).
 
 The episode clock is the same for every search: t = 0 at the LKP, the head start
 ``[0, T_hs]``, then decision steps ``k = 1 .. n_steps`` over ``[t_{k-1}, t_k]`` with
@@ -36,7 +36,8 @@ class Timeline:
     """Sub-intervals of the person's motion, one row per phase (padded).
 
     Row 0 is the head start ``[0, T_hs]`` (also cut at every decision interval, as
-    :meth:`wisar_env.world.World.reset` does); row ``k >= 1`` is decision step ``k``.
+    :meth:`wisar_env.reference_world.ReferenceWorld.reset` does); row ``k >= 1`` is
+    decision step ``k``.
 
     Attributes:
         a_s, b_s: (R, S) start / end of each sub-interval, s (padding: both = the phase end).
@@ -165,7 +166,7 @@ def _timeline(cfg: EnvConfig) -> Timeline:
     rows = [_cuts(cfg, 0.0, t_hs, dt)]
     t0s, t1s = [0.0], [t_hs]
     t0, k = t_hs, 0
-    while t0 < end - 1e-9:  # the steps of World.step until truncation
+    while t0 < end - 1e-9:  # the decision steps until truncation
         k += 1
         t1 = min(t_hs + k * dt, end)
         rows.append(_cuts(cfg, t0, t1, None))

@@ -1,4 +1,4 @@
-"""The lost person's motion, vectorised over a batch of searches (experimental core).
+"""The lost person's motion, vectorised over a batch of searches (the batched core).
 
 The rules are those of :mod:`wisar_env.target` (perturbations, shelter seeking, slope ahead
 over ``slope_length_m``, obstacle slide, edge reflection, clue drops; see its docstring),

@@ -1,4 +1,4 @@
-"""Curve propagation of many searches in one array call (experimental core).
+"""Curve propagation of many searches in one array call (the batched core).
 
 :func:`propagate_many` is :meth:`wisar_env.prediction.IsoprobabilityModel.propagate` for ``G``
 searches at once: every control point of every search goes through one call of the Steps 1-6

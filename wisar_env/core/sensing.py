@@ -1,10 +1,10 @@
-"""Robot motion and exact swept detection for a batch of searches (experimental core).
+"""Robot motion and exact swept detection for a batch of searches (the batched core).
 
-:func:`move_robots` is the robots' obstacle slide of :class:`wisar_env.world.World` (which
-calls it) over any number of robots with their own time windows. :func:`detect` is its swept
-detection for ``B`` searches at once: a broad phase of bounding circles gives the
-(search, robot, item) pairs that may touch, and one vectorised closed form
-(:func:`pair_contact_times`, the arithmetic of
+:func:`move_robots` is the robots' obstacle slide (the scalar
+:class:`~wisar_env.reference_world.ReferenceWorld` calls it too) over any number of robots
+with their own time windows. :func:`detect` is its swept detection for ``B`` searches at
+once: a broad phase of bounding circles gives the (search, robot, item) pairs that may
+touch, and one vectorised closed form (:func:`pair_contact_times`, the arithmetic of
 :func:`~wisar_env.geometry.first_contact_times` per pair) times them exactly.
 """
 

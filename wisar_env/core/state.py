@@ -1,5 +1,5 @@
 """``SimState``: the whole simulation of ``B`` searches as one struct of arrays
-(experimental batched core).
+(the batched core).
 
 Every field has the leading batch axis ``B``. Shapes: ``n`` robots, ``C`` clue slots
 (``max_clues``), ``m`` obstacles, ``N`` rays, ``K`` contours, ``R`` observation rays.

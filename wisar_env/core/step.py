@@ -1,4 +1,4 @@
-"""Pure ``reset`` / ``step`` of ``B`` searches (experimental batched core).
+"""Pure ``reset`` / ``step`` of ``B`` searches (the batched core).
 
 :func:`reset` draws each search's randomness from its own seed (the streams
 :class:`~wisar_env.env.WisarEnv` derives from ``reset(seed=s)``: the person's speed, heading
@@ -9,12 +9,13 @@ simulates the head start and builds the curves. :func:`step` then needs no gener
 2. the person moves (:func:`~wisar_env.core.person.advance_person`), dropping clues;
 3. detection is exact over the swept motion (:func:`~wisar_env.core.sensing.detect`):
    the target, the clues, and unknown obstacles (which become known);
-4. the prediction changes as in :class:`~wisar_env.world.World`: re-wrap on a discovery,
-   relocation per found clue (in find order), propagation every ``propagation_period_s``.
-   Only the searches that need an update are touched, gathered into one array call per
-   kind (:mod:`wisar_env.core.predict`: re-wraps, relocations to a single found clue,
-   propagations) and scattered back; a search that found several clues in one step (rare)
-   is updated on its own with :class:`~wisar_env.prediction.IsoprobabilityModel`.
+4. the prediction changes as in :class:`~wisar_env.reference_world.ReferenceWorld`: re-wrap
+   on a discovery, relocation per found clue (in find order), propagation every
+   ``propagation_period_s``. Only the searches that need an update are touched, gathered
+   into one array call per kind (:mod:`wisar_env.core.predict`: re-wraps, relocations to a
+   single found clue, propagations) and scattered back; a search that found several clues
+   in one step (rare) is updated on its own with
+   :class:`~wisar_env.prediction.IsoprobabilityModel`.
 
 Searches that have ended (target found or time up) are left unchanged by :func:`step`.
 """
@@ -325,7 +326,7 @@ def _step_live(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimSt
     due = t1 >= state.next_prop_s - 1e-9
     any_disc = disc.any(axis=1)
     n_new = new_clue.sum(axis=1)
-    # one array call each, in World's order, for the re-wraps after a discovery, the
+    # one array call each, in the reference's order, for the re-wraps after a discovery, the
     # relocations to a single found clue and the propagations (the common case); searches
     # that found several clues at once go search by search
     few = n_new <= 1
@@ -353,7 +354,7 @@ def _step_live(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimSt
                            clue_t[b], np.flatnonzero(new_clue[b]), clue_first[b],
                            float(t1[b]))  # fmt: skip
     changed = arrays["version"] != state.version
-    # ---- the coverage term (as World: the density of the new curves, the swept fractions
+    # ---- the coverage term (as the reference: the density of the new curves, the swept fractions
     # decayed, then this step's sweep)
     density, swept = state.cov_density, state.cov_swept
     gain, shares = np.zeros(nb), np.zeros((nb, n))
@@ -398,7 +399,7 @@ def _coverage_density(
 
 
 def _next_propagation(params: CoreParams, t1: F64) -> F64:
-    """(G,) the first multiple of the period after ``t1`` (as ``World``)."""
+    """(G,) the first multiple of the period after ``t1`` (as the reference)."""
     period, t_hs = params.config.episode.propagation_period_s, params.config.target.head_start_s
     k = np.floor((t1 + 1e-9 - t_hs) / period) + 1
     for _ in range(3):  # at most once or twice (rounding)
@@ -460,8 +461,8 @@ def _update_prediction(
     params: CoreParams, arrays: dict[str, Any], b: int, known: B8, disc: B8,
     clue_m: F64, clue_t: F64, clues: NDArray[np.intp], clue_first: F64, t1: float,
 ) -> None:  # fmt: skip
-    """Search ``b``'s re-wrap, relocations and propagation (as ``World._update_prediction``),
-    written into ``arrays`` in place."""
+    """Search ``b``'s re-wrap, relocations and propagation (as the reference's
+    ``_update_prediction``), written into ``arrays`` in place."""
     cfg = params.config
     version = arrays["version"]
     curves = _curves_from(arrays, b, _levels(params))

@@ -1,4 +1,4 @@
-"""``team_view``: what the search team knows in each of ``B`` searches (experimental core).
+"""``team_view``: what the search team knows in each of ``B`` searches (the batched core).
 
 The only thing a scripted policy reads: time, robot poses, the current prediction (curves
 and their origin), the LKP, known obstacles, shelters and the clues found, never the person
