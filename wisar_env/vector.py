@@ -86,6 +86,9 @@ class VectorEnv:
         self._episodes = np.zeros(num_envs, dtype=np.int64)
         self.state: SimState | None = None
         self.final_state: SimState | None = None  # before the last auto-reset
+        # the next episode of each search, drawn ahead in batches (see _fresh)
+        self._pool: SimState | None = None
+        self._ready = np.zeros(num_envs, dtype=bool)
         self.render_mode: str | None = None  # no renderer on the core
 
     # ------------------------------------------------------------------ seeds
@@ -112,6 +115,7 @@ class VectorEnv:
             np.random.SeedSequence(self._seed).entropy  # type: ignore[assignment]
             if self._seed is not None else np.random.SeedSequence().entropy
         )  # fmt: skip
+        self._pool, self._ready[:] = None, False
         self.state = core_reset(self.params, [self._seed_of(i) for i in range(self.num_envs)])
         return observe_batch(self.params, self.layout, self.state), self._infos(self.state)
 
@@ -163,7 +167,7 @@ class VectorEnv:
             infos["final_info"] = {
                 k: v.copy() for k, v in infos.items() if k != "final_observation"
             }
-            fresh = core_reset(self.params, [self._seed_of(int(i)) for i in idx])
+            fresh = self._fresh(idx)
             self.final_state = state
             state = state.put(idx, fresh)
             obs[idx] = observe_batch(self.params, self.layout, fresh)
@@ -172,6 +176,26 @@ class VectorEnv:
             infos["coverage_share"][idx] = 0.0
         self.state = state
         return obs, rewards, ev.terminated.copy(), ev.truncated.copy(), infos
+
+    def _fresh(self, idx: NDArray[np.intp]) -> SimState:
+        """The first states of the next episodes of the searches ``idx``.
+
+        A reset simulates the head start, ~60 sub-intervals of the person's motion, whose cost
+        is mostly per array call: one search alone costs about as much as a hundred together.
+        So the next episodes are drawn ahead, for every search whose next one is not drawn
+        yet, in one batch (the same seeds in the same order, and a search's reset does not
+        depend on its batch: the episodes are those of one reset at a time, bit for bit).
+        The pool holds one state per search (memory x2).
+        """
+        need = np.flatnonzero(~self._ready)
+        if need.size and not self._ready[idx].all():
+            drawn = core_reset(self.params, [self._seed_of(int(i)) for i in need])
+            full = need.size == self.num_envs or self._pool is None
+            self._pool = drawn if full else self._pool.put(need, drawn)  # type: ignore[union-attr]
+            self._ready[need] = True
+        assert self._pool is not None
+        self._ready[idx] = False
+        return self._pool.take(idx)
 
     def team_states(self, final: bool = False) -> F32:
         """(B, S) every search's team state (``WisarEnv.state()``; ``final``: as it was before
