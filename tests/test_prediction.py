@@ -1081,6 +1081,45 @@ def test_density_grid_empty_when_outside() -> None:
     assert g.shape == (11, 13) and np.all(g == 0.0)
 
 
+@given(
+    r0=st.integers(0, 40), r1=st.integers(0, 40), c0=st.integers(0, 50), c1=st.integers(0, 50),
+    dx=st.floats(-300.0, 300.0), dy=st.floats(-300.0, 300.0),
+)
+@settings(max_examples=60, deadline=None)
+def test_grid_fill_window_equals_the_whole_fill(
+    r0: int, r1: int, c0: int, c1: int, dx: float, dy: float
+) -> None:
+    """The fill of a window of the grid is that part of the whole fill, bit for bit (the
+    crossings left of the window toggle its first column), and density_grid, which fills
+    only the contours' bounding box, equals the same sums over the whole grid."""
+    from wisar_env.contours import _grid_fill
+
+    r0, r1 = sorted((r0, r1))
+    c0, c1 = sorted((c0, c1))
+    c = flat_model(8, 0.3).build((dx, dy), 900.0)
+    poly = contour_polylines(c, 64)
+    shape, cell, origin = (40, 50), 12.0, (-310.0, -250.0)
+    whole = _grid_fill(poly, shape, cell, origin)
+    part = _grid_fill(poly, shape, cell, origin, (r0, r1, c0, c1))
+    np.testing.assert_array_equal(part, whole[:, r0:r1, c0:c1])
+    g = density_grid(c, shape, cell, origin)
+    k = c.n_contours
+    band = np.where(whole.any(axis=0), np.argmax(whole, axis=0), k)  # first containing contour
+    xs = origin[0] + cell * np.arange(shape[1]) - c.origin_m[0]
+    ys = origin[1] + cell * np.arange(shape[0]) - c.origin_m[1]
+    phi = np.arctan2(ys[:, None], xs[None, :])
+    sector = np.floor(((phi - c.ray_angles_rad[0]) % (2 * math.pi)) / (2 * math.pi / 8))
+    ids = sector.astype(np.int64) % 8 * (k + 1) + band
+    counts = np.bincount(ids.ravel(), minlength=8 * (k + 1)).reshape(8, k + 1)[:, :k]
+    mass = np.where(counts > 0, np.diff(np.concatenate([[0.0], c.levels]))[None, :] / 8, 0.0)
+    if mass.sum() == 0.0:
+        assert not g.any()
+        return
+    per = np.zeros((8, k + 1))
+    per[:, :k] = np.where(counts > 0, mass / np.maximum(counts, 1), 0.0) / mass.sum()
+    np.testing.assert_array_equal(g, per.ravel()[ids])
+
+
 def test_resample_curves_on_flat_terrain() -> None:
     """Fig. 2(b) observations: resample_curves gives (n, K, 2) points of the spline at absolute
     angles 2 pi i / n; on flat terrain they lie at V_k t in those directions (within the spline

@@ -176,13 +176,19 @@ def points_in_union(
 
 
 def _grid_fill(
-    polylines: NDArray[np.float64], shape: tuple[int, int], cell_size_m: float, origin_m: ArrayLike
-) -> NDArray[np.bool_]:
-    """(K, rows, cols) even-odd fill of each polyline at cell centres (scanline)."""
+    polylines: NDArray[np.float64], shape: tuple[int, int], cell_size_m: float,
+    origin_m: ArrayLike, window: tuple[int, int, int, int] | None = None,
+) -> NDArray[np.bool_]:  # fmt: skip
+    """(K, rows, cols) even-odd fill of each polyline at cell centres (scanline).
+
+    ``window = (r0, r1, c0, c1)`` fills only those rows and columns of the grid ((K, r1 - r0,
+    c1 - c0), the same values as that part of the whole fill).
+    """
     rows, cols = shape
+    r0, r1, c0, c1 = (0, rows, 0, cols) if window is None else window
     ox, oy = np.asarray(origin_m, dtype=np.float64)
-    ys = oy + cell_size_m * np.arange(rows)
-    k = polylines.shape[0]
+    ys = oy + cell_size_m * np.arange(r0, r1)
+    k, nr, nc = polylines.shape[0], r1 - r0, c1 - c0
     a = polylines
     b = np.roll(polylines, -1, axis=1)
     ay, by, ax, bx = a[..., 1], b[..., 1], a[..., 0], b[..., 0]
@@ -191,12 +197,29 @@ def _grid_fill(
     dy = np.where(by == ay, 1.0, by - ay)[:, None, :]
     xc = ax[:, None, :] + (y - ay[:, None, :]) * (bx - ax)[:, None, :] / dy
     col = np.clip(np.ceil((xc - ox) / cell_size_m), 0, cols).astype(np.int64)
+    col = np.clip(col, c0, c1) - c0  # a crossing left of the window toggles its first cell
     kk, rr, mm = np.nonzero(straddle)
     # crossings per (contour, row, column) as parities (bincount: the same counts as an
     # unbuffered add), then the even-odd rule as a running parity along each row
-    flat = (kk * rows + rr) * (cols + 1) + col[kk, rr, mm]
-    odd = (np.bincount(flat, minlength=k * rows * (cols + 1)) & 1).astype(bool)
-    return np.logical_xor.accumulate(odd.reshape(k, rows, cols + 1)[..., :cols], axis=2)
+    flat = (kk * nr + rr) * (nc + 1) + col[kk, rr, mm]
+    odd = (np.bincount(flat, minlength=k * nr * (nc + 1)) & 1).astype(bool)
+    return np.logical_xor.accumulate(odd.reshape(k, nr, nc + 1)[..., :nc], axis=2)
+
+
+def _cover(
+    polylines: NDArray[np.float64], shape: tuple[int, int], cell_size_m: float,
+    origin_m: ArrayLike,
+) -> tuple[int, int, int, int]:  # fmt: skip
+    """``(r0, r1, c0, c1)``: the grid rows and columns whose cell centres may lie inside a
+    polyline (its bounding box, one cell of margin; empty when it misses the grid)."""
+    rows, cols = shape
+    o = np.asarray(origin_m, dtype=np.float64)
+    pts = polylines.reshape(-1, 2)
+    lo = np.floor((pts.min(axis=0) - o) / cell_size_m) - 1.0
+    hi = np.ceil((pts.max(axis=0) - o) / cell_size_m) + 2.0
+    c0, r0 = (int(v) for v in np.clip(lo, 0, (cols, rows)))
+    c1, r1 = (int(v) for v in np.clip(hi, 0, (cols, rows)))
+    return r0, max(r0, r1), c0, max(c0, c1)
 
 
 def density_grid(
@@ -212,7 +235,8 @@ def density_grid(
     holds ``p_1``) is split equally over the ``N`` ray sectors and spread uniformly over the
     cells of each sector-band. Sector-bands too thin to hold a cell centre give their mass to
     the rest (renormalised), so the grid sums to 1 over the cells inside the outermost contour
-    (or is all zero if none lies inside).
+    (or is all zero if none lies inside). Only the cells within the contours' bounding box
+    are computed (the others hold no mass); the values are those of the whole-grid sums.
 
     Args:
         curves: snapshot.
@@ -223,15 +247,20 @@ def density_grid(
     Returns:
         (rows, cols) probabilities.
     """
-    inside = _grid_fill(contour_polylines(curves, n_samples), shape, cell_size_m, origin_m)
+    poly = contour_polylines(curves, n_samples)
+    out = np.zeros(shape)
+    r0, r1, c0, c1 = _cover(poly, shape, cell_size_m, origin_m)
+    if r0 == r1 or c0 == c1:
+        return out
+    inside = _grid_fill(poly, shape, cell_size_m, origin_m, (r0, r1, c0, c1))
     k = curves.n_contours
-    band = np.full(shape, k, dtype=np.int64)  # first containing contour (k: none)
+    win = (r1 - r0, c1 - c0)
+    band = np.full(win, k, dtype=np.int64)  # first containing contour (k: none)
     for j in range(k - 1, -1, -1):
         band[inside[j]] = j
-    rows, cols = shape
     ox, oy = np.asarray(origin_m, dtype=np.float64)
-    xs = ox + cell_size_m * np.arange(cols) - curves.origin_m[0]
-    ys = oy + cell_size_m * np.arange(rows) - curves.origin_m[1]
+    xs = ox + cell_size_m * np.arange(c0, c1) - curves.origin_m[0]
+    ys = oy + cell_size_m * np.arange(r0, r1) - curves.origin_m[1]
     phi = np.arctan2(ys[:, None], xs[None, :])
     n = curves.n_rays
     sector = (
@@ -243,10 +272,11 @@ def density_grid(
     mass = np.where(counts > 0, mass_band[None, :] / n, 0.0)
     total = mass.sum()
     if total == 0.0:
-        return np.zeros(shape)
+        return out
     per_cell = np.zeros((n, k + 1))
     per_cell[:, :k] = np.where(counts > 0, mass / np.maximum(counts, 1), 0.0) / total
-    return per_cell.ravel()[ids]
+    out[r0:r1, c0:c1] = per_cell.ravel()[ids]
+    return out
 
 
 def _ray_hits(
