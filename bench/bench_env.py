@@ -1,4 +1,4 @@
-"""Env steps per second: ``wisar_v0`` (paper_example, 19 robots) vs MPE2 ``simple_spread_v3``
+"""Env steps per second: ``wisar_v0`` (paper_example, 19 robots) vs MPE2 ``simple_spread``
 with N = 19, measured in the same run on one core.
 
 Both envs get uniformly random actions drawn up front with numpy (the policy's cost is not
@@ -62,21 +62,31 @@ def bench_wisar(steps: int, scenario: str, action_type: str) -> dict[str, Any]:
     }
 
 
-def bench_mpe(steps: int, n: int) -> dict[str, Any] | None:
-    try:
-        from mpe2 import simple_spread_v3
-    except ImportError:
+def _simple_spread() -> tuple[Any, str] | None:
+    """MPE2's ``simple_spread`` (v4 in mpe2 >= 1.1, v3 before), or None."""
+    import importlib
+
+    names = ("mpe2.simple_spread_v4", "mpe2.simple_spread_v3", "pettingzoo.mpe.simple_spread_v3")
+    for mod in names:
         try:
-            from pettingzoo.mpe import simple_spread_v3  # type: ignore[no-redef]
+            return importlib.import_module(mod), mod.rsplit(".", 1)[-1]
         except ImportError:
-            return None
-    env = simple_spread_v3.parallel_env(N=n, max_cycles=25, continuous_actions=False)
+            continue
+    return None
+
+
+def bench_mpe(steps: int, n: int) -> dict[str, Any] | None:
+    found = _simple_spread()
+    if found is None:
+        return None
+    module, name = found
+    env = module.parallel_env(N=n, max_cycles=25, continuous_actions=False)
     rng = np.random.default_rng(0)
     actions = list(rng.integers(0, 5, (4096, n)))
     _run(env, actions, min(20, steps), seed=1)
     secs, eps = _run(env, actions, steps, seed=0)
     return {
-        "env": f"mpe2 simple_spread_v3 N={n}",
+        "env": f"mpe2 {name} N={n}",
         "agents": n,
         "steps": steps,
         "episodes": eps,
@@ -111,12 +121,9 @@ def main(argv: list[str] | None = None) -> int:
             f"episodes={r['episodes']:>4}  {r['steps_per_s']:>9.1f} env steps/s"
         )
     if peer is None:
-        print("mpe2 simple_spread_v3: unavailable (pip install mpe2)")
+        print("mpe2 simple_spread: unavailable (pip install mpe2)")
     else:
-        print(
-            "speed-up vs simple_spread_v3 (N=19): "
-            f"{rows[0]['steps_per_s'] / peer['steps_per_s']:.1f}x"
-        )
+        print(f"speed-up vs {peer['env']}: {rows[0]['steps_per_s'] / peer['steps_per_s']:.1f}x")
     return 0
 
 
