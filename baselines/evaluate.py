@@ -50,7 +50,7 @@ from baselines.episodes import (
     stratified_slice,
 )
 from baselines.report import markdown_table, summarise, wilson_interval, write_outputs
-from baselines.runner import Task, WorkerDied, evaluate, task_key
+from baselines.runner import AUTO_BATCH, Task, WorkerDied, evaluate, task_key
 from wisar_env._optional import MissingExtraError
 from wisar_env.io import JsonLines, atomic_write_text, check_writable, read_json_lines
 
@@ -255,9 +255,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--batch",
         type=_int_at_least(1),
-        default=1,
-        help="episodes of a scripted policy stepped together per worker on the batched core "
-        "(experimental; same results; default 1)",
+        default=None,
+        help="episodes of one policy stepped together per worker on the batched core (the "
+        "same results for the scripted policies; ppo: to float32 rounding). Default: "
+        f"{AUTO_BATCH} for the scripted policies, ppo: one env per episode, 1 for a terrain "
+        "drawn per episode",
     )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     parser.add_argument(

@@ -21,9 +21,13 @@ from baselines.episodes import (
     stratified_slice,
 )
 
-__all__ = ["Task", "WorkerDied", "evaluate", "progress_bar", "run_task", "task_key"]
+__all__ = ["AUTO_BATCH", "Task", "WorkerDied", "evaluate", "progress_bar", "run_task", "task_key"]
 
 _WORKER: dict[str, Any] = {}
+
+#: Episodes of a scripted policy stepped together by default (``evaluate(batch=None)``): a
+#: batch of 16 plays ~3x faster than one env per episode, the gain levels off beyond.
+AUTO_BATCH = 16
 
 
 Task = tuple[str, str, dict[str, Any], EpisodeSpec]
@@ -43,10 +47,10 @@ def run_task(task: Task) -> EpisodeResult:
 
 
 def _worker_chunk(
-    chunk: list[Task], allow_sb3_zip: bool = False, batch: bool = False
+    chunk: list[Task], allow_sb3_zip: bool = False, batch: bool = False, ppo: bool = True
 ) -> list[EpisodeResult]:
     _WORKER["allow_sb3_zip"] = allow_sb3_zip
-    if batch and _batchable(chunk):
+    if batch and _batchable(chunk, ppo):
         from baselines.batch import run_batch
 
         policy, scenario, overrides, _ = chunk[0]
@@ -60,22 +64,22 @@ def _worker_chunk(
     return [run_task(t) for t in chunk]
 
 
-def _batchable(chunk: list[Task]) -> bool:
-    """All of one scripted policy or checkpoint, scenario and overrides (one batch on the
-    core)."""
+def _batchable(chunk: list[Task], ppo: bool = True) -> bool:
+    """All of one scripted policy or checkpoint (``ppo``: checkpoints too), scenario and
+    overrides (one batch on the core)."""
     p, sc, ov, _ = chunk[0]
-    known = p in POLICIES or p.startswith("ppo:")
+    known = p in POLICIES or (ppo and p.startswith("ppo:"))
     return known and all(t[0] == p and t[1] == sc and t[2] == ov for t in chunk)
 
 
-def _chunks(tasks: list[Task], size: int, batch: int) -> list[list[Task]]:
+def _chunks(tasks: list[Task], size: int, batch: int, ppo: bool = True) -> list[list[Task]]:
     """Consecutive tasks in chunks of ``size``; with ``batch`` > 1, chunks of up to
-    ``batch`` tasks that share policy, scenario and overrides."""
+    ``batch`` tasks that share policy, scenario and overrides (checkpoints only if ``ppo``)."""
     if batch <= 1:
         return [tasks[i : i + size] for i in range(0, len(tasks), size)]
     out: list[list[Task]] = []
     for t in tasks:
-        if out and len(out[-1]) < batch and _batchable([*out[-1][:1], t]):
+        if out and len(out[-1]) < batch and _batchable([*out[-1][:1], t], ppo):
             out[-1].append(t)
         else:
             out.append([t])
@@ -106,6 +110,7 @@ def _run_tasks(
     sink: Callable[[Task, EpisodeResult], None],
     allow_sb3_zip: bool,
     batch: int = 1,
+    ppo: bool = True,
 ) -> None:
     """Run ``tasks``, handing each result to ``sink`` as soon as it is finished (with
     ``batch`` > 1, as soon as its batch is).
@@ -115,17 +120,18 @@ def _run_tasks(
     """
     if workers <= 1:
         _WORKER["allow_sb3_zip"] = allow_sb3_zip
-        for chunk in _chunks(tasks, 1, batch):
-            for t, r in zip(chunk, _worker_chunk(chunk, allow_sb3_zip, batch > 1), strict=True):
+        for chunk in _chunks(tasks, 1, batch, ppo):
+            results = _worker_chunk(chunk, allow_sb3_zip, batch > 1, ppo)
+            for t, r in zip(chunk, results, strict=True):
                 sink(t, r)
                 bar.update(1)
         return
     size = max(1, min(4, len(tasks) // (8 * workers)))
-    chunks = _chunks(tasks, size, batch)
+    chunks = _chunks(tasks, size, batch, ppo)
     done = 0
     pool = ProcessPoolExecutor(max_workers=workers)
     try:
-        pending = {pool.submit(_worker_chunk, c, allow_sb3_zip, batch > 1): c for c in chunks}
+        pending = {pool.submit(_worker_chunk, c, allow_sb3_zip, batch > 1, ppo): c for c in chunks}
         while pending:
             finished, _ = wait(pending, return_when=FIRST_COMPLETED)
             broken = False
@@ -169,7 +175,7 @@ def evaluate(
     sink: Callable[[Task, EpisodeResult], None] | None = None,
     done: dict[tuple[str, int | None, int, int], EpisodeResult] | None = None,
     allow_sb3_zip: bool = False,
-    batch: int = 1,
+    batch: int | None = None,
     backend: str = "local",
     address: str | None = None,
 ) -> list[EpisodeResult]:
@@ -192,9 +198,12 @@ def evaluate(
         sink: Called with ``(task, result)`` as each episode finishes (streaming).
         done: Results already finished, by :func:`task_key` (``--resume``); not run again.
         allow_sb3_zip: Let ``ppo:`` load stable-baselines3 zips (unpickled: trusted only).
-        batch: Episodes of a scripted policy stepped together per worker on the batched core
-            (:func:`baselines.batch.run_batch`; experimental); 1: each in its own env. The
-            results are the same.
+        batch: Episodes of one policy stepped together per worker on the batched core
+            (:func:`baselines.batch.run_batch`); 1: each in its own env. The scripted
+            policies give the same results either way (episode by episode); a checkpoint's
+            agree to float32 rounding of its observations. None (default): ``AUTO_BATCH``
+            for the scripted policies where the core runs the scenario (not a terrain drawn
+            per episode), each ``ppo:`` episode in its own env.
         backend: ``"local"`` (this process or ``workers`` processes) or ``"ray"`` (Ray tasks,
             :mod:`baselines.ray_backend`; ``workers`` CPUs for a local Ray instance).
         address: Ray cluster address for ``backend="ray"`` (None: a local instance).
@@ -206,6 +215,9 @@ def evaluate(
         WorkerDied: If a worker process dies (results finished before went to ``sink``).
     """
     overrides = dict(overrides or {})
+    ppo = batch is not None
+    if batch is None:
+        batch = AUTO_BATCH if _core_runs(scenario, overrides) else 1
     if isinstance(batch, bool) or not isinstance(batch, int) or batch < 1:
         raise ValueError(f"batch={batch!r} is invalid: must be an integer >= 1")
     if batch > 1:
@@ -249,10 +261,21 @@ def evaluate(
             for t, r in zip(todo, ray_results, strict=True):
                 keep(t, r)
         else:
-            _run_tasks(todo, workers, bar, keep, allow_sb3_zip, batch)
+            _run_tasks(todo, workers, bar, keep, allow_sb3_zip, batch, ppo)
     finally:
         bar.close()
     return [by_key[task_key(t)] for t in tasks]
+
+
+def _core_runs(scenario: str, overrides: dict[str, Any]) -> bool:
+    """Whether the batched core runs this scenario (one terrain for every episode)."""
+    from wisar_env.core import make_params
+
+    try:
+        make_params(wisar_env.make_config(scenario, **overrides))
+    except ValueError:
+        return False
+    return True
 
 
 def progress_bar(total: int, enabled: bool) -> Any:

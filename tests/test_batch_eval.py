@@ -47,20 +47,28 @@ def test_batch_equals_single_env_episode_by_episode(scenario: str, policy: str, 
 
 def test_evaluate_batch_gives_the_same_results() -> None:
     """evaluate(batch=4) (in-process and on 2 workers, policies mixed with ppo-free specs)
-    returns exactly what batch=1 does."""
+    and the default (batches of AUTO_BATCH) return exactly what batch=1 does; a terrain drawn
+    per episode falls back to one env per episode by default."""
     from baselines.evaluate import evaluate
 
     kw = {"scenario": "tiny", "n_speeds": 2, "n_directions": 4, "progress": False}
-    one = evaluate(["basic_motion", "sweep"], **kw)
+    one = evaluate(["basic_motion", "sweep"], batch=1, **kw)
     four = evaluate(["basic_motion", "sweep"], batch=4, **kw)
     two = evaluate(["basic_motion", "sweep"], batch=3, workers=2, **kw)
+    auto = evaluate(["basic_motion", "sweep"], **kw)
     assert len(one) == 16
-    for a, b, c in zip(one, four, two, strict=True):
+    for a, b, c, d in zip(one, four, two, auto, strict=True):
         assert (a.policy, a.index, a.found, a.clues_found, a.steps) == (
             b.policy, b.index, b.found, b.clues_found, b.steps
-        ) == (c.policy, c.index, c.found, c.clues_found, c.steps)  # fmt: skip
+        ) == (c.policy, c.index, c.found, c.clues_found, c.steps) == (
+            d.policy, d.index, d.found, d.clues_found, d.steps
+        )  # fmt: skip
         assert a.mass_swept == pytest.approx(b.mass_swept, rel=1e-9)
         assert a.mass_swept == pytest.approx(c.mass_swept, rel=1e-9)
+        assert a.mass_swept == d.mass_swept
+    drawn = evaluate(["sweep"], overrides={"terrain_seed": None}, episodes=2,
+                     **{**kw, "n_directions": 1})  # fmt: skip
+    assert len(drawn) == 2
     with pytest.raises(ValueError, match="batch"):
         evaluate(["sweep"], batch=0, **kw)
     with pytest.raises(ValueError, match="terrain_seed"):
