@@ -90,7 +90,6 @@ def move_robots(
                 last[rows] = q + t2[:, None] * d2
                 tmid = t1.copy()
                 tmid[rows] = t0[rows] + tc * h[rows]
-    tmid = np.broadcast_to(tmid, (n,))
     pieces = (
         np.column_stack([t0, tmid]),
         np.column_stack([tmid, t1]),

@@ -291,12 +291,12 @@ def _step_live(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimSt
     obst_live = ~state.known
     it0 = np.concatenate([kt[:, :-1], clue_t, np.full((nb, m), -NEVER)], axis=1)
     it1 = np.concatenate([kt[:, 1:], np.full((nb, cap + m), NEVER)], axis=1)
-    cen = np.broadcast_to(params.centers_m, (nb, m, 2))
+    cen = np.repeat(params.centers_m[None], nb, axis=0)  # (np.repeat: cheaper than broadcast_to)
     ip0 = np.concatenate([km[:, :-1], clue_m, cen], axis=1)
     ip1 = np.concatenate([km[:, 1:], clue_m, cen], axis=1)
     irad = np.concatenate([
         np.full((nb, q), r_t), np.full((nb, cap), r_c),
-        np.broadcast_to(params.radii_m + rc.obstacle_contact_m, (nb, m)),
+        np.repeat((params.radii_m + rc.obstacle_contact_m)[None], nb, axis=0),
     ], axis=1)  # fmt: skip
     ref = np.concatenate([0.5 * (km[:, :-1] + km[:, 1:]), clue_m, cen], axis=1)
     within = irad + np.concatenate([half, np.zeros((nb, cap + m))], axis=1)
