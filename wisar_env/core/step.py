@@ -317,12 +317,6 @@ def _step_live(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimSt
     clue_found = state.clue_found | new_clue
     clue_found_s = np.where(new_clue, clue_first, state.clue_found_s)
     known = state.known | disc
-    arrays: dict[str, Any] = {
-        name: getattr(state, name).copy()
-        for name in ("origin_m", "origin_time_s", "curve_time_s", "ray_angles_rad", "arc_m",
-                     "stopped", "iterations", "points_m", "version", "next_prop_s",
-                     "curve_obs_m", "last_clue_m")
-    }  # fmt: skip
     due = t1 >= state.next_prop_s - 1e-9
     any_disc = disc.any(axis=1)
     n_new = new_clue.sum(axis=1)
@@ -333,6 +327,14 @@ def _step_live(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimSt
     rewrap = any_disc & few
     prop = due & (n_new == 0) & state.arc_m.any(axis=(1, 2))
     reloc = n_new == 1
+    need = np.flatnonzero(~few | (due & ~prop & ~reloc))
+    update = rewrap.any() or prop.any() or reloc.any() or need.size > 0
+    arrays: dict[str, Any] = {  # copied only when some search's prediction changes
+        name: getattr(state, name).copy() if update else getattr(state, name)
+        for name in ("origin_m", "origin_time_s", "curve_time_s", "ray_angles_rad", "arc_m",
+                     "stopped", "iterations", "points_m", "version", "next_prop_s",
+                     "curve_obs_m", "last_clue_m")
+    }  # fmt: skip
     if rewrap.any():
         idx = np.flatnonzero(rewrap)
         points = wrap_rays_many(arrays["origin_m"][idx], arrays["ray_angles_rad"][idx],
@@ -348,7 +350,6 @@ def _step_live(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimSt
     if reloc.any():
         _relocate_batch(params, arrays, np.flatnonzero(reloc), t1, known, new_clue, clue_m,
                         clue_t, due)  # fmt: skip
-    need = np.flatnonzero(~few | (due & ~prop & ~reloc))
     for b in need:  # (a re-wrap done above is not repeated)
         _update_prediction(params, arrays, int(b), known[b], disc[b] & ~rewrap[b], clue_m[b],
                            clue_t[b], np.flatnonzero(new_clue[b]), clue_first[b],
