@@ -287,10 +287,14 @@ def advance_person(
         a, b = tl.a_s[rows, j], tl.b_s[rows, j]
         valid = tl.valid[rows, j]
         act = np.flatnonzero(valid & ~sheltered)
-        if act.size:
-            h = (b - a)[act]
+        full = act.size == nb  # every person moves: work on the arrays themselves
+        if full:
+            h, pk = b - a, tl.perturb[rows, j]
+            xa, ya, ha, sa = x, y, heading, speed
+        elif act.size:
+            h, pk = (b - a)[act], tl.perturb[rows[act], j]
             xa, ya, ha, sa = x[act], y[act], heading[act], speed[act]
-            pk = tl.perturb[rows[act], j]
+        if act.size:
             pm = pk >= 0
             if pm.any():
                 v = nominal[act][pm]
@@ -346,8 +350,11 @@ def advance_person(
                             g = k[r]
                             add_knots(act[g], a[act[g]] + frac[r, c] * h[g], kx[r, c], ky[r, c])
                 xa[k], ya[k], ha[k] = wx, wy, wh
-            x[act], y[act], heading[act], speed[act] = xa, ya, ha, sa
-            blocked[act] = bl
+            if full:
+                x, y, heading, speed, blocked = xa, ya, ha, sa, bl
+            else:
+                x[act], y[act], heading[act], speed[act] = xa, ya, ha, sa
+                blocked[act] = bl
         vi = np.flatnonzero(valid)
         if knots:
             add_knots(vi, b[vi], x[vi], y[vi])
