@@ -290,7 +290,7 @@ def test_shipped_config_loads() -> None:
     from training.ppo import DEFAULT_CONFIG, load_settings
 
     s = load_settings(DEFAULT_CONFIG)
-    assert s["run"]["scenario"] == "paper_example" and s["run"]["vec"] == "ours"
+    assert s["run"]["scenario"] == "paper_example" and s["run"]["vec"] == "core"
     EnvSpec(s["run"]["scenario"], s["env"]).make()  # the env overrides are valid
 
 
@@ -408,7 +408,7 @@ def test_protocol_settings_are_checked() -> None:
     from training.ppo import load_settings
 
     with pytest.raises(ValueError, match="vec = 'core'"):
-        load_settings(None, ["run.train_terrains=[1]"])
+        load_settings(None, ["run.vec='ours'", "run.train_terrains=[1]"])
     with pytest.raises(ValueError, match="disjoint"):
         load_settings(None, ["run.vec='core'", "run.train_terrains=[1]", "run.val_terrains=[1]",
                              "run.test_terrains=[2]"])  # fmt: skip
@@ -469,7 +469,7 @@ def test_central_critic_trains_saves_and_acts_from_the_robot_observation(tmp_pat
     with pytest.raises(ValueError, match=r"needs run\.vec = 'core'"):
         from training.ppo import load_settings
 
-        load_settings(None, ["policy.critic='central'"])
+        load_settings(None, ["run.vec='ours'", "policy.critic='central'"])
 
 
 @pytest.mark.parametrize("n_robots", [6, 10, 19])

@@ -40,7 +40,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
         "timesteps": 1_000_000,
         "seed": 0,
         "n_envs": 1,
-        "vec": "ours",
+        "vec": "core",
         "threads": 1,
         "checkpoint_every": 500_000,
         "max_minutes": 0.0,

@@ -145,19 +145,8 @@ class ReferenceWorld:
         target_heading_rad: float | None = None,
         robots_m: F64 | None = None,
     ) -> WorldState:
-        """Start an episode: head start, curves at ``T_hs``, deployment.
-
-        Args:
-            streams: The episode's random streams.
-            target_speed_mps, target_heading_rad: Optional nominal speed / heading of the
-                person (override the config; None = the config's or drawn).
-            robots_m: Optional (n, 2) start positions replacing the configured deployment
-                (a policy that deploys its own way); clamped to the map, then moved out of
-                obstacles (:func:`~wisar_env.geometry.place_outside`).
-
-        Returns:
-            The new state (also ``self.state``).
-        """
+        """Start an episode (as :meth:`wisar_env.world.World.reset`, drawing the person's
+        perturbations from ``streams.target`` as they happen)."""
         cfg = self.config
         hm = self.heightmap(streams)
         self.model = self._model(hm)
@@ -238,14 +227,7 @@ class ReferenceWorld:
                            self._extent)  # fmt: skip
 
     def step(self, vel_mps: F64) -> StepEvents:
-        """Advance one decision interval with commanded robot velocities.
-
-        Args:
-            vel_mps: (n, 2) commanded velocities, m/s (speed <= ``robot_speed_mps``).
-
-        Returns:
-            The step's events.
-        """
+        """Advance one decision interval (as :meth:`wisar_env.world.World.step`)."""
         s, cfg = self.state, self.config
         assert s is not None, "reset() first"
         rc = cfg.robots
