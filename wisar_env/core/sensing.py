@@ -51,7 +51,6 @@ def move_robots(
         start / end of two straight pieces (the second is empty without a slide); every
         robot's path lies within ``radius`` (n,) of ``centre`` (n, 2) (the broad phases).
     """
-    n = p0.shape[0]
     lo = np.array([extent[0], extent[2]])
     hi = np.array([extent[1], extent[3]])
     end = np.clip(p0 + vel * h[:, None], lo, hi)
