@@ -1082,8 +1082,12 @@ def test_density_grid_empty_when_outside() -> None:
 
 
 @given(
-    r0=st.integers(0, 40), r1=st.integers(0, 40), c0=st.integers(0, 50), c1=st.integers(0, 50),
-    dx=st.floats(-300.0, 300.0), dy=st.floats(-300.0, 300.0),
+    r0=st.integers(0, 40),
+    r1=st.integers(0, 40),
+    c0=st.integers(0, 50),
+    c1=st.integers(0, 50),
+    dx=st.floats(-300.0, 300.0),
+    dy=st.floats(-300.0, 300.0),
 )
 @settings(max_examples=60, deadline=None)
 def test_grid_fill_window_equals_the_whole_fill(
