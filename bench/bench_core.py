@@ -76,8 +76,8 @@ def _instrument() -> None:
     core_step.advance_person = _timed("person", core_step.advance_person)  # type: ignore[assignment]
     core_step.move_robots = _timed("motion", core_step.move_robots)  # type: ignore[assignment]
     core_step.detect = _timed("detection", core_step.detect)  # type: ignore[assignment]
-    core_step._update_prediction = _timed("prediction", core_step._update_prediction)  # type: ignore[assignment]
-    core_step._propagate_batch = _timed("prediction", core_step._propagate_batch)  # type: ignore[assignment]
+    for name in ("update_search", "propagate_batch", "relocate_batch"):
+        setattr(core_step, name, _timed("prediction", getattr(core_step, name)))
     vector.observe_batch = _timed("observations", vector.observe_batch)  # type: ignore[assignment]
     vector.core_reset = _timed("reset", vector.core_reset)  # type: ignore[assignment]
 
