@@ -1,4 +1,5 @@
-"""Many evaluation episodes at once on the batched core (experimental).
+"""Many evaluation episodes at once on the batched core (``wisar-eval``'s default for the
+scripted policies).
 
 :func:`run_batch` plays ``B`` episodes of one scenario together: one
 :func:`wisar_env.core.step` per decision for all of them, the policies reading only

@@ -1,5 +1,5 @@
-"""SB3 ``VecEnv`` over :func:`wisar_env.vector_env`: all copies stepped in one call
-(experimental, on the batched core).
+"""SB3 ``VecEnv`` over :func:`wisar_env.vector_env`: all copies stepped in one call on the
+batched core (``wisar-train``'s default, ``run.vec = "core"``).
 
 The same layout and conventions as :class:`training.vec_env.WisarVecEnv` (parameter sharing:
 sub-environment ``k`` is robot ``k % n_robots`` of copy ``k // n_robots``; auto-reset with

@@ -1,4 +1,4 @@
-"""``vector_env``: ``B`` searches as arrays in and out, on the batched core (experimental).
+"""``vector_env``: ``B`` searches as arrays in and out, on the batched core.
 
 ::
 
