@@ -35,6 +35,7 @@ from wisar_env.core.params import CoreParams, make_params
 from wisar_env.core.state import SimState
 from wisar_env.core.step import reset_recorded
 from wisar_env.core.step import step as core_step
+from wisar_env.core.update import levels_of
 from wisar_env.prediction import IsoprobabilityModel
 from wisar_env.rewards import CoverageGrid
 from wisar_env.seeding import Streams, make_streams
@@ -198,7 +199,7 @@ class World:
             target_m=self._robots[0], target_found=False, target_sheltered=False,
             clues_m=self._robots[:0], clue_drop_s=np.zeros(0), clue_found=np.zeros(0, bool),
             obstacles=cfg.layout.obstacles, shelters_m=params.shelters_m,
-            curves=sim.curves(0, _levels(cfg)), prediction_version=0,
+            curves=sim.curves(0, levels_of(params)), prediction_version=0,
             target_trail_m=list(path.knot_m[0, : int(path.n_knots[0])]),
         )  # fmt: skip
         self._refresh()
@@ -258,7 +259,7 @@ class World:
             s.obstacles = cfg.layout.obstacles.mark_known(known)
         version = int(sim.version[0])
         if version != s.prediction_version:
-            s.curves = sim.curves(0, _levels(cfg))
+            s.curves = sim.curves(0, levels_of(self.params))
             s.prediction_version = version
         s.swept_frac = sim.cov_swept[0] if self.params.coverage is not None else None
 
@@ -280,7 +281,3 @@ class World:
         v = self.sim.known[0].view()
         v.flags.writeable = False
         return v
-
-
-def _levels(cfg: EnvConfig) -> F64:
-    return np.asarray(cfg.prediction.levels, dtype=np.float64)
