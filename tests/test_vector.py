@@ -94,6 +94,36 @@ def test_auto_reset_gives_new_episodes_and_reset_repeats() -> None:
     np.testing.assert_array_equal(obs0, obs1)
 
 
+def test_auto_resets_are_the_child_seeds_episodes() -> None:
+    """Every auto-reset (drawn ahead in batches) starts exactly the episode of its search's
+    next child seed, SeedSequence(entropy, spawn_key=(i, k)), as a reset of its own would,
+    bit for bit, for searches that end at different steps and more than once."""
+    from dataclasses import fields
+
+    from wisar_env.core.step import reset as core_reset
+
+    venv = vector_env(3, "tiny", seed=9, time_limit_s=600.0)
+    venv.reset()
+    entropy = np.random.SeedSequence(9).entropy
+    episodes = np.ones(3, dtype=int)
+    rng = np.random.default_rng(0)
+    checked = 0
+    for _ in range(120):
+        _, _, term, trunc, _ = venv.step(rng.uniform(-1.0, 1.0, (3, venv.n_agents, 2)))
+        assert venv.state is not None
+        for i in np.flatnonzero(term | trunc):
+            seed = np.random.SeedSequence(entropy, spawn_key=(int(i), int(episodes[i])))
+            want = core_reset(venv.params, [seed])
+            got = venv.state.take(np.array([i]))
+            for f in fields(got):
+                if f.name != "person":
+                    np.testing.assert_array_equal(getattr(got, f.name), getattr(want, f.name))
+            np.testing.assert_array_equal(got.person.normals, want.person.normals)
+            episodes[i] += 1
+            checked += 1
+    assert checked >= 6 and (episodes >= 3).all()
+
+
 def test_actions_are_validated() -> None:
     venv = vector_env(2, "tiny", seed=0)
     with pytest.raises(RuntimeError, match="reset"):

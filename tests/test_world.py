@@ -235,3 +235,28 @@ def test_reset_is_complete_and_reproducible() -> None:
     np.testing.assert_array_equal(a.robots_m, b.robots_m)
     np.testing.assert_array_equal(a.curves.points_m, b.curves.points_m)
     np.testing.assert_array_equal(a.clues_m, b.clues_m)
+
+
+def test_terrain_drawn_per_episode_follows_the_reference() -> None:
+    """With terrain_seed=None, World (the core, its parameters rebuilt per episode) draws each
+    episode's terrain from the terrain stream as the scalar ReferenceWorld does, and then
+    follows it (positions within 1e-9 m); two seeds give two terrains."""
+    from wisar_env.reference_world import ReferenceWorld
+
+    cfg = make_config("tiny", terrain_seed=None)
+    world, ref = World(cfg), ReferenceWorld(cfg)
+    heights = []
+    for seed in (3, 4):
+        a = world.reset(make_streams(np.random.SeedSequence(seed)))
+        b = ref.reset(make_streams(np.random.SeedSequence(seed)))
+        np.testing.assert_array_equal(a.heightmap.heights_m, b.heightmap.heights_m)
+        heights.append(a.heightmap.heights_m)
+        rng = np.random.default_rng(seed)
+        for _ in range(8):
+            vel = rng.uniform(-1.0, 1.0, (cfg.robots.n_robots, 2))
+            world.step(vel)
+            ref.step(vel)
+            np.testing.assert_allclose(a.robots_m, b.robots_m, atol=1e-9, rtol=0)
+            np.testing.assert_allclose(a.target_m, b.target_m, atol=1e-9, rtol=0)
+            assert a.prediction_version == b.prediction_version
+    assert not np.array_equal(heights[0], heights[1])
