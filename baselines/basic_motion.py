@@ -29,7 +29,6 @@ obstacles) and emits continuous actions (velocity as a fraction of the maximum s
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -37,11 +36,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from baselines.common import TeamView, velocity_towards
-from baselines.detours import arc_waypoints
-from wisar_env.contours import Curves, contour_polylines, points_in_contours
-from wisar_env.deployment import allocate_robots
-from wisar_env.geometry import circle_entry
+from baselines.common import TeamView
+from wisar_env.contours import Curves, points_in_contours
+from wisar_env.core.view import team_view
 
 __all__ = ["BasicMotionPolicy", "nearest_on_polyline", "shelter_inspectors"]
 
@@ -114,22 +111,7 @@ class BasicMotionPolicy:
     n_polyline: int = 128
     follow_curve: bool = False
     name: str = "basic_motion"
-    _assign: NDArray[np.int64] = field(
-        default_factory=lambda: np.zeros(0, dtype=np.int64), repr=False
-    )
-    _mode: NDArray[np.int64] = field(
-        default_factory=lambda: np.zeros(0, dtype=np.int64), repr=False
-    )
-    _goal: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2)), repr=False)
-    _route: list[list[NDArray[np.float64]]] = field(default_factory=list, repr=False)
-    _version: int = -1
-    _poly: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0, 2)), repr=False)
-    _inspected: dict[int, float] = field(default_factory=dict, repr=False)
-    _shelter_of: NDArray[np.int64] = field(
-        default_factory=lambda: np.zeros(0, dtype=np.int64), repr=False
-    )
-    _n_known: int = 0
-    _inner_r: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0), repr=False)
+    _team: Any = field(default=None, repr=False)
 
     # -- hooks -------------------------------------------------------------------------------
     def curves_for(self, view: TeamView) -> Curves:
@@ -142,28 +124,15 @@ class BasicMotionPolicy:
         return None
 
     def reset(self, env: Any, seed: int) -> None:
-        self.start(TeamView.from_env(env), env.unwrapped.config, seed)
-
-    def start(self, view: TeamView, config: Any, seed: int) -> None:
-        """Prepare for a new episode from the team's first view (no env needed)."""
-        if config.robots.action_type != "continuous":
-            raise ValueError("BasicMotionPolicy needs action_type='continuous'")
-        self._prepare(view, seed)
-        curves = self.curves_for(view)
-        distances = curves.arc_m.mean(axis=0)
-        n = view.robots_m.shape[0]
-        self._assign = np.asarray(allocate_robots(n, distances), dtype=np.int64)
-        self._mode = np.where(self._assign >= 0, RETURN, INNER).astype(np.int64)
-        self._goal = view.robots_m.copy()
-        self._route = [[] for _ in range(n)]
-        self._version = -1
-        self._inspected = {}
-        self._shelter_of = np.full(n, -1, dtype=np.int64)
-        self._n_known = view.known_radii_m.shape[0]
-        self._inner_r = np.full(int((self._assign < 0).sum()), view.target_radius_m)
+        """Start an episode of ``env`` (already reset): the team is the env's search as a
+        batch of one (:class:`~baselines.basic_motion_batch.BatchBasicMotion`)."""
+        self._team = self.batched([self])
+        self._team.start(_view(env), env.unwrapped.config, [seed])
 
     def batched(self, policies: Sequence[BasicMotionPolicy]) -> Any:
-        """The batched version over ``policies`` (one per search, this one first)."""
+        """The strategy for one search per policy in ``policies`` (this one first), its
+        memory in arrays: the only implementation, which :meth:`reset` / :meth:`act` run
+        for one search."""
         from baselines.basic_motion_batch import BatchBasicMotion
 
         return BatchBasicMotion(policies)
@@ -172,151 +141,39 @@ class BasicMotionPolicy:
         """Per-episode set-up for subclasses (e.g. drawing random circles)."""
 
     def act(self, observations: dict[str, Any], env: Any) -> dict[str, NDArray[np.float32]]:
-        view = TeamView.from_env(env)
-        vel = self.velocities(view)
+        if self._team is None:
+            raise RuntimeError("act() before reset(): call policy.reset(env, seed) first")
+        vel = self._team.act(_view(env), np.ones(1, dtype=bool))[0]
         agents = list(env.unwrapped.possible_agents)
         live = set(observations)
-        return {a: vel[i].astype(np.float32) for i, a in enumerate(agents) if a in live}
+        return {a: vel[i] for i, a in enumerate(agents) if a in live}
 
-    # -- the strategy ------------------------------------------------------------------------
-    def velocities(self, view: TeamView) -> NDArray[np.float64]:
-        """(n, 2) actions for all robots at this decision time."""
-        curves = self.curves_for(view)
-        pos = view.robots_m
-        step = view.speed_mps * view.dt_s
-        if view.prediction_version != self._version:
-            self._on_new_curves(view, curves)
-        if view.known_radii_m.shape[0] != self._n_known:  # an obstacle was discovered
-            self._n_known = view.known_radii_m.shape[0]
-            for route in self._route:
-                route.clear()
-        vel = np.zeros_like(pos)
-        origin = curves.origin_m
-        on_curve = self._assign >= 0
-        # Positions on each robot's own curve.
-        near = pos.copy()
-        seg = np.zeros(pos.shape[0], dtype=np.int64)
-        tangent = np.zeros_like(pos)
-        for k in np.unique(self._assign[on_curve]):
-            idx = np.flatnonzero(self._assign == k)
-            near[idx], seg[idx] = nearest_on_polyline(pos[idx], self._poly[k])
-            tangent[idx] = clockwise_tangent(self._poly[k], seg[idx])
-        circle = circle_tangent_cw(pos, origin)
+    # -- the team's memory (search 0 of the batch; read-only) --------------------------------
+    @property
+    def _assign(self) -> NDArray[np.int64]:
+        """(n,) each robot's curve (-1: the inner robot)."""
+        return self._team._assign[0]  # type: ignore[no-any-return]
 
-        m = self._mode
-        vel[m == CIRCLE] = circle[m == CIRCLE]
-        vel[m == TANGENT] = tangent[m == TANGENT]
-        goto = (m == RETURN) | (m == SHELTER)
-        vel[goto] = velocity_towards(pos[goto], self._goal[goto], view.speed_mps, view.dt_s)
-        inner = m == INNER
-        if inner.any():
-            vel[inner] = self._inner_velocity(pos[inner], origin, view)
+    @property
+    def _mode(self) -> NDArray[np.int64]:
+        """(n,) each robot's mode (RETURN, TANGENT, CIRCLE, SHELTER, INNER)."""
+        return self._team._mode[0]  # type: ignore[no-any-return]
 
-        # Mode transitions that take effect from the next decision on.
-        arrived = np.linalg.norm(self._goal - pos, axis=-1) <= step
-        self._mode = np.where((m == RETURN) & arrived, TANGENT, self._mode)
-        if not self.follow_curve:
-            self._mode = np.where(m == TANGENT, CIRCLE, self._mode)
-        back = (m == SHELTER) & arrived
-        if back.any():
-            self._mode[back] = RETURN
-            self._goal[back] = near[back]
-            self._shelter_of[back] = -1
-        return self._detour(view, pos, vel)
+    @property
+    def _goal(self) -> NDArray[np.float64]:
+        """(n, 2) each robot's goal (in RETURN and SHELTER modes)."""
+        return self._team._goal[0]  # type: ignore[no-any-return]
 
-    def _on_new_curves(self, view: TeamView, curves: Curves) -> None:
-        self._version = view.prediction_version
-        self._poly = contour_polylines(curves, self.n_polyline)
-        pos = view.robots_m
-        # Robots on a shelter trip keep going while the shelter is inside the new 100 % curve;
-        # everyone else returns to their curve (§IV-D).
-        trip = self._shelter_of >= 0
-        for r in np.flatnonzero(trip):
-            s_idx = int(self._shelter_of[r])
-            if not _inside(self._poly[-1], view.shelters_m[s_idx]):
-                trip[r] = False
-                self._shelter_of[r] = -1
-                self._inspected.pop(s_idx, None)  # not inspected after all
-        for k in np.unique(self._assign[self._assign >= 0]):
-            idx = np.flatnonzero((self._assign == k) & ~trip)
-            self._goal[idx] = nearest_on_polyline(pos[idx], self._poly[k])[0]
-        self._mode = np.where(trip, SHELTER, np.where(self._assign >= 0, RETURN, INNER)).astype(
-            np.int64
-        )
-        self._send_to_shelters(view)
+    @property
+    def _poly(self) -> NDArray[np.float64]:
+        """(K, M, 2) the searched curves as polylines."""
+        return self._team._poly[0]  # type: ignore[no-any-return]
 
-    def _send_to_shelters(self, view: TeamView) -> None:
-        if view.shelters_m.shape[0] == 0:
-            return
-        pos = view.robots_m
-        outer = self._poly[-1]
-        for s_idx, shelter in enumerate(view.shelters_m):
-            if view.t_s - self._inspected.get(s_idx, -math.inf) < self.shelter_revisit_s:
-                continue
-            if not _inside(outer, shelter):
-                continue
-            sent = False
-            for r in shelter_inspectors(
-                shelter, self._poly, self._assign, self._mode != SHELTER, pos,
-                self.shelter_radius_m,
-            ):  # fmt: skip
-                self._mode[r] = SHELTER
-                self._goal[r] = shelter
-                self._shelter_of[r] = s_idx
-                sent = True
-            if sent:
-                self._inspected[s_idx] = view.t_s
 
-    def _inner_velocity(
-        self,
-        pos: NDArray[np.float64],
-        origin: NDArray[np.float64],
-        view: TeamView,
-    ) -> NDArray[np.float64]:
-        """Sweep the inside of the innermost curve in a clockwise spiral about the LKP.
-
-        The spiral's radius grows by two detection radii per lap, from one detection radius up
-        to ``inner_fraction`` of the innermost curve's mean radius, then starts again. Each
-        step aims at the next spiral point at most 60 deg further round, so the chords stay
-        close to the spiral even on small circles.
-        """
-        step = view.speed_mps * view.dt_s
-        innermost = self._poly[int(self._assign[self._assign >= 0].min())]
-        r_max = self.inner_fraction * float(np.linalg.norm(innermost - origin, axis=-1).mean())
-        r_min = view.target_radius_m
-        rel = pos - origin
-        phi = np.arctan2(rel[:, 1], rel[:, 0])
-        dphi = np.minimum(np.pi / 3.0, step / np.maximum(self._inner_r, r_min))
-        nxt = self._inner_r + 2.0 * r_min * dphi / (2.0 * np.pi)
-        nxt = np.where(nxt > max(r_max, r_min), r_min, nxt)
-        goal = origin + nxt[:, None] * np.stack([np.cos(phi - dphi), np.sin(phi - dphi)], axis=-1)
-        self._inner_r = nxt
-        return velocity_towards(pos, goal, view.speed_mps, view.dt_s)
-
-    def _detour(
-        self, view: TeamView, pos: NDArray[np.float64], vel: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
-        """Replace courses that would enter a known obstacle by a planned boundary route."""
-        if view.known_radii_m.shape[0] == 0:
-            return vel
-        step = view.speed_mps * view.dt_s
-        centers, radii = view.known_centers_m, view.known_radii_m
-        tau, hit = circle_entry(pos, vel * step, centers, radii)
-        for i in range(pos.shape[0]):
-            route = self._route[i]
-            while route and np.linalg.norm(route[0] - pos[i]) < 0.5:
-                route.pop(0)
-            if not route:
-                if not np.isfinite(tau[i]):
-                    continue
-                c, r = centers[hit[i]], radii[hit[i]]
-                entry = pos[i] + tau[i] * step * vel[i]
-                out = entry - c
-                start = c + out * (r + self.clearance_m) / max(float(np.linalg.norm(out)), 1e-9)
-                route.append(start)
-                route.extend(arc_waypoints(c, r, start, vel[i], clearance_m=self.clearance_m))
-            vel[i] = velocity_towards(pos[i][None], route[0][None], view.speed_mps, view.dt_s)[0]
-        return vel
+def _view(env: Any) -> Any:
+    """The env's search as a one-search :class:`~wisar_env.core.view.TeamViewBatch`."""
+    world = env.unwrapped.world
+    return team_view(world.params, world.sim)
 
 
 def shelter_inspectors(

@@ -1,14 +1,18 @@
 """The basic motion strategy (and its non-probabilistic variant) for ``B`` searches at once.
 
-:class:`BatchBasicMotion` is :class:`~baselines.basic_motion.BasicMotionPolicy` (see its module
-docstring for the strategy, detours and shelter trips) with its memory in arrays: curve
-assignments, modes, goals, inner-spiral radii, shelter trips and inspection times are
-(B, n) / (B, s) arrays, detour routes a (B, n, R, 2) waypoint buffer with a head pointer.
-The per-step work (nearest points on the robots' curves, tangents, modes, the inner spiral)
-is one array computation for all searches; the work done at a change of the curves (new
-polylines, recalls, shelter dispatch) and the planning of a detour are per search, as they
-are rare. Episode by episode it acts exactly as the scalar policy (tested through
-:func:`baselines.batch.run_batch`).
+:class:`BatchBasicMotion` is the strategy of :mod:`baselines.basic_motion` (see its module
+docstring for the rules, detours and shelter trips), its only implementation:
+:class:`~baselines.basic_motion.BasicMotionPolicy` holds the settings and the hooks
+(``curves_for`` / ``_prepare``: the non-probabilistic variant's random circles) and runs this
+class for its one search. The memory is in arrays: curve assignments, modes, goals,
+inner-spiral radii, shelter trips and inspection times are (B, n) / (B, s) arrays, detour
+routes a (B, n, R, 2) waypoint buffer with a head pointer. The per-step work (nearest points
+on the robots' curves, tangents, modes, the inner spiral) is one array computation for all
+searches; the work done at a change of the curves (new polylines, recalls, shelter dispatch)
+and the planning of a detour are per search, as they are rare. A search's actions do not
+depend on the other searches of its batch (tested through :func:`baselines.batch.run_batch`
+against one env per episode), and the 500-episode grids came out as the first version's
+scalar code gave them.
 """
 
 from __future__ import annotations
@@ -76,7 +80,7 @@ class BatchBasicMotion:
 
     # ------------------------------------------------------------------ set-up
     def start(self, view: Any, config: Any, seeds: Sequence[int]) -> None:
-        """Prepare every search's episode (as ``BasicMotionPolicy.start``)."""
+        """Prepare every search's episode: the curve allocation, modes and memories."""
         if config.robots.action_type != "continuous":
             raise ValueError("BasicMotionPolicy needs action_type='continuous'")
         b, n = view.robots_m.shape[:2]
@@ -152,7 +156,10 @@ class BatchBasicMotion:
         return np.where(sel[..., None], vel, 0.0).astype(np.float32)
 
     def _inner_velocity(self, view: Any, inner: NDArray[np.bool_], vel: F64) -> None:
-        """The inner robots' clockwise spiral (as ``BasicMotionPolicy._inner_velocity``)."""
+        """The inner robots' clockwise spiral about the curves' origin: the radius grows by
+        two detection radii per lap, from one detection radius up to ``inner_fraction`` of the
+        innermost curve's mean radius, then starts again; each step aims at the next spiral
+        point at most 60 deg further round."""
         step = view.speed_mps * view.dt_s
         r_min = view.target_radius_m
         rows = np.flatnonzero(inner.any(axis=1))
