@@ -206,6 +206,13 @@ def test_every_policy_runs_and_unknown_name_is_rejected() -> None:
         make_policy("nope")
 
 
+def test_basic_motion_acts_only_after_reset() -> None:
+    env = wisar_env.parallel_env("tiny")
+    obs, _ = env.reset(seed=0)
+    with pytest.raises(RuntimeError, match="reset"):
+        BasicMotionPolicy().act(obs, env)
+
+
 def test_basic_motion_rejects_discrete_actions() -> None:
     env = wisar_env.parallel_env("tiny", action_type="discrete")
     env.reset(seed=0)
