@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Regenerate every number of docs/results.md, docs/real_terrain.md and the baseline tables of
-# docs/training.md from scratch (about 80 min on 2 cores). Each command is also printed beside
+# docs/training.md from scratch (about 22 min on 2 cores). Each command is also printed beside
 # its table. WORKERS=N sets the worker processes (default 2).
 set -euo pipefail
 cd "$(dirname "$0")/.."
