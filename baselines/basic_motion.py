@@ -88,6 +88,11 @@ def circle_tangent_cw(
     return t / np.maximum(np.linalg.norm(t, axis=-1, keepdims=True), 1e-12)
 
 
+def _search0(name: str, doc: str) -> Any:
+    """A read-only view of the team's array ``name`` for its one search."""
+    return property(lambda self: getattr(self._team, name)[0], doc=doc)
+
+
 @dataclass
 class BasicMotionPolicy:
     """[M11] §IV's basic motion strategy with obstacle and shelter detours.
@@ -149,25 +154,10 @@ class BasicMotionPolicy:
         return {a: vel[i] for i, a in enumerate(agents) if a in live}
 
     # -- the team's memory (search 0 of the batch; read-only) --------------------------------
-    @property
-    def _assign(self) -> NDArray[np.int64]:
-        """(n,) each robot's curve (-1: the inner robot)."""
-        return self._team._assign[0]  # type: ignore[no-any-return]
-
-    @property
-    def _mode(self) -> NDArray[np.int64]:
-        """(n,) each robot's mode (RETURN, TANGENT, CIRCLE, SHELTER, INNER)."""
-        return self._team._mode[0]  # type: ignore[no-any-return]
-
-    @property
-    def _goal(self) -> NDArray[np.float64]:
-        """(n, 2) each robot's goal (in RETURN and SHELTER modes)."""
-        return self._team._goal[0]  # type: ignore[no-any-return]
-
-    @property
-    def _poly(self) -> NDArray[np.float64]:
-        """(K, M, 2) the searched curves as polylines."""
-        return self._team._poly[0]  # type: ignore[no-any-return]
+    _assign = _search0("_assign", "(n,) each robot's curve (-1: the inner robot).")
+    _mode = _search0("_mode", "(n,) each robot's mode (RETURN, TANGENT, CIRCLE, SHELTER, INNER).")
+    _goal = _search0("_goal", "(n, 2) each robot's goal (in RETURN and SHELTER modes).")
+    _poly = _search0("_poly", "(K, M, 2) the searched curves as polylines.")
 
 
 def _view(env: Any) -> Any:
