@@ -30,15 +30,14 @@ obstacles) and emits continuous actions (velocity as a fraction of the maximum s
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from baselines.common import TeamView
+from baselines.common import OneSearch, TeamView
 from wisar_env.contours import Curves, points_in_contours
-from wisar_env.core.view import team_view
 
 __all__ = ["BasicMotionPolicy", "nearest_on_polyline", "shelter_inspectors"]
 
@@ -94,7 +93,7 @@ def _search0(name: str, doc: str) -> Any:
 
 
 @dataclass
-class BasicMotionPolicy:
+class BasicMotionPolicy(OneSearch):
     """[M11] §IV's basic motion strategy with obstacle and shelter detours.
 
     Attributes:
@@ -116,7 +115,6 @@ class BasicMotionPolicy:
     n_polyline: int = 128
     follow_curve: bool = False
     name: str = "basic_motion"
-    _team: Any = field(default=None, repr=False)
 
     # -- hooks -------------------------------------------------------------------------------
     def curves_for(self, view: TeamView) -> Curves:
@@ -128,16 +126,10 @@ class BasicMotionPolicy:
         """None: start where the env deploys, spread over the curves (§IV-A)."""
         return None
 
-    def reset(self, env: Any, seed: int) -> None:
-        """Start an episode of ``env`` (already reset): the team is the env's search as a
-        batch of one (:class:`~baselines.basic_motion_batch.BatchBasicMotion`)."""
-        self._team = self.batched([self])
-        self._team.start(_view(env), env.unwrapped.config, [seed])
-
     def batched(self, policies: Sequence[BasicMotionPolicy]) -> Any:
         """The strategy for one search per policy in ``policies`` (this one first), its
-        memory in arrays: the only implementation, which :meth:`reset` / :meth:`act` run
-        for one search."""
+        memory in arrays: the only implementation, which ``reset`` / ``act``
+        (:class:`~baselines.common.OneSearch`) run for the env's one search."""
         from baselines.basic_motion_batch import BatchBasicMotion
 
         return BatchBasicMotion(policies)
@@ -145,25 +137,11 @@ class BasicMotionPolicy:
     def _prepare(self, view: TeamView, seed: int) -> None:
         """Per-episode set-up for subclasses (e.g. drawing random circles)."""
 
-    def act(self, observations: dict[str, Any], env: Any) -> dict[str, NDArray[np.float32]]:
-        if self._team is None:
-            raise RuntimeError("act() before reset(): call policy.reset(env, seed) first")
-        vel = self._team.act(_view(env), np.ones(1, dtype=bool))[0]
-        agents = list(env.unwrapped.possible_agents)
-        live = set(observations)
-        return {a: vel[i] for i, a in enumerate(agents) if a in live}
-
     # -- the team's memory (search 0 of the batch; read-only) --------------------------------
     _assign = _search0("_assign", "(n,) each robot's curve (-1: the inner robot).")
     _mode = _search0("_mode", "(n,) each robot's mode (RETURN, TANGENT, CIRCLE, SHELTER, INNER).")
     _goal = _search0("_goal", "(n, 2) each robot's goal (in RETURN and SHELTER modes).")
     _poly = _search0("_poly", "(K, M, 2) the searched curves as polylines.")
-
-
-def _view(env: Any) -> Any:
-    """The env's search as a one-search :class:`~wisar_env.core.view.TeamViewBatch`."""
-    world = env.unwrapped.world
-    return team_view(world.params, world.sim)
 
 
 def shelter_inspectors(

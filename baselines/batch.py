@@ -9,10 +9,11 @@ scripted policies).
 A batched policy has ``start(view, config, seeds)`` and ``act(view, live) -> (B, n, 2)``;
 one with ``observe = True`` (a learned policy, :class:`training.policy.BatchPPOPolicy`) gets
 the robots' observations too, ``act(view, live, obs)`` with ``obs`` (B, n, D).
-Basic motion, non-probabilistic, sweep and random are ported to arrays
+Basic motion, non-probabilistic, sweep and random are written for arrays only
 (:class:`~baselines.basic_motion_batch.BatchBasicMotion`,
 :class:`~baselines.reference.BatchSweepPolicy`, :class:`~baselines.reference.BatchRandomPolicy`,
-via the scalar policy's ``batched(policies)``); any other scalar policy with
+given by the policy's ``batched(policies)``; in a single env the same code runs for one
+search, :class:`~baselines.common.OneSearch`). A policy of one's own with
 ``start(view, config, seed)`` / ``velocities(view)`` runs through :class:`PerSearch`, one
 instance per search fed that search's :class:`~baselines.common.TeamView`.
 """
@@ -45,7 +46,7 @@ class PerSearch:
 
     Args:
         policies: One scalar policy per search, with ``start(view, config, seed)`` and
-            ``velocities(view) -> (n, 2)`` (basic motion, non-probabilistic, sweep, random).
+            ``velocities(view) -> (n, 2)`` (actions as fractions of the top speed).
     """
 
     def __init__(self, policies: Sequence[Any]) -> None:

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from baselines.common import TeamView, velocity_towards
+from baselines.common import OneSearch, velocity_towards
 
 __all__ = [
     "BatchRandomPolicy",
@@ -29,47 +29,25 @@ __all__ = [
 
 
 @dataclass
-class RandomPolicy:
-    """Uniform random velocities in the unit disk, seeded per episode."""
+class RandomPolicy(OneSearch):
+    """Uniform random velocities in the unit disk, seeded per episode (``reset`` / ``act`` run
+    :class:`BatchRandomPolicy` for the env's one search)."""
 
     name: str = "random"
-    _rng: np.random.Generator = field(default_factory=np.random.default_rng, repr=False)
 
     def deployment(self, config: Any, seed: int) -> NDArray[np.float64]:
         """All robots start at the LKP (no prediction to deploy on)."""
         return np.repeat(np.asarray(config.lkp, dtype=np.float64)[None], config.robots.n_robots, 0)
 
-    def reset(self, env: Any, seed: int) -> None:
-        self.start(None, env.unwrapped.config, seed)
-
-    def start(self, view: Any, config: Any, seed: int) -> None:
-        """Prepare for a new episode (no env needed)."""
-        self._rng = np.random.default_rng([seed, 0xA11])
-
-    def act(self, observations: dict[str, Any], env: Any) -> dict[str, NDArray[np.float32]]:
-        out = {}
-        for agent in observations:
-            out[agent] = self._draw()
-        return out
-
-    def _draw(self) -> NDArray[np.float32]:
-        r = np.sqrt(self._rng.random())
-        a = self._rng.uniform(0.0, 2.0 * np.pi)
-        return np.array([r * np.cos(a), r * np.sin(a)], dtype=np.float32)
-
-    def velocities(self, view: Any) -> NDArray[np.float64]:
-        """(n, 2) actions for every robot (all are live until the episode ends)."""
-        return np.array([self._draw() for _ in range(view.robots_m.shape[0])], dtype=np.float64)
-
     def batched(self, policies: Sequence[Any] = ()) -> BatchRandomPolicy:
-        """The batched version (``act(view, live) -> (B, n, 2)``, same draws)."""
+        """The policy for B searches (``act(view, live) -> (B, n, 2)``)."""
         return BatchRandomPolicy(name=self.name)
 
 
 @dataclass
 class BatchRandomPolicy:
-    """:class:`RandomPolicy` for B searches: one generator per search, seeded as there; each
-    step draws the same numbers (``2 n`` uniforms: radius, angle per robot)."""
+    """:class:`RandomPolicy` for B searches: one generator per search, seeded
+    ``[seed, 0xA11]``; each live step draws ``2 n`` uniforms (radius, angle per robot)."""
 
     name: str = "random"
     _rngs: list[np.random.Generator] = field(default_factory=list, repr=False)
@@ -111,14 +89,11 @@ def sweep_waypoints(
 
 
 @dataclass
-class ParallelSweepPolicy:
-    """Parallel-track sweep of the reachable square, one strip per robot."""
+class ParallelSweepPolicy(OneSearch):
+    """Parallel-track sweep of the reachable square, one strip per robot (``reset`` / ``act``
+    run :class:`BatchSweepPolicy` for the env's one search)."""
 
     name: str = "sweep"
-    _routes: list[NDArray[np.float64]] = field(default_factory=list, repr=False)
-    _next: NDArray[np.int64] = field(
-        default_factory=lambda: np.zeros(0, dtype=np.int64), repr=False
-    )
 
     @staticmethod
     def routes(config: Any) -> list[NDArray[np.float64]]:
@@ -135,40 +110,15 @@ class ParallelSweepPolicy:
         return np.array([r[0] for r in self.routes(config)])
 
     def batched(self, policies: Sequence[Any] = ()) -> BatchSweepPolicy:
-        """The batched version (``act(view, live) -> (B, n, 2)``, memory in arrays)."""
+        """The policy for B searches (``act(view, live) -> (B, n, 2)``, memory in arrays)."""
         return BatchSweepPolicy(name=self.name)
-
-    def reset(self, env: Any, seed: int) -> None:
-        self.start(None, env.unwrapped.config, seed)
-
-    def start(self, view: Any, config: Any, seed: int) -> None:
-        """Prepare for a new episode (no env needed)."""
-        self._routes = self.routes(config)
-        self._next = np.zeros(len(self._routes), dtype=np.int64)
-
-    def act(self, observations: dict[str, Any], env: Any) -> dict[str, NDArray[np.float32]]:
-        vel = self.velocities(TeamView.from_env(env))
-        agents = env.unwrapped.possible_agents
-        return {a: vel[i].astype(np.float32) for i, a in enumerate(agents) if a in observations}
-
-    def velocities(self, view: TeamView) -> NDArray[np.float64]:
-        """(n, 2) actions (fractions of the top speed) for every robot."""
-        pos = view.robots_m
-        goals = np.empty_like(pos)
-        for i, route in enumerate(self._routes):
-            while (
-                self._next[i] < len(route) - 1
-                and np.linalg.norm(route[self._next[i]] - pos[i]) < 0.5
-            ):
-                self._next[i] += 1
-            goals[i] = route[self._next[i]]
-        return velocity_towards(pos, goals, view.speed_mps, view.dt_s)
 
 
 @dataclass
 class BatchSweepPolicy:
     """:class:`ParallelSweepPolicy` for B searches: routes (n, W, 2) shared, the next waypoint
-    of every robot of every search in one (B, n) array."""
+    of every robot of every search in one (B, n) array (a robot moves on past every waypoint
+    within 0.5 m)."""
 
     name: str = "sweep"
     _routes: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0, 2)), repr=False)
@@ -186,7 +136,7 @@ class BatchSweepPolicy:
         n, w = self._routes.shape[:2]
         robot = np.arange(n)
         nxt = self._next
-        for _ in range(w):  # skip the waypoints reached (as the scalar while loop)
+        for _ in range(w):  # skip the waypoints reached
             goal = self._routes[robot, nxt]
             d = goal - pos
             close = np.sqrt(d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1]) < 0.5

@@ -5,12 +5,15 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
 import pytest
 
 import wisar_env
 from baselines import POLICIES
 from baselines.batch import run_batch
+from baselines.common import TeamView
 from baselines.evaluate import episode_grid, run_episode, stratified_slice
+from wisar_env.scenarios import make_config
 
 
 @pytest.mark.parametrize(
@@ -73,3 +76,43 @@ def test_evaluate_batch_gives_the_same_results() -> None:
         evaluate(["sweep"], batch=0, **kw)
     with pytest.raises(ValueError, match="terrain_seed"):
         evaluate(["sweep"], batch=2, overrides={"terrain_seed": None}, **kw)
+
+
+class _Spiral:
+    """A policy of one's own, written for one search (``start`` / ``velocities``, and the
+    single env's ``reset`` / ``act``): each robot heads clockwise round the LKP, a little
+    outwards, with a per-episode twist."""
+
+    name = "spiral"
+
+    def deployment(self, config: object, seed: int) -> None:
+        return None
+
+    def start(self, view: object, config: object, seed: int) -> None:
+        self.twist = 0.1 + 0.05 * (seed % 3)
+
+    def velocities(self, view: TeamView) -> np.ndarray:
+        rel = view.robots_m - view.lkp_m
+        t = np.stack([rel[:, 1], -rel[:, 0]], axis=-1) + self.twist * rel
+        return t / np.maximum(np.linalg.norm(t, axis=-1, keepdims=True), 1e-9)
+
+    def reset(self, env: object, seed: int) -> None:
+        self.start(None, None, seed)
+
+    def act(self, observations: dict, env: object) -> dict:
+        vel = self.velocities(TeamView.from_env(env)).astype(np.float32)
+        agents = env.unwrapped.possible_agents  # type: ignore[attr-defined]
+        return {a: vel[i] for i, a in enumerate(agents) if a in observations}
+
+
+def test_a_policy_of_ones_own_runs_in_batches_per_search() -> None:
+    """A scalar policy without a batched port (PerSearch) gives in run_batch, episode by
+    episode, what it gives in its own single env."""
+    cfg = make_config("tiny")
+    specs = stratified_slice(episode_grid(cfg.target.profile.speed_pdf), 10, 50, 5)
+    got = run_batch(cfg, _Spiral, specs)
+    for spec, res in zip(specs, got, strict=True):
+        ref, _ = run_episode(wisar_env.parallel_env(cfg), _Spiral(), spec)
+        assert (res.found, res.clues_found, res.steps) == (ref.found, ref.clues_found, ref.steps)
+        assert res.mass_swept == pytest.approx(ref.mass_swept, rel=1e-9)
+    assert res.policy == "spiral"
