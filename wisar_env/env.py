@@ -62,8 +62,8 @@ from pettingzoo.utils.conversions import parallel_to_aec
 
 from wisar_env._checks import check_int, check_optional
 from wisar_env.config import EnvConfig
-from wisar_env.observations import ObservationLayout, global_state, observe
-from wisar_env.prediction import resample_curves
+from wisar_env.core.observe import observe_batch, team_state_batch
+from wisar_env.observations import ObservationLayout
 from wisar_env.rewards import robot_rewards
 from wisar_env.scenarios import make_config
 from wisar_env.seeding import SIMULATION, SPACES, child, make_streams
@@ -125,8 +125,6 @@ class WisarEnv(ParallelEnv[str, NDArray[np.float32], Any]):
         self._seed_seq: np.random.SeedSequence | None = None
         self._streams = None
         self._renderer: Any = None
-        self._version = -1
-        self._curve_obs: NDArray[np.float64] = np.zeros((0, 0, 2))
 
     def __getstate__(self) -> dict[str, Any]:
         """Copies and pickles carry everything but the renderer (a copy draws with its own)."""
@@ -206,7 +204,6 @@ class WisarEnv(ParallelEnv[str, NDArray[np.float32], Any]):
                 self._act_spaces[a].seed(int(space_seeds[2 * i]))
                 self._obs_spaces[a].seed(int(space_seeds[2 * i + 1]))
         state = self.world.reset(self._streams, **opts)  # type: ignore[arg-type]
-        self._version = -1
         self.agents = self.possible_agents[:]
         obs = self._observe(state)
         info = self._info(state)
@@ -288,27 +285,11 @@ class WisarEnv(ParallelEnv[str, NDArray[np.float32], Any]):
         norm = np.hypot(arr[:, 0], arr[:, 1])
         return arr * (speed / np.maximum(norm, 1.0))[:, None]
 
-    def _curve_points(self, state: WorldState) -> NDArray[np.float64]:
-        if state.prediction_version != self._version:
-            self._curve_obs = resample_curves(state.curves, self._layout.n_obs_rays)
-            known = state.obstacles.known
-            self._known_c = state.obstacles.centers_m[known]
-            self._known_r = state.obstacles.radii_m[known]
-            self._version = state.prediction_version
-        return self._curve_obs
-
-    def _time(self, state: WorldState) -> NDArray[np.float64]:
-        return self._layout.time_features(
-            state.t_s, self.world.next_propagation_s, state.curves.origin_time_s
-        )
-
     def _observe(self, state: WorldState) -> NDArray[np.float32]:
-        pts = self._curve_points(state)
-        return observe(
-            self._layout, state.robots_m, state.robot_vel_mps, pts, state.curves.origin_m,
-            self._known_c, self._known_r, state.shelters_m, self._time(state), state.clues_found,
-            state.last_clue_m,
-        )  # fmt: skip
+        """(n, D): the batched writer for the env's one search."""
+        sim = self.world.sim
+        assert sim is not None
+        return observe_batch(self.world.params, self._layout, sim)[0]
 
     @staticmethod
     def _info(state: WorldState) -> dict[str, Any]:
@@ -322,18 +303,10 @@ class WisarEnv(ParallelEnv[str, NDArray[np.float32], Any]):
     # ----------------------------------------------------------------- extras
     def state(self) -> NDArray[np.float32]:
         """Global state of the team's knowledge (:func:`~wisar_env.observations.global_state`)."""
-        s = self.world.state
-        if s is None:
+        sim = self.world.sim
+        if sim is None:
             raise RuntimeError("state() called before reset()")
-        pts = self._curve_points(s)
-        obst = s.obstacles
-        o = np.column_stack([obst.centers_m, obst.radii_m, obst.known.astype(np.float64)])
-        clues = np.zeros((self._layout.max_clues, 3))
-        found = np.flatnonzero(s.clue_found)
-        clues[found, :2] = s.clues_m[found]
-        clues[found, 2] = 1.0
-        return global_state(self._layout, s.robots_m, s.robot_vel_mps, pts, s.curves.origin_m,
-                            o.reshape(-1, 4), s.shelters_m, clues, self._time(s))  # fmt: skip
+        return team_state_batch(self.world.params, self._layout, sim)[0]
 
     def render(self) -> NDArray[np.uint8] | None:
         """Draw the world (``rgb_array``: an (H, W, 3) uint8 frame; ``human``: a window)."""

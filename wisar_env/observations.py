@@ -1,7 +1,8 @@
 """Per-agent observation vectors, the global state, and their spaces.
 
-Every agent observes one flat float32 vector; all agents are computed in one vectorised call
-(:func:`observe`) and the env splits the (n, D) array into its dict. The policy sees only what
+Every agent observes one flat float32 vector; every robot of every search is computed in one
+vectorised call (:func:`wisar_env.core.observe.observe_batch`, which the env also runs, for
+its one search) and the env splits the (n, D) array into its dict. The policy sees only what
 a real team knows (robot poses, curves, LKP / clue origin, known obstacles, shelters, clues
 found, time), never the target or the unknown obstacles.
 
@@ -45,11 +46,10 @@ from numpy.typing import NDArray
 
 from wisar_env.config import EnvConfig
 
-__all__ = ["ObservationLayout", "global_state", "nearest_teammates", "observe"]
+__all__ = ["ObservationLayout", "global_state", "nearest_teammates"]
 
 F64 = NDArray[np.float64]
 _N_TIME = 3
-_ROWS = np.arange(4096)[:, None]  # row indices for per-row gathers (n_robots <= 1000)
 
 
 def _teammates(n: int) -> NDArray[np.intp]:
@@ -194,95 +194,6 @@ def nearest_teammates(zp: NDArray[np.complex128], count: int, out: NDArray[np.fl
     out[..., :take, 0] = sel.real
     out[..., :take, 1] = sel.imag
     out[..., :take, 2] = 1.0
-
-
-def _nearest(
-    zp: NDArray[np.complex128], items: NDArray[np.complex128], radii: F64 | None, count: int,
-    out: NDArray[np.float32],
-) -> None:  # fmt: skip
-    """Fill ``out`` (n, count, 3 or 4) with the nearest items to each point: rel x, rel y,
-    [radius], present; positions as complex, already scaled."""
-    if items.shape[0] == 0 or count == 0:
-        out[...] = 0.0
-        return
-    rel = items - zp[:, None]  # (n, m)
-    dist = np.abs(rel) if radii is None else np.abs(rel) - radii
-    take = min(count, items.shape[0])
-    order = dist.argmin(axis=1)[:, None] if take == 1 else np.argsort(dist, axis=1)[:, :take]
-    sel = rel[_ROWS[: zp.shape[0]], order]
-    out[:, :take, 0] = sel.real
-    out[:, :take, 1] = sel.imag
-    if radii is not None:
-        out[:, :take, 2] = radii[order]
-    out[:, :take, -1] = 1.0
-    if take < count:
-        out[:, take:] = 0.0
-
-
-def observe(
-    layout: ObservationLayout,
-    robots_m: F64,
-    vel_mps: F64,
-    curve_points_m: F64,
-    origin_m: F64,
-    known_centers_m: F64,
-    known_radii_m: F64,
-    shelters_m: F64,
-    time_features: F64,
-    clues_found: int,
-    last_clue_m: F64 | None,
-) -> NDArray[np.float32]:
-    """All agents' observations in one call.
-
-    Args:
-        layout: Constants of the scenario.
-        robots_m, vel_mps: (n, 2) positions, m, and mean velocities, m/s.
-        curve_points_m: (R, K, 2) curves resampled at the observation angles, m.
-        origin_m: (2,) curve origin, m.
-        known_centers_m, known_radii_m: (mk, 2), (mk,) known obstacles, m.
-        shelters_m: (s, 2) shelters, m.
-        time_features: (3,) from :meth:`ObservationLayout.time_features`.
-        clues_found: Clues found so far.
-        last_clue_m: (2,) last found clue, m, or None.
-
-    Returns:
-        (n, D) float32, each row inside the observation space.
-    """
-    sl, inv = layout.slices, 1.0 / layout.scale_m
-    n = robots_m.shape[0]
-    rs = np.ascontiguousarray(robots_m * inv, dtype=np.float64)
-    zp = rs.view(np.complex128).ravel()
-    out = np.empty((n, layout.size), dtype=np.float32)
-    out[:, sl["position"]] = (robots_m - layout.centre_m) / layout.half_size_m
-    out[:, sl["velocity"]] = vel_mps * (1.0 / layout.speed_mps)
-    # relative block [curves | origin]: interleaved (x, y) absolute points minus own position
-    block = out[:, sl["curves"].start : sl["origin"].stop]
-    pts = np.concatenate([curve_points_m.reshape(-1, 2), origin_m[None]]) * inv
-    rs32 = rs.astype(np.float32)
-    np.subtract(pts[:, 0].astype(np.float32), rs32[:, 0:1], out=block[:, 0::2])
-    np.subtract(pts[:, 1].astype(np.float32), rs32[:, 1:2], out=block[:, 1::2])
-    if layout.n_obs_teammates is None:
-        mates = out[:, sl["teammates"]].reshape(n, n - 1, 2)
-        np.subtract(rs32[layout._mates], rs32[:, None, :], out=mates)
-    else:
-        near = np.empty((n, layout.n_obs_teammates, 3), dtype=np.float32)
-        nearest_teammates(zp, layout.n_obs_teammates, near)
-        out[:, sl["teammates"]] = near.reshape(n, -1)
-    known = np.ascontiguousarray(known_centers_m * inv).view(np.complex128).ravel()
-    _nearest(zp, known, known_radii_m * inv, layout.n_obs_obstacles,
-             out[:, sl["obstacles"]].reshape(n, layout.n_obs_obstacles, 4))  # fmt: skip
-    shel = np.ascontiguousarray(shelters_m * inv).view(np.complex128).ravel()
-    _nearest(zp, shel, None, 1, out[:, sl["shelter"]].reshape(n, 1, 3))
-    out[:, sl["time"]] = time_features
-    c = sl["clues"]
-    out[:, c.start] = clues_found / 10.0
-    if last_clue_m is None:
-        out[:, c.start + 1 : c.stop] = 0.0
-    else:
-        out[:, c.start + 1 : c.start + 3] = (last_clue_m * inv) - rs
-        out[:, c.stop - 1] = 1.0
-    np.clip(out, -layout.clip, layout.clip, out=out)
-    return out
 
 
 def global_state(
