@@ -38,14 +38,7 @@ def test_batch_equals_single_env_episode_by_episode(scenario: str, policy: str, 
     for spec, res in zip(specs, got, strict=True):
         env = wisar_env.parallel_env(cfg)
         ref, _ = run_episode(env, POLICIES[policy](), spec)
-        a, b = dataclasses.asdict(res), dataclasses.asdict(ref)
-        assert a.pop("mass_swept") == pytest.approx(b.pop("mass_swept"), rel=1e-9, abs=1e-12)
-        for key in ("found_at_s", "time_to_find_s"):
-            va, vb = a.pop(key), b.pop(key)
-            assert (va is None) == (vb is None)
-            if va is not None:
-                assert va == pytest.approx(vb, abs=1e-6)
-        assert a == b
+        assert dataclasses.asdict(res) == dataclasses.asdict(ref)  # one core: bit for bit
 
 
 def test_evaluate_batch_gives_the_same_results() -> None:
@@ -66,9 +59,7 @@ def test_evaluate_batch_gives_the_same_results() -> None:
         ) == (c.policy, c.index, c.found, c.clues_found, c.steps) == (
             d.policy, d.index, d.found, d.clues_found, d.steps
         )  # fmt: skip
-        assert a.mass_swept == pytest.approx(b.mass_swept, rel=1e-9)
-        assert a.mass_swept == pytest.approx(c.mass_swept, rel=1e-9)
-        assert a.mass_swept == d.mass_swept
+        assert a.mass_swept == b.mass_swept == c.mass_swept == d.mass_swept
     drawn = evaluate(["sweep"], overrides={"terrain_seed": None}, episodes=2,
                      **{**kw, "n_directions": 1})  # fmt: skip
     assert len(drawn) == 2
@@ -113,6 +104,5 @@ def test_a_policy_of_ones_own_runs_in_batches_per_search() -> None:
     got = run_batch(cfg, _Spiral, specs)
     for spec, res in zip(specs, got, strict=True):
         ref, _ = run_episode(wisar_env.parallel_env(cfg), _Spiral(), spec)
-        assert (res.found, res.clues_found, res.steps) == (ref.found, ref.clues_found, ref.steps)
-        assert res.mass_swept == pytest.approx(ref.mass_swept, rel=1e-9)
+        assert dataclasses.asdict(res) == dataclasses.asdict(ref)
     assert res.policy == "spiral"

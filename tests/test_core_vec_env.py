@@ -17,10 +17,11 @@ SPEC = EnvSpec("tiny", {"time_limit_s": 600.0})
 
 def test_first_episodes_equal_wisar_vec_env() -> None:
     """Until each copy's first episode ends, CoreVecEnv gives WisarVecEnv's observations,
-    rewards, dones and infos (the terminal observation included)."""
+    rewards, dones and infos (the terminal observation included), bit for bit: the single env
+    is the same core."""
     ours, ref = CoreVecEnv(SPEC, 3, seed=2), WisarVecEnv(SPEC, 3, seed=2)
     assert ours.num_envs == ref.num_envs and ours.observation_space == ref.observation_space
-    np.testing.assert_allclose(ours.reset(), ref.reset(), atol=1e-5)
+    np.testing.assert_array_equal(ours.reset(), ref.reset())
     rng = np.random.default_rng(0)
     n = ours.n_agents
     live = np.ones(3, dtype=bool)
@@ -40,14 +41,14 @@ def test_first_episodes_equal_wisar_vec_env() -> None:
             if d1[c * n]:
                 live[c] = False
                 for k in range(c * n, (c + 1) * n):
-                    np.testing.assert_allclose(
-                        i1[k]["terminal_observation"], i2[k]["terminal_observation"], atol=1e-5
+                    np.testing.assert_array_equal(
+                        i1[k]["terminal_observation"], i2[k]["terminal_observation"]
                     )
                     assert i1[k]["TimeLimit.truncated"] == i2[k]["TimeLimit.truncated"]
                 assert i1[c * n]["episode"] == pytest.approx(i2[c * n]["episode"], abs=1.0)
                 assert i1[c * n]["is_success"] == i2[c * n]["is_success"]
             else:
-                np.testing.assert_allclose(o1[sl], o2[sl], atol=1e-5)
+                np.testing.assert_array_equal(o1[sl], o2[sl])
     assert steps >= 10
     ours.close()
     ref.close()

@@ -12,52 +12,23 @@ from wisar_env.vector import vector_env
 
 
 def _assert_follows_single_envs(
-    venv: Any, envs: list[Any], *, seed: int, rng: np.random.Generator
+    venv: Any, envs: list[Any], *, seed: int, rng: np.random.Generator, reach: float = 1.0
 ) -> None:
     """Search i of ``venv`` and ``envs[i].reset(seed=seed + i)``, driven by the same random
-    actions, give the same observations (to float32 rounding), rewards and flags until each
-    episode ends (the final observation kept in the infos)."""
+    actions (components in ``[-reach, reach]``), give the same observations, rewards, flags and
+    infos, bit for bit (``WisarEnv`` is the one-search view of the same core), until each
+    episode ends (the final observation and info kept in the infos, the search restarted)."""
     obs, _ = venv.reset()
     for i, e in enumerate(envs):
         o, _ = e.reset(seed=seed + i)
-        np.testing.assert_allclose(np.stack([o[a] for a in e.possible_agents]), obs[i], atol=1e-5)
+        np.testing.assert_array_equal(np.stack([o[a] for a in e.possible_agents]), obs[i])
     discrete = venv.config.robots.action_type == "discrete"
     b, live = len(envs), [True] * len(envs)
     while any(live):
         if discrete:
             act = rng.integers(0, 9, (b, venv.n_agents))
         else:
-            act = rng.uniform(-1, 1, (b, venv.n_agents, 2)).astype(np.float32)
-        obs, rew, term, trunc, info = venv.step(act)
-        for i, e in enumerate(envs):
-            if not live[i]:
-                continue
-            o, r, t, u, _ = e.step({a: act[i, j] for j, a in enumerate(e.possible_agents)})
-            a0 = e.possible_agents[0]
-            assert (r[a0], t[a0], u[a0]) == (rew[i, 0], term[i], trunc[i])
-            ended = t[a0] or u[a0]
-            got = info["final_observation"][i] if ended else obs[i]
-            np.testing.assert_allclose(np.stack([o[a] for a in e.possible_agents]), got, atol=1e-5)
-            live[i] = not ended
-
-
-@pytest.mark.parametrize("scenario", sorted(wisar_env.SCENARIOS))
-def test_each_search_equals_its_single_env_over_whole_episodes(scenario: str) -> None:
-    """Search i of ``vector_env(3, seed=0)`` and ``WisarEnv.reset(seed=i)``, driven by the same
-    random actions, give the same observations (to float32 rounding), rewards and flags
-    until each episode ends (the final observation is kept in the infos)."""
-    b = 3
-    venv = vector_env(b, scenario, seed=0)
-    obs, _ = venv.reset()
-    assert obs.shape == (b, venv.n_agents, venv.observation_space.shape[0])
-    envs = [wisar_env.parallel_env(scenario) for _ in range(b)]
-    for i, e in enumerate(envs):
-        o, _ = e.reset(seed=i)
-        np.testing.assert_allclose(np.stack([o[a] for a in e.possible_agents]), obs[i], atol=1e-5)
-    rng = np.random.default_rng(3)
-    live = [True] * b
-    while any(live):
-        act = rng.uniform(-1.2, 1.2, (b, venv.n_agents, 2)).astype(np.float32)
+            act = rng.uniform(-reach, reach, (b, venv.n_agents, 2)).astype(np.float32)
         obs, rew, term, trunc, info = venv.step(act)
         for i, e in enumerate(envs):
             if not live[i]:
@@ -67,14 +38,26 @@ def test_each_search_equals_its_single_env_over_whole_episodes(scenario: str) ->
             assert (r[a0], t[a0], u[a0]) == (rew[i, 0], term[i], trunc[i])
             ended = t[a0] or u[a0]
             got = info["final_observation"][i] if ended else obs[i]
-            ref = np.stack([o[a] for a in e.possible_agents])
-            np.testing.assert_allclose(ref, got, atol=1e-5)
+            np.testing.assert_array_equal(np.stack([o[a] for a in e.possible_agents]), got)
             src = info["final_info"] if ended else info
             assert src["clues_found"][i] == inf[a0]["clues_found"]
             assert src["prediction_version"][i] == inf[a0]["prediction_version"]
             if ended:
                 live[i] = False
                 assert info["time_s"][i] == venv.config.target.head_start_s  # restarted
+
+
+@pytest.mark.parametrize("scenario", sorted(wisar_env.SCENARIOS))
+def test_each_search_equals_its_single_env_over_whole_episodes(scenario: str) -> None:
+    """Search i of ``vector_env(3, seed=0)`` and ``WisarEnv.reset(seed=i)`` follow each other
+    bit for bit over whole episodes (actions beyond the unit disk included)."""
+    b = 3
+    venv = vector_env(b, scenario, seed=0)
+    assert venv.observation_space.shape is not None
+    envs = [wisar_env.parallel_env(scenario) for _ in range(b)]
+    _assert_follows_single_envs(venv, envs, seed=0, rng=np.random.default_rng(3), reach=1.2)
+    obs, _ = venv.reset()
+    assert obs.shape == (b, venv.n_agents, venv.observation_space.shape[0])
 
 
 def test_auto_reset_gives_new_episodes_and_reset_repeats() -> None:
@@ -178,8 +161,8 @@ def test_edge_settings_equal_single_env(overrides: dict[str, object]) -> None:
 @pytest.mark.parametrize("credit", [0.0, 1.0])
 def test_coverage_reward_equals_single_env(credit: float) -> None:
     """With the coverage reward on (the shipped PPO setting, w_coverage = 50), vector_env's
-    per-robot rewards and coverage shares equal WisarEnv's to 1e-9 (the positions agree to
-    1e-9 m, see test_core); they contain the swept-mass term (they differ from the rewards
+    per-robot rewards and coverage shares equal WisarEnv's bit for bit (the same core); they
+    contain the swept-mass term (they differ from the rewards
     without it), and with coverage_credit = 1 the robots' rewards differ but sum to n times
     the team reward."""
     b = 2
@@ -209,9 +192,9 @@ def test_coverage_reward_equals_single_env(credit: float) -> None:
             if not e.agents:
                 continue
             _, r, _, _, inf = e.step({a: act[i, j] for j, a in enumerate(e.possible_agents)})
-            np.testing.assert_allclose([r[a] for a in e.possible_agents], rew[i], atol=1e-9)
+            np.testing.assert_array_equal([r[a] for a in e.possible_agents], rew[i])
             shares = [inf[a]["coverage_share"] for a in e.possible_agents]
-            np.testing.assert_allclose(shares, share[i], atol=1e-12)
+            np.testing.assert_array_equal(shares, share[i])
     assert extra > 0.1
     assert (spread > 0.1) == (credit > 0.0)
 
@@ -233,7 +216,7 @@ def test_terrain_mix_runs_each_search_on_its_terrain() -> None:
 
 
 def test_team_states_equal_the_env_state() -> None:
-    """venv.team_states() is WisarEnv.state() of each search (to float32 rounding) at the
+    """venv.team_states() is WisarEnv.state() of each search (bit for bit) at the
     start and after steps with clue finds, and team_states(final=True) is the state of the
     searches that ended, before their restart."""
     b = 3
@@ -248,14 +231,13 @@ def test_team_states_equal_the_env_state() -> None:
         st = venv.team_states()
         for i, e in enumerate(envs):
             if e.agents:
-                np.testing.assert_allclose(st[i], e.state(), atol=1e-5)
+                np.testing.assert_array_equal(st[i], e.state())
         act = rng.uniform(-1, 1, (b, venv.n_agents, 2)).astype(np.float32)
         _, _, term, trunc, _ = venv.step(act)
         for i, e in enumerate(envs):
             if e.agents:
                 e.step({a: act[i, j] for j, a in enumerate(e.possible_agents)})
                 if term[i] or trunc[i]:
-                    np.testing.assert_allclose(venv.team_states(final=True)[i], e.state(),
-                                               atol=1e-5)  # fmt: skip
+                    np.testing.assert_array_equal(venv.team_states(final=True)[i], e.state())
                     checked_final += 1
     assert checked_final >= 1
