@@ -69,14 +69,8 @@ class BatchBasicMotion:
 
     def __init__(self, scalar: Sequence[BasicMotionPolicy]) -> None:
         self.scalar = list(scalar)
-        p = self.scalar[0]
-        self.name = p.name
-        self.shelter_radius_m = p.shelter_radius_m
-        self.shelter_revisit_s = p.shelter_revisit_s
-        self.inner_fraction = p.inner_fraction
-        self.clearance_m = p.clearance_m
-        self.n_polyline = p.n_polyline
-        self.follow_curve = p.follow_curve
+        self.settings = self.scalar[0]  # the strategy's settings (the same for every search)
+        self.name = self.settings.name
 
     # ------------------------------------------------------------------ set-up
     def start(self, view: Any, config: Any, seeds: Sequence[int]) -> None:
@@ -97,7 +91,7 @@ class BatchBasicMotion:
         self._route_len = np.zeros((b, n), dtype=np.int64)
         self._route_at = np.zeros((b, n), dtype=np.int64)
         self._version = np.full(b, -1, dtype=np.int64)
-        self._poly = np.zeros((b, k, self.n_polyline, 2))
+        self._poly = np.zeros((b, k, self.settings.n_polyline, 2))
         self._origin = np.zeros((b, 2))
         self._inspected = np.full((b, view.shelters_m.shape[0]), -math.inf)
         self._shelter_of = np.full((b, n), -1, dtype=np.int64)
@@ -145,7 +139,7 @@ class BatchBasicMotion:
         # mode transitions that take effect from the next decision on
         arrived = np.linalg.norm(self._goal - pos, axis=-1) <= step
         new_mode = np.where((mode == RETURN) & arrived & sel, TANGENT, mode)
-        if not self.follow_curve:
+        if not self.settings.follow_curve:
             new_mode = np.where((mode == TANGENT) & sel, CIRCLE, new_mode)
         back = (mode == SHELTER) & arrived & sel
         new_mode[back] = RETURN
@@ -167,9 +161,8 @@ class BatchBasicMotion:
         first = assign[rows].min(axis=1)
         innermost = self._poly[rows, first]  # (G, M, 2)
         origin = self._origin[rows]
-        r_max = self.inner_fraction * np.linalg.norm(innermost - origin[:, None], axis=-1).mean(
-            axis=-1
-        )
+        radius = np.linalg.norm(innermost - origin[:, None], axis=-1).mean(axis=-1)
+        r_max = self.settings.inner_fraction * radius
         lim = np.maximum(r_max, r_min)
         bi, ri = np.nonzero(inner)
         g_of = np.searchsorted(rows, bi)
@@ -191,7 +184,7 @@ class BatchBasicMotion:
         tv = TeamView.from_batch(view, b)
         curves = self.scalar[b].curves_for(tv)
         self._version[b] = tv.prediction_version
-        poly = contour_polylines(curves, self.n_polyline)
+        poly = contour_polylines(curves, self.settings.n_polyline)
         self._poly[b] = poly
         self._origin[b] = curves.origin_m
         pos = tv.robots_m
@@ -215,14 +208,14 @@ class BatchBasicMotion:
         pos = tv.robots_m
         poly = self._poly[b]
         for s_idx, shelter in enumerate(tv.shelters_m):
-            if tv.t_s - self._inspected[b, s_idx] < self.shelter_revisit_s:
+            if tv.t_s - self._inspected[b, s_idx] < self.settings.shelter_revisit_s:
                 continue
             if not _inside(poly[-1], shelter):
                 continue
             sent = False
             for r in shelter_inspectors(
                 shelter, poly, self._assign[b], self._mode[b] != SHELTER, pos,
-                self.shelter_radius_m,
+                self.settings.shelter_radius_m,
             ):  # fmt: skip
                 self._mode[b, r] = SHELTER
                 self._goal[b, r] = shelter
@@ -255,8 +248,9 @@ class BatchBasicMotion:
                     c, r = centers[hit[i]], radii[hit[i]]
                     entry = pos[i] + tau[i] * step * vel[b, i]
                     out = entry - c
-                    start = c + out * (r + self.clearance_m) / max(float(np.linalg.norm(out)), 1e-9)
-                    way = arc_waypoints(c, r, start, vel[b, i], clearance_m=self.clearance_m)
+                    gap = self.settings.clearance_m
+                    start = c + out * (r + gap) / max(float(np.linalg.norm(out)), 1e-9)
+                    way = arc_waypoints(c, r, start, vel[b, i], clearance_m=gap)
                     pts = np.concatenate([start[None], way])
                     self._ensure(pts.shape[0])
                     route = self._route[b, i]
