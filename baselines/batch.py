@@ -78,20 +78,25 @@ def _velocities(params: CoreParams, actions: NDArray[np.float32]) -> F64:
     return arr * (params.config.robots.robot_speed_mps / np.maximum(norm, 1.0))[..., None]
 
 
-def run_batch(config: EnvConfig, make_policy: Callable[[], Any], specs: Sequence[Any]) -> list[Any]:
+def run_batch(
+    config: EnvConfig, make_policy: Callable[[], Any], specs: Sequence[Any], *,
+    params: CoreParams | None = None,
+) -> list[Any]:  # fmt: skip
     """Play the episodes ``specs`` (:class:`~baselines.episodes.EpisodeSpec`) together.
 
     Args:
         config: The scenario (continuous actions).
         make_policy: Builds one scalar policy (called once per episode).
         specs: The episodes (seed, person speed and heading).
+        params: The core's parameters of ``config`` when already built (reused across
+            batches); None builds them.
 
     Returns:
         One :class:`~baselines.episodes.EpisodeResult` per spec, in order.
     """
     from baselines.episodes import EpisodeResult
 
-    params = make_params(config)
+    params = make_params(config) if params is None else params
     b = len(specs)
     scalar = [make_policy() for _ in range(b)]
     policy: Any = scalar[0].batched(scalar) if hasattr(scalar[0], "batched") else PerSearch(scalar)

@@ -54,13 +54,13 @@ def _worker_chunk(
         from baselines.batch import run_batch
 
         policy, scenario, overrides, _ = chunk[0]
-        cfg = wisar_env.make_config(scenario, **overrides)
+        params = _core_params(scenario, overrides)
         if policy in POLICIES:
             factory = POLICIES[policy]
         else:  # a checkpoint: loaded once, shared by the batch
             loaded = make_policy(policy, allow_sb3_zip=allow_sb3_zip)
             factory = lambda: loaded  # noqa: E731
-        return run_batch(cfg, factory, [t[3] for t in chunk])
+        return run_batch(params.config, factory, [t[3] for t in chunk], params=params)
     return [run_task(t) for t in chunk]
 
 
@@ -217,16 +217,16 @@ def evaluate(
     overrides = dict(overrides or {})
     ppo = batch is not None
     if batch is None:
-        batch = AUTO_BATCH if _core_runs(scenario, overrides) else 1
-    if isinstance(batch, bool) or not isinstance(batch, int) or batch < 1:
+        try:
+            _core_params(scenario, overrides)
+            batch = AUTO_BATCH
+        except ValueError:  # not on the core (a terrain drawn per episode), or a bad config
+            batch = 1
+    elif isinstance(batch, bool) or not isinstance(batch, int) or batch < 1:
         raise ValueError(f"batch={batch!r} is invalid: must be an integer >= 1")
-    if batch > 1:
-        from wisar_env.core import make_params
-
-        make_params(wisar_env.make_config(scenario, **overrides))  # the core supports it
-    probe = wisar_env.parallel_env(scenario=scenario, **overrides)
-    pdf = probe.unwrapped.config.target.profile.speed_pdf
-    probe.close()
+    elif batch > 1:
+        _core_params(scenario, overrides)  # the core runs it (else its ValueError says why)
+    pdf = wisar_env.make_config(scenario, **overrides).target.profile.speed_pdf
     if fixed_target is not None:
         v, h = fixed_target
         specs = [EpisodeSpec(i, seed + i, float(v), float(h)) for i in range(episodes or 100)]
@@ -267,15 +267,22 @@ def evaluate(
     return [by_key[task_key(t)] for t in tasks]
 
 
-def _core_runs(scenario: str, overrides: dict[str, Any]) -> bool:
-    """Whether the batched core runs this scenario (one terrain for every episode)."""
+def _core_params(scenario: str, overrides: dict[str, Any]) -> Any:
+    """The batched core's parameters of a scenario, built once per process (the terrain and
+    model cost ~20 ms; every batch of a run reuses them).
+
+    Raises:
+        ValueError: If the core cannot run the scenario (a terrain drawn per episode).
+    """
     from wisar_env.core import make_params
 
-    try:
-        make_params(wisar_env.make_config(scenario, **overrides))
-    except ValueError:
-        return False
-    return True
+    key = (scenario, json.dumps(overrides, sort_keys=True))
+    cache = _WORKER.setdefault("params", {})
+    if key not in cache:
+        if len(cache) >= 8:  # a few scenarios / ray counts per run
+            cache.clear()
+        cache[key] = make_params(wisar_env.make_config(scenario, **overrides))
+    return cache[key]
 
 
 def progress_bar(total: int, enabled: bool) -> Any:

@@ -58,13 +58,8 @@ class CoreVecEnv(VecEnv):
     ) -> None:
         n_envs = check_int("n_envs", n_envs, lo=1)
         self.spec = EnvSpec(spec) if isinstance(spec, str) else spec
-        try:
-            self.venv = vector_env(n_envs, self.spec.scenario, seed=seed,
-                                   terrain_seeds=terrain_seeds, **self.spec.overrides)  # fmt: skip
-        except ValueError as exc:
-            if "terrain_seed" not in str(exc):
-                raise
-            raise ValueError(f"{exc}; or train with run.vec = 'ours' (--vec ours)") from None
+        self.venv = vector_env(n_envs, self.spec.scenario, seed=seed, terrain_seeds=terrain_seeds,
+                               **self.spec.overrides)  # fmt: skip
         self.n_envs = n_envs
         self.n_agents = self.venv.n_agents
         self.central_state = bool(central_state)

@@ -7,10 +7,10 @@
     obs, rewards, terminated, truncated, infos = venv.step(actions)  # actions (B, n, 2)
 
 Search ``i``'s first episode is the episode of ``WisarEnv.reset(seed=seed + i)`` (same draws,
-same rules, one core: observations and rewards equal bit for bit, see tests/test_vector.py). A search that
-ends is reset at once with a fresh seed (auto-reset): the returned observation is the new
-episode's first, and ``infos["final_observation"]`` / ``infos["final_info"]`` keep the last
-ones of the episode that ended (valid where ``terminated | truncated``).
+same rules, one core: observations and rewards equal bit for bit, see tests/test_vector.py).
+A search that ends is reset at once with a fresh seed (auto-reset): the returned observation
+is the new episode's first, and ``infos["final_observation"]`` / ``infos["final_info"]`` keep
+the last ones of the episode that ended (valid where ``terminated | truncated``).
 """
 
 from __future__ import annotations

@@ -254,13 +254,13 @@ class World:
         s.clue_found, s.clue_found_s = sim.clue_found[0, :c], sim.clue_found_s[0, :c]
         last = sim.last_clue_m[0]
         s.last_clue_m = None if np.isnan(last[0]) else last.copy()
-        known = sim.known[0]
-        if not np.array_equal(known, s.obstacles.known):
-            s.obstacles = cfg.layout.obstacles.mark_known(known)
         version = int(sim.version[0])
-        if version != s.prediction_version:
+        if version != s.prediction_version:  # (a discovery re-wraps the curves: a new version)
             s.curves = sim.curves(0, levels_of(self.params))
             s.prediction_version = version
+            known = sim.known[0]
+            if not np.array_equal(known, s.obstacles.known):
+                s.obstacles = cfg.layout.obstacles.mark_known(known)
         s.swept_frac = sim.cov_swept[0] if self.params.coverage is not None else None
 
     @property

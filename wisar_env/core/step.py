@@ -176,12 +176,12 @@ def _start(params: CoreParams, seeds: Sequence[Seed], target_speed_mps: F64 | No
     curve_obs = resample_many(points, angles, r_obs)
     levels = levels_of(params)
     for b in range(nb):
-        curves = curves_from(arrays, b, levels)
         if robots_m is not None:
             robots[b] = place_outside(np.asarray(robots_m[b], dtype=np.float64),
                                       params.centers_m, params.radii_m, params.extent_m, 0.5,
                                       lkp)  # fmt: skip
         elif cfg.robots.initial_deployment == "curves":
+            curves = curves_from(arrays, b, levels)
             alloc = allocate_robots(n, curves.arc_m.mean(axis=0))
             poly = contour_polylines(curves, cfg.prediction.contour_samples)
             pos = deployment_positions(curves, alloc, poly)
