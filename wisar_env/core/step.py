@@ -119,7 +119,9 @@ def reset(
     Returns:
         The state at the start of the search.
     """
-    return _start(params, seeds, target_speed_mps, target_heading_rad, robots_m, False)[0]
+    return reset_recorded(params, seeds, target_speed_mps=target_speed_mps,
+                          target_heading_rad=target_heading_rad, robots_m=robots_m,
+                          knots=False)[0]  # fmt: skip
 
 
 def reset_recorded(
@@ -129,14 +131,10 @@ def reset_recorded(
     target_speed_mps: F64 | None = None,
     target_heading_rad: F64 | None = None,
     robots_m: F64 | None = None,
+    knots: bool = True,
 ) -> tuple[SimState, PersonMove]:
-    """:func:`reset`, also returning the person's path over the head start (for a trail)."""
-    return _start(params, seeds, target_speed_mps, target_heading_rad, robots_m, True)
-
-
-def _start(params: CoreParams, seeds: Sequence[Seed], target_speed_mps: F64 | None,
-           target_heading_rad: F64 | None, robots_m: F64 | None,
-           knots: bool) -> tuple[SimState, PersonMove]:  # fmt: skip
+    """:func:`reset`, also returning the person's path over the head start (for a trail;
+    ``knots=False`` skips recording it, as :func:`reset` does)."""
     cfg = params.config
     nb = len(seeds)
     if nb == 0:
