@@ -37,7 +37,6 @@ from wisar_env.core.step import reset_recorded
 from wisar_env.core.step import step as core_step
 from wisar_env.core.update import levels_of
 from wisar_env.prediction import IsoprobabilityModel
-from wisar_env.rewards import CoverageGrid
 from wisar_env.seeding import Streams, make_streams
 from wisar_env.target import TargetState
 from wisar_env.terrain import HeightMap, Obstacles
@@ -262,11 +261,6 @@ class World:
             if not np.array_equal(known, s.obstacles.known):
                 s.obstacles = cfg.layout.obstacles.mark_known(known)
         s.swept_frac = sim.cov_swept[0] if self.params.coverage is not None else None
-
-    @property
-    def coverage(self) -> CoverageGrid | None:
-        """The coverage reward's grid (None when ``w_coverage`` is 0)."""
-        return self.params.coverage
 
     @property
     def next_propagation_s(self) -> float:
