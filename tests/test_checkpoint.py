@@ -62,12 +62,23 @@ def saved(tmp_path: Path, model: Any) -> Path:
 def test_converted_checkpoints_give_the_old_zips_actions(name: str) -> None:
     """The shipped SB3 zips were converted to the safe format; their deterministic actions on
     64 fixed observations (real paper_example observations and random ones from the space),
-    recorded from the zip before it was removed, are reproduced exactly."""
+    recorded from the zip before it was removed (on an Intel CPU), are reproduced.
+
+    Bit for bit on the recording machine only: torch's float32 matmuls sum in the order of the
+    CPU's kernels, and on an AMD EPYC the actions (in [-1, 1]) differ by up to 7.7e-7 (half of
+    them by one or a few ulps). The tolerance, 5e-6, is 6.5x that; the control below shows it
+    still catches weights off by 1e-5 relative (actions then move by >= 1.5e-5).
+    """
     folder = ROOT / "training" / "checkpoints" / name
     ref = np.load(folder / "reference_actions.npz")
     policy = make_policy(f"ppo:{folder}")
     actions, _ = policy.model.predict(ref["observations"], deterministic=True)
-    np.testing.assert_array_equal(actions, ref["actions"])
+    np.testing.assert_allclose(actions, ref["actions"], rtol=0.0, atol=5e-6)
+    with torch.no_grad():
+        for weights in policy.model.parameters():
+            weights.mul_(1.0 + 1e-5)
+    off, _ = policy.model.predict(ref["observations"], deterministic=True)
+    assert np.abs(off - ref["actions"]).max() > 5e-6
     trained = {"n_robots": 6, "w_clue": 1.0, "w_coverage": 50.0, "w_find": 30.0, "w_time": 0.01}
     assert policy.env_spec == EnvSpec("paper_example", trained)
 

@@ -167,6 +167,36 @@ def test_termination_on_find() -> None:
         env.step({})
 
 
+def _info_types(infos: dict[str, dict[str, Any]]) -> dict[str, dict[str, type]]:
+    return {a: {k: type(v) for k, v in info.items()} for a, info in infos.items()}
+
+
+@pytest.mark.parametrize("scenario", sorted(wisar_env.SCENARIOS))
+@pytest.mark.parametrize("end", ["truncated", "terminated"])
+def test_info_contract(scenario: str, end: str) -> None:
+    """reset's and every step's infos, the last step's included, carry the same keys with the
+    same Python types for every agent (TorchRL's PettingZooWrapper builds its info spec from
+    reset's and fails on a key that appears later); observations are float32 throughout."""
+    kw: dict[str, Any] = {"time_limit_s": 90.0}
+    if end == "terminated":  # robots start on a person who stays put: found on the first step
+        kw.update(target_speed_mps=0.0, initial_deployment="lkp")
+    env = wisar_env.parallel_env(scenario, **kw)
+    steps = rollout(env, 10, seed=3)
+    info0 = steps[0][1]
+    contract = _info_types(info0)
+    assert set(contract) == set(env.possible_agents)
+    assert contract["robot_0"] == {"found": bool, "time_s": float, "prediction_version": int,
+                                   "clues_found": int, "coverage_share": float}  # fmt: skip
+    assert info0["robot_0"]["coverage_share"] == 0.0
+    for obs, *_, infos in steps:
+        assert _info_types(infos) == {a: contract[a] for a in infos}
+        assert {o.dtype for o in obs.values()} == {np.dtype(np.float32)}
+    last = steps[-1]
+    assert set(last[-1]) == set(env.possible_agents)  # the final step reports every agent
+    assert all(last[2 if end == "terminated" else 3].values())
+    assert env.agents == []
+
+
 def test_truncation_at_time_limit() -> None:
     env = wisar_env.parallel_env("tiny", time_limit_s=75.0)
     env.reset(seed=0)

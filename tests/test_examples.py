@@ -1,10 +1,13 @@
 """Every script in examples/ runs (small settings). SB3 and Gymnasium ones run by default; the
 heavy stacks (RLlib, TorchRL, BenchMARL) only in the ``slow`` run, each skipped with the extra
-to install when its framework is missing."""
+to install when its framework is missing, except for the stacks named in the comma-separated
+``WISAR_REQUIRE_STACKS`` (``.ci/stacks`` sets it): there a missing framework fails the test."""
 
 from __future__ import annotations
 
+import importlib
 import importlib.util
+import os
 import re
 import subprocess
 import sys
@@ -27,6 +30,14 @@ def _main(name: str) -> Any:
         sys.modules[module] = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(sys.modules[module])
     return sys.modules[module].main
+
+
+def _stack(module: str, extra: str) -> None:
+    """Import the stack's ``module``; skip when it is missing, unless CI requires ``extra``."""
+    if extra in os.environ.get("WISAR_REQUIRE_STACKS", "").split(","):
+        importlib.import_module(module)  # fails the test, loudly, when the stack is broken
+    else:
+        pytest.importorskip(module, reason=f'needs the {extra} extra: pip install -e ".[{extra}]"')
 
 
 def test_every_example_is_listed_and_tested() -> None:
@@ -61,7 +72,7 @@ def test_gymnasium_single_robot() -> None:
 def test_rllib_shared_policy() -> None:
     """One iteration with two env runners on a local Ray (3 CPUs). Run as a script: Ray's
     workers must be able to load the env creator (``__main__`` is pickled by value)."""
-    pytest.importorskip("ray.rllib", reason='needs the rllib extra: pip install -e ".[rllib]"')
+    _stack("ray.rllib", "rllib")
     assert _mentions('_main("rllib_shared_policy")') == 1  # this test runs it as a script:
     args = ["--env-runners", "2", "--batch", "128"]
     done = subprocess.run(
@@ -76,15 +87,19 @@ def test_rllib_shared_policy() -> None:
 
 @pytest.mark.slow
 def test_torchrl_rollout() -> None:
-    pytest.importorskip("torchrl", reason='needs the torchrl extra: pip install -e ".[torchrl]"')
-    rollout = _main("torchrl_rollout")(["--steps", "10"])
-    assert tuple(rollout["robot", "observation"].shape[:2]) == (10, 4)
+    _stack("torchrl", "torchrl")
+    rollout = _main("torchrl_rollout")(["--steps", "70"])  # tiny: 60 steps an episode at most
+    assert tuple(rollout["robot", "observation"].shape[:2]) == (70, 4)
+    info = rollout["next", "robot", "info"]  # every step's infos, in reset's spec
+    assert sorted(info.keys()) == [
+        "clues_found", "coverage_share", "found", "prediction_version", "time_s"
+    ]  # fmt: skip
+    assert int(rollout["next", "done"].sum()) >= 1  # ran on past an episode's end
+    assert (info["time_s"] >= 600.0).all()  # tiny's head start: the search's clock
 
 
 @pytest.mark.slow
 def test_benchmarl_task() -> None:
-    pytest.importorskip(
-        "benchmarl", reason='needs the benchmarl extra: pip install -e ".[benchmarl]"'
-    )
+    _stack("benchmarl", "benchmarl")
     experiment = _main("benchmarl_task")(["--frames", "240"])
     assert experiment.total_frames == 240

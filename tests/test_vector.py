@@ -241,3 +241,34 @@ def test_team_states_equal_the_env_state() -> None:
                     np.testing.assert_array_equal(venv.team_states(final=True)[i], e.state())
                     checked_final += 1
     assert checked_final >= 1
+
+
+def _layout(infos: dict[str, Any]) -> dict[str, tuple[np.dtype, tuple[int, ...]]]:
+    return {k: (v.dtype, v.shape) for k, v in infos.items() if not k.startswith("final_")}
+
+
+@pytest.mark.parametrize("mix", [False, True])
+def test_info_contract(mix: bool) -> None:
+    """reset's infos have the keys, dtypes and shapes of every step's; a step on which some
+    search ends adds final_observation (B, n, D) float32 and a final_info of the same layout
+    again; observations are float32 throughout."""
+    kw: dict[str, Any] = {"terrain_seeds": [1, 2]} if mix else {}
+    venv = vector_env(4, "tiny", seed=0, time_limit_s=90.0, **kw)
+    obs, infos = venv.reset()
+    contract = _layout(infos)
+    assert set(contract) == {"found", "found_s", "time_s", "prediction_version", "clues_found",
+                             "coverage_share"}  # fmt: skip
+    assert contract["coverage_share"] == (np.dtype(np.float64), (4, venv.n_agents))
+    assert not infos["coverage_share"].any()
+    rng, ended = np.random.default_rng(0), False
+    for _ in range(4):  # 90 s = 3 steps: every search ends on the third
+        assert obs.dtype == np.float32
+        obs, *_, infos = venv.step(rng.uniform(-1, 1, (4, venv.n_agents, 2)))
+        assert set(infos) - set(contract) <= {"final_observation", "final_info"}
+        assert _layout(infos) == contract
+        if "final_info" in infos:
+            ended = True
+            assert _layout(infos["final_info"]) == contract
+            assert infos["final_observation"].dtype == np.float32
+            assert infos["final_observation"].shape == obs.shape
+    assert ended

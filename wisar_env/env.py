@@ -34,9 +34,11 @@ is detected, ``+w_clue`` (1) per clue found, ``-w_time`` (0.01) per step, option
 **Episode end.** One step = ``decision_dt_s`` (30 s). Termination (all agents) when any
 robot passes within ``target_detection_radius_m`` (10 m) of the person, detected exactly over
 the swept motion; truncation at ``head_start_s + time_limit_s`` (1800 s + 2 h of search).
-After either, ``agents`` is empty. ``infos[agent]`` = ``{"found", "time_s",
-"prediction_version", "clues_found"}``, plus ``"coverage_share"`` (the robot's own part of
-the newly swept mass) after a step.
+After either, ``agents`` is empty. ``infos[agent]`` = ``{"found": bool, "time_s": float,
+"prediction_version": int, "clues_found": int, "coverage_share": float}`` after ``reset`` and
+after every ``step`` alike (the same keys and types: spec-building wrappers such as TorchRL's
+read them from ``reset``); ``coverage_share`` is the robot's own part of the newly swept mass
+(0.0 at reset).
 
 **Arguments.** ``parallel_env(scenario="paper_example", render_mode=None, **overrides)``:
 ``scenario`` is a name in ``wisar_env.SCENARIOS`` or an ``EnvConfig``; ``overrides`` are any
@@ -207,7 +209,8 @@ class WisarEnv(ParallelEnv[str, NDArray[np.float32], Any]):
         self.agents = self.possible_agents[:]
         obs = self._observe(state)
         info = self._info(state)
-        return dict(zip(self.agents, obs, strict=True)), {a: dict(info) for a in self.agents}
+        infos = {a: {**info, "coverage_share": 0.0} for a in self.agents}
+        return dict(zip(self.agents, obs, strict=True)), infos
 
     def step(
         self, actions: dict[str, Any]

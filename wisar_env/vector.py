@@ -105,7 +105,9 @@ class VectorEnv:
 
         Returns:
             ``(obs (B, n, D), infos)`` with (B,) arrays ``found``, ``found_s`` (the contact
-            time, NaN before a find), ``time_s``, ``prediction_version``, ``clues_found``.
+            time, NaN before a find), ``time_s``, ``prediction_version``, ``clues_found``
+            and the (B, n) ``coverage_share`` (zero at reset): the keys, dtypes and shapes of
+            :meth:`step`'s infos.
         """
         seed = _check_seed(seed)
         if seed is not None:
@@ -159,7 +161,7 @@ class VectorEnv:
         rewards = robot_rewards(ev, self.config.reward, self.n_agents)
         obs = observe_batch(self.params, self.layout, state)
         infos: dict[str, Any] = self._infos(state)
-        infos["coverage_share"] = ev.coverage_shares.copy()
+        infos["coverage_share"][:] = ev.coverage_shares
         done = ev.terminated | ev.truncated
         if done.any():
             idx = np.flatnonzero(done)
@@ -173,7 +175,6 @@ class VectorEnv:
             obs[idx] = observe_batch(self.params, self.layout, fresh)
             for k, v in self._infos(fresh).items():
                 infos[k][idx] = v
-            infos["coverage_share"][idx] = 0.0
         self.state = state
         return obs, rewards, ev.terminated.copy(), ev.truncated.copy(), infos
 
@@ -213,6 +214,7 @@ class VectorEnv:
             "time_s": state.t_s.copy(),
             "prediction_version": state.version.copy(),
             "clues_found": state.clue_found.sum(axis=1),
+            "coverage_share": np.zeros(state.robots_m.shape[:2]),
         }
 
 
