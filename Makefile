@@ -1,6 +1,7 @@
 # Two commands on a fresh machine; each creates and fills its own venv.
 #   make demo   the main job: scripted-baseline evaluation of paper_example (torch-free)
-#   make test   the test suite with line + branch coverage and its floors (docs/testing.md)
+#   make test   the test suite with line + branch coverage and its floors (docs/testing.md;
+#               the kernels' tests once more with NUMBA_DISABLE_JIT=1, so coverage sees them)
 #               (make test-slow: the slow paper-result checks, ~10 min)
 #   make figures / bench / lint / docs   extras
 #   make mutation [MODULE=deployment]   mutation testing of the model/core modules (slow, not in
@@ -17,8 +18,10 @@ STAMP_RUN := $(VENV)/.installed-run
 STAMP_DEV := $(VENV)/.installed-dev
 # Coverage floors, set just under the measured values (docs/testing.md): the combined line +
 # branch total of the three packages (pytest-cov), then the lines of each package.
-COV_FLAGS := --cov=wisar_env --cov=baselines --cov=training --cov-branch --cov-report=term \
-	--cov-fail-under=92
+COV_FLAGS := --cov=wisar_env --cov=baselines --cov=training --cov-branch
+# The compiled kernels are invisible to coverage: their tests run once more as Python
+# (NUMBA_DISABLE_JIT=1, small scenarios), appended to the same data, before the floors.
+NOJIT_TESTS := tests/test_observe.py
 LINE_FLOORS := wisar_env=97 baselines=89 training=81
 STAMP_MUT := $(VENV)/.installed-mutation
 MODULE ?=
@@ -49,7 +52,9 @@ figures: $(STAMP_RUN)
 	$(BIN)/python docs/make_figures.py --out docs/figures
 
 test: $(STAMP_DEV)
-	$(BIN)/python -m pytest -q $(COV_FLAGS)
+	$(BIN)/python -m pytest -q $(COV_FLAGS) --cov-report=
+	NUMBA_DISABLE_JIT=1 $(BIN)/python -m pytest -q -p no:cacheprovider $(COV_FLAGS) --cov-append \
+		--cov-report=term --cov-fail-under=92 $(NOJIT_TESTS)
 	$(BIN)/python .ci/coverage_floor.py $(LINE_FLOORS)
 
 test-slow: $(STAMP_DEV)

@@ -84,6 +84,8 @@ def run(modules: list[str]) -> None:
             subprocess.run(
                 [str(BIN / "mutmut"), "run", "--max-children", "1"],
                 cwd=wd,
+                # the kernels run as Python, so that mutants inside them are seen
+                env={**os.environ, "NUMBA_DISABLE_JIT": "1"},
                 check=True,
                 stdout=log,
                 stderr=subprocess.STDOUT,

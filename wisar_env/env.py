@@ -305,7 +305,8 @@ class WisarEnv(ParallelEnv[str, NDArray[np.float32], Any]):
 
     # ----------------------------------------------------------------- extras
     def state(self) -> NDArray[np.float32]:
-        """Global state of the team's knowledge (:func:`~wisar_env.observations.global_state`)."""
+        """Global state of the team's knowledge
+        (:func:`~wisar_env.core.observe.team_state_batch`)."""
         sim = self.world.sim
         if sim is None:
             raise RuntimeError("state() called before reset()")

@@ -1,10 +1,11 @@
 """Per-agent observation vectors, the global state, and their spaces.
 
-Every agent observes one flat float32 vector; every robot of every search is computed in one
-vectorised call (:func:`wisar_env.core.observe.observe_batch`, which the env also runs, for
-its one search) and the env splits the (n, D) array into its dict. The policy sees only what
-a real team knows (robot poses, curves, LKP / clue origin, known obstacles, shelters, clues
-found, time), never the target or the unknown obstacles.
+Every agent observes one flat float32 vector; every robot of every search is written by one
+compiled kernel call (:func:`wisar_env.core.observe.observe_batch`, which the env also runs,
+for its one search; the team state by :func:`~wisar_env.core.observe.team_state_batch`),
+and the env splits the (n, D) array into its dict. The policy sees only what a real team
+knows (robot poses, curves, LKP / clue origin, known obstacles, shelters, clues found, time),
+never the target or the unknown obstacles.
 
 Normalisation (``L`` = ``obs_scale_m`` = half the map diagonal; relative = other minus own):
 
@@ -46,16 +47,10 @@ from numpy.typing import NDArray
 
 from wisar_env.config import EnvConfig
 
-__all__ = ["ObservationLayout", "global_state", "nearest_teammates"]
+__all__ = ["ObservationLayout"]
 
 F64 = NDArray[np.float64]
 _N_TIME = 3
-
-
-def _teammates(n: int) -> NDArray[np.intp]:
-    """(n, n - 1) indices of every robot's teammates in index order."""
-    idx = np.arange(n)
-    return np.array([np.delete(idx, i) for i in range(n)], dtype=np.intp).reshape(n, n - 1)
 
 
 def _slices(parts: list[tuple[str, int]]) -> tuple[MappingProxyType[str, slice], int]:
@@ -113,7 +108,6 @@ class ObservationLayout:
     head_start_s: float
     n_all_obstacles: int
     n_shelters: int
-    _mates: NDArray[np.intp]
 
     def __reduce__(self) -> tuple[Any, ...]:
         """Pickle / deepcopy support (``MappingProxyType`` itself cannot be pickled)."""
@@ -154,7 +148,6 @@ class ObservationLayout:
             speed_mps=cfg.robots.robot_speed_mps, time_limit_s=cfg.episode.time_limit_s,
             period_s=cfg.episode.propagation_period_s, head_start_s=cfg.target.head_start_s,
             n_all_obstacles=m, n_shelters=s_n,
-            _mates=_teammates(n),
         )  # fmt: skip
 
     def observation_space(self) -> spaces.Box:
@@ -164,82 +157,3 @@ class ObservationLayout:
     def state_space(self) -> spaces.Box:
         """``Box(-clip, clip, (state_size,), float32)``."""
         return spaces.Box(-self.clip, self.clip, (self.state_size,), np.float32)
-
-    def time_features(self, t_s: float, next_prop_s: float, origin_time_s: float) -> F64:
-        """(3,) search-time fraction, time to next propagation fraction, time since origin."""
-        return np.array([
-            (t_s - self.head_start_s) / self.time_limit_s,
-            (next_prop_s - t_s) / self.period_s,
-            (t_s - origin_time_s) / self.time_limit_s,
-        ])  # fmt: skip
-
-
-def nearest_teammates(zp: NDArray[np.complex128], count: int, out: NDArray[np.float32]) -> None:
-    """Fill ``out`` (..., n, count, 3) with each robot's ``count`` nearest teammates: relative
-    x, y and present (1), nearest first (ties in index order), zero rows past ``n - 1``.
-
-    ``zp`` (..., n) holds the robots' scaled positions as complex numbers; leading axes are
-    independent searches (the batched core passes (B, n)).
-    """
-    n = zp.shape[-1]
-    take = min(count, n - 1)
-    out[...] = 0.0
-    if take <= 0:
-        return
-    rel = zp[..., None, :] - zp[..., :, None]  # (..., n, n): teammate j relative to robot i
-    dist = np.abs(rel)
-    dist[..., np.arange(n), np.arange(n)] = np.inf  # never oneself
-    order = np.argsort(dist, axis=-1, kind="stable")[..., :take]
-    sel = np.take_along_axis(rel, order, axis=-1)
-    out[..., :take, 0] = sel.real
-    out[..., :take, 1] = sel.imag
-    out[..., :take, 2] = 1.0
-
-
-def global_state(
-    layout: ObservationLayout,
-    robots_m: F64,
-    vel_mps: F64,
-    curve_points_m: F64,
-    origin_m: F64,
-    obstacles_xy_r_known: F64,
-    shelters_m: F64,
-    clues_xy_found: F64,
-    time_features: F64,
-) -> NDArray[np.float32]:
-    """The team's knowledge as one vector (centralised critics); never the true target.
-
-    Positions are relative to the map centre over ``L``; obstacles are (x, y, r, known) with
-    unknown ones zeroed; clues are (x, y, found) slots, zero until found.
-
-    Args:
-        layout: Constants of the scenario.
-        robots_m, vel_mps: (n, 2).
-        curve_points_m: (R, K, 2).
-        origin_m: (2,).
-        obstacles_xy_r_known: (m, 4) all obstacles as (x, y, r, known).
-        shelters_m: (s, 2).
-        clues_xy_found: (max_clues, 3) found clues (x, y, 1), zero rows otherwise.
-        time_features: (3,).
-
-    Returns:
-        (state_size,) float32 inside the state space.
-    """
-    sl, inv, c = layout.state_slices, 1.0 / layout.scale_m, layout.centre_m
-    out = np.zeros(layout.state_size, dtype=np.float32)
-    out[sl["positions"]] = ((robots_m - c) * inv).ravel()
-    out[sl["velocities"]] = (vel_mps / layout.speed_mps).ravel()
-    out[sl["curves"]] = ((curve_points_m - c) * inv).ravel()
-    out[sl["origin"]] = (origin_m - c) * inv
-    obs = obstacles_xy_r_known.copy()
-    obs[:, :2] = (obs[:, :2] - c) * inv
-    obs[:, 2] *= inv
-    obs[obs[:, 3] == 0.0] = 0.0
-    out[sl["obstacles"]] = obs.ravel()
-    out[sl["shelters"]] = ((shelters_m - c) * inv).ravel()
-    cl = clues_xy_found.copy()
-    cl[:, :2] = np.where(cl[:, 2:3] > 0.0, (cl[:, :2] - c) * inv, 0.0)
-    out[sl["clues"]] = cl.ravel()
-    out[sl["time"]] = time_features
-    np.clip(out, -layout.clip, layout.clip, out=out)
-    return out

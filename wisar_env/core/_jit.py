@@ -28,4 +28,4 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 def kernel(fn: F) -> F:
     """``fn`` compiled with ``njit(cache=True, nogil=True)`` (see the module docstring)."""
-    return njit(cache=True, nogil=True)(fn)  # type: ignore[no-any-return]
+    return njit(cache=True, nogil=True)(fn)  # type: ignore[return-value]

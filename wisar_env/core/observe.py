@@ -1,19 +1,27 @@
-"""Observations of ``B`` searches at once (the batched core).
+"""Observations and team states of ``B`` searches at once: two compiled kernels.
 
-:func:`observe_batch` is :func:`wisar_env.observations.observe` (see its table of slices and
-scaling) with a leading batch axis: (B, n, D) float32, search ``b`` equal to ``observe`` on
-that search.
+:func:`observe_batch` writes every robot's observation of every search, (B, n, D) float32,
+with the slices and scaling of :mod:`wisar_env.observations` (its table);
+:func:`team_state_batch` writes every search's team state (``WisarEnv.state()``), (B, S)
+float32. Each is one kernel call (:mod:`wisar_env.core._jit`): a loop over searches and robots
+with the entries written in the order of the table, in float64 and rounded once to float32,
+except the curve and teammate blocks, which are float32 differences of float32 positions
+scaled by ``1 / L`` (as the first version wrote them). Nearest items are chosen nearest first,
+ties in index order; absent slots are zero. Every entry is clipped to ``[-clip, clip]``.
 (The rewards are :func:`wisar_env.rewards.team_reward`, which takes (B,) events.)
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
+from wisar_env.core._jit import kernel, prange
 from wisar_env.core.params import CoreParams
 from wisar_env.core.state import SimState
-from wisar_env.observations import ObservationLayout, global_state, nearest_teammates
+from wisar_env.observations import ObservationLayout
 
 __all__ = ["observe_batch", "team_state_batch"]
 
@@ -21,99 +29,203 @@ F64 = NDArray[np.float64]
 F32 = NDArray[np.float32]
 
 
-def _nearest(
-    zp: NDArray[np.complex128], items: NDArray[np.complex128], radii: F64 | None,
-    mask: NDArray[np.bool_] | None, count: int, out: F32,
+@kernel
+def _clip(v: float | np.floating, c: float) -> float | np.floating:
+    """``v`` clipped to ``[-c, c]`` (NaN stays NaN)."""
+    if v > c:
+        return c
+    if v < -c:
+        return -c
+    return v
+
+
+@kernel
+def _nearest_slots(
+    out: F32, base: int, xs: F64, ys: F64, dist: F64, radii: F64, count: int, clip: float
 ) -> None:  # fmt: skip
-    """Fill ``out`` (B, n, count, 3 or 4) with the nearest items (those in ``mask`` (B, m))
-    to each point (B, n): rel x, rel y, [radius], present."""
-    if items.shape[0] == 0 or count == 0:
-        out[...] = 0.0
-        return
-    rel = items - zp[..., None]  # (B, n, m)
-    dist = np.abs(rel) if radii is None else np.abs(rel) - radii
-    if mask is not None:
-        dist = np.where(mask[:, None, :], dist, np.inf)
-    take = min(count, items.shape[0])
-    order = dist.argmin(axis=-1)[..., None] if take == 1 else np.argsort(dist, axis=-1)[..., :take]
-    sel = np.take_along_axis(rel, order, axis=-1)
-    present = np.isfinite(np.take_along_axis(dist, order, axis=-1))
-    out[..., :take, 0] = np.where(present, sel.real, 0.0)
-    out[..., :take, 1] = np.where(present, sel.imag, 0.0)
-    if radii is not None:
-        out[..., :take, 2] = np.where(present, radii[order], 0.0)
-    out[..., :take, -1] = present
-    if take < count:
-        out[..., take:, :] = 0.0
+    """Write the ``count`` items of smallest finite ``dist`` into ``out[base:]``, nearest
+    first (ties in index order), each as (x, y, [radius,] present) with ``radii`` given
+    (len > 0) or not; the slots past the finite items stay zero. ``dist`` is consumed."""
+    width = 4 if radii.shape[0] > 0 else 3
+    for s in range(count):
+        best, arg = math.inf, -1
+        for j in range(dist.shape[0]):
+            if dist[j] < best:
+                best, arg = dist[j], j
+        o = base + s * width
+        if arg < 0:  # no finite item left
+            for q in range(width * (count - s)):
+                out[o + q] = 0.0
+            return
+        dist[arg] = math.inf
+        out[o] = _clip(xs[arg], clip)
+        out[o + 1] = _clip(ys[arg], clip)
+        if width == 4:
+            out[o + 2] = _clip(radii[arg], clip)
+        out[o + width - 1] = 1.0
+
+
+@kernel
+def _observe(
+    out: F32, robots: F64, vel: F64, curves: F64, origin: F64, centers: F64, radii: F64,
+    known: NDArray[np.bool_], shelters: F64, t: F64, next_prop: F64, origin_t: F64,
+    clues_found: NDArray[np.int64], last_clue: F64, centre: F64, half: F64, inv: float,
+    inv_speed: float, head_start: float, time_limit: float, period: float, clip: float,
+    n_mates: int, n_obst: int, offsets: NDArray[np.int64],
+) -> None:  # fmt: skip
+    """Fill ``out`` (B, n, D); ``offsets`` = the starts of the slices curves, teammates,
+    obstacles, shelter, time, clues; ``n_mates`` < 0: every teammate in index order."""
+    nb, n = robots.shape[0], robots.shape[1]
+    n_pts = curves.shape[1]
+    m, n_s = centers.shape[0], shelters.shape[0]
+    o_curve, o_mate, o_obst, o_shel, o_time, o_clue = offsets
+    for b in prange(nb):
+        xs = np.empty(max(m, n_s, n))
+        ys = np.empty_like(xs)
+        dist = np.empty_like(xs)
+        rad = np.empty(m)
+        tf0 = (t[b] - head_start) / time_limit
+        tf1 = (next_prop[b] - t[b]) / period
+        tf2 = (t[b] - origin_t[b]) / time_limit
+        for i in range(n):
+            row = out[b, i]
+            rx, ry = robots[b, i, 0] * inv, robots[b, i, 1] * inv
+            rx32, ry32 = np.float32(rx), np.float32(ry)
+            row[0] = _clip((robots[b, i, 0] - centre[0]) / half[0], clip)
+            row[1] = _clip((robots[b, i, 1] - centre[1]) / half[1], clip)
+            row[2] = _clip(vel[b, i, 0] * inv_speed, clip)
+            row[3] = _clip(vel[b, i, 1] * inv_speed, clip)
+            for p in range(n_pts + 1):  # the curve points, then the origin
+                px = curves[b, p, 0] if p < n_pts else origin[b, 0]
+                py = curves[b, p, 1] if p < n_pts else origin[b, 1]
+                row[o_curve + 2 * p] = _clip(np.float32(px * inv) - rx32, clip)
+                row[o_curve + 2 * p + 1] = _clip(np.float32(py * inv) - ry32, clip)
+            if n_mates < 0:
+                k = o_mate
+                for j in range(n):
+                    if j != i:
+                        row[k] = _clip(np.float32(robots[b, j, 0] * inv) - rx32, clip)
+                        row[k + 1] = _clip(np.float32(robots[b, j, 1] * inv) - ry32, clip)
+                        k += 2
+            elif n_mates > 0:
+                for j in range(n):
+                    xs[j] = robots[b, j, 0] * inv - rx
+                    ys[j] = robots[b, j, 1] * inv - ry
+                    dist[j] = math.inf if j == i else math.hypot(xs[j], ys[j])
+                _nearest_slots(row, o_mate, xs, ys, dist[:n], rad[:0], n_mates, clip)
+            for j in range(m):
+                xs[j] = centers[j, 0] * inv - rx
+                ys[j] = centers[j, 1] * inv - ry
+                rad[j] = radii[j] * inv
+                dist[j] = math.hypot(xs[j], ys[j]) - rad[j] if known[b, j] else math.inf
+            if m > 0:
+                _nearest_slots(row, o_obst, xs, ys, dist[:m], rad, n_obst, clip)
+            else:
+                row[o_obst : o_obst + 4 * n_obst] = 0.0
+            for j in range(n_s):
+                xs[j] = shelters[j, 0] * inv - rx
+                ys[j] = shelters[j, 1] * inv - ry
+                dist[j] = math.hypot(xs[j], ys[j])
+            if n_s > 0:
+                _nearest_slots(row, o_shel, xs, ys, dist[:n_s], rad[:0], 1, clip)
+            else:
+                row[o_shel : o_shel + 3] = 0.0
+            row[o_time] = _clip(tf0, clip)
+            row[o_time + 1] = _clip(tf1, clip)
+            row[o_time + 2] = _clip(tf2, clip)
+            row[o_clue] = _clip(clues_found[b] / 10.0, clip)
+            if clues_found[b] > 0:
+                row[o_clue + 1] = _clip(last_clue[b, 0] * inv - rx, clip)
+                row[o_clue + 2] = _clip(last_clue[b, 1] * inv - ry, clip)
+                row[o_clue + 3] = 1.0
+            else:
+                row[o_clue + 1 : o_clue + 4] = 0.0
+
+
+def _offsets(slices: dict[str, slice] | object, names: tuple[str, ...]) -> NDArray[np.int64]:
+    return np.array([slices[k].start for k in names], dtype=np.int64)  # type: ignore[index]
 
 
 def observe_batch(params: CoreParams, layout: ObservationLayout, state: SimState) -> F32:
     """(B, n, D) float32 observations of every robot of every search."""
-    sl, inv = layout.slices, 1.0 / layout.scale_m
-    robots = state.robots_m
-    nb, n = robots.shape[:2]
-    rs = np.ascontiguousarray(robots * inv, dtype=np.float64)
-    zp = rs.view(np.complex128)[..., 0]  # (B, n)
+    nb, n = state.robots_m.shape[:2]
     out = np.empty((nb, n, layout.size), dtype=np.float32)
-    out[..., sl["position"]] = (robots - layout.centre_m) / layout.half_size_m
-    out[..., sl["velocity"]] = state.robot_vel_mps * (1.0 / layout.speed_mps)
-    block = out[..., sl["curves"].start : sl["origin"].stop]
-    pts = np.concatenate([state.curve_obs_m.reshape(nb, -1, 2), state.origin_m[:, None]], axis=1)
-    pts = pts * inv
-    rs32 = rs.astype(np.float32)
-    np.subtract(pts[:, None, :, 0].astype(np.float32), rs32[..., 0:1], out=block[..., 0::2])
-    np.subtract(pts[:, None, :, 1].astype(np.float32), rs32[..., 1:2], out=block[..., 1::2])
-    if layout.n_obs_teammates is None:
-        mates = out[..., sl["teammates"]].reshape(nb, n, n - 1, 2)
-        np.subtract(rs32[:, layout._mates], rs32[:, :, None, :], out=mates)
-    else:
-        near = np.empty((nb, n, layout.n_obs_teammates, 3), dtype=np.float32)
-        nearest_teammates(zp, layout.n_obs_teammates, near)
-        out[..., sl["teammates"]] = near.reshape(nb, n, -1)
-    cen = np.ascontiguousarray(params.centers_m * inv).view(np.complex128).ravel()
-    n_o = layout.n_obs_obstacles
-    obs_o = out[..., sl["obstacles"]].reshape(nb, n, n_o, 4)
-    _nearest(zp, cen, params.radii_m * inv, state.known, n_o, obs_o)
-    out[..., sl["obstacles"]] = obs_o.reshape(nb, n, 4 * n_o)
-    shel = np.ascontiguousarray(params.shelters_m * inv).view(np.complex128).ravel()
-    obs_s = out[..., sl["shelter"]].reshape(nb, n, 1, 3)
-    _nearest(zp, shel, None, None, 1, obs_s)
-    out[..., sl["shelter"]] = obs_s.reshape(nb, n, 3)
-    t = state.t_s
-    time = np.stack([
-        (t - layout.head_start_s) / layout.time_limit_s,
-        (state.next_prop_s - t) / layout.period_s,
-        (t - state.origin_time_s) / layout.time_limit_s,
-    ], axis=-1)  # fmt: skip
-    out[..., sl["time"]] = time[:, None, :]
-    c = sl["clues"]
-    found = state.clue_found.sum(axis=1)
-    out[..., c.start] = (found / 10.0)[:, None]
-    any_found = found > 0
-    rel = (np.nan_to_num(state.last_clue_m) * inv)[:, None, :] - rs
-    out[..., c.start + 1 : c.start + 3] = np.where(any_found[:, None, None], rel, 0.0)
-    out[..., c.stop - 1] = any_found[:, None]
-    np.clip(out, -layout.clip, layout.clip, out=out)
+    names = ("curves", "teammates", "obstacles", "shelter", "time", "clues")
+    _observe(
+        out, state.robots_m, state.robot_vel_mps, state.curve_obs_m.reshape(nb, -1, 2),
+        state.origin_m, params.centers_m, params.radii_m, state.known, params.shelters_m,
+        state.t_s, state.next_prop_s, state.origin_time_s,
+        state.clue_found.sum(axis=1, dtype=np.int64), state.last_clue_m, layout.centre_m,
+        layout.half_size_m, 1.0 / layout.scale_m, 1.0 / layout.speed_mps, layout.head_start_s,
+        layout.time_limit_s, layout.period_s, layout.clip,
+        -1 if layout.n_obs_teammates is None else layout.n_obs_teammates,
+        layout.n_obs_obstacles, _offsets(layout.slices, names),
+    )  # fmt: skip
     return out
 
 
+@kernel
+def _team_state(
+    out: F32, robots: F64, vel: F64, curves: F64, origin: F64, centers: F64, radii: F64,
+    known: NDArray[np.bool_], shelters: F64, clue_m: F64, clue_found: NDArray[np.bool_],
+    t: F64, next_prop: F64, origin_t: F64, centre: F64, inv: float, speed: float,
+    head_start: float, time_limit: float, period: float, clip: float,
+    offsets: NDArray[np.int64],
+) -> None:  # fmt: skip
+    """Fill ``out`` (B, S); ``offsets`` = the starts of the state slices positions,
+    velocities, curves, origin, obstacles, shelters, clues, time."""
+    nb, n = robots.shape[0], robots.shape[1]
+    o_pos, o_vel, o_curve, o_orig, o_obst, o_shel, o_clue, o_time = offsets
+    for b in prange(nb):
+        row = out[b]
+        for i in range(n):
+            for d in range(2):
+                row[o_pos + 2 * i + d] = _clip((robots[b, i, d] - centre[d]) * inv, clip)
+                row[o_vel + 2 * i + d] = _clip(vel[b, i, d] / speed, clip)
+        for p in range(curves.shape[1]):
+            for d in range(2):
+                row[o_curve + 2 * p + d] = _clip((curves[b, p, d] - centre[d]) * inv, clip)
+        for d in range(2):
+            row[o_orig + d] = _clip((origin[b, d] - centre[d]) * inv, clip)
+        for j in range(centers.shape[0]):
+            k = o_obst + 4 * j
+            if known[b, j]:
+                row[k] = _clip((centers[j, 0] - centre[0]) * inv, clip)
+                row[k + 1] = _clip((centers[j, 1] - centre[1]) * inv, clip)
+                row[k + 2] = _clip(radii[j] * inv, clip)
+                row[k + 3] = 1.0
+            else:
+                row[k : k + 4] = 0.0
+        for j in range(shelters.shape[0]):
+            for d in range(2):
+                row[o_shel + 2 * j + d] = _clip((shelters[j, d] - centre[d]) * inv, clip)
+        for c in range(clue_found.shape[1]):
+            k = o_clue + 3 * c
+            if clue_found[b, c]:
+                row[k] = _clip((clue_m[b, c, 0] - centre[0]) * inv, clip)
+                row[k + 1] = _clip((clue_m[b, c, 1] - centre[1]) * inv, clip)
+                row[k + 2] = 1.0
+            else:
+                row[k : k + 3] = 0.0
+        row[o_time] = _clip((t[b] - head_start) / time_limit, clip)
+        row[o_time + 1] = _clip((next_prop[b] - t[b]) / period, clip)
+        row[o_time + 2] = _clip((t[b] - origin_t[b]) / time_limit, clip)
+
+
 def team_state_batch(params: CoreParams, layout: ObservationLayout, state: SimState) -> F32:
-    """(B, S) float32 team states, search ``b`` equal to ``WisarEnv.state()`` on that search
-    (:func:`wisar_env.observations.global_state` per search)."""
+    """(B, S) float32 team states, search ``b`` equal to ``WisarEnv.state()`` on that search:
+    the team's knowledge, never the person (robots, curves, origin, every obstacle as
+    (x, y, r, known) with unknown ones zero, shelters, clues as (x, y, found) slots, time),
+    positions relative to the map centre over ``L``."""
     nb = state.batch_size
     out = np.empty((nb, layout.state_size), dtype=np.float32)
-    obst = np.zeros((params.radii_m.shape[0], 4))
-    obst[:, :2], obst[:, 2] = params.centers_m, params.radii_m
-    clues = np.zeros((params.max_clues, 3))
-    for b in range(nb):  # one vector per search (B <= MAX_ENVS)
-        obst[:, 3] = state.known[b]
-        clues[:] = 0.0
-        found = state.clue_found[b]
-        clues[found, :2] = state.clue_m[b, found]
-        clues[found, 2] = 1.0
-        time = layout.time_features(float(state.t_s[b]), float(state.next_prop_s[b]),
-                                    float(state.origin_time_s[b]))  # fmt: skip
-        out[b] = global_state(layout, state.robots_m[b], state.robot_vel_mps[b],
-                              state.curve_obs_m[b], state.origin_m[b], obst, params.shelters_m,
-                              clues, time)  # fmt: skip
+    names = ("positions", "velocities", "curves", "origin", "obstacles", "shelters", "clues",
+             "time")  # fmt: skip
+    _team_state(
+        out, state.robots_m, state.robot_vel_mps, state.curve_obs_m.reshape(nb, -1, 2),
+        state.origin_m, params.centers_m, params.radii_m, state.known, params.shelters_m,
+        state.clue_m, state.clue_found, state.t_s, state.next_prop_s, state.origin_time_s,
+        layout.centre_m, 1.0 / layout.scale_m, layout.speed_mps, layout.head_start_s,
+        layout.time_limit_s, layout.period_s, layout.clip, _offsets(layout.state_slices, names),
+    )  # fmt: skip
     return out
