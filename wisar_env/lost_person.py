@@ -23,10 +23,13 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import optimize, stats
+
+if TYPE_CHECKING:
+    from scipy.stats import rv_continuous
 
 __all__ = [
     "CHILD_1_6",
@@ -107,7 +110,7 @@ class BoundedNormalSpeedPDF:
         return cls(mean_mps=mean_mps, std_mps=half / 3.0, lower_mps=lower_mps, upper_mps=upper_mps)
 
     @property
-    def _dist(self) -> stats.rv_continuous:
+    def _dist(self) -> rv_continuous:
         return _truncnorm(self.mean_mps, self.std_mps, self.lower_mps, self.upper_mps)
 
     @property
@@ -145,8 +148,11 @@ class BoundedNormalSpeedPDF:
 
 
 @lru_cache(maxsize=256)
-def _truncnorm(mean: float, std: float, lo: float, hi: float) -> stats.rv_continuous:
-    """The frozen SciPy truncated normal (cached: building one costs ~0.5 ms)."""
+def _truncnorm(mean: float, std: float, lo: float, hi: float) -> rv_continuous:
+    """The frozen SciPy truncated normal (cached: building one costs ~0.5 ms). scipy.stats is
+    imported here, on first use, not with the package (it costs ~0.8 s)."""
+    from scipy import stats
+
     return stats.truncnorm((lo - mean) / std, (hi - mean) / std, loc=mean, scale=std)
 
 
@@ -203,6 +209,8 @@ def speed_pdf_from_distance_percentiles(
         return pdf.contour_speeds(p[inner]) - v[inner]
 
     start = np.array([float(np.interp(0.5, p, v)), math.log(max(np.ptp(v), 1e-3) / 2.0)])
+    from scipy import optimize
+
     fit = optimize.least_squares(residual, start, method="lm")
     mean = float(np.clip(fit.x[0], lower_mps, upper_mps))
     return BoundedNormalSpeedPDF(

@@ -1,19 +1,25 @@
-"""Robot motion and exact swept detection for a batch of searches (the batched core).
+"""Robot motion and exact swept detection for a batch of searches: compiled kernels.
 
 :func:`move_robots` is the robots' obstacle slide (the scalar
 :class:`~wisar_env.reference_world.ReferenceWorld` calls it too) over any number of robots
 with their own time windows. :func:`detect` is its swept detection for ``B`` searches at
-once: a broad phase of bounding circles gives the (search, robot, item) pairs that may
-touch, and one vectorised closed form (:func:`pair_contact_times`, the arithmetic of
-:func:`~wisar_env.geometry.first_contact_times` per pair) times them exactly.
+once: for every (search, robot, item) a broad phase of bounding circles, then, for the pairs
+that may touch, the closed form of :func:`~wisar_env.geometry.first_contact_times` per pair of
+straight pieces (:func:`_contact`), which times them exactly. Each is one kernel call
+(:mod:`wisar_env.core._jit`): a loop over robots or searches with the scalar arithmetic of
+the first version, operation for operation.
 """
 
 from __future__ import annotations
 
+import math
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
-from wisar_env.geometry import NEVER, circle_entry, clamp_to_extent
+from wisar_env.core._jit import kernel, prange
+from wisar_env.geometry import NEVER
 
 __all__ = ["detect", "move_robots", "pair_contact_times"]
 
@@ -21,13 +27,87 @@ F64 = NDArray[np.float64]
 B8 = NDArray[np.bool_]
 Pieces = tuple[F64, F64, F64, F64]
 _EPS_M = 1e-6  # stand-off from an obstacle boundary after a contact, m
+_TOL_M = 1e-7  # penetration tolerated before a contact counts (geometry.circle_entry), m
 
 
-def _dist(points_m: F64, refs_m: F64) -> F64:
-    """(n, S) distances between points and references (C-contiguous (., 2) float64)."""
-    zp = np.ascontiguousarray(points_m).view(np.complex128)  # (n, 1)
-    zr = np.ascontiguousarray(refs_m).view(np.complex128).ravel()  # (S,)
-    return np.abs(zp - zr)
+def _f64(x: Any) -> Any:
+    """A C-contiguous float64 array of ``x`` (no copy when it is one already)."""
+    return np.ascontiguousarray(x, dtype=np.float64)
+
+
+@kernel
+def _entry(
+    px: float, py: float, dx: float, dy: float, centers: F64, radii: F64, cx: float,
+    cy: float, reach: float,
+) -> tuple[float, int]:  # fmt: skip
+    """First circle the segment ``p + tau d``, ``tau in [0, 1]``, enters, among the circles
+    within ``reach + radius`` of ``(cx, cy)`` (the broad phase): ``(tau, index)``, ``(inf,
+    -1)`` if none (:func:`wisar_env.geometry.circle_entry`'s rule: closer than
+    ``radius - tol`` while moving inwards)."""
+    best, arg = math.inf, -1
+    a = dx * dx + dy * dy
+    safe_a = a if a > 0.0 else 1.0
+    for j in range(radii.shape[0]):
+        if math.hypot(cx - centers[j, 0], cy - centers[j, 1]) > reach + radii[j]:
+            continue
+        wx, wy, r = px - centers[j, 0], py - centers[j, 1], radii[j]
+        b = wx * dx + wy * dy
+        if b >= 0.0:
+            continue
+        c = wx * wx + wy * wy - r * r
+        tau_min = min(max(-b / safe_a, 0.0), 1.0)
+        mx, my = wx + tau_min * dx, wy + tau_min * dy
+        if not mx * mx + my * my < (r - _TOL_M) * (r - _TOL_M):
+            continue
+        tau = max((-b - math.sqrt(max(b * b - a * c, 0.0))) / safe_a, 0.0)
+        if tau < best:
+            best, arg = tau, j
+    return best, arg
+
+
+@kernel
+def _move(
+    p0: F64, vel: F64, t0: F64, h: F64, centers: F64, radii: F64, xmin: float, xmax: float,
+    ymin: float, ymax: float, times: F64, pos: F64, centre: F64, radius: F64,
+) -> None:  # fmt: skip
+    """Fill the pieces' ``times`` (n, 3) (start, slide start, end), ``pos`` (n, 3, 2) and the
+    bounding circles ``centre`` (n, 2), ``radius`` (n,) of every robot's path."""
+    for r in prange(p0.shape[0]):
+        x0, y0 = p0[r, 0], p0[r, 1]
+        ex = min(max(x0 + vel[r, 0] * h[r], xmin), xmax)
+        ey = min(max(y0 + vel[r, 1] * h[r], ymin), ymax)
+        cx, cy = 0.5 * (x0 + ex), 0.5 * (y0 + ey)
+        chord = math.hypot(ex - x0, ey - y0)
+        t1 = t0[r] + h[r]
+        times[r, 0], times[r, 1], times[r, 2] = t0[r], t1, t1
+        pos[r, 0, 0], pos[r, 0, 1] = x0, y0
+        pos[r, 1, 0], pos[r, 1, 1] = ex, ey
+        pos[r, 2, 0], pos[r, 2, 1] = ex, ey
+        centre[r, 0], centre[r, 1] = cx, cy
+        radius[r] = 0.5 * chord
+        dx, dy = ex - x0, ey - y0
+        tau, j = _entry(x0, y0, dx, dy, centers, radii, cx, cy, 0.5 * chord)
+        if not tau <= 1.0:
+            continue
+        # stop _EPS_M before the boundary, then slide along the tangent (inward part removed)
+        tc = max(tau - _EPS_M / math.hypot(dx, dy), 0.0)
+        qx, qy = x0 + tc * dx, y0 + tc * dy
+        nx, ny = qx - centers[j, 0], qy - centers[j, 1]
+        norm = math.hypot(nx, ny)
+        nx, ny = nx / norm, ny / norm
+        remx, remy = (1.0 - tc) * dx, (1.0 - tc) * dy
+        inward = remx * nx + remy * ny
+        sx, sy = remx - inward * nx, remy - inward * ny
+        d2x = min(max(qx + sx, xmin), xmax) - qx
+        d2y = min(max(qy + sy, ymin), ymax) - qy
+        radius[r] = 1.5 * chord  # the slide stays within 1.5 chords of the centre
+        tau2, _ = _entry(qx, qy, d2x, d2y, centers, radii, cx, cy, 1.5 * chord)
+        t2 = 1.0
+        if tau2 <= 1.0:
+            t2 = max(tau2 - _EPS_M / max(math.hypot(d2x, d2y), 1e-300), 0.0)
+        times[r, 1] = t0[r] + tc * h[r]
+        pos[r, 1, 0], pos[r, 1, 1] = qx, qy
+        pos[r, 2, 0], pos[r, 2, 1] = qx + t2 * d2x, qy + t2 * d2y
 
 
 def move_robots(
@@ -51,51 +131,63 @@ def move_robots(
         start / end of two straight pieces (the second is empty without a slide); every
         robot's path lies within ``radius`` (n,) of ``centre`` (n, 2) (the broad phases).
     """
-    lo = np.array([extent[0], extent[2]])
-    hi = np.array([extent[1], extent[3]])
-    end = np.clip(p0 + vel * h[:, None], lo, hi)
-    centre = 0.5 * (p0 + end)
-    chord = np.hypot(end[:, 0] - p0[:, 0], end[:, 1] - p0[:, 1])
-    radius = 0.5 * chord
-    t1 = t0 + h
-    mid, last, tmid = end, end, t1
-    if radii.shape[0]:
-        dist = _dist(centre, centers)  # (n, m)
-        near = dist <= radius[:, None] + radii
-        rows = np.nonzero(near.any(axis=1))[0]
-        if rows.size:
-            cols = np.nonzero(near[rows].any(axis=0))[0]
-            d = end[rows] - p0[rows]
-            tau, j = circle_entry(p0[rows], d, centers[cols], radii[cols])
-            hit = tau <= 1.0
-            if hit.any():
-                rows, tau, j, d = rows[hit], tau[hit], cols[j[hit]], d[hit]
-                tc = np.maximum(tau - _EPS_M / np.hypot(d[:, 0], d[:, 1]), 0.0)
-                q = p0[rows] + tc[:, None] * d
-                nrm = q - centers[j]
-                nrm /= np.hypot(nrm[:, 0], nrm[:, 1])[:, None]
-                rem = (1.0 - tc)[:, None] * d
-                slide = rem - np.sum(rem * nrm, axis=1)[:, None] * nrm  # inward part removed
-                d2 = clamp_to_extent(q + slide, extent) - q
-                radius[rows] = 1.5 * chord[rows]  # the slide stays within 1.5 chords
-                cols = np.nonzero((dist[rows] <= radius[rows, None] + radii).any(axis=0))[0]
-                tau2, _ = circle_entry(q, d2, centers[cols], radii[cols])
-                l2 = np.hypot(d2[:, 0], d2[:, 1])
-                t2 = np.where(
-                    tau2 <= 1.0, np.maximum(tau2 - _EPS_M / np.maximum(l2, 1e-300), 0.0), 1.0
-                )
-                mid, last = end.copy(), end.copy()
-                mid[rows] = q
-                last[rows] = q + t2[:, None] * d2
-                tmid = t1.copy()
-                tmid[rows] = t0[rows] + tc * h[rows]
-    pieces = (
-        np.column_stack([t0, tmid]),
-        np.column_stack([tmid, t1]),
-        np.stack([p0, mid], axis=1),
-        np.stack([mid, last], axis=1),
-    )
+    n = p0.shape[0]
+    times, pos = np.empty((n, 3)), np.empty((n, 3, 2))
+    centre, radius = np.empty((n, 2)), np.empty(n)
+    xmin, xmax, ymin, ymax = map(float, extent)
+    _move(_f64(p0), _f64(vel), _f64(t0), _f64(h), _f64(centers), _f64(radii), xmin, xmax, ymin,
+          ymax, times, pos, centre, radius)  # fmt: skip
+    pieces = (times[:, :2], times[:, 1:], pos[:, :2], pos[:, 1:])
     return pieces, centre, radius
+
+
+@kernel
+def _contact(
+    a_t0: float, a_t1: float, a_x0: float, a_y0: float, a_x1: float, a_y1: float,
+    b_t0: float, b_t1: float, b_x0: float, b_y0: float, b_x1: float, b_y1: float,
+    radius_m: float,
+) -> float:  # fmt: skip
+    """Earliest time two straight pieces come within ``radius_m``, ``inf`` if never: the
+    closed form of :func:`~wisar_env.geometry.first_contact_times` for one pair (a B piece
+    lasting ``NEVER`` or longer stands still)."""
+    lo, hi = max(a_t0, b_t0), min(a_t1, b_t1)
+    dur_a, dur_b = a_t1 - a_t0, b_t1 - b_t0
+    inv_a = 1.0 / dur_a if dur_a > 0.0 else 0.0
+    inv_b = 1.0 / dur_b if dur_b > 0.0 and dur_b < NEVER else 0.0
+    vax, vay = (a_x1 - a_x0) * inv_a, (a_y1 - a_y0) * inv_a
+    vbx, vby = (b_x1 - b_x0) * inv_b, (b_y1 - b_y0) * inv_b
+    sa, sb = lo - a_t0, lo - b_t0
+    dpx = a_x0 + vax * sa - b_x0 - vbx * sb
+    dpy = a_y0 + vay * sa - b_y0 - vby * sb
+    dvx, dvy = vax - vbx, vay - vby
+    a = dvx * dvx + dvy * dvy
+    b = dpx * dvx + dpy * dvy
+    c = dpx * dpx + dpy * dpy - radius_m * radius_m
+    safe_a = a if a > 0.0 else 1.0
+    span = hi - lo
+    tau_min = min(max(-b / safe_a, 0.0), max(span, 0.0))
+    if not (span >= 0.0 and c + tau_min * (2.0 * b + a * tau_min) <= 0.0):
+        return math.inf
+    if c <= 0.0:
+        return lo
+    disc = max(b * b - a * c, 0.0)
+    return lo + min((-b - math.sqrt(disc)) / safe_a, tau_min)
+
+
+@kernel
+def _pair_times(
+    a_t0: F64, a_t1: F64, a_p0: F64, a_p1: F64, b_t0: F64, b_t1: F64, b_p0: F64, b_p1: F64,
+    radius_m: F64, out: F64,
+) -> None:  # fmt: skip
+    for e in prange(a_t0.shape[0]):
+        first = math.inf
+        for p in range(a_t0.shape[1]):
+            first = min(first, _contact(
+                a_t0[e, p], a_t1[e, p], a_p0[e, p, 0], a_p0[e, p, 1], a_p1[e, p, 0],
+                a_p1[e, p, 1], b_t0[e], b_t1[e], b_p0[e, 0], b_p0[e, 1], b_p1[e, 0],
+                b_p1[e, 1], radius_m[e],
+            ))  # fmt: skip
+        out[e] = first
 
 
 def pair_contact_times(
@@ -109,30 +201,37 @@ def pair_contact_times(
     Returns:
         (E,) earliest time within ``radius_m`` (E,), s, or ``inf``.
     """
-    lo = np.maximum(a_t0, b_t0[:, None])  # (E, P)
-    hi = np.minimum(a_t1, b_t1[:, None])
-    dur_a = a_t1 - a_t0
-    inv_a = np.divide(1.0, dur_a, out=np.zeros_like(dur_a), where=dur_a > 0.0)
-    dur_b = b_t1 - b_t0
-    inv_b = np.divide(1.0, dur_b, out=np.zeros_like(dur_b), where=(dur_b > 0.0) & (dur_b < NEVER))
-    va = (a_p1 - a_p0) * inv_a[..., None]  # (E, P, 2)
-    vb = (b_p1 - b_p0) * inv_b[:, None]  # (E, 2)
-    sa = lo - a_t0
-    sb = lo - b_t0[:, None]
-    dpx = a_p0[..., 0] + va[..., 0] * sa - b_p0[:, None, 0] - vb[:, None, 0] * sb
-    dpy = a_p0[..., 1] + va[..., 1] * sa - b_p0[:, None, 1] - vb[:, None, 1] * sb
-    dvx = va[..., 0] - vb[:, None, 0]
-    dvy = va[..., 1] - vb[:, None, 1]
-    a = dvx * dvx + dvy * dvy
-    b = dpx * dvx + dpy * dvy
-    c = dpx * dpx + dpy * dpy - np.square(radius_m)[:, None]
-    safe_a = np.where(a > 0.0, a, 1.0)
-    span = hi - lo
-    tau_min = np.clip(-b / safe_a, 0.0, np.maximum(span, 0.0))
-    hit = (span >= 0.0) & (c + tau_min * (2.0 * b + a * tau_min) <= 0.0)
-    disc = np.maximum(b * b - a * c, 0.0)
-    tau = np.where(c <= 0.0, 0.0, np.minimum((-b - np.sqrt(disc)) / safe_a, tau_min))
-    return np.asarray(np.where(hit, lo + tau, np.inf).min(axis=1))
+    out = np.empty(a_t0.shape[0])
+    _pair_times(_f64(a_t0), _f64(a_t1), _f64(a_p0), _f64(a_p1), _f64(b_t0), _f64(b_t1),
+                _f64(b_p0), _f64(b_p1), _f64(radius_m), out)  # fmt: skip
+    return out
+
+
+@kernel
+def _detect(
+    a_t0: F64, a_t1: F64, a_p0: F64, a_p1: F64, centre: F64, radius: F64, b_t0: F64,
+    b_t1: F64, b_p0: F64, b_p1: F64, ref: F64, within: F64, item_radius: F64, live: B8,
+    out: F64,
+) -> None:  # fmt: skip
+    nb, n, n_p = a_t0.shape
+    for b in prange(nb):
+        for s in range(live.shape[1]):
+            first = math.inf
+            if live[b, s]:
+                for i in range(n):
+                    dx = centre[b, i, 0] - ref[b, s, 0]
+                    dy = centre[b, i, 1] - ref[b, s, 1]
+                    reach = radius[b, i] + within[b, s]
+                    if not dx * dx + dy * dy <= reach * reach:
+                        continue  # the broad phase: the bounding circles do not meet
+                    for p in range(n_p):
+                        first = min(first, _contact(
+                            a_t0[b, i, p], a_t1[b, i, p], a_p0[b, i, p, 0], a_p0[b, i, p, 1],
+                            a_p1[b, i, p, 0], a_p1[b, i, p, 1], b_t0[b, s], b_t1[b, s],
+                            b_p0[b, s, 0], b_p0[b, s, 1], b_p1[b, s, 0], b_p1[b, s, 1],
+                            item_radius[b, s],
+                        ))  # fmt: skip
+            out[b, s] = first
 
 
 def detect(
@@ -154,19 +253,9 @@ def detect(
     Returns:
         (B, S) earliest contact time, s, ``inf`` where none.
     """
-    nb, s = live.shape
-    out = np.full((nb, s), np.inf)
-    dx = centre[:, :, None, 0] - item_ref[:, None, :, 0]
-    dy = centre[:, :, None, 1] - item_ref[:, None, :, 1]
-    reach = radius[:, :, None] + item_within[:, None, :]
-    near = (dx * dx + dy * dy <= reach * reach) & live[:, None, :]  # (B, n, S)
-    bi, ri, si = np.nonzero(near)
-    if bi.size == 0:
-        return out
-    t0, t1, p0, p1 = items
-    first = pair_contact_times(
-        pieces[0][bi, ri], pieces[1][bi, ri], pieces[2][bi, ri], pieces[3][bi, ri],
-        t0[bi, si], t1[bi, si], p0[bi, si], p1[bi, si], item_radius[bi, si],
-    )  # fmt: skip
-    np.minimum.at(out, (bi, si), first)
+    out = np.empty(live.shape)
+    (a_t0, a_t1, a_p0, a_p1), (b_t0, b_t1, b_p0, b_p1) = pieces, items
+    _detect(_f64(a_t0), _f64(a_t1), _f64(a_p0), _f64(a_p1), _f64(centre), _f64(radius),
+            _f64(b_t0), _f64(b_t1), _f64(b_p0), _f64(b_p1), _f64(item_ref), _f64(item_within),
+            _f64(item_radius), np.ascontiguousarray(live, dtype=np.bool_), out)  # fmt: skip
     return out
