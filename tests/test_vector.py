@@ -272,3 +272,23 @@ def test_info_contract(mix: bool) -> None:
             assert infos["final_observation"].dtype == np.float32
             assert infos["final_observation"].shape == obs.shape
     assert ended
+
+
+def test_results_do_not_depend_on_the_thread_count() -> None:
+    """Two threads give the one-thread run bit for bit (observations, rewards, flags, infos,
+    auto-resets included); a thread count outside [1, cores] is refused by name."""
+    runs = []
+    for threads in (1, 2):
+        venv = vector_env(16, "paper_example", seed=0, num_threads=threads, time_limit_s=600.0)
+        rng = np.random.default_rng(0)
+        out = [venv.reset()[0]]
+        for _ in range(25):  # 20 steps an episode: every search restarts once
+            obs, rew, term, trunc, info = venv.step(rng.uniform(-1, 1, (16, 19, 2)))
+            out += [obs, rew, term, trunc, info["time_s"], info["coverage_share"]]
+        runs.append(out)
+    for a, b in zip(*runs, strict=True):
+        np.testing.assert_array_equal(a, b)
+    with pytest.raises(ValueError, match="num_threads"):
+        vector_env(2, "tiny", num_threads=0)
+    with pytest.raises(ValueError, match="num_threads"):
+        vector_env(2, "tiny", num_threads=10_000)

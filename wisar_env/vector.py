@@ -23,6 +23,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from wisar_env.config import EnvConfig
+from wisar_env.core._jit import set_threads
 from wisar_env.core.observe import observe_batch, team_state_batch
 from wisar_env.core.params import make_params
 from wisar_env.core.state import SimState
@@ -59,17 +60,21 @@ class VectorEnv:
         config: The scenario.
         observation_space, action_space: One agent's spaces (as :class:`WisarEnv`'s).
         state: The core's :class:`~wisar_env.core.state.SimState` (read-only use).
+        num_threads: Threads the core's kernels run the searches on in :meth:`reset` and
+            :meth:`step` (1 by default; ``None`` at construction: every core). The results
+            do not depend on it (tested); batches under 8 searches use one thread.
     """
 
     def __init__(
         self, num_envs: int, scenario: str | EnvConfig = "paper_example", *,
-        seed: int | None = None, **overrides: Any,
+        seed: int | None = None, num_threads: int | None = 1, **overrides: Any,
     ) -> None:  # fmt: skip
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or not num_envs >= 1:
             raise ValueError(f"num_envs={num_envs!r} is invalid: must be an int >= 1")
         if num_envs > MAX_ENVS:
             raise ValueError(f"num_envs={num_envs} is invalid: at most {MAX_ENVS}")
         seed = _check_seed(seed)
+        self.num_threads = set_threads(num_threads)
         self.num_envs = num_envs
         self.config = make_config(scenario, **overrides)
         self.params = make_params(self.config)
@@ -110,6 +115,7 @@ class VectorEnv:
             :meth:`step`'s infos.
         """
         seed = _check_seed(seed)
+        set_threads(self.num_threads)
         if seed is not None:
             self._seed = seed
         self._episodes[:] = 0
@@ -156,6 +162,7 @@ class VectorEnv:
         """
         if self.state is None:
             raise RuntimeError("step() called before reset()")
+        set_threads(self.num_threads)
         vel = self.velocities(actions)
         state, ev = core_step(self.params, self.state, vel)
         rewards = robot_rewards(ev, self.config.reward, self.n_agents)

@@ -1,31 +1,89 @@
-"""The one decorator of the core's compiled kernels.
+"""The decorators of the core's compiled kernels, and the thread count they run on.
 
 A kernel is a plain function over arrays and scalars (no Python objects, no allocation in
 its inner loop, no global state), written as a loop over searches ``for b in prange(B)``
-with the paper's scalar steps inside. :data:`kernel` compiles it with numba
+with the paper's scalar steps inside. :func:`kernel` compiles it with numba
 (``@njit(cache=True)``: compiled once per install and loaded from numba's cache afterwards;
 where the package's folder is read-only numba keeps the cache in the user's own cache folder).
+A kernel that the Python layer calls, whose outer loop is a ``prange`` over independent
+searches, is a :func:`batched` kernel: it runs that loop on :func:`set_threads` threads.
 
 ``NUMBA_DISABLE_JIT=1`` in the environment runs every kernel as the Python it is written
 in: how coverage and mutation testing see inside them (``make test`` runs the core's tests
 that way once more; docs/testing.md). The same source serves ``B = 1`` and ``B = 10^5``.
 
-Floating point stays IEEE (no ``fastmath``), so a kernel's result does not depend on the
-thread count or the batch it runs in.
+Floating point stays IEEE (no ``fastmath``) and a search never reads another's results, so
+a kernel's output does not depend on the thread count or on the batch it runs in.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import Any, Generic, TypeVar
 
+import numba
 from numba import njit, prange
 
-__all__ = ["kernel", "prange"]
+__all__ = ["batched", "get_threads", "kernel", "prange", "set_threads"]
 
 F = TypeVar("F", bound=Callable[..., Any])
+_THREADS = [1]  # the thread count of batched kernels (set_threads); one by default
+#: Batches smaller than this run on one thread whatever the setting (starting threads costs
+#: more than a few searches' work).
+MIN_PARALLEL_BATCH = 8
 
 
 def kernel(fn: F) -> F:
     """``fn`` compiled with ``njit(cache=True, nogil=True)`` (see the module docstring)."""
     return njit(cache=True, nogil=True)(fn)  # type: ignore[return-value]
+
+
+class _Batched(Generic[F]):
+    """A kernel compiled twice, on demand: serial, and with its ``prange`` loop on threads."""
+
+    def __init__(self, fn: F) -> None:
+        self.py_func = fn
+        self.serial = kernel(fn)
+        self._parallel: Any = None
+        self.__doc__ = fn.__doc__
+        self.__name__ = fn.__name__
+        self.__wrapped__ = fn
+
+    def __call__(self, *args: Any) -> Any:
+        if _THREADS[0] > 1 and args and _batch(args[0]) >= MIN_PARALLEL_BATCH:
+            if self._parallel is None:
+                self._parallel = njit(cache=True, nogil=True, parallel=True)(self.py_func)
+            return self._parallel(*args)
+        return self.serial(*args)
+
+
+def _batch(first: Any) -> int:
+    shape = getattr(first, "shape", ())
+    return int(shape[0]) if shape else 1
+
+
+def batched(fn: F) -> F:
+    """A kernel called from Python whose outer ``prange`` loop runs over independent searches
+    (the first argument's leading axis): serial, or on :func:`set_threads` threads."""
+    return _Batched(fn)  # type: ignore[return-value]
+
+
+def set_threads(n: int | None) -> int:
+    """Run batched kernels on ``n`` threads (``None``: every core numba sees); returns the
+    count now in force. It is process-wide, like numba's own thread pool, and changes no
+    result (see the module docstring)."""
+    avail = int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+    if n is None:
+        n = avail
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= avail:
+        raise ValueError(f"num_threads={n!r} is invalid: must be an int in [1, {avail}]")
+    if n != _THREADS[0] and n > 1 and os.environ.get("NUMBA_DISABLE_JIT", "0") == "0":
+        numba.set_num_threads(n)
+    _THREADS[0] = n
+    return n
+
+
+def get_threads() -> int:
+    """The thread count of batched kernels."""
+    return _THREADS[0]

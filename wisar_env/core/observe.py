@@ -18,7 +18,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from wisar_env.core._jit import kernel, prange
+from wisar_env.core._jit import batched, kernel, prange
 from wisar_env.core.params import CoreParams
 from wisar_env.core.state import SimState
 from wisar_env.observations import ObservationLayout
@@ -65,7 +65,7 @@ def _nearest_slots(
         out[o + width - 1] = 1.0
 
 
-@kernel
+@batched
 def _observe(
     out: F32, robots: F64, vel: F64, curves: F64, origin: F64, centers: F64, radii: F64,
     known: NDArray[np.bool_], shelters: F64, t: F64, next_prop: F64, origin_t: F64,
@@ -164,7 +164,7 @@ def observe_batch(params: CoreParams, layout: ObservationLayout, state: SimState
     return out
 
 
-@kernel
+@batched
 def _team_state(
     out: F32, robots: F64, vel: F64, curves: F64, origin: F64, centers: F64, radii: F64,
     known: NDArray[np.bool_], shelters: F64, clue_m: F64, clue_found: NDArray[np.bool_],

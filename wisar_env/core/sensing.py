@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from wisar_env.core._jit import kernel, prange
+from wisar_env.core._jit import batched, kernel, prange
 from wisar_env.geometry import NEVER
 
 __all__ = ["detect", "move_robots", "pair_contact_times"]
@@ -65,7 +65,7 @@ def _entry(
     return best, arg
 
 
-@kernel
+@batched
 def _move(
     p0: F64, vel: F64, t0: F64, h: F64, centers: F64, radii: F64, xmin: float, xmax: float,
     ymin: float, ymax: float, times: F64, pos: F64, centre: F64, radius: F64,
@@ -174,7 +174,7 @@ def _contact(
     return lo + min((-b - math.sqrt(disc)) / safe_a, tau_min)
 
 
-@kernel
+@batched
 def _pair_times(
     a_t0: F64, a_t1: F64, a_p0: F64, a_p1: F64, b_t0: F64, b_t1: F64, b_p0: F64, b_p1: F64,
     radius_m: F64, out: F64,
@@ -207,7 +207,7 @@ def pair_contact_times(
     return out
 
 
-@kernel
+@batched
 def _detect(
     a_t0: F64, a_t1: F64, a_p0: F64, a_p1: F64, centre: F64, radius: F64, b_t0: F64,
     b_t1: F64, b_p0: F64, b_p1: F64, ref: F64, within: F64, item_radius: F64, live: B8,
