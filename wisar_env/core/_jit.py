@@ -17,7 +17,7 @@ thread count or the batch it runs in.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 from numba import njit, prange
 
@@ -28,4 +28,4 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 def kernel(fn: F) -> F:
     """``fn`` compiled with ``njit(cache=True, nogil=True)`` (see the module docstring)."""
-    return njit(cache=True, nogil=True)(fn)  # type: ignore[no-any-return]
+    return cast(F, njit(cache=True, nogil=True)(fn))
