@@ -1,8 +1,11 @@
-"""The lost person's motion, vectorised over a batch of searches (the batched core).
+"""The lost person's motion over a batch of searches (the batched core), as kernels.
 
 The rules are those of :mod:`wisar_env.target` (perturbations, shelter seeking, slope ahead
 over ``slope_length_m``, obstacle slide, edge reflection, clue drops; see its docstring),
-applied to ``B`` searches at once: every branch of the scalar code is a mask here. The
+written once as scalar code in :func:`move_people`, a loop over the ``B`` searches, with its
+pieces (:func:`terrain_height`, :func:`slope_speed`, :func:`passable_heading`,
+:func:`nearest_shelter`, :func:`circle_entry_at`, :func:`edge_exit`, :func:`walk`) as
+kernels of their own (:mod:`wisar_env.core._jit`). The
 randomness is drawn at reset (:func:`draw_person`): the nominal speed and heading and a table
 of standard normals, one pair per perturbation of the episode, in the order the scalar code
 draws them from the target stream, so a step needs no generator.
@@ -18,19 +21,18 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from wisar_env.core._jit import kernel, prange
 from wisar_env.core.params import CoreParams
-from wisar_env.geometry import circle_entry
-from wisar_env.lost_person import slope_speed_factor
 
 __all__ = ["Person", "PersonMove", "advance_person", "draw_person"]
 
 F64 = NDArray[np.float64]
 B8 = NDArray[np.bool_]
 _EPS_M = 1e-6  # stand-off from a circle boundary after a contact, m (as target.py)
+_TOL_M = 1e-7  # penetration tolerated before a contact counts, m (geometry.circle_entry's)
 _MAX_CONTACTS = 8  # contacts handled per sub-interval (as target.py)
 _TURN_STEP_RAD = math.radians(15.0)
-_k = np.arange(1, 13)
-_TURNS = np.concatenate([[0.0], np.ravel(np.column_stack([_k, -_k])) * _TURN_STEP_RAD])
+_N_TURNS = 12  # turns tried each way, up to 180 deg
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -129,126 +131,281 @@ def draw_person(
                   v.astype(np.float64), v.astype(np.float64), no, no.copy(), normals)  # fmt: skip
 
 
-# ----------------------------------------------------------------------------- pieces
-def _slope_factor(params: CoreParams, x: F64, y: F64, heading: F64) -> F64:
-    """(W, H) Eq. (6) factors of the slope ahead along (W, H) headings from (W,) points."""
-    ux, uy = np.cos(heading), np.sin(heading)
-    r = params.ahead_r
-    px = x[:, None, None] + r * ux[..., None]
-    py = y[:, None, None] + r * uy[..., None]
-    hts = params.heightmap.sample_xy(px, py)  # (W, H, L)
-    gamma = np.arctan((hts * params.ahead_w).sum(axis=-1))
-    return slope_speed_factor(gamma, params.slope_law)
+# ----------------------------------------------------------------------------- kernels
+@kernel
+def terrain_height(heights: F64, ox: float, oy: float, cell_m: float, x: float, y: float) -> float:
+    """Bilinear height of ``heights`` (rows, cols) at ``(x, y)``, clamped to the extent, m
+    (:meth:`wisar_env.terrain.HeightMap.sample`, the same operations in the same order).
+
+    Args:
+        heights: (rows, cols) elevations, row 0 southernmost, m.
+        ox, oy: Centre of cell [0, 0], m; ``cell_m``: the spacing, m.
+        x, y: The point, m.
+    """
+    rows, cols = heights.shape
+    inv = 1.0 / cell_m
+    u = min(max((x - ox) * inv, 0.0), cols - 1.0)
+    v = min(max((y - oy) * inv, 0.0), rows - 1.0)
+    c0 = min(float(math.floor(u)), cols - 2.0)  # the far edge belongs to the last cell
+    r0 = min(float(math.floor(v)), rows - 2.0)
+    fx, fy = u - c0, v - r0
+    i, k = int(r0), int(c0)
+    h00, h01 = heights[i, k], heights[i, k + 1]
+    h10, h11 = heights[i + 1, k], heights[i + 1, k + 1]
+    d = h11 - h10 - h01 + h00
+    return (d * fx + (h10 - h00)) * fy + (h01 - h00) * fx + h00
 
 
-def _passable(params: CoreParams, x: F64, y: F64, heading: F64) -> F64:
-    """(W,) the passable heading nearest to each heading (15 deg steps, left first)."""
-    cand = heading[:, None] + _TURNS
-    ok = _slope_factor(params, x, y, cand) > 0.0
-    first = ok.argmax(axis=1)
-    pick = cand[np.arange(x.shape[0]), first]
-    return np.where(ok.any(axis=1), pick, heading)
+@kernel
+def slope_speed(
+    heights: F64, ox: float, oy: float, cell_m: float, ahead_r: F64, ahead_w: F64, law: F64,
+    x: float, y: float, heading: float,
+) -> float:  # fmt: skip
+    """Eq. (6) of [M11]: the speed factor of the slope ahead of ``(x, y)`` along ``heading``,
+    the least-squares slope (Eq. (5)) of the heights at ``ahead_r`` (L,) m ahead, weighted by
+    ``ahead_w`` (L,) 1/m; 0 where impassable.
+
+    Args:
+        law: (4,) ``max_incline_rad, max_decline_rad, q_max_incline, q_max_decline``.
+    """
+    ux, uy = math.cos(heading), math.sin(heading)
+    tan_gamma = 0.0
+    for k in range(ahead_r.shape[0]):
+        r = ahead_r[k]
+        tan_gamma += terrain_height(heights, ox, oy, cell_m, x + r * ux, y + r * uy) * ahead_w[k]
+    gamma = math.atan(tan_gamma)
+    if not law[1] <= gamma <= law[0]:
+        return 0.0
+    if gamma >= 0.0:
+        return 1.0 + (law[2] - 1.0) / law[0] * gamma
+    return 1.0 + (law[3] - 1.0) / law[1] * gamma
 
 
-def _edge_fraction(params: CoreParams, x: F64, y: F64, dx: F64, dy: F64) -> tuple[F64, B8]:
-    """(W,) fraction after which each move leaves the map, and whether across y (else x)."""
-    xmin, xmax, ymin, ymax = params.extent_m
-    with np.errstate(divide="ignore", invalid="ignore"):
-        bx = (np.where(dx > 0.0, xmax, xmin) - x) / dx
-        by = (np.where(dy > 0.0, ymax, ymin) - y) / dy
-    bx[dx == 0.0] = np.inf
-    by[dy == 0.0] = np.inf
-    on_y = by < bx
-    return np.maximum(np.where(on_y, by, bx), 0.0), on_y
+@kernel
+def passable_heading(
+    heights: F64, ox: float, oy: float, cell_m: float, ahead_r: F64, ahead_w: F64, law: F64,
+    x: float, y: float, heading: float,
+) -> float:  # fmt: skip
+    """The passable heading nearest to ``heading``: itself, then 15 deg steps alternately
+    left and right up to 180 deg; ``heading`` itself when none is passable."""
+    if slope_speed(heights, ox, oy, cell_m, ahead_r, ahead_w, law, x, y, heading) > 0.0:
+        return heading
+    for k in range(1, _N_TURNS + 1):
+        turn = k * _TURN_STEP_RAD
+        for cand in (heading + turn, heading + -turn):
+            if slope_speed(heights, ox, oy, cell_m, ahead_r, ahead_w, law, x, y, cand) > 0.0:
+                return cand
+    return heading
 
 
-def _walk(
-    params: CoreParams, x: F64, y: F64, heading: F64, length: F64
-) -> tuple[F64, F64, F64, F64, F64, F64, B8]:
-    """Walk (W,) lengths: slide along obstacles, reflect at the map edge (target._walk).
+@kernel
+def circle_entry_at(
+    x: float, y: float, dx: float, dy: float, centers: F64, radii: F64
+) -> tuple[float, int]:
+    """Entry fraction in [0, 1] of the segment ``(x, y) + tau (dx, dy)`` into the first
+    circle it enters (``inf`` if none), and that circle's index (0 if none)
+    (:func:`wisar_env.geometry.circle_entry` for one segment)."""
+    best, first = math.inf, 0
+    a = dx * dx + dy * dy
+    safe_a = a if a > 0.0 else 1.0
+    for k in range(radii.shape[0]):
+        wx, wy = x - centers[k, 0], y - centers[k, 1]
+        b = wx * dx + wy * dy
+        if b >= 0.0:  # moving along or away
+            continue
+        tau_min = min(max(-b / safe_a, 0.0), 1.0)
+        mx, my = wx + tau_min * dx, wy + tau_min * dy
+        inner = radii[k] - _TOL_M
+        if not mx * mx + my * my < inner * inner:  # passes outside
+            continue
+        c = wx * wx + wy * wy - radii[k] * radii[k]
+        tau = max((-b - math.sqrt(max(b * b - a * c, 0.0))) / safe_a, 0.0)
+        if tau < best:
+            best, first = tau, k
+    return best, first
+
+
+@kernel
+def edge_exit(
+    x: float, y: float, dx: float, dy: float, xmin: float, xmax: float, ymin: float,
+    ymax: float,
+) -> tuple[float, bool]:  # fmt: skip
+    """Fraction of ``(dx, dy)`` after which ``(x, y)`` leaves the map (``inf`` if never), and
+    whether it leaves across a y bound (else an x bound)."""
+    tx = ((xmax if dx > 0.0 else xmin) - x) / dx if dx != 0.0 else math.inf
+    ty = ((ymax if dy > 0.0 else ymin) - y) / dy if dy != 0.0 else math.inf
+    if ty < tx:
+        return max(ty, 0.0), True
+    return max(tx, 0.0), False
+
+
+@kernel
+def walk(
+    x: float, y: float, heading: float, length: float, centers: F64, radii: F64,
+    extent: F64, a: float, h: float, record: bool, knot_t: F64, knot_m: F64, count: int,
+) -> tuple[float, float, float, int]:  # fmt: skip
+    """Walk ``length`` m from ``(x, y)`` along ``heading`` (:mod:`wisar_env.target`): a move
+    that would enter an obstacle stops ``_EPS_M`` short of its boundary and goes on along the
+    tangent on the heading's side; the heading component that would leave the map is
+    reflected. At most ``_MAX_CONTACTS`` contacts; the rest of the move after them is lost.
+
+    Args:
+        extent: (4,) ``xmin, xmax, ymin, ymax``, m.
+        a, h: Start and length of the sub-interval, s: a contact at path fraction ``f`` is
+            the knot ``(a + f h, position)``.
+        record: Append the contacts before the end to ``knot_t`` (Q,), ``knot_m`` (Q, 2)
+            from index ``count``.
 
     Returns:
-        ``(x, y, heading, frac, kx, ky, kvalid)``: end points and headings (W,), and the
-        (W, C) contact knots (path fraction, position) with the mask of those recorded.
+        ``(x, y, heading, count)`` at the end.
     """
-    w = x.shape[0]
-    x, y = x.copy(), y.copy()
-    ux, uy = np.cos(heading), np.sin(heading)
-    mx, my = ux.copy(), uy.copy()
-    left = length.copy()
-    frac = np.zeros((w, _MAX_CONTACTS))
-    kx = np.zeros((w, _MAX_CONTACTS))
-    ky = np.zeros((w, _MAX_CONTACTS))
-    kvalid = np.zeros((w, _MAX_CONTACTS), dtype=bool)
-    live = np.ones(w, dtype=bool)
-    centers, radii = params.centers_m, params.radii_m
-    xmin, xmax, ymin, ymax = params.extent_m
-    for it in range(_MAX_CONTACTS):
-        i = np.flatnonzero(live)
-        if i.size == 0:
+    xmin, xmax, ymin, ymax = extent[0], extent[1], extent[2], extent[3]
+    ux, uy = math.cos(heading), math.sin(heading)
+    mx, my = ux, uy  # the move's direction (along a boundary while sliding)
+    left = length
+    for _ in range(_MAX_CONTACTS):
+        dx, dy = mx * left, my * left
+        tau_o, j = circle_entry_at(x, y, dx, dy, centers, radii)
+        tau_e, on_y = edge_exit(x, y, dx, dy, xmin, xmax, ymin, ymax)
+        if min(tau_o, tau_e) >= 1.0:  # the rest of the move is free
+            x, y = x + dx, y + dy
             break
-        li = left[i]
-        dx, dy = mx[i] * li, my[i] * li
-        xi, yi = x[i], y[i]
-        tau_o, j = circle_entry(np.column_stack([xi, yi]), np.column_stack([dx, dy]),
-                                centers, radii)  # fmt: skip
-        tau_e, on_y = _edge_fraction(params, xi, yi, dx, dy)
-        done = np.minimum(tau_o, tau_e) >= 1.0
-        if it == 0 and done.all():  # the common case: no contact at all
-            return (xi + dx, yi + dy, np.arctan2(uy, ux), frac, kx, ky, kvalid)
-        obst = ~done & (tau_o <= tau_e)
-        edge = ~done & ~obst
-        # finished: the whole remaining move
-        nx_, ny_ = xi + dx, yi + dy
-        tau = np.where(obst, np.maximum(tau_o - _EPS_M / li, 0.0), tau_e)
-        cx_ = np.where(obst | edge, xi + tau * dx, nx_)
-        cy_ = np.where(obst | edge, yi + tau * dy, ny_)
-        cx_ = np.where(edge, np.minimum(np.maximum(cx_, xmin), xmax), cx_)
-        cy_ = np.where(edge, np.minimum(np.maximum(cy_, ymin), ymax), cy_)
-        # obstacle: move along the boundary tangent on the side of the heading
-        if obst.any():
-            o = np.flatnonzero(obst)
-            jo = j[o]
-            nx = cx_[o] - centers[jo, 0]
-            ny = cy_[o] - centers[jo, 1]
-            norm = np.hypot(nx, ny)
+        if tau_o <= tau_e:  # an obstacle: stop short, then slide along its tangent
+            tau = max(tau_o - _EPS_M / left, 0.0)
+            x, y = x + tau * dx, y + tau * dy
+            nx, ny = x - centers[j, 0], y - centers[j, 1]
+            norm = math.hypot(nx, ny)
             tx, ty = -ny / norm, nx / norm
-            gi = i[o]
-            flip = tx * ux[gi] + ty * uy[gi] < 0.0
-            mx[gi] = np.where(flip, -tx, tx)
-            my[gi] = np.where(flip, -ty, ty)
-        if edge.any():
-            e = i[edge]
-            ey = on_y[edge]
-            ux[e] = np.where(ey, ux[e], -ux[e])
-            mx[e] = np.where(ey, mx[e], -mx[e])
-            uy[e] = np.where(ey, -uy[e], uy[e])
-            my[e] = np.where(ey, -my[e], my[e])
-        x[i], y[i] = cx_, cy_
-        hit = obst | edge
-        new_left = np.where(hit, li - tau * li, 0.0)
-        left[i] = new_left
-        h_i = i[hit]
-        frac[h_i, it] = 1.0 - new_left[hit] / length[h_i]
-        kx[h_i, it], ky[h_i, it] = cx_[hit], cy_[hit]
-        kvalid[h_i, it] = True
-        live[i[done]] = False
-    return x, y, np.arctan2(uy, ux), frac, kx, ky, kvalid
+            if tx * ux + ty * uy < 0.0:
+                tx, ty = -tx, -ty
+            mx, my = tx, ty
+        else:  # the map edge: reflect the component across it
+            tau = tau_e
+            x = min(max(x + tau * dx, xmin), xmax)
+            y = min(max(y + tau * dy, ymin), ymax)
+            if on_y:
+                uy, my = -uy, -my
+            else:
+                ux, mx = -ux, -mx
+        left = left - tau * left
+        frac = 1.0 - left / length
+        if record and frac < 1.0:
+            knot_t[count] = a + frac * h
+            knot_m[count, 0], knot_m[count, 1] = x, y
+            count += 1
+    return x, y, math.atan2(uy, ux), count
 
 
-def _nearest_shelter(params: CoreParams, x: F64, y: F64) -> tuple[F64, F64, F64]:
-    """(W,) distance and (x, y) of the nearest shelter."""
-    s = params.shelters_m
-    d = np.hypot(s[:, 0] - x[:, None], s[:, 1] - y[:, None])  # (W, s)
-    k = d.argmin(axis=1)
-    return d[np.arange(x.shape[0]), k], s[k, 0], s[k, 1]
+@kernel
+def nearest_shelter(shelters: F64, x: float, y: float) -> tuple[float, float, float]:
+    """``(distance, sx, sy)`` of the shelter nearest to ``(x, y)`` (``inf`` if none)."""
+    best, sx, sy = math.inf, x, y
+    for k in range(shelters.shape[0]):
+        d = math.hypot(shelters[k, 0] - x, shelters[k, 1] - y)
+        if d < best:
+            best, sx, sy = d, shelters[k, 0], shelters[k, 1]
+    return best, sx, sy
+
+
+@kernel
+def move_people(
+    rows: NDArray[np.intp], width: int, t0_s: F64, a_s: F64, b_s: F64, valid: B8,
+    perturb: NDArray[np.intp], drop_at: B8, seek_at: B8,
+    heights: F64, ox: float, oy: float, cell_m: float, ahead_r: F64, ahead_w: F64, law: F64,
+    centers: F64, radii: F64, extent: F64, shelters: F64, jitter: F64,
+    nominal: F64, normals: F64, x_m: F64, y_m: F64, heading_rad: F64, speed_mps: F64,
+    sheltered: B8, blocked: B8,
+    record: bool, knot_t: F64, knot_m: F64, n_knots: NDArray[np.intp], drop: B8, drop_m: F64,
+) -> None:  # fmt: skip
+    """Move each search's person through the sub-intervals of its phase ``rows[b]``, in place
+    ([M11] §VI-A/B; the rules of :mod:`wisar_env.target`, in its order).
+
+    Args:
+        rows: (B,) timeline row of each search; ``width``: sub-intervals to visit (S).
+        t0_s, a_s, b_s, valid, perturb, drop_at, seek_at: The :class:`Timeline`'s arrays.
+        heights, ox, oy, cell_m: The terrain (:func:`terrain_height`); ``ahead_r``,
+            ``ahead_w``, ``law``: the slope ahead (:func:`slope_speed`).
+        centers, radii: (m, 2), (m,) obstacles; ``extent`` (4,) the map; ``shelters`` (s, 2).
+        jitter: (3,) speed jitter (3 sigma, fraction of the nominal speed), heading jitter
+            (1 sigma, rad), shelter perception range (m).
+        nominal, normals: (B,), (B, 2 P) the person's draws (:class:`Person`).
+        x_m, y_m, heading_rad, speed_mps, sheltered, blocked: (B,) the person, updated.
+        record: Record the path: ``knot_t`` (B, Q), ``knot_m`` (B, Q, 2) (padded with the
+            last knot), ``n_knots`` (B,).
+        drop, drop_m: (B, S), (B, S, 2) clues dropped at the sub-interval ends (zeroed).
+    """
+    speed_3sd, heading_sd, perception = jitter[0], jitter[1], jitter[2]
+    for b in prange(rows.shape[0]):
+        r = rows[b]
+        x, y, heading, speed = x_m[b], y_m[b], heading_rad[b], speed_mps[b]
+        safe, stuck = sheltered[b], blocked[b]
+        kt, km = knot_t[b], knot_m[b]
+        kt[0], km[0, 0], km[0, 1] = t0_s[r], x, y
+        count = 1
+        for j in range(width):
+            if not valid[r, j]:
+                continue
+            a, e = a_s[r, j], b_s[r, j]
+            h = e - a
+            if not safe:
+                k = perturb[r, j]
+                if k >= 0:  # a perturbation ([M11] §VI-B), then a turn if stuck
+                    v = nominal[b]
+                    speed = max(v + (speed_3sd * v / 3.0) * normals[b, 2 * k], 0.0)
+                    heading = heading + heading_sd * normals[b, 2 * k + 1]
+                    if stuck:
+                        heading = passable_heading(heights, ox, oy, cell_m, ahead_r, ahead_w,
+                                                   law, x, y, heading)  # fmt: skip
+                seek_d, sx, sy = math.inf, x, y
+                if seek_at[r, j] and shelters.shape[0] > 0:  # head for a shelter in sight
+                    d, px, py = nearest_shelter(shelters, x, y)
+                    if d <= perception:
+                        seek_d, sx, sy = d, px, py
+                        if d > 0.0:
+                            heading = math.atan2(sy - y, sx - x)
+                q = slope_speed(heights, ox, oy, cell_m, ahead_r, ahead_w, law, x, y, heading)
+                if q == 0.0 and seek_d < math.inf:  # on the way to a shelter: detour now
+                    heading = passable_heading(heights, ox, oy, cell_m, ahead_r, ahead_w, law,
+                                               x, y, heading)  # fmt: skip
+                    q = slope_speed(heights, ox, oy, cell_m, ahead_r, ahead_w, law, x, y,
+                                    heading)  # fmt: skip
+                stuck = q == 0.0
+                reach = speed * q * h
+                if not stuck and reach > 0.0:
+                    arrive = seek_d <= reach + 1e-9
+                    if arrive:  # only by an unobstructed straight final approach
+                        tau, _ = circle_entry_at(x, y, sx - x, sy - y, centers, radii)
+                        arrive = tau == math.inf
+                    if arrive:
+                        t_arr = min(a + h * seek_d / reach, e)
+                        x, y, safe = sx, sy, True
+                        if record and t_arr < e:
+                            kt[count], km[count, 0], km[count, 1] = t_arr, x, y
+                            count += 1
+                    else:
+                        x, y, heading, count = walk(
+                            x, y, heading, reach, centers, radii, extent, a, h, record, kt,
+                            km, count,
+                        )  # fmt: skip
+            if record:
+                kt[count], km[count, 0], km[count, 1] = e, x, y
+                count += 1
+            if drop_at[r, j] and not safe:
+                drop[b, j] = True
+                drop_m[b, j, 0], drop_m[b, j, 1] = x, y
+        for i in range(count, kt.shape[0]):  # pad with the last knot
+            kt[i], km[i, 0], km[i, 1] = kt[count - 1], km[count - 1, 0], km[count - 1, 1]
+        x_m[b], y_m[b], heading_rad[b], speed_mps[b] = x, y, heading, speed
+        sheltered[b], blocked[b] = safe, stuck
+        n_knots[b] = count
 
 
 # ----------------------------------------------------------------------------- motion
 def advance_person(
     params: CoreParams, person: Person, rows: NDArray[np.intp], *, knots: bool = True
 ) -> tuple[Person, PersonMove]:
-    """Move every search's person through its phase ``rows`` (B,) of the timeline.
+    """Move every search's person through its phase ``rows`` (B,) of the timeline
+    (:func:`move_people`).
 
     Args:
         params: The scenario.
@@ -259,115 +416,32 @@ def advance_person(
     Returns:
         The people at the phase ends and their paths.
     """
-    tl, tg = params.timeline, params.config.target
+    tl, tg, hm = params.timeline, params.config.target, params.heightmap
     nb = rows.shape[0]
     width = int(tl.n_cuts[rows].max())  # sub-intervals are packed first
+    q_max = 1 + width * (_MAX_CONTACTS + 2) if knots else 1
     x, y = person.x_m.copy(), person.y_m.copy()
     heading, speed = person.heading_rad.copy(), person.speed_mps.copy()
     sheltered, blocked = person.sheltered.copy(), person.blocked.copy()
-    nominal, normals = person.nominal_mps, person.normals
-    q_max = 1 + width * (_MAX_CONTACTS + 2) if knots else 1
     knot_t = np.empty((nb, q_max))
     knot_m = np.empty((nb, q_max, 2))
-    knot_t[:, 0] = tl.t0_s[rows]
-    knot_m[:, 0, 0], knot_m[:, 0, 1] = x, y
-    count = np.ones(nb, dtype=np.intp)
+    count = np.empty(nb, dtype=np.intp)
     drop = np.zeros((nb, width), dtype=bool)
     drop_m = np.zeros((nb, width, 2))
-    drop_t = tl.b_s[rows]
-    has_shelters = params.shelters_m.shape[0] > 0
-    sj, hj = tg.speed_jitter_3sigma, tg.heading_jitter_3sigma_rad / 3.0
-
-    def add_knots(idx: NDArray[np.intp], t: F64, px: F64, py: F64) -> None:
-        c = count[idx]
-        knot_t[idx, c], knot_m[idx, c, 0], knot_m[idx, c, 1] = t, px, py
-        count[idx] = c + 1
-
-    for j in range(width):
-        a, b = tl.a_s[rows, j], tl.b_s[rows, j]
-        valid = tl.valid[rows, j]
-        act = np.flatnonzero(valid & ~sheltered)
-        full = act.size == nb  # every person moves: work on the arrays themselves
-        if full:
-            h, pk = b - a, tl.perturb[rows, j]
-            xa, ya, ha, sa = x, y, heading, speed
-        elif act.size:
-            h, pk = (b - a)[act], tl.perturb[rows[act], j]
-            xa, ya, ha, sa = x[act], y[act], heading[act], speed[act]
-        if act.size:
-            pm = pk >= 0
-            if pm.any():
-                v = nominal[act][pm]
-                ip = act[pm]
-                sa[pm] = np.maximum(v + (sj * v / 3.0) * normals[ip, 2 * pk[pm]], 0.0)
-                ha[pm] = ha[pm] + hj * normals[ip, 2 * pk[pm] + 1]
-                turn = pm & blocked[act]
-                if turn.any():
-                    ha[turn] = _passable(params, xa[turn], ya[turn], ha[turn])
-            seeking = np.zeros(act.size, dtype=bool)
-            seek_d = np.full(act.size, np.inf)
-            sx, sy = xa.copy(), ya.copy()
-            sk = tl.seek[rows[act], j]
-            if has_shelters and sk.any():
-                d, px, py = _nearest_shelter(params, xa, ya)
-                seeking = sk & (d <= tg.shelter_perception_m)
-                seek_d = np.where(seeking, d, np.inf)
-                sx, sy = np.where(seeking, px, xa), np.where(seeking, py, ya)
-                point = seeking & (d > 0.0)
-                ha = np.where(point, np.arctan2(sy - ya, sx - xa), ha)
-            q = _slope_factor(params, xa, ya, ha[:, None])[:, 0]
-            redo = (q == 0.0) & seeking
-            if redo.any():  # on the way to a shelter: detour now
-                ha[redo] = _passable(params, xa[redo], ya[redo], ha[redo])
-                q[redo] = _slope_factor(params, xa[redo], ya[redo], ha[redo][:, None])[:, 0]
-            bl = q == 0.0
-            reach = sa * q * h
-            moving = ~bl & (reach > 0.0)
-            arrive = moving & (seek_d <= reach + 1e-9)
-            if arrive.any():
-                k = np.flatnonzero(arrive)
-                tau, _ = circle_entry(np.column_stack([xa[k], ya[k]]),
-                                      np.column_stack([sx[k] - xa[k], sy[k] - ya[k]]),
-                                      params.centers_m, params.radii_m)  # fmt: skip
-                arrive[k[np.isfinite(tau)]] = False
-            walk = moving & ~arrive
-            if arrive.any():
-                k = np.flatnonzero(arrive)
-                t_arr = np.minimum(a[act[k]] + h[k] * seek_d[k] / reach[k], b[act[k]])
-                xa[k], ya[k] = sx[k], sy[k]
-                sheltered[act[k]] = True
-                if knots:
-                    early = t_arr < b[act[k]]
-                    add_knots(act[k[early]], t_arr[early], xa[k[early]], ya[k[early]])
-            if walk.any():
-                k = np.flatnonzero(walk)
-                wx, wy, wh, frac, kx, ky, kv = _walk(params, xa[k], ya[k], ha[k], reach[k])
-                if knots:
-                    inner = kv & (frac < 1.0)
-                    for c in np.flatnonzero(inner.any(axis=0)):
-                        r = np.flatnonzero(inner[:, c])
-                        if r.size:
-                            g = k[r]
-                            add_knots(act[g], a[act[g]] + frac[r, c] * h[g], kx[r, c], ky[r, c])
-                xa[k], ya[k], ha[k] = wx, wy, wh
-            if full:
-                x, y, heading, speed, blocked = xa, ya, ha, sa, bl
-            else:
-                x[act], y[act], heading[act], speed[act] = xa, ya, ha, sa
-                blocked[act] = bl
-        vi = np.flatnonzero(valid)
-        if knots:
-            add_knots(vi, b[vi], x[vi], y[vi])
-        dm = valid & tl.drop[rows, j] & ~sheltered
-        drop[:, j] = dm
-        drop_m[dm, j, 0], drop_m[dm, j, 1] = x[dm], y[dm]
-    if knots:  # pad with the last knot
-        last = count - 1
-        pad = np.arange(q_max)[None, :] > last[:, None]
-        lt = knot_t[np.arange(nb), last]
-        lm = knot_m[np.arange(nb), last]
-        knot_t = np.where(pad, lt[:, None], knot_t)
-        knot_m = np.where(pad[..., None], lm[:, None, :], knot_m)
+    law = params.slope_law
+    move_people(
+        np.ascontiguousarray(rows, dtype=np.intp), width, tl.t0_s, tl.a_s, tl.b_s, tl.valid,
+        tl.perturb, tl.drop, tl.seek, hm.heights_m, float(hm.origin_m[0]),
+        float(hm.origin_m[1]), float(hm.cell_size_m), params.ahead_r, params.ahead_w,
+        np.array([law.max_incline_rad, law.max_decline_rad, law.q_max_incline,
+                  law.q_max_decline]),
+        params.centers_m, params.radii_m, np.array(params.extent_m, dtype=np.float64),
+        params.shelters_m,
+        np.array([tg.speed_jitter_3sigma, tg.heading_jitter_3sigma_rad / 3.0,
+                  tg.shelter_perception_m]),
+        person.nominal_mps, person.normals, x, y, heading, speed, sheltered, blocked,
+        knots, knot_t, knot_m, count, drop, drop_m,
+    )  # fmt: skip
     new = replace(person, x_m=x, y_m=y, heading_rad=heading, speed_mps=speed,
                   sheltered=sheltered, blocked=blocked)  # fmt: skip
-    return new, PersonMove(knot_t, knot_m, count, drop, drop_t, drop_m)
+    return new, PersonMove(knot_t, knot_m, count, drop, tl.b_s[rows], drop_m)
