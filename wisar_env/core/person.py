@@ -2,13 +2,14 @@
 
 The rules are those of :mod:`wisar_env.target` (perturbations, shelter seeking, slope ahead
 over ``slope_length_m``, obstacle slide, edge reflection, clue drops; see its docstring),
-written once as scalar code in :func:`move_people`, a loop over the ``B`` searches, with its
-pieces (:func:`terrain_height`, :func:`slope_speed`, :func:`passable_heading`,
-:func:`nearest_shelter`, :func:`circle_entry_at`, :func:`edge_exit`, :func:`walk`) as
-kernels of their own (:mod:`wisar_env.core._jit`). The
-randomness is drawn at reset (:func:`draw_person`): the nominal speed and heading and a table
-of standard normals, one pair per perturbation of the episode, in the order the scalar code
-draws them from the target stream, so a step needs no generator.
+written once as scalar code in the kernel :func:`move_people`, a loop over the ``B``
+searches, whose pieces are kernels too (:mod:`wisar_env.core._jit`): :func:`terrain_height`,
+:func:`slope_speed`, :func:`passable_heading`, :func:`nearest_shelter`,
+:func:`circle_entry_at`, :func:`edge_exit` and :func:`walk`. :func:`advance_person` around
+them allocates the outputs and calls :func:`move_people` once. The randomness is drawn at
+reset (:func:`draw_person`): the nominal speed and heading and a table of standard normals,
+one pair per perturbation of the episode, in the order the scalar code draws them from the
+target stream, so a step needs no generator.
 
 Shapes: ``B`` searches, ``S`` sub-intervals of a phase, ``Q`` knots. Units m, s, rad.
 """
@@ -16,7 +17,7 @@ Shapes: ``B`` searches, ``S`` sub-intervals of a phase, ``Q`` knots. Units m, s,
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -442,6 +443,5 @@ def advance_person(
         person.nominal_mps, person.normals, x, y, heading, speed, sheltered, blocked,
         knots, knot_t, knot_m, count, drop, drop_m,
     )  # fmt: skip
-    new = replace(person, x_m=x, y_m=y, heading_rad=heading, speed_mps=speed,
-                  sheltered=sheltered, blocked=blocked)  # fmt: skip
+    new = Person(x, y, heading, person.nominal_mps, speed, sheltered, blocked, person.normals)
     return new, PersonMove(knot_t, knot_m, count, drop, tl.b_s[rows], drop_m)
