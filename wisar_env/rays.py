@@ -1,22 +1,32 @@
 """Control points on their rays ([M11] §III-B): how far each one gets, and where it lies.
 
 :func:`_advance` is Steps 1-6: the distance a point covers along its ray at its nominal speed,
-scaled by the average terrain slope ahead (Eqs. (5)-(7)). :func:`wrap_rays` places points at
-their arc lengths on rays bent around known circular obstacles (§III-B.2). Both are used by
+scaled by the average terrain slope ahead (Eqs. (5)-(7)); its work is the kernel
+:func:`advance_points` (scalar terrain sampling :func:`height_at`, Eq. (6) as
+:func:`slope_factor`). :func:`wrap_rays` places points at their arc lengths on rays bent
+around known circular obstacles (§III-B.2). Both are used by
 :class:`~wisar_env.prediction.IsoprobabilityModel` (and re-exported by
-:mod:`wisar_env.prediction`); everything is vectorised, float64.
+:mod:`wisar_env.prediction`) and by the batched core (:mod:`wisar_env.core.predict`): one
+implementation. Float64 throughout.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from wisar_env.lost_person import SlopeSpeedLaw, slope_speed_factor
+from wisar_env._jit import kernel, prange
+from wisar_env.lost_person import SlopeSpeedLaw
 from wisar_env.prediction_config import PredictionConfig
 from wisar_env.terrain import HeightMap, Obstacles
 
-__all__ = ["wrap_rays"]
+__all__ = ["advance_points", "height_at", "slope_factor", "wrap_rays"]
+
+F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
+B8 = NDArray[np.bool_]
 
 
 def _advance(
@@ -29,7 +39,7 @@ def _advance(
     law: SlopeSpeedLaw,
     cfg: PredictionConfig,
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.int64]]:
-    """Steps 1-6 of [M11] §III-B for many control points at once.
+    """Steps 1-6 of [M11] §III-B for many control points at once (:func:`advance_points`).
 
     Each point travels from its profile's start along its unit direction for ``dt_s`` at its
     nominal speed; the average slope (least squares, Eq. (5)) of the heights sampled every
@@ -38,8 +48,9 @@ def _advance(
     stopped for this update only.
 
     Points that share a start and direction (all contours of a ray when building from the
-    origin) share one height profile. The profile is sampled once, as far as any point could
-    reach, and prefix sums make each iteration's regression O(1) per point.
+    origin) share one height profile, sampled as far as its fastest point could reach. A
+    point's result does not depend on the other profiles (the batched core concatenates
+    searches).
 
     Args:
         starts_m: (P, 2) profile starts.
@@ -51,87 +62,148 @@ def _advance(
     Returns:
         ``(distance_m, stopped, iterations)``, each (A,).
     """
-    spacing = cfg.slope_sample_spacing_m or heightmap.cell_size_m
-    dt = np.broadcast_to(np.asarray(dt_s, dtype=np.float64), speeds_mps.shape)
-    est = speeds_mps * dt
-    dist = est.copy()
-    stopped = np.zeros(est.shape, dtype=bool)
-    iters = np.zeros(est.shape, dtype=np.int64)
-    active = np.flatnonzero(est > 0.0)
-    if active.size == 0:
-        return dist, stopped, iters
-    # Ragged height profiles: profile p holds samples j = 0..c_p - 1 at r_j = j * spacing,
-    # as far as its fastest point could reach; stored flat from offset off[p].
-    q_top = max(1.0, law.q_max_incline, law.q_max_decline)
-    first = np.flatnonzero(np.concatenate(([True], profile_of[1:] != profile_of[:-1])))
-    reach = np.maximum.reduceat(q_top * est, first)
-    count = np.floor(reach / spacing).astype(np.int64) + 2
-    off = np.concatenate([[0], np.cumsum(count)[:-1]])
-    owner = np.repeat(np.arange(count.shape[0]), count)
-    j = (np.arange(owner.shape[0]) - off[owner]).astype(np.float64)
-    pts = starts_m[owner] + (j * spacing)[:, None] * dirs[owner]
-    h = heightmap.sample(pts)
-    # prefix sums per profile (rows of a padded array), so a profile's regression does not
-    # depend on the profiles stored before it (the batched core concatenates searches)
-    width = int(count.max()) + 1
-    h2 = np.zeros((count.shape[0], width))
-    hj2 = np.zeros((count.shape[0], width))
-    col = j.astype(np.int64) + 1
-    h2[owner, col] = h
-    hj2[owner, col] = h * j
-    cs0 = np.cumsum(h2, axis=1).ravel()
-    cs1 = np.cumsum(hj2, axis=1).ravel()
-    off = np.arange(count.shape[0]) * width  # start of each profile's row in the flat sums
-    tol = cfg.max_change_pct / 100.0
-    # Work on the still-active points only (compressed arrays).
-    idx = active
-    d = est[idx]
-    v = speeds_mps[idx] * dt[idx]
-    lo = off[profile_of[idx]]
-    cap = (count[profile_of[idx]] - 1).astype(np.float64)
-    prev_n = np.full(idx.shape, -1.0)  # sample counts of d and f on the previous pass
-    prev_fn = np.full(idx.shape, -1.0)
-    for it in range(cfg.max_iterations):
-        if idx.size == 0:
-            break
-        nf = np.minimum(np.floor(d / spacing), cap)
-        short = nf < 1.0
-        nf = np.maximum(nf, 1.0)
-        hi = lo + nf.astype(np.int64) + 1
-        # Least squares over samples j = 0..n at r_j = j * spacing (Eq. (5)):
-        # b = sum (j - n/2) h_j / (spacing * n (n + 1) (n + 2) / 12)
-        b = ((cs1[hi] - cs1[lo]) - 0.5 * nf * (cs0[hi] - cs0[lo])) * (
-            12.0 / (nf * (nf + 1.0) * (nf + 2.0) * spacing)
-        )
-        if short.any():  # shorter than one spacing: the two end points
-            i_s = np.flatnonzero(short)
-            ps = starts_m[profile_of[idx[i_s]]] + d[i_s, None] * dirs[profile_of[idx[i_s]]]
-            b[i_s] = (heightmap.sample(ps) - h2.ravel()[lo[i_s] + 1]) / d[i_s]
-        q = slope_speed_factor(np.arctan(b), law)  # Eq. (6); 0 where impassable
-        blocked = q == 0.0
-        f = v * q
-        new = 0.5 * (f + d) if it >= cfg.relax_after else f
-        conv = np.abs(new - d) <= tol * d
-        # f depends on d only through the sample count n = floor(d / spacing); if f has the
-        # same count it is an exact fixed point: the next pass of Steps 2-6 would return f
-        # unchanged, so accept it now and count that confirming pass.
-        fn = np.minimum(np.floor(f / spacing), cap)
-        exact = ~short & ~conv & (fn == nf)
-        # Two adjacent sample counts that send the estimate to each other hold no fixed
-        # point: settle where the count switches (the limit of ever smaller relaxed steps).
-        cycle = ~short & ~conv & ~exact & (fn == prev_n) & (prev_fn == nf) & (np.abs(fn - nf) == 1)
-        done = blocked | conv | exact | cycle
-        switch = np.maximum(nf, fn) * spacing
-        out = np.where(blocked, d, np.where(exact, f, np.where(cycle, switch, new)))
-        dist[idx[done]] = out[done]
-        iters[idx[done]] = np.minimum(it + 1 + (exact & ~blocked)[done], cfg.max_iterations)
-        stopped[idx[blocked]] = True
-        keep = ~done
-        idx, d, v, lo, cap = idx[keep], new[keep], v[keep], lo[keep], cap[keep]
-        prev_n, prev_fn = nf[keep], fn[keep]
-    dist[idx] = d
-    iters[idx] = cfg.max_iterations
+    f64 = np.float64
+    n_pts = speeds_mps.shape[0]
+    speeds = np.ascontiguousarray(speeds_mps, dtype=f64)
+    dt = np.ascontiguousarray(np.broadcast_to(np.asarray(dt_s, dtype=f64), speeds.shape))
+    pof = np.asarray(profile_of, dtype=np.int64)
+    first = np.flatnonzero(np.diff(pof, prepend=np.int64(-1))).astype(np.int64)
+    first = np.append(first, np.int64(n_pts))  # profile p's points: first[p] .. first[p+1]
+    dist = np.empty(n_pts)
+    stopped = np.empty(n_pts, dtype=bool)
+    iters = np.empty(n_pts, dtype=np.int64)
+    rows, cols = heightmap.shape
+    advance_points(
+        heightmap.bilinear_coefficients(), rows, cols, heightmap.origin_m[0],
+        heightmap.origin_m[1], 1.0 / heightmap.cell_size_m,
+        np.ascontiguousarray(starts_m, dtype=f64), np.ascontiguousarray(dirs, dtype=f64),
+        first, speeds, dt, cfg.slope_sample_spacing_m or heightmap.cell_size_m,
+        law.max_incline_rad, law.max_decline_rad, law.q_max_incline, law.q_max_decline,
+        cfg.max_change_pct / 100.0, cfg.max_iterations, cfg.relax_after, dist, stopped, iters,
+    )  # fmt: skip
     return dist, stopped, iters
+
+
+@kernel
+def height_at(coef: F64, rows: int, cols: int, x0: float, y0: float, inv_cell: float,
+              x: float, y: float) -> float:  # fmt: skip
+    """Bilinear terrain height at ``(x, y)``, clamped to the extent: scalar
+    :meth:`~wisar_env.terrain.HeightMap.sample`, equal to it bit for bit.
+
+    Args:
+        coef: (cells, 4) per-cell coefficients ``(a, b, c, d)`` of
+            ``h = a + b fx + c fy + d fx fy`` (:meth:`HeightMap.bilinear_coefficients`).
+        rows, cols: The grid's shape; ``x0, y0`` the centre of cell [0, 0], m;
+            ``inv_cell`` one over the cell size, 1/m.
+    """
+    u = min(max((x - x0) * inv_cell, 0.0), cols - 1.0)
+    v = min(max((y - y0) * inv_cell, 0.0), rows - 1.0)
+    c0 = min(float(math.floor(u)), cols - 2.0)  # the far edge belongs to the last cell
+    r0 = min(float(math.floor(v)), rows - 2.0)
+    fx = u - c0
+    fy = v - r0
+    i = int(r0 * (cols - 1.0) + c0)
+    return (coef[i, 3] * fx + coef[i, 2]) * fy + coef[i, 1] * fx + coef[i, 0]
+
+
+@kernel
+def slope_factor(gamma: float, max_incline: float, max_decline: float, q_incline: float,
+                 q_decline: float) -> float:  # fmt: skip
+    """Eq. (6) of [M11], scalar :func:`~wisar_env.lost_person.slope_speed_factor`: the speed
+    factor at average slope angle ``gamma`` (rad, uphill > 0); 0 where impassable."""
+    if gamma < max_decline or gamma > max_incline:
+        return 0.0
+    if gamma >= 0.0:
+        return 1.0 + (q_incline - 1.0) / max_incline * gamma
+    return 1.0 + (q_decline - 1.0) / max_decline * gamma
+
+
+@kernel
+def advance_points(
+    coef: F64, rows: int, cols: int, x0: float, y0: float, inv_cell: float,
+    starts: F64, dirs: F64, first: I64, speeds: F64, dt: F64, spacing: float,
+    max_incline: float, max_decline: float, q_incline: float, q_decline: float,
+    tol: float, max_iter: int, relax_after: int,
+    dist: F64, stopped: B8, iters: I64,
+) -> None:  # fmt: skip
+    """Steps 1-6 of [M11] §III-B, one height profile at a time, into ``dist``, ``stopped``
+    and ``iters`` (A,) (see :func:`_advance`).
+
+    Profile ``p`` starts at ``starts[p]`` (P, 2) and runs along ``dirs[p]``; its control
+    points are ``first[p] .. first[p + 1] - 1`` (``first``: (P + 1,)). Heights are sampled
+    at ``r_j = j * spacing`` and summed as running sums (shared by the profile's points and
+    extended as far as needed), so the least-squares slope over ``j = 0..n`` is O(1) once
+    the samples are summed.
+    """
+    q_top = max(1.0, q_incline, q_decline)
+    for p in prange(first.shape[0] - 1):
+        sx, sy, dx, dy = starts[p, 0], starts[p, 1], dirs[p, 0], dirs[p, 1]
+        # Step 1's reach: no point of the profile gets further than q_top * V dt
+        reach = 0.0
+        for a in range(first[p], first[p + 1]):
+            reach = max(reach, q_top * (speeds[a] * dt[a]))
+        cap = float(math.floor(reach / spacing)) + 1.0  # the last sample of the profile
+        h0 = height_at(coef, rows, cols, x0, y0, inv_cell, sx, sy)
+        m, s0, s1 = 0, 0.0, 0.0  # running sums of h_j and j h_j over j < m
+        for a in range(first[p], first[p + 1]):
+            est = speeds[a] * dt[a]  # Step 1: the distance on flat ground
+            d = est
+            dist[a], stopped[a], iters[a] = est, False, 0
+            if not est > 0.0:
+                continue
+            prev_n, prev_fn = -1.0, -1.0  # sample counts of d and f on the previous pass
+            settled = False
+            for it in range(max_iter):
+                # Steps 2-3: the average slope over the estimate (Eq. (5))
+                nf = min(float(math.floor(d / spacing)), cap)
+                short = nf < 1.0
+                if short:  # shorter than one spacing: the two end points
+                    h_end = height_at(coef, rows, cols, x0, y0, inv_cell, sx + d * dx, sy + d * dy)
+                    b = (h_end - h0) / d
+                    nf = 1.0
+                else:
+                    n = int(nf)
+                    if m > n + 1:  # a shorter estimate than summed: sum again from r_0
+                        m, s0, s1 = 0, 0.0, 0.0
+                    while m <= n:
+                        r = m * spacing
+                        h = height_at(coef, rows, cols, x0, y0, inv_cell, sx + r * dx, sy + r * dy)
+                        s0 += h
+                        s1 += h * m
+                        m += 1
+                    # least squares over r_j = j * spacing, j = 0..n:
+                    # b = sum (j - n/2) h_j / (spacing * n (n + 1) (n + 2) / 12)
+                    b = (s1 - 0.5 * nf * s0) * (12.0 / (nf * (nf + 1.0) * (nf + 2.0) * spacing))
+                # Step 4: the speed factor (Eq. (6)); 0 where impassable
+                q = slope_factor(math.atan(b), max_incline, max_decline, q_incline, q_decline)
+                f = est * q
+                # Steps 5-6: the new estimate and the stop rule (Eq. (7))
+                new = 0.5 * (f + d) if it >= relax_after else f
+                conv = abs(new - d) <= tol * d
+                # f depends on d only through the sample count n = floor(d / spacing); if f
+                # has the same count it is an exact fixed point: the next pass of Steps 2-6
+                # would return f unchanged, so accept it now and count that confirming pass.
+                fn = min(float(math.floor(f / spacing)), cap)
+                exact = not short and not conv and fn == nf
+                # Two adjacent sample counts that send the estimate to each other hold no
+                # fixed point: settle where the count switches (the limit of ever smaller
+                # relaxed steps).
+                cycle = (
+                    not short and not conv and not exact
+                    and fn == prev_n and prev_fn == nf and abs(fn - nf) == 1.0
+                )  # fmt: skip
+                if q == 0.0:  # blocked: stay at the current estimate, this update only
+                    dist[a], stopped[a], iters[a] = d, True, it + 1
+                    settled = True
+                elif conv or exact or cycle:
+                    dist[a] = f if exact else (max(nf, fn) * spacing if cycle else new)
+                    iters[a] = min(it + 2 if exact else it + 1, max_iter)
+                    settled = True
+                if settled:
+                    break
+                d, prev_n, prev_fn = new, nf, fn
+            if not settled:
+                dist[a], iters[a] = d, max_iter
 
 
 def wrap_rays(

@@ -339,6 +339,12 @@ class HeightMap:
         out += g[:, 0]
         return out
 
+    def bilinear_coefficients(self) -> NDArray[np.float64]:
+        """(cells, 4) read-only per-cell ``(a, b, c, d)`` of ``h = a + b fx + c fy + d fx fy``,
+        cell ``r (cols - 1) + c`` for the cell of row ``r``, column ``c``: what the kernels'
+        scalar sampling (:func:`wisar_env.rays.height_at`) reads."""
+        return self._coef
+
     def sample(self, points_m: ArrayLike) -> NDArray[np.float64]:
         """Bilinear height at points; points outside the extent are clamped to its edge.
 

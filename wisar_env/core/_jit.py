@@ -1,31 +1,12 @@
-"""The one decorator of the core's compiled kernels.
+"""The core's name for the kernels' one decorator (:mod:`wisar_env._jit`).
 
-A kernel is a plain function over arrays and scalars (no Python objects, no allocation in
-its inner loop, no global state), written as a loop over searches ``for b in prange(B)``
-with the paper's scalar steps inside. :data:`kernel` compiles it with numba
-(``@njit(cache=True)``: compiled once per install and loaded from numba's cache afterwards;
-where the package's folder is read-only numba keeps the cache in the user's own cache folder).
-
-``NUMBA_DISABLE_JIT=1`` in the environment runs every kernel as the Python it is written
-in: how coverage and mutation testing see inside them (``make test`` runs the core's tests
-that way once more; docs/testing.md). The same source serves ``B = 1`` and ``B = 10^5``.
-
-Floating point stays IEEE (no ``fastmath``), so a kernel's result does not depend on the
-thread count or the batch it runs in.
+The decorator lives below ``core/`` so that the model modules' kernels (the ray advance of
+:mod:`wisar_env.rays`, shared by :class:`~wisar_env.prediction.IsoprobabilityModel` and the
+batched core) use it without importing the core (the package graph is one-way).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any, TypeVar
-
-from numba import njit, prange
+from wisar_env._jit import kernel, prange
 
 __all__ = ["kernel", "prange"]
-
-F = TypeVar("F", bound=Callable[..., Any])
-
-
-def kernel(fn: F) -> F:
-    """``fn`` compiled with ``njit(cache=True, nogil=True)`` (see the module docstring)."""
-    return njit(cache=True, nogil=True)(fn)  # type: ignore[no-any-return]
