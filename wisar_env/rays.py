@@ -22,7 +22,7 @@ from wisar_env.lost_person import SlopeSpeedLaw
 from wisar_env.prediction_config import PredictionConfig
 from wisar_env.terrain import HeightMap, Obstacles
 
-__all__ = ["advance_points", "height_at", "slope_factor", "wrap_rays"]
+__all__ = ["advance_points", "chord", "height_at", "slope_factor", "wrap_points", "wrap_rays"]
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -217,7 +217,8 @@ def wrap_rays(
     A ray that meets a circle follows its boundary along the shorter (minor) arc from the entry
     to the exit point, then carries on in its direction. Arc lengths are preserved: the ray is
     bent, not stretched, so a control point at arc length ``s`` stays at ``s``. Obstacles are
-    met in order along each ray; the origin must lie outside all of them.
+    met in order along each ray; the origin must lie outside all of them. The work is the
+    kernel :func:`wrap_points` (one search, every obstacle known).
 
     Args:
         origin_m: (2,) ray origin.
@@ -228,52 +229,90 @@ def wrap_rays(
     Returns:
         (N, K, 2) positions, m.
     """
-    o = np.asarray(origin_m, dtype=np.float64)
-    ang = np.asarray(ray_angles_rad, dtype=np.float64)
-    s = np.asarray(arc_m, dtype=np.float64)
-    u = np.stack([np.cos(ang), np.sin(ang)], axis=-1)  # (N, 2)
-    if obstacles is None or len(obstacles) == 0:
-        return o + s[..., None] * u[:, None, :]
-    w = obstacles.centers_m[None, :, :] - o  # (1, m, 2)
-    proj = (w * u[:, None, :]).sum(-1)  # (N, m)
-    perp = u[:, None, 0] * w[..., 1] - u[:, None, 1] * w[..., 0]  # >0: centre left of ray
-    r = obstacles.radii_m[None, :]
-    half = np.sqrt(np.maximum(r * r - perp * perp, 0.0))
-    hit = (np.abs(perp) < r) & (proj + half > 0.0)
-    n_loop = int(hit.sum(axis=1).max())
-    if n_loop == 0:
-        return o + s[..., None] * u[:, None, :]
-    s_in = np.where(hit, proj - half, np.inf)
-    order = np.argsort(s_in, axis=1)
-    s_in = np.where(hit, s_in, 0.0)
-    rows = np.arange(ang.shape[0])[:, None]
-    s_in, half, perp, hit = (a[rows, order] for a in (s_in, half, perp, hit))
-    radius = np.broadcast_to(r, order.shape)[rows, order]
-    centers = obstacles.centers_m[order]  # (N, m, 2)
-    central = 2.0 * np.arcsin(np.clip(half / radius, 0.0, 1.0))  # minor-arc angle
-    arc_len = radius * central
-    # The minor arc lies on the side of the chord away from the centre: for a centre on the
-    # ray's left it runs counter-clockwise about the centre from the entry point (passing on
-    # the ray's right), and clockwise for a centre on the right.
-    sense = np.where(perp >= 0.0, 1.0, -1.0)
+    f64 = np.float64
+    o = np.ascontiguousarray(origin_m, dtype=f64).reshape(1, 2)
+    ang = np.ascontiguousarray(ray_angles_rad, dtype=f64)[None]
+    s = np.ascontiguousarray(arc_m, dtype=f64)[None]
+    if obstacles is None:
+        centers, radii = np.zeros((0, 2)), np.zeros(0)
+    else:
+        centers = np.ascontiguousarray(obstacles.centers_m, dtype=f64)
+        radii = np.ascontiguousarray(obstacles.radii_m, dtype=f64)
+    out = np.empty((*s.shape, 2))
+    wrap_points(o, ang, s, centers, radii, np.ones((1, radii.shape[0]), dtype=bool), out)
+    return out[0]
 
-    line = s.copy()  # straight-line coordinate of each point after the lag so far
-    out = o + line[..., None] * u[:, None, :]
-    placed = np.zeros(s.shape, dtype=bool)
-    for i in range(n_loop):
-        si = s_in[:, i : i + 1]
-        on_arc = ~placed & hit[:, i : i + 1] & (line > si) & (line - si < arc_len[:, i : i + 1])
-        entry = o + si[..., None] * u[:, None, :]  # (N, 1, 2)
-        c = centers[:, i : i + 1, :]
-        psi0 = np.arctan2(entry[..., 1] - c[..., 1], entry[..., 0] - c[..., 0])
-        psi = psi0 + sense[:, i : i + 1] * (line - si) / radius[:, i : i + 1]
-        ri = radius[:, i : i + 1, None]
-        arc_pts = c + ri * np.stack([np.cos(psi), np.sin(psi)], axis=-1)
-        out = np.where(on_arc[..., None], arc_pts, out)
-        placed |= on_arc
-        passed = ~placed & hit[:, i : i + 1] & (line >= si + arc_len[:, i : i + 1])
-        lag = arc_len[:, i : i + 1] - 2.0 * half[:, i : i + 1]
-        line = np.where(passed, line - lag, line)
-        straight = o + line[..., None] * u[:, None, :]
-        out = np.where((~placed)[..., None], straight, out)
-    return out
+
+@kernel
+def chord(ox: float, oy: float, ux: float, uy: float, cx: float, cy: float,
+          r: float) -> tuple[bool, float, float, float]:  # fmt: skip
+    """Where the ray from ``(ox, oy)`` along the unit ``(ux, uy)`` meets the circle of centre
+    ``(cx, cy)`` and radius ``r``.
+
+    Returns:
+        ``(hit, s_in, half, perp)``: whether the ray crosses the circle ahead of its origin;
+        the arc length of the entry point (``proj - half``), half the chord, and the signed
+        distance of the centre from the ray (> 0: on its left).
+    """
+    wx, wy = cx - ox, cy - oy
+    proj = wx * ux + wy * uy
+    perp = ux * wy - uy * wx
+    half = math.sqrt(max(r * r - perp * perp, 0.0))
+    return abs(perp) < r and proj + half > 0.0, proj - half, half, perp
+
+
+@kernel
+def wrap_points(origin: F64, angles: F64, arc: F64, centers: F64, radii: F64, known: B8,
+                out: F64) -> None:  # fmt: skip
+    """§III-B.2 of [M11] for ``G`` searches: (G, N, K, 2) positions ``out`` of the points at
+    arc lengths ``arc`` (G, N, K) on the rays ``angles`` (G, N) from ``origin`` (G, 2), bent
+    around the circles ``centers`` (m, 2), ``radii`` (m,) each search knows (``known``
+    (G, m)); see :func:`wrap_rays`.
+
+    Each point walks its ray's circles in the order the ray meets them (entry arc length,
+    then index): on a circle's minor arc it is placed there; past the arc it carries on
+    straight, lagging behind the straight line by the arc's excess over the chord.
+    """
+    g_n, n_rays, k_n = arc.shape
+    m = radii.shape[0]
+    for g in prange(g_n):
+        ox, oy = origin[g, 0], origin[g, 1]
+        for i in range(n_rays):
+            ux, uy = math.cos(angles[g, i]), math.sin(angles[g, i])
+            n_hit = 0
+            for j in range(m):
+                if known[g, j] and chord(ox, oy, ux, uy, centers[j, 0], centers[j, 1], radii[j])[0]:
+                    n_hit += 1
+            for k in range(k_n):
+                line = arc[g, i, k]  # straight-line coordinate after the lag so far
+                x, y = ox + line * ux, oy + line * uy
+                last_s, last_j = -math.inf, -1
+                for _ in range(n_hit):
+                    # the next circle along the ray: the least (s_in, j) after (last_s, last_j)
+                    j_in, s_in, half, perp = -1, math.inf, 0.0, 0.0
+                    for j in range(m):
+                        if not known[g, j]:
+                            continue
+                        cx, cy = centers[j, 0], centers[j, 1]
+                        hit, s_j, half_j, perp_j = chord(ox, oy, ux, uy, cx, cy, radii[j])
+                        later = s_j > last_s or (s_j == last_s and j > last_j)
+                        if hit and later and (j_in < 0 or s_j < s_in):
+                            j_in, s_in, half, perp = j, s_j, half_j, perp_j
+                    last_s, last_j = s_in, j_in
+                    cx, cy, r = centers[j_in, 0], centers[j_in, 1], radii[j_in]
+                    arc_len = r * (2.0 * math.asin(min(max(half / r, 0.0), 1.0)))  # minor arc
+                    if line > s_in and line - s_in < arc_len:  # on the arc
+                        # The minor arc lies on the side of the chord away from the centre:
+                        # for a centre on the ray's left it runs counter-clockwise about the
+                        # centre from the entry point (passing on the ray's right), and
+                        # clockwise for a centre on the right.
+                        sense = 1.0 if perp >= 0.0 else -1.0
+                        psi0 = math.atan2(oy + s_in * uy - cy, ox + s_in * ux - cx)
+                        psi = psi0 + sense * (line - s_in) / r
+                        x, y = cx + r * math.cos(psi), cy + r * math.sin(psi)
+                        break
+                    if line >= s_in + arc_len:  # past the arc: lag by its excess over the chord
+                        line = line - (arc_len - 2.0 * half)
+                    x, y = ox + line * ux, oy + line * uy
+                out[g, i, k, 0] = x
+                out[g, i, k, 1] = y

@@ -1,11 +1,12 @@
-"""Curve propagation of many searches in one array call (the batched core).
+"""Curve propagation of many searches in one call (the batched core).
 
 :func:`propagate_many` is :meth:`wisar_env.prediction.IsoprobabilityModel.propagate` for ``G``
 searches at once: every control point of every search goes through one call of the Steps 1-6
-iteration (:func:`wisar_env.rays._advance`, whose per-profile prefix sums make each
-point's result independent of the others), then :func:`wrap_rays_many` bends the rays around
-each search's known obstacles and :func:`resample_many` gives the observation samples. Search
-``g``'s result equals the one-search call (tested).
+kernel (:func:`wisar_env.rays.advance_points`, where each point's result is independent of
+the others), then :func:`wrap_rays_many` bends the rays around each search's known obstacles
+(the kernel :func:`wisar_env.rays.wrap_points`) and :func:`resample_many` gives the
+observation samples. The kernels are the ones the one-search model runs; search ``g``'s
+result equals the one-search call (tested).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from numpy.typing import NDArray
 from wisar_env.contours import _second_derivative_operator
 from wisar_env.core.params import CoreParams
 from wisar_env.lost_person import direction_speed_factor
-from wisar_env.rays import _advance
+from wisar_env.rays import _advance, wrap_points
 
 __all__ = ["build_many", "clue_times", "propagate_many", "resample_many", "wrap_rays_many"]
 
@@ -27,51 +28,16 @@ TWO_PI = 2.0 * np.pi
 def wrap_rays_many(origin: F64, angles: F64, arc: F64, centers: F64, radii: F64,
                    known: NDArray[np.bool_]) -> F64:  # fmt: skip
     """:func:`wisar_env.prediction.wrap_rays` with a leading axis: (G, N, K, 2) positions
-    for origins (G, 2), angles (G, N), arcs (G, N, K), around the obstacles ``known`` (G, m)."""
-    u = np.stack([np.cos(angles), np.sin(angles)], axis=-1)  # (G, N, 2)
-    o = origin[:, None, None, :]
-    straight0 = o + arc[..., None] * u[:, :, None, :]
-    if centers.shape[0] == 0 or not known.any():
-        return straight0
-    w = centers[None, None, :, :] - origin[:, None, None, :]  # (G, 1, m, 2)
-    proj = (w * u[:, :, None, :]).sum(-1)  # (G, N, m)
-    perp = u[:, :, None, 0] * w[..., 1] - u[:, :, None, 1] * w[..., 0]
-    r = radii[None, None, :]
-    half = np.sqrt(np.maximum(r * r - perp * perp, 0.0))
-    hit = (np.abs(perp) < r) & (proj + half > 0.0) & known[:, None, :]
-    n_loop = int(hit.sum(axis=2).max())
-    if n_loop == 0:
-        return straight0
-    s_in = np.where(hit, proj - half, np.inf)
-    order = np.argsort(s_in, axis=2, kind="stable")
-    s_in = np.where(hit, s_in, 0.0)
-    s_in, half, perp, hit = (np.take_along_axis(a, order, axis=2) for a in (s_in, half, perp, hit))
-    radius = radii[order]  # (G, N, m)
-    cen = centers[order]  # (G, N, m, 2)
-    central = 2.0 * np.arcsin(np.clip(half / radius, 0.0, 1.0))
-    arc_len = radius * central
-    sense = np.where(perp >= 0.0, 1.0, -1.0)
-    line = arc.copy()
-    out = o + line[..., None] * u[:, :, None, :]
-    placed = np.zeros(arc.shape, dtype=bool)
-    for i in range(n_loop):
-        si = s_in[:, :, i : i + 1]
-        al = arc_len[:, :, i : i + 1]
-        hi_ = hit[:, :, i : i + 1]
-        on_arc = ~placed & hi_ & (line > si) & (line - si < al)
-        entry = o + si[..., None] * u[:, :, None, :]  # (G, N, 1, 2)
-        c = cen[:, :, i : i + 1, :]
-        psi0 = np.arctan2(entry[..., 1] - c[..., 1], entry[..., 0] - c[..., 0])
-        psi = psi0 + sense[:, :, i : i + 1] * (line - si) / radius[:, :, i : i + 1]
-        ri = radius[:, :, i : i + 1, None]
-        arc_pts = c + ri * np.stack([np.cos(psi), np.sin(psi)], axis=-1)
-        out = np.where(on_arc[..., None], arc_pts, out)
-        placed |= on_arc
-        passed = ~placed & hi_ & (line >= si + al)
-        lag = al - 2.0 * half[:, :, i : i + 1]
-        line = np.where(passed, line - lag, line)
-        straight = o + line[..., None] * u[:, :, None, :]
-        out = np.where((~placed)[..., None], straight, out)
+    for origins (G, 2), angles (G, N), arcs (G, N, K), around the obstacles ``known`` (G, m)
+    (the kernel :func:`wisar_env.rays.wrap_points`)."""
+    f64 = np.float64
+    arc = np.ascontiguousarray(arc, dtype=f64)
+    out = np.empty((*arc.shape, 2))
+    wrap_points(
+        np.ascontiguousarray(origin, dtype=f64), np.ascontiguousarray(angles, dtype=f64), arc,
+        np.ascontiguousarray(centers, dtype=f64).reshape(-1, 2),
+        np.ascontiguousarray(radii, dtype=f64), np.ascontiguousarray(known, dtype=bool), out,
+    )  # fmt: skip
     return out
 
 
