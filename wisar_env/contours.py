@@ -3,7 +3,8 @@
 Given a :class:`Curves` snapshot (control points on ``N`` rays x ``K``
 levels), each level's contour is the periodic cubic spline through its control points,
 parametrised by ray angle. Because the rays are uniformly spaced, the spline is a fixed linear
-operator on the control points: sampling it is one cached matrix product.
+operator on the control points: sampling it is one cached matrix product (the observation
+samples: the kernel :func:`spline_samples`).
 
 Shapes: ``N`` rays, ``K`` contours, ``M`` polyline samples per contour, ``P`` query points.
 """
@@ -18,6 +19,8 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from wisar_env._jit import kernel, prange
+
 __all__ = [
     "Curves",
     "contour_polylines",
@@ -26,9 +29,11 @@ __all__ = [
     "points_in_contours",
     "points_in_union",
     "resample_curves",
+    "spline_samples",
 ]
 
 TWO_PI = 2.0 * math.pi
+F64 = NDArray[np.float64]
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -129,11 +134,51 @@ def contour_polylines(curves: Curves, n_samples: int = 64) -> NDArray[np.float64
 def resample_curves(curves: Curves, n_rays: int) -> NDArray[np.float64]:
     """(n_rays, K, 2) contour points at absolute angles ``2 pi i / n_rays`` of the spline.
 
-    Gives a fixed-size view of the curves whatever the model's ray count (observations).
+    Gives a fixed-size view of the curves whatever the model's ray count (observations); the
+    kernel :func:`spline_samples` for one search (the batched core's too).
     """
-    n = curves.n_rays
-    u = (TWO_PI * np.arange(n_rays) / n_rays - curves.ray_angles_rad[0]) * (n / TWO_PI)
-    return _evaluate(curves, _spline_weights(n, u))
+    n, k, _ = curves.points_m.shape
+    out = np.empty((1, n_rays, k, 2))
+    spline_samples(
+        np.ascontiguousarray(curves.points_m, dtype=np.float64)[None],
+        np.ascontiguousarray(curves.ray_angles_rad[:1], dtype=np.float64),
+        _second_derivative_operator(n), n_rays, out,
+    )  # fmt: skip
+    return out[0]
+
+
+@kernel
+def spline_samples(points: F64, angle0: F64, c: F64, n_obs: int, out: F64) -> None:
+    """The periodic cubic splines through the control points ``points`` (G, N, K, 2) of
+    ``G`` searches, sampled at the absolute angles ``2 pi i / n_obs`` into ``out``
+    (G, n_obs, K, 2).
+
+    Search ``g``'s ray ``j`` points at ``angle0[g] + 2 pi j / N`` (knot ``j``); ``c`` (N, N)
+    is :func:`_second_derivative_operator`. A sample between knots ``i`` and ``i + 1`` at
+    fraction ``t`` weighs knot ``j`` by ``(1 - t) [j = i] + t [j = i + 1]
+    + ((1 - t)^3 - (1 - t)) / 6 C[i, j] + (t^3 - t) / 6 C[i + 1, j]``.
+    """
+    g_n, n, k_n, _ = points.shape
+    for g in prange(g_n):
+        for r in range(n_obs):
+            u = (TWO_PI * r / n_obs - angle0[g]) * (n / TWO_PI) % n  # knot units
+            i = min(math.floor(u), n - 1)
+            t = u - i
+            i1 = (i + 1) % n
+            a = ((1.0 - t) ** 3.0 - (1.0 - t)) / 6.0
+            b = (t**3.0 - t) / 6.0
+            for j in range(n):
+                w = a * c[i, j] + b * c[i1, j]
+                if j == i:
+                    w += 1.0 - t
+                if j == i1:
+                    w += t
+                for k in range(k_n):
+                    for d in range(2):
+                        if j == 0:
+                            out[g, r, k, d] = w * points[g, j, k, d]
+                        else:
+                            out[g, r, k, d] += w * points[g, j, k, d]
 
 
 def points_in_contours(

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from wisar_env.contours import _second_derivative_operator
+from wisar_env.contours import _second_derivative_operator, spline_samples
 from wisar_env.core.params import CoreParams
 from wisar_env.lost_person import direction_speed_factor
 from wisar_env.rays import _advance, wrap_points
@@ -22,7 +22,6 @@ from wisar_env.rays import _advance, wrap_points
 __all__ = ["build_many", "clue_times", "propagate_many", "resample_many", "wrap_rays_many"]
 
 F64 = NDArray[np.float64]
-TWO_PI = 2.0 * np.pi
 
 
 def wrap_rays_many(origin: F64, angles: F64, arc: F64, centers: F64, radii: F64,
@@ -115,18 +114,13 @@ def clue_times(params: CoreParams, origin: F64, origin_time_s: F64, curve_time_s
 
 def resample_many(points: F64, angles: F64, n_obs: int) -> F64:
     """:func:`wisar_env.contours.resample_curves` for ``G`` searches: (G, R, K, 2) contour
-    points at the absolute angles ``2 pi i / R`` (spline weights per search)."""
+    points at the absolute angles ``2 pi i / R`` (the kernel
+    :func:`wisar_env.contours.spline_samples`)."""
     g, n, k, _ = points.shape
-    u = (TWO_PI * np.arange(n_obs) / n_obs - angles[:, :1]) * (n / TWO_PI)  # (G, R)
-    u = np.mod(u, n)
-    i = np.minimum(np.floor(u).astype(np.int64), n - 1)
-    t = (u - i)[..., None]
-    i1 = (i + 1) % n
-    c = _second_derivative_operator(n)
-    w = ((1.0 - t) ** 3 - (1.0 - t)) / 6.0 * c[i] + (t**3 - t) / 6.0 * c[i1]  # (G, R, N)
-    rows = np.arange(g)[:, None]
-    cols = np.arange(n_obs)[None, :]
-    w[rows, cols, i] += 1.0 - t[..., 0]
-    w[rows, cols, i1] += t[..., 0]
-    flat = points.reshape(g, n, 2 * k)
-    return (w[..., None] * flat[:, None, :, :]).sum(axis=2).reshape(g, n_obs, k, 2)
+    out = np.empty((g, n_obs, k, 2))
+    spline_samples(
+        np.ascontiguousarray(points, dtype=np.float64),
+        np.ascontiguousarray(angles[:, 0], dtype=np.float64), _second_derivative_operator(n),
+        n_obs, out,
+    )  # fmt: skip
+    return out
