@@ -137,6 +137,8 @@ def main(argv: list[str] | None = None) -> None:
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head))
     sizes = [int(s) for s in args.sizes.split(",")]
+    run(1, 12)  # untimed: loads the compiled kernels (numba's cache) once, at a propagation
+    _T.clear()
     for b in sizes:
         r = run(b, args.steps)
         cells = [str(b), f"{r['env_steps_per_s']:,.0f}", f"{r['agent_steps_per_s']:,.0f}",
