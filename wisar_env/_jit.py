@@ -20,9 +20,11 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any, TypeVar
 
+import numpy as np
 from numba import njit, prange
+from numpy.typing import ArrayLike, DTypeLike, NDArray
 
-__all__ = ["kernel", "prange"]
+__all__ = ["arg", "kernel", "prange"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -30,3 +32,10 @@ F = TypeVar("F", bound=Callable[..., Any])
 def kernel(fn: F) -> F:
     """``fn`` compiled with ``njit(cache=True, nogil=True)`` (see the module docstring)."""
     return njit(cache=True, nogil=True)(fn)  # type: ignore[return-value,no-any-return]
+
+
+def arg(x: ArrayLike, dtype: DTypeLike = np.float64) -> NDArray[Any]:
+    """``x`` as a kernel's array argument: ``dtype``, C-contiguous and writable (copied only
+    where it is not), so each kernel compiles for one array type (numba types a read-only or
+    strided array as another)."""
+    return np.require(x, dtype, ["C", "W"])

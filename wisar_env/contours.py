@@ -19,7 +19,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from wisar_env._jit import kernel, prange
+from wisar_env._jit import arg, kernel, prange
 
 __all__ = [
     "Curves",
@@ -139,11 +139,8 @@ def resample_curves(curves: Curves, n_rays: int) -> NDArray[np.float64]:
     """
     n, k, _ = curves.points_m.shape
     out = np.empty((1, n_rays, k, 2))
-    spline_samples(
-        np.ascontiguousarray(curves.points_m, dtype=np.float64)[None],
-        np.ascontiguousarray(curves.ray_angles_rad[:1], dtype=np.float64),
-        _second_derivative_operator(n), n_rays, out,
-    )  # fmt: skip
+    spline_samples(arg(curves.points_m)[None], arg(curves.ray_angles_rad[:1]),
+                   _second_derivative_operator(n), n_rays, out)  # fmt: skip
     return out[0]
 
 

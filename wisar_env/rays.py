@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from wisar_env._jit import kernel, prange
+from wisar_env._jit import arg, kernel, prange
 from wisar_env.lost_person import SlopeSpeedLaw
 from wisar_env.prediction_config import PredictionConfig
 from wisar_env.terrain import HeightMap, Obstacles
@@ -62,13 +62,12 @@ def _advance(
     Returns:
         ``(distance_m, stopped, iterations)``, each (A,).
     """
-    f64 = np.float64
     n_pts = speeds_mps.shape[0]
-    speeds = np.ascontiguousarray(speeds_mps, dtype=f64)
-    dt = np.ascontiguousarray(np.broadcast_to(np.asarray(dt_s, dtype=f64), speeds.shape))
+    speeds = arg(speeds_mps)
+    dt = arg(np.broadcast_to(np.asarray(dt_s, dtype=np.float64), speeds.shape))
     pof = np.asarray(profile_of, dtype=np.int64)
-    first = np.flatnonzero(np.diff(pof, prepend=np.int64(-1))).astype(np.int64)
-    first = np.append(first, np.int64(n_pts))  # profile p's points: first[p] .. first[p+1]
+    first = np.flatnonzero(np.diff(pof, prepend=np.int64(-1)))
+    first = arg(np.append(first, n_pts), np.int64)  # profile p's points: first[p] .. first[p+1]
     dist = np.empty(n_pts)
     stopped = np.empty(n_pts, dtype=bool)
     iters = np.empty(n_pts, dtype=np.int64)
@@ -76,8 +75,8 @@ def _advance(
     advance_points(
         heightmap.bilinear_coefficients(), rows, cols, heightmap.origin_m[0],
         heightmap.origin_m[1], 1.0 / heightmap.cell_size_m,
-        np.ascontiguousarray(starts_m, dtype=f64), np.ascontiguousarray(dirs, dtype=f64),
-        first, speeds, dt, cfg.slope_sample_spacing_m or heightmap.cell_size_m,
+        arg(starts_m), arg(dirs), first, speeds, dt,
+        cfg.slope_sample_spacing_m or heightmap.cell_size_m,
         law.max_incline_rad, law.max_decline_rad, law.q_max_incline, law.q_max_decline,
         cfg.max_change_pct / 100.0, cfg.max_iterations, cfg.relax_after, dist, stopped, iters,
     )  # fmt: skip
@@ -229,15 +228,13 @@ def wrap_rays(
     Returns:
         (N, K, 2) positions, m.
     """
-    f64 = np.float64
-    o = np.ascontiguousarray(origin_m, dtype=f64).reshape(1, 2)
-    ang = np.ascontiguousarray(ray_angles_rad, dtype=f64)[None]
-    s = np.ascontiguousarray(arc_m, dtype=f64)[None]
+    o = arg(origin_m).reshape(1, 2)
+    ang = arg(ray_angles_rad)[None]
+    s = arg(arc_m)[None]
     if obstacles is None:
         centers, radii = np.zeros((0, 2)), np.zeros(0)
     else:
-        centers = np.ascontiguousarray(obstacles.centers_m, dtype=f64)
-        radii = np.ascontiguousarray(obstacles.radii_m, dtype=f64)
+        centers, radii = arg(obstacles.centers_m).reshape(-1, 2), arg(obstacles.radii_m)
     out = np.empty((*s.shape, 2))
     wrap_points(o, ang, s, centers, radii, np.ones((1, radii.shape[0]), dtype=bool), out)
     return out[0]

@@ -7,6 +7,6 @@ batched core) use it without importing the core (the package graph is one-way).
 
 from __future__ import annotations
 
-from wisar_env._jit import kernel, prange
+from wisar_env._jit import arg, kernel, prange
 
-__all__ = ["kernel", "prange"]
+__all__ = ["arg", "kernel", "prange"]

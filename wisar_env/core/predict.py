@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wisar_env.contours import _second_derivative_operator, spline_samples
+from wisar_env.core._jit import arg
 from wisar_env.core.params import CoreParams
 from wisar_env.lost_person import direction_speed_factor
 from wisar_env.rays import _advance, wrap_points
@@ -29,14 +30,10 @@ def wrap_rays_many(origin: F64, angles: F64, arc: F64, centers: F64, radii: F64,
     """:func:`wisar_env.prediction.wrap_rays` with a leading axis: (G, N, K, 2) positions
     for origins (G, 2), angles (G, N), arcs (G, N, K), around the obstacles ``known`` (G, m)
     (the kernel :func:`wisar_env.rays.wrap_points`)."""
-    f64 = np.float64
-    arc = np.ascontiguousarray(arc, dtype=f64)
+    arc = arg(arc)
     out = np.empty((*arc.shape, 2))
-    wrap_points(
-        np.ascontiguousarray(origin, dtype=f64), np.ascontiguousarray(angles, dtype=f64), arc,
-        np.ascontiguousarray(centers, dtype=f64).reshape(-1, 2),
-        np.ascontiguousarray(radii, dtype=f64), np.ascontiguousarray(known, dtype=bool), out,
-    )  # fmt: skip
+    wrap_points(arg(origin), arg(angles), arc, arg(centers).reshape(-1, 2), arg(radii),
+                arg(known, np.bool_), out)  # fmt: skip
     return out
 
 
@@ -118,9 +115,5 @@ def resample_many(points: F64, angles: F64, n_obs: int) -> F64:
     :func:`wisar_env.contours.spline_samples`)."""
     g, n, k, _ = points.shape
     out = np.empty((g, n_obs, k, 2))
-    spline_samples(
-        np.ascontiguousarray(points, dtype=np.float64),
-        np.ascontiguousarray(angles[:, 0], dtype=np.float64), _second_derivative_operator(n),
-        n_obs, out,
-    )  # fmt: skip
+    spline_samples(arg(points), arg(angles[:, 0]), _second_derivative_operator(n), n_obs, out)
     return out
