@@ -13,12 +13,11 @@ the first version, operation for operation.
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from wisar_env.core._jit import batched, kernel, prange
+from wisar_env.core._jit import arg, batched, kernel, prange
 from wisar_env.geometry import NEVER
 
 __all__ = ["detect", "move_robots", "pair_contact_times"]
@@ -28,11 +27,6 @@ B8 = NDArray[np.bool_]
 Pieces = tuple[F64, F64, F64, F64]
 _EPS_M = 1e-6  # stand-off from an obstacle boundary after a contact, m
 _TOL_M = 1e-7  # penetration tolerated before a contact counts (geometry.circle_entry), m
-
-
-def _f64(x: Any) -> Any:
-    """A C-contiguous float64 array of ``x`` (no copy when it is one already)."""
-    return np.ascontiguousarray(x, dtype=np.float64)
 
 
 @kernel
@@ -135,7 +129,7 @@ def move_robots(
     times, pos = np.empty((n, 3)), np.empty((n, 3, 2))
     centre, radius = np.empty((n, 2)), np.empty(n)
     xmin, xmax, ymin, ymax = map(float, extent)
-    _move(_f64(p0), _f64(vel), _f64(t0), _f64(h), _f64(centers), _f64(radii), xmin, xmax, ymin,
+    _move(arg(p0), arg(vel), arg(t0), arg(h), arg(centers), arg(radii), xmin, xmax, ymin,
           ymax, times, pos, centre, radius)  # fmt: skip
     pieces = (times[:, :2], times[:, 1:], pos[:, :2], pos[:, 1:])
     return pieces, centre, radius
@@ -202,8 +196,8 @@ def pair_contact_times(
         (E,) earliest time within ``radius_m`` (E,), s, or ``inf``.
     """
     out = np.empty(a_t0.shape[0])
-    _pair_times(_f64(a_t0), _f64(a_t1), _f64(a_p0), _f64(a_p1), _f64(b_t0), _f64(b_t1),
-                _f64(b_p0), _f64(b_p1), _f64(radius_m), out)  # fmt: skip
+    _pair_times(arg(a_t0), arg(a_t1), arg(a_p0), arg(a_p1), arg(b_t0), arg(b_t1),
+                arg(b_p0), arg(b_p1), arg(radius_m), out)  # fmt: skip
     return out
 
 
@@ -255,7 +249,7 @@ def detect(
     """
     out = np.empty(live.shape)
     (a_t0, a_t1, a_p0, a_p1), (b_t0, b_t1, b_p0, b_p1) = pieces, items
-    _detect(_f64(a_t0), _f64(a_t1), _f64(a_p0), _f64(a_p1), _f64(centre), _f64(radius),
-            _f64(b_t0), _f64(b_t1), _f64(b_p0), _f64(b_p1), _f64(item_ref), _f64(item_within),
-            _f64(item_radius), np.ascontiguousarray(live, dtype=np.bool_), out)  # fmt: skip
+    _detect(arg(a_t0), arg(a_t1), arg(a_p0), arg(a_p1), arg(centre), arg(radius),
+            arg(b_t0), arg(b_t1), arg(b_p0), arg(b_p1), arg(item_ref), arg(item_within),
+            arg(item_radius), arg(live, np.bool_), out)  # fmt: skip
     return out
