@@ -108,6 +108,9 @@ def run_batch(
     robots = None if starts[0] is None else np.stack([np.asarray(s) for s in starts])
     state = core_reset(
         params, seeds, robots_m=robots,
+        # every episode in a terrain_seeds stack's slot 0, as WisarEnv (the same results at
+        # any --batch); a pool's episodes draw their own terrains
+        terrain=np.zeros(b, dtype=np.int64) if params.by_slot else None,
         target_speed_mps=np.array([_nan(s.target_speed_mps) for s in specs]),
         target_heading_rad=np.array([_nan(s.target_heading_rad) for s in specs]),
     )  # fmt: skip

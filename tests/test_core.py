@@ -194,7 +194,7 @@ def test_propagate_many_equals_one_search_propagation(scenario: str) -> None:
     known[3] = True
     dt = np.array([300.0, 120.0, 300.0, 30.0])
     arc, stopped, iters, points = propagate_many(
-        params, state.origin_m, state.ray_angles_rad, state.arc_m, dt, known
+        params, state.origin_m, state.ray_angles_rad, state.arc_m, dt, known, state.terrain
     )
     obs = resample_many(points, state.ray_angles_rad, 16)
     levels = np.asarray(params.config.prediction.levels)

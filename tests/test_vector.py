@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import wisar_env
+from wisar_env.seeding import SIMULATION, child, make_streams
 from wisar_env.vector import vector_env
 
 
@@ -199,20 +200,55 @@ def test_coverage_reward_equals_single_env(credit: float) -> None:
     assert (spread > 0.1) == (credit > 0.0)
 
 
-def test_terrain_mix_runs_each_search_on_its_terrain() -> None:
-    """vector_env(terrain_seeds=...) puts search i on terrain_seeds[i % G] with its first
-    episode seeded seed + i: each search equals WisarEnv(terrain_seed=...) reset with that
-    seed (observations, rewards, flags) until it ends, and the terrains differ."""
+def test_terrain_seeds_run_each_search_on_its_terrain_in_one_batch() -> None:
+    """vector_env(terrain_seeds=...) steps all searches in one batch, search i on
+    terrain_seeds[i % G] with its first episode seeded seed + i: each search equals
+    WisarEnv(terrain_seed=...) reset with that seed (observations, rewards, flags) until it
+    ends, and the terrains differ."""
     b, seeds = 5, [11, 12]
     venv = vector_env(b, "tiny", seed=7, terrain_seeds=seeds)
-    h0, h1 = (v.params.heightmap.heights_m for v in venv.groups)
-    assert not np.array_equal(h0, h1)
+    assert venv.params.heights.shape == (2, 65, 97)
+    assert not np.array_equal(venv.params.heights[0], venv.params.heights[1])
     envs = [wisar_env.parallel_env("tiny", terrain_seed=seeds[i % 2]) for i in range(b)]
+    for t in range(len(seeds)):
+        np.testing.assert_array_equal(
+            venv.params.heights[t], envs[t].unwrapped.world.params.heightmap.heights_m
+        )
     _assert_follows_single_envs(venv, envs, seed=7, rng=np.random.default_rng(4))
-    with pytest.raises(ValueError, match="terrain_seeds"):
-        vector_env(2, "tiny", terrain_seeds=[1, 2, 3])
+    assert venv.state.terrain.tolist() == [0, 1, 0, 1, 0]  # after the auto-resets too
     with pytest.raises(ValueError, match="must differ"):
         vector_env(2, "tiny", terrain_seeds=[1, 1])
+    with pytest.raises(ValueError, match="terrain_seeds and terrain_pool"):
+        vector_env(2, "tiny", terrain_seeds=[1, 2], terrain_pool=3)
+
+
+def test_a_terrain_pool_draws_each_episodes_terrain() -> None:
+    """terrain_pool=K: each episode draws one of K terrains (seeds terrain_seed + k) from its
+    own terrain stream, in one batch; the episode equals the one-terrain env on that terrain
+    with the same seed, bit for bit; auto-resets draw again; the single env draws the same
+    terrain as the batch slot with its seed."""
+    k, b, first = 4, 12, 20
+    venv = vector_env(b, "tiny", seed=3, terrain_pool=k, terrain_seed=first)
+    venv.reset()
+    drawn = venv.state.terrain.copy()
+    assert len(set(drawn.tolist())) > 1 and drawn.min() >= 0 and drawn.max() < k
+    envs = [wisar_env.parallel_env("tiny", terrain_seed=first + int(t)) for t in drawn]
+    _assert_follows_single_envs(venv, envs, seed=3, rng=np.random.default_rng(0))
+    single = wisar_env.parallel_env("tiny", terrain_pool=k, terrain_seed=first)
+    for i in range(3):
+        single.reset(seed=3 + i)
+        world = single.unwrapped.world
+        assert int(world.sim.terrain[0]) == drawn[i]
+        np.testing.assert_array_equal(world.state.heightmap.heights_m,
+                                      venv.params.heights[drawn[i]])  # fmt: skip
+    short = vector_env(b, "tiny", seed=3, terrain_pool=k, terrain_seed=first, time_limit_s=60.0)
+    short.reset()
+    for _ in range(2):  # every search ends on the second step and restarts on its next seed
+        short.step(np.zeros((b, short.n_agents, 2)))
+    entropy = np.random.SeedSequence(3).entropy
+    want = [make_streams(child(np.random.SeedSequence(entropy, spawn_key=(i, 1)), SIMULATION))
+            .terrain.integers(k) for i in range(b)]  # fmt: skip
+    assert short.state.terrain.tolist() == want
 
 
 def test_team_states_equal_the_env_state() -> None:
@@ -252,7 +288,7 @@ def test_info_contract(mix: bool) -> None:
     """reset's infos have the keys, dtypes and shapes of every step's; a step on which some
     search ends adds final_observation (B, n, D) float32 and a final_info of the same layout
     again; observations are float32 throughout."""
-    kw: dict[str, Any] = {"terrain_seeds": [1, 2]} if mix else {}
+    kw: dict[str, Any] = {"terrain_pool": 3} if mix else {}
     venv = vector_env(4, "tiny", seed=0, time_limit_s=90.0, **kw)
     obs, infos = venv.reset()
     contract = _layout(infos)

@@ -39,7 +39,9 @@ class CoreVecEnv(VecEnv):
         seed: Base seed of the first reset (copy ``i`` gets ``seed + i``); None: OS entropy.
         monitor_path: Optional episode CSV (see :class:`~training.vec_env.EpisodeBook`).
         terrain_seeds: Optional procedural terrains to train on: copy ``i`` runs on
-            ``terrain_seeds[i % G]`` (:class:`wisar_env.vector.TerrainMix`).
+            ``terrain_seeds[i % G]``, every copy in the one batch (the scenario's
+            ``terrain_seeds``; a pool drawn per episode is ``terrain_pool`` in the spec's
+            overrides).
         central_state: Append the copy's team state (``WisarEnv.state()``) to every robot's
             observation, for a centralised critic
             (:class:`training.central_critic.CentralCriticPolicy`; ``obs_dim`` is the
@@ -58,8 +60,9 @@ class CoreVecEnv(VecEnv):
     ) -> None:
         n_envs = check_int("n_envs", n_envs, lo=1)
         self.spec = EnvSpec(spec) if isinstance(spec, str) else spec
-        self.venv = vector_env(n_envs, self.spec.scenario, seed=seed, terrain_seeds=terrain_seeds,
-                               **self.spec.overrides)  # fmt: skip
+        extra = {"terrain_seeds": tuple(terrain_seeds)} if terrain_seeds else {}
+        self.venv = vector_env(n_envs, self.spec.scenario, seed=seed,
+                               **{**self.spec.overrides, **extra})  # fmt: skip
         self.n_envs = n_envs
         self.n_agents = self.venv.n_agents
         self.central_state = bool(central_state)

@@ -1,7 +1,7 @@
 """An honest protocol for learned teams: train, select and test on disjoint terrains.
 
 A run trains on the procedural terrains ``train_terrains`` (copy ``i`` of the batched env on
-``train_terrains[i % G]``, :class:`wisar_env.vector.TerrainMix`), is validated every
+``train_terrains[i % G]``, all in one batch: the scenario's ``terrain_seeds``), is validated every
 ``val_every`` agent-steps on ``val_terrains`` (deterministic actions, the same episodes every
 time), keeps the validation-best policy as ``best/model.pt`` + ``best/model.json`` (highest
 success rate, then shortest median time to find), and is tested on ``test_terrains``, which

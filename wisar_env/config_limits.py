@@ -22,3 +22,6 @@ MAX_SLOPE_SAMPLES = 5_000_000
 MAX_COVERAGE_CELLS = 2**22
 #: Most obstacles or shelters of a layout.
 MAX_ITEMS = 10_000
+#: Most bytes of a terrain stack (``terrain_seeds`` / ``terrain_pool`` x rows x cols float64
+#: heights, generated once and shared read-only by every search).
+MAX_TERRAIN_BYTES = 8 * 2**30

@@ -23,7 +23,7 @@ from wisar_env._checks import (
     check_reals,
     set_field,
 )
-from wisar_env.config_limits import MAX_ITEMS, MAX_TIME_S
+from wisar_env.config_limits import MAX_ITEMS, MAX_TERRAIN_BYTES, MAX_TIME_S
 from wisar_env.lost_person import CHILD_1_6, PROFILES, LostPersonProfile
 from wisar_env.terrain import DEFAULT_CELL_SIZE_M, DEFAULT_SHAPE, HeightMap, Obstacles
 
@@ -44,6 +44,17 @@ class TerrainConfig:
             episode. ``None`` draws a new map from the episode's terrain stream at every reset.
         heightmap: The user's own map (e.g. ``HeightMap.from_file(dem)``); overrides the four
             procedural fields above.
+        terrain_seeds: Several procedural terrains, one per seed (each the map
+            ``terrain_seed=s`` gives): search slot ``i`` of a batch runs every episode on
+            ``terrain_seeds[i % G]`` (a single env is slot 0). Empty: one terrain.
+        terrain_pool: ``K`` > 0: a pool of ``K`` procedural terrains, seeds ``terrain_seed``
+            .. ``terrain_seed + K - 1``, generated once; every episode draws one, uniformly,
+            from its own terrain stream at reset. 0: no pool.
+
+    A terrain stack (either of the last two) holds ``G`` or ``K`` maps of ``rows x cols``
+    float64 heights in memory, shared by every search: at most
+    :data:`~wisar_env.config_limits.MAX_TERRAIN_BYTES` (8 GiB; the paper's 513 x 513 grid is
+    2.1 MB a terrain).
     """
 
     grid_shape: tuple[int, int] = DEFAULT_SHAPE
@@ -52,6 +63,8 @@ class TerrainConfig:
     roughness: float = 3.0
     terrain_seed: int | None = 0
     heightmap: HeightMap | None = None
+    terrain_seeds: tuple[int, ...] = ()
+    terrain_pool: int = 0
 
     def __post_init__(self) -> None:
         shape = self.grid_shape
@@ -76,6 +89,53 @@ class TerrainConfig:
                 f"heightmap is invalid: must be a wisar_env.terrain.HeightMap or None, "
                 f"got {type(self.heightmap).__name__}"
             )
+        self._check_stack()
+
+    def _check_stack(self) -> None:
+        """``terrain_seeds`` / ``terrain_pool``: valid, not both, procedural, within memory."""
+        seeds = self.terrain_seeds
+        if isinstance(seeds, str | bytes) or not hasattr(seeds, "__iter__"):
+            raise ValueError(f"terrain_seeds={seeds!r} is invalid: must be a sequence of ints")
+        seeds = tuple(check_int(f"terrain_seeds[{i}]", s, lo=0, hi=2**63 - 1)
+                      for i, s in enumerate(seeds))  # fmt: skip
+        if len(set(seeds)) != len(seeds):
+            raise ValueError(f"terrain_seeds={list(seeds)} is invalid: the seeds must differ")
+        set_field(self, "terrain_seeds", seeds)
+        rows, cols = self.grid_shape
+        cap = MAX_TERRAIN_BYTES // (8 * rows * cols)
+        pool = check_int("terrain_pool", self.terrain_pool, lo=0, hi=cap)
+        set_field(self, "terrain_pool", pool)
+        if len(seeds) > cap:
+            raise ValueError(
+                f"terrain_seeds has {len(seeds)} seeds: at most {cap} terrains of "
+                f"{rows} x {cols} cells fit in {MAX_TERRAIN_BYTES // 2**30} GiB"
+            )
+        if not (seeds or pool):
+            return
+        name = "terrain_seeds" if seeds else "terrain_pool"
+        if seeds and pool:
+            raise ValueError("terrain_seeds and terrain_pool are invalid together: give one")
+        if self.heightmap is not None or self.relief_m == 0.0:
+            raise ValueError(
+                f"{name} is invalid with a user heightmap or relief_m=0: it stacks procedural "
+                "terrains"
+            )
+        if pool and self.terrain_seed is None:
+            raise ValueError(
+                "terrain_pool is invalid with terrain_seed=None: terrain_seed is the pool's "
+                "first seed"
+            )
+        if pool and self.terrain_seed + pool - 1 > 2**63 - 1:  # type: ignore[operator]
+            raise ValueError(f"terrain_pool={pool} is invalid: its seeds pass 2**63 - 1")
+
+    @property
+    def stack_seeds(self) -> tuple[int, ...]:
+        """The seeds of the terrain stack (empty when the scenario has one terrain)."""
+        if self.terrain_pool:
+            first = self.terrain_seed
+            assert first is not None
+            return tuple(range(first, first + self.terrain_pool))
+        return self.terrain_seeds
 
     @property
     def extent_m(self) -> tuple[float, float, float, float]:

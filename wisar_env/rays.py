@@ -29,6 +29,17 @@ I64 = NDArray[np.int64]
 B8 = NDArray[np.bool_]
 
 
+def _readonly(heights: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The terrain heights as the kernels take them: C-contiguous float64 and read-only (as
+    :class:`~wisar_env.terrain.HeightMap` and the core keep them: one compiled variant, no
+    copy)."""
+    out = np.ascontiguousarray(heights, dtype=np.float64)
+    if out.flags.writeable:
+        out = out.view()
+        out.flags.writeable = False
+    return out
+
+
 def _advance(
     heightmap: HeightMap,
     starts_m: NDArray[np.float64],
@@ -38,6 +49,7 @@ def _advance(
     dt_s: float | NDArray[np.float64],
     law: SlopeSpeedLaw,
     cfg: PredictionConfig,
+    stack: tuple[NDArray[np.float64], NDArray[np.int64]] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.int64]]:
     """Steps 1-6 of [M11] §III-B for many control points at once (:func:`advance_points`).
 
@@ -58,6 +70,9 @@ def _advance(
         profile_of: (A,) profile index of each control point: sorted, every profile used.
         speeds_mps: (A,) nominal speeds (direction factor already applied).
         dt_s: Time to advance, s: one for all points or (A,) per point.
+        stack: ``(heights, terrain)``: (T, rows, cols) heights of terrains on
+            ``heightmap``'s grid and (P,) the terrain of each profile (the batched core's
+            searches on their own terrains); None: ``heightmap`` for every profile.
 
     Returns:
         ``(distance_m, stopped, iterations)``, each (A,).
@@ -71,10 +86,11 @@ def _advance(
     dist = np.empty(n_pts)
     stopped = np.empty(n_pts, dtype=bool)
     iters = np.empty(n_pts, dtype=np.int64)
-    rows, cols = heightmap.shape
+    if stack is None:
+        stack = (heightmap.heights_m[None], np.zeros(starts_m.shape[0], dtype=np.int64))
     advance_points(
-        heightmap.bilinear_coefficients(), rows, cols, heightmap.origin_m[0],
-        heightmap.origin_m[1], 1.0 / heightmap.cell_size_m,
+        _readonly(stack[0]), arg(stack[1], np.int64), heightmap.origin_m[0], heightmap.origin_m[1],
+        1.0 / heightmap.cell_size_m,
         arg(starts_m), arg(dirs), first, speeds, dt,
         cfg.slope_sample_spacing_m or heightmap.cell_size_m,
         law.max_incline_rad, law.max_decline_rad, law.q_max_incline, law.q_max_decline,
@@ -84,25 +100,26 @@ def _advance(
 
 
 @kernel
-def height_at(coef: F64, rows: int, cols: int, x0: float, y0: float, inv_cell: float,
-              x: float, y: float) -> float:  # fmt: skip
+def height_at(heights: F64, x0: float, y0: float, inv_cell: float, x: float, y: float) -> float:
     """Bilinear terrain height at ``(x, y)``, clamped to the extent: scalar
-    :meth:`~wisar_env.terrain.HeightMap.sample`, equal to it bit for bit.
+    :meth:`~wisar_env.terrain.HeightMap.sample`, equal to it bit for bit (its per-cell
+    coefficients ``h = a + b fx + c fy + d fx fy``, formed here from the four corners).
 
     Args:
-        coef: (cells, 4) per-cell coefficients ``(a, b, c, d)`` of
-            ``h = a + b fx + c fy + d fx fy`` (:meth:`HeightMap.bilinear_coefficients`).
-        rows, cols: The grid's shape; ``x0, y0`` the centre of cell [0, 0], m;
-            ``inv_cell`` one over the cell size, 1/m.
+        heights: (rows, cols) elevations, row 0 southernmost, m; ``x0, y0`` the centre of
+            cell [0, 0], m; ``inv_cell`` one over the cell size, 1/m.
     """
+    rows, cols = heights.shape
     u = min(max((x - x0) * inv_cell, 0.0), cols - 1.0)
     v = min(max((y - y0) * inv_cell, 0.0), rows - 1.0)
     c0 = min(float(math.floor(u)), cols - 2.0)  # the far edge belongs to the last cell
     r0 = min(float(math.floor(v)), rows - 2.0)
     fx = u - c0
     fy = v - r0
-    i = int(r0 * (cols - 1.0) + c0)
-    return (coef[i, 3] * fx + coef[i, 2]) * fy + coef[i, 1] * fx + coef[i, 0]
+    i, k = int(r0), int(c0)
+    h00, h01 = heights[i, k], heights[i, k + 1]
+    h10, h11 = heights[i + 1, k], heights[i + 1, k + 1]
+    return ((h11 - h10 - h01 + h00) * fx + (h10 - h00)) * fy + (h01 - h00) * fx + h00
 
 
 @kernel
@@ -119,7 +136,7 @@ def slope_factor(gamma: float, max_incline: float, max_decline: float, q_incline
 
 @kernel
 def advance_points(
-    coef: F64, rows: int, cols: int, x0: float, y0: float, inv_cell: float,
+    heights: F64, terrain: I64, x0: float, y0: float, inv_cell: float,
     starts: F64, dirs: F64, first: I64, speeds: F64, dt: F64, spacing: float,
     max_incline: float, max_decline: float, q_incline: float, q_decline: float,
     tol: float, max_iter: int, relax_after: int,
@@ -128,7 +145,8 @@ def advance_points(
     """Steps 1-6 of [M11] §III-B, one height profile at a time, into ``dist``, ``stopped``
     and ``iters`` (A,) (see :func:`_advance`).
 
-    Profile ``p`` starts at ``starts[p]`` (P, 2) and runs along ``dirs[p]``; its control
+    Profile ``p`` starts at ``starts[p]`` (P, 2) on terrain ``heights[terrain[p]]``
+    ((T, rows, cols) heights) and runs along ``dirs[p]``; its control
     points are ``first[p] .. first[p + 1] - 1`` (``first``: (P + 1,)). Heights are sampled
     at ``r_j = j * spacing`` and summed as running sums (shared by the profile's points and
     extended as far as needed), so the least-squares slope over ``j = 0..n`` is O(1) once
@@ -137,12 +155,13 @@ def advance_points(
     q_top = max(1.0, q_incline, q_decline)
     for p in prange(first.shape[0] - 1):
         sx, sy, dx, dy = starts[p, 0], starts[p, 1], dirs[p, 0], dirs[p, 1]
+        hp = heights[terrain[p]]
         # Step 1's reach: no point of the profile gets further than q_top * V dt
         reach = 0.0
         for a in range(first[p], first[p + 1]):
             reach = max(reach, q_top * (speeds[a] * dt[a]))
         cap = float(math.floor(reach / spacing)) + 1.0  # the last sample of the profile
-        h0 = height_at(coef, rows, cols, x0, y0, inv_cell, sx, sy)
+        h0 = height_at(hp, x0, y0, inv_cell, sx, sy)
         m, s0, s1 = 0, 0.0, 0.0  # running sums of h_j and j h_j over j < m
         for a in range(first[p], first[p + 1]):
             est = speeds[a] * dt[a]  # Step 1: the distance on flat ground
@@ -157,7 +176,7 @@ def advance_points(
                 nf = min(float(math.floor(d / spacing)), cap)
                 short = nf < 1.0
                 if short:  # shorter than one spacing: the two end points
-                    h_end = height_at(coef, rows, cols, x0, y0, inv_cell, sx + d * dx, sy + d * dy)
+                    h_end = height_at(hp, x0, y0, inv_cell, sx + d * dx, sy + d * dy)
                     b = (h_end - h0) / d
                     nf = 1.0
                 else:
@@ -166,7 +185,7 @@ def advance_points(
                         m, s0, s1 = 0, 0.0, 0.0
                     while m <= n:
                         r = m * spacing
-                        h = height_at(coef, rows, cols, x0, y0, inv_cell, sx + r * dx, sy + r * dy)
+                        h = height_at(hp, x0, y0, inv_cell, sx + r * dx, sy + r * dy)
                         s0 += h
                         s1 += h * m
                         m += 1

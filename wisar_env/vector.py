@@ -15,7 +15,6 @@ the last ones of the episode that ended (valid where ``terminated | truncated``)
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -34,7 +33,7 @@ from wisar_env.observations import ObservationLayout
 from wisar_env.rewards import robot_rewards
 from wisar_env.scenarios import make_config
 
-__all__ = ["MAX_ENVS", "TerrainMix", "VectorEnv", "vector_env"]
+__all__ = ["MAX_ENVS", "VectorEnv", "vector_env"]
 
 F32 = NDArray[np.float32]
 
@@ -86,7 +85,6 @@ class VectorEnv:
             spaces.Discrete(9) if self._discrete else spaces.Box(-1.0, 1.0, (2,), np.float32)
         )
         self._seed = seed
-        self._stride = 1  # search i's first seed is seed + stride i (TerrainMix interleaves)
         self._entropy = 0
         self._episodes = np.zeros(num_envs, dtype=np.int64)
         self.state: SimState | None = None
@@ -102,7 +100,7 @@ class VectorEnv:
         k = int(self._episodes[i])
         self._episodes[i] += 1
         if k == 0 and self._seed is not None:
-            return self._seed + self._stride * i
+            return self._seed + i
         return np.random.SeedSequence(self._entropy, spawn_key=(i, k))
 
     def reset(self, seed: int | None = None) -> tuple[F32, dict[str, NDArray[Any]]]:
@@ -124,7 +122,9 @@ class VectorEnv:
             if self._seed is not None else np.random.SeedSequence().entropy
         )  # fmt: skip
         self._pool, self._ready[:] = None, False
-        self.state = core_reset(self.params, [self._seed_of(i) for i in range(self.num_envs)])
+        slots = np.arange(self.num_envs)
+        self.state = core_reset(self.params, [self._seed_of(int(i)) for i in slots],
+                                terrain=self.params.slot_terrains(slots))  # fmt: skip
         return observe_batch(self.params, self.layout, self.state), self._infos(self.state)
 
     # ------------------------------------------------------------------ step
@@ -197,7 +197,8 @@ class VectorEnv:
         """
         need = np.flatnonzero(~self._ready)
         if need.size and not self._ready[idx].all():
-            drawn = core_reset(self.params, [self._seed_of(int(i)) for i in need])
+            drawn = core_reset(self.params, [self._seed_of(int(i)) for i in need],
+                               terrain=self.params.slot_terrains(need))  # fmt: skip
             full = need.size == self.num_envs or self._pool is None
             self._pool = drawn if full else self._pool.put(need, drawn)  # type: ignore[union-attr]
             self._ready[need] = True
@@ -225,108 +226,12 @@ class VectorEnv:
         }
 
 
-class TerrainMix:
-    """``num_envs`` searches spread over several terrains: search ``i`` runs on
-    ``terrain_seeds[i % G]`` (``G`` terrains, one :class:`VectorEnv` each), with the same
-    arrays in and out as :class:`VectorEnv` and search ``i``'s first episode seeded
-    ``seed + i`` as there. Each group is stepped as one batch on its terrain (the core steps
-    one terrain per batch), so a mix of ``G`` terrains costs ``G`` batch calls per step.
-
-    Attributes:
-        num_envs, n_agents, config, observation_space, action_space: As :class:`VectorEnv`
-            (``config`` is the first terrain's).
-        groups: One vector env per terrain; ``index[g]`` its searches' positions.
-        terrain_seeds: Terrain of each group.
-    """
-
-    def __init__(
-        self, num_envs: int, scenario: str | EnvConfig = "paper_example", *,
-        terrain_seeds: Sequence[int], seed: int | None = None, **overrides: Any,
-    ) -> None:  # fmt: skip
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or not num_envs >= 1:
-            raise ValueError(f"num_envs={num_envs!r} is invalid: must be an int >= 1")
-        seeds = list(terrain_seeds)
-        if not 1 <= len(seeds) <= num_envs:
-            raise ValueError(
-                f"terrain_seeds has {len(seeds)} seeds: give 1 to num_envs={num_envs} of them"
-            )
-        if len(set(seeds)) != len(seeds):
-            raise ValueError(f"terrain_seeds={seeds} is invalid: the seeds must differ")
-        self.num_envs = num_envs
-        self.terrain_seeds = seeds
-        g = len(seeds)
-        self._seed = _check_seed(seed)
-        self.index = [np.arange(k, num_envs, g) for k in range(g)]
-        self.groups = [
-            VectorEnv(int(idx.size), scenario, seed=None if self._seed is None else self._seed + k,
-                      **{**overrides, "terrain_seed": int(ts)})
-            for k, (idx, ts) in enumerate(zip(self.index, seeds, strict=True))
-        ]  # fmt: skip
-        for v in self.groups:
-            v._stride = g
-        first = self.groups[0]
-        self.config = first.config
-        self.layout = first.layout
-        self.n_agents = first.n_agents
-        self.observation_space = first.observation_space
-        self.action_space = first.action_space
-        self.render_mode: str | None = None
-
-    def reset(self, seed: int | None = None) -> tuple[F32, dict[str, NDArray[Any]]]:
-        """Start every search (search ``i``: ``seed + i``); as :meth:`VectorEnv.reset`."""
-        seed = _check_seed(seed)
-        if seed is not None:
-            self._seed = seed
-        parts = [v.reset(None if self._seed is None else self._seed + k)
-                 for k, v in enumerate(self.groups)]  # fmt: skip
-        return self._merge([p[0] for p in parts]), self._merge_infos([p[1] for p in parts])
-
-    def step(
-        self, actions: NDArray[Any]
-    ) -> tuple[F32, NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
-        """Step every group with its searches' actions; as :meth:`VectorEnv.step`."""
-        arr = np.asarray(actions)
-        if arr.shape[:1] != (self.num_envs,):
-            raise ValueError(f"actions must have {self.num_envs} rows (one per search)")
-        parts = [v.step(arr[idx]) for v, idx in zip(self.groups, self.index, strict=True)]
-        out = tuple(self._merge([p[j] for p in parts]) for j in range(4))  # type: ignore[misc]
-        return (*out, self._merge_infos([p[4] for p in parts]))  # type: ignore[return-value]
-
-    def team_states(self, final: bool = False) -> F32:
-        """(B, S) every search's team state, as :meth:`VectorEnv.team_states`."""
-        parts = [v.team_states(final) if (not final or v.final_state is not None)
-                 else np.zeros((v.num_envs, v.layout.state_size), dtype=np.float32)
-                 for v in self.groups]  # fmt: skip
-        return self._merge(parts)
-
-    def _merge(self, parts: Sequence[NDArray[Any]]) -> NDArray[Any]:
-        out = np.empty((self.num_envs, *parts[0].shape[1:]), dtype=parts[0].dtype)
-        for idx, p in zip(self.index, parts, strict=True):
-            out[idx] = p
-        return out
-
-    def _merge_infos(self, parts: Sequence[dict[str, Any]]) -> dict[str, Any]:
-        keys = [k for k in parts[0] if k not in ("final_observation", "final_info")]
-        out: dict[str, Any] = {k: self._merge([p[k] for p in parts]) for k in keys}
-        if any("final_observation" in p for p in parts):  # fill the groups with no ended search
-            shape = (self.num_envs, self.n_agents, self.observation_space.shape[0])
-            fin_obs = np.zeros(shape, dtype=np.float32)
-            fin = {k: np.zeros_like(out[k]) for k in keys}
-            for idx, p in zip(self.index, parts, strict=True):
-                if "final_observation" in p:
-                    fin_obs[idx] = p["final_observation"]
-                    for k in keys:
-                        fin[k][idx] = p["final_info"][k]
-            out["final_observation"], out["final_info"] = fin_obs, fin
-        return out
-
-
 def vector_env(
     num_envs: int, scenario: str | EnvConfig = "paper_example", *, seed: int | None = None,
-    terrain_seeds: Sequence[int] | None = None, **overrides: Any,
-) -> VectorEnv | TerrainMix:  # fmt: skip
-    """``num_envs`` searches on the batched core (see :class:`VectorEnv`); with
-    ``terrain_seeds``, spread over those procedural terrains (:class:`TerrainMix`)."""
-    if terrain_seeds is not None:
-        return TerrainMix(num_envs, scenario, terrain_seeds=terrain_seeds, seed=seed, **overrides)
-    return VectorEnv(num_envs, scenario, seed=seed, **overrides)
+    num_threads: int | None = 1, **overrides: Any,
+) -> VectorEnv:  # fmt: skip
+    """``num_envs`` searches on the batched core (see :class:`VectorEnv`). Several terrains
+    run in the one batch: ``terrain_seeds=[s_0, ..., s_{G-1}]`` puts search ``i`` on terrain
+    ``s_{i mod G}``, ``terrain_pool=K`` draws each episode's terrain from ``K`` (config
+    overrides, see :class:`~wisar_env.config.TerrainConfig`)."""
+    return VectorEnv(num_envs, scenario, seed=seed, num_threads=num_threads, **overrides)

@@ -193,7 +193,8 @@ class World:
         self.sim = sim
         cfg = self.config
         self.state = WorldState(
-            t_s=0.0, head_start_s=cfg.target.head_start_s, heightmap=params.heightmap,
+            t_s=0.0, head_start_s=cfg.target.head_start_s,
+            heightmap=params.terrain_map(int(sim.terrain[0])),
             lkp_m=params.lkp_m.copy(), robots_m=self._robots, robot_vel_mps=self._robots,
             target_m=self._robots[0], target_found=False, target_sheltered=False,
             clues_m=self._robots[:0], clue_drop_s=np.zeros(0), clue_found=np.zeros(0, bool),

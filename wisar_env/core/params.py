@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -66,7 +66,12 @@ class CoreParams:
 
     Attributes:
         config: The scenario.
-        heightmap: Its terrain (the core needs one terrain for the whole batch).
+        heightmap: Its terrain, the first of the stack.
+        heights: (T, rows, cols) read-only heights of the terrain stack, m: one map, or the
+            scenario's ``terrain_seeds`` / ``terrain_pool`` (each search reads its own,
+            :attr:`SimState.terrain <wisar_env.core.state.SimState.terrain>`).
+        by_slot: Search slot ``i`` of a batch runs on terrain ``i % T`` (``terrain_seeds``);
+            otherwise each episode draws its terrain (a pool) or takes the one terrain.
         model: Prediction model with the initially known obstacles.
         lkp_m: (2,) LKP.
         lo_m, hi_m: (2,) map corners; ``extent_m`` as ``(xmin, xmax, ymin, ymax)``.
@@ -84,6 +89,8 @@ class CoreParams:
 
     config: EnvConfig
     heightmap: HeightMap
+    heights: F64
+    by_slot: bool
     model: IsoprobabilityModel
     lkp_m: F64
     lo_m: F64
@@ -104,11 +111,25 @@ class CoreParams:
     slope_law: SlopeSpeedLaw
     timeline: Timeline
     coverage: CoverageGrid | None
-    models: dict[bytes, IsoprobabilityModel] = field(default_factory=dict, repr=False)
+    models: dict[tuple[int, bytes], IsoprobabilityModel] = field(default_factory=dict, repr=False)
 
-    def model_for(self, known: NDArray[np.bool_]) -> IsoprobabilityModel:
-        """The prediction model wrapping around the obstacles ``known`` (m,) (cached)."""
-        key = np.asarray(known, dtype=bool).tobytes()
+    @property
+    def n_terrains(self) -> int:
+        """``T``, the terrains of the stack."""
+        return int(self.heights.shape[0])
+
+    def terrain_map(self, terrain: int) -> HeightMap:
+        """Terrain ``terrain`` of the stack as a :class:`~wisar_env.terrain.HeightMap` (for the
+        one-search prediction path and the renderer; built on demand)."""
+        if terrain == 0:
+            return self.heightmap
+        hm = self.heightmap
+        return HeightMap(self.heights[terrain], hm.cell_size_m, (hm.origin_m[0], hm.origin_m[1]))
+
+    def model_for(self, known: NDArray[np.bool_], terrain: int = 0) -> IsoprobabilityModel:
+        """The prediction model on terrain ``terrain`` wrapping around the obstacles ``known``
+        (m,) (cached)."""
+        key = (int(terrain), np.asarray(known, dtype=bool).tobytes())
         model = self.models.get(key)
         if model is None:
             if np.array_equal(known, self.known0):
@@ -116,14 +137,43 @@ class CoreParams:
             else:
                 obst = self.config.layout.obstacles.mark_known(np.asarray(known, dtype=bool))
                 model = self.model.with_obstacles(obst.select(obst.known))
+            if terrain:
+                model = replace(model, heightmap=self.terrain_map(int(terrain)))
             if len(self.models) > 256:
                 self.models.clear()
             self.models[key] = model
         return model
 
+    def slot_terrains(self, slots: NDArray[np.intp]) -> NDArray[np.int64] | None:
+        """The terrains of batch slots ``slots`` (``by_slot``), else None (drawn or 0)."""
+        if not self.by_slot:
+            return None
+        return np.asarray(slots, dtype=np.int64) % self.n_terrains
+
+
+def _generate(cfg: EnvConfig, seed: int) -> HeightMap:
+    tc = cfg.terrain
+    return HeightMap.generate(
+        np.random.default_rng(seed), shape=tc.grid_shape,
+        cell_size_m=tc.cell_size_m, relief_m=tc.relief_m, roughness=tc.roughness,
+    )  # fmt: skip
+
+
+def _stack(cfg: EnvConfig, first: HeightMap) -> F64:
+    """(T, rows, cols) read-only heights: ``first`` alone, or the scenario's stack."""
+    seeds = cfg.terrain.stack_seeds
+    heights = np.empty((max(1, len(seeds)), *first.shape))
+    heights[0] = first.heights_m
+    for t, seed in enumerate(seeds[1:], start=1):  # one map at a time: nothing else is kept
+        heights[t] = _generate(cfg, seed).heights_m
+    heights.flags.writeable = False
+    return heights
+
 
 def _static_heightmap(cfg: EnvConfig) -> HeightMap:
     tc = cfg.terrain
+    if tc.stack_seeds:
+        return _generate(cfg, tc.stack_seeds[0])
     if tc.heightmap is not None:
         return tc.heightmap
     if tc.relief_m == 0.0:
@@ -133,10 +183,7 @@ def _static_heightmap(cfg: EnvConfig) -> HeightMap:
             "terrain_seed=None is invalid for the batched core: it steps every search of a "
             "batch on one terrain (give terrain_seed, a heightmap, or relief_m=0)"
         )
-    return HeightMap.generate(
-        np.random.default_rng(tc.terrain_seed), shape=tc.grid_shape,
-        cell_size_m=tc.cell_size_m, relief_m=tc.relief_m, roughness=tc.roughness,
-    )  # fmt: skip
+    return _generate(cfg, tc.terrain_seed)
 
 
 def _cuts(cfg: EnvConfig, t0: float, t1: float, max_dt: float | None) -> list[tuple[Any, ...]]:
@@ -218,7 +265,8 @@ def make_params(cfg: EnvConfig, heightmap: HeightMap | None = None) -> CoreParam
     u, v = speed_quantile_table(cfg.target)
     period = cfg.target.perturbation_period_s
     return CoreParams(
-        config=cfg, heightmap=hm, model=model, lkp_m=np.asarray(cfg.lkp, dtype=np.float64),
+        config=cfg, heightmap=hm, heights=_stack(cfg, hm), by_slot=bool(cfg.terrain.terrain_seeds),
+        model=model, lkp_m=np.asarray(cfg.lkp, dtype=np.float64),
         lo_m=np.array([xmin, ymin]), hi_m=np.array([xmax, ymax]), extent_m=hm.extent_m,
         centers_m=np.ascontiguousarray(obst.centers_m, dtype=np.float64).reshape(-1, 2),
         radii_m=np.ascontiguousarray(obst.radii_m, dtype=np.float64).reshape(-1),

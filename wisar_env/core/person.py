@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from wisar_env.core._jit import kernel, prange
+from wisar_env.core._jit import arg, kernel, prange
 from wisar_env.core.params import CoreParams
 
 __all__ = ["Person", "PersonMove", "advance_person", "draw_person"]
@@ -312,7 +312,8 @@ def nearest_shelter(shelters: F64, x: float, y: float) -> tuple[float, float, fl
 def move_people(
     rows: NDArray[np.intp], width: int, t0_s: F64, a_s: F64, b_s: F64, valid: B8,
     perturb: NDArray[np.intp], drop_at: B8, seek_at: B8,
-    heights: F64, ox: float, oy: float, cell_m: float, ahead_r: F64, ahead_w: F64, law: F64,
+    stack: F64, terrain: NDArray[np.int64], ox: float, oy: float, cell_m: float, ahead_r: F64,
+    ahead_w: F64, law: F64,
     centers: F64, radii: F64, extent: F64, shelters: F64, jitter: F64,
     nominal: F64, normals: F64, x_m: F64, y_m: F64, heading_rad: F64, speed_mps: F64,
     sheltered: B8, blocked: B8,
@@ -324,7 +325,8 @@ def move_people(
     Args:
         rows: (B,) timeline row of each search; ``width``: sub-intervals to visit (S).
         t0_s, a_s, b_s, valid, perturb, drop_at, seek_at: The :class:`Timeline`'s arrays.
-        heights, ox, oy, cell_m: The terrain (:func:`terrain_height`); ``ahead_r``,
+        stack, terrain: (T, rows, cols) heights of the terrains and (B,) each search's;
+            ``ox, oy, cell_m`` their grid (:func:`terrain_height`); ``ahead_r``,
             ``ahead_w``, ``law``: the slope ahead (:func:`slope_speed`).
         centers, radii: (m, 2), (m,) obstacles; ``extent`` (4,) the map; ``shelters`` (s, 2).
         jitter: (3,) speed jitter (3 sigma, fraction of the nominal speed), heading jitter
@@ -338,6 +340,7 @@ def move_people(
     speed_3sd, heading_sd, perception = jitter[0], jitter[1], jitter[2]
     for b in prange(rows.shape[0]):
         r = rows[b]
+        heights = stack[terrain[b]]
         x, y, heading, speed = x_m[b], y_m[b], heading_rad[b], speed_mps[b]
         safe, stuck = sheltered[b], blocked[b]
         kt, km = knot_t[b], knot_m[b]
@@ -403,7 +406,12 @@ def move_people(
 
 # ----------------------------------------------------------------------------- motion
 def advance_person(
-    params: CoreParams, person: Person, rows: NDArray[np.intp], *, knots: bool = True
+    params: CoreParams,
+    person: Person,
+    rows: NDArray[np.intp],
+    terrain: NDArray[np.int64],
+    *,
+    knots: bool = True,
 ) -> tuple[Person, PersonMove]:
     """Move every search's person through its phase ``rows`` (B,) of the timeline
     (:func:`move_people`).
@@ -412,6 +420,7 @@ def advance_person(
         params: The scenario.
         person: The people at the phase starts.
         rows: (B,) timeline row per search (0: the head start, k: decision step k).
+        terrain: (B,) each search's terrain in ``params.heights``.
         knots: Record the path (off for the head start, which needs only the clues).
 
     Returns:
@@ -432,7 +441,8 @@ def advance_person(
     law = params.slope_law
     move_people(
         np.ascontiguousarray(rows, dtype=np.intp), width, tl.t0_s, tl.a_s, tl.b_s, tl.valid,
-        tl.perturb, tl.drop, tl.seek, hm.heights_m, float(hm.origin_m[0]),
+        tl.perturb, tl.drop, tl.seek, params.heights, arg(terrain, np.int64),
+        float(hm.origin_m[0]),
         float(hm.origin_m[1]), float(hm.cell_size_m), params.ahead_r, params.ahead_w,
         np.array([law.max_incline_rad, law.max_decline_rad, law.q_max_incline,
                   law.q_max_decline]),

@@ -38,7 +38,13 @@ def wrap_rays_many(origin: F64, angles: F64, arc: F64, centers: F64, radii: F64,
 
 
 def propagate_many(
-    params: CoreParams, origin: F64, angles: F64, arc0: F64, dt_s: F64, known: NDArray[np.bool_]
+    params: CoreParams,
+    origin: F64,
+    angles: F64,
+    arc0: F64,
+    dt_s: F64,
+    known: NDArray[np.bool_],
+    terrain: NDArray[np.int64],
 ) -> tuple[F64, NDArray[np.bool_], NDArray[np.int64], F64]:
     """Advance the curves of ``G`` searches by ``dt_s`` (G,) (§III-B of [M11]).
 
@@ -48,6 +54,7 @@ def propagate_many(
             some non-zero arc: a search still at its origin takes the one-search path).
         dt_s: (G,) time to add, s.
         known: (G, m) obstacles each search's team knows.
+        terrain: (G,) each search's terrain in ``params.heights``.
 
     Returns:
         ``(arc, stopped, iterations, points)``: (G, N, K) and (G, N, K, 2).
@@ -63,7 +70,7 @@ def propagate_many(
     dt = np.repeat(dt_s, n * k)
     dist, stop, iters = _advance(
         model.heightmap, starts, dirs, np.arange(g * n * k), speeds.reshape(-1), dt,
-        model.slope_law, model.config,
+        model.slope_law, model.config, (params.heights, np.repeat(terrain, n * k)),
     )  # fmt: skip
     arc = np.maximum.accumulate(arc0 + dist.reshape(g, n, k), axis=2)
     points = wrap_rays_many(origin, angles, arc, params.centers_m, params.radii_m, known)
@@ -71,11 +78,16 @@ def propagate_many(
 
 
 def build_many(
-    params: CoreParams, origin: F64, angles: F64, elapsed_s: F64, known: NDArray[np.bool_]
+    params: CoreParams,
+    origin: F64,
+    angles: F64,
+    elapsed_s: F64,
+    known: NDArray[np.bool_],
+    terrain: NDArray[np.int64],
 ) -> tuple[F64, NDArray[np.bool_], NDArray[np.int64], F64]:
     """:meth:`~wisar_env.prediction.IsoprobabilityModel.build` for ``G`` searches: curves
     from origins (G, 2) along rays (G, N) after ``elapsed_s`` (G,) (Steps 1-6 from the
-    origin, one height profile per ray).
+    origin, one height profile per ray), each on its terrain ``terrain`` (G,).
 
     Returns:
         ``(arc, stopped, iterations, points)``: (G, N, K) and (G, N, K, 2).
@@ -90,7 +102,7 @@ def build_many(
     dt = np.repeat(elapsed_s, n * k)
     dist, stop, iters = _advance(
         model.heightmap, starts, u.reshape(-1, 2), profile_of, speeds.reshape(-1), dt,
-        model.slope_law, model.config,
+        model.slope_law, model.config, (params.heights, np.repeat(terrain, n)),
     )  # fmt: skip
     arc = np.maximum.accumulate(0.0 + dist.reshape(g, n, k), axis=2)
     points = wrap_rays_many(origin, angles, arc, params.centers_m, params.radii_m, known)

@@ -31,6 +31,8 @@ class SimState:
     """The state of ``B`` searches.
 
     Attributes:
+        terrain: (B,) each search's terrain, an index into the parameters' stack
+            (:attr:`~wisar_env.core.params.CoreParams.heights`; 0 with one terrain).
         step: (B,) decision steps taken (row of the timeline).
         t_s: (B,) time, s (t = 0 at the LKP).
         robots_m, robot_vel_mps: (B, n, 2) positions and mean velocities over the last step.
@@ -54,6 +56,7 @@ class SimState:
             ``w_coverage`` is 0).
     """
 
+    terrain: I64
     step: I64
     t_s: F64
     robots_m: F64

@@ -52,6 +52,7 @@ from wisar_env.seeding import SIMULATION, Streams, child, make_streams
 __all__ = ["StepEvents", "reset", "reset_recorded", "seed_streams", "step"]
 
 F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
 B8 = NDArray[np.bool_]
 Seed = int | np.random.SeedSequence | Streams | None
 
@@ -89,13 +90,34 @@ class StepEvents:
     path_n: NDArray[np.intp]
 
 
+def _terrains(params: CoreParams, seeds: Sequence[Seed], terrain: I64 | None) -> I64:
+    """(B,) the searches' terrains: ``terrain`` when given; else, with a pool, one drawn
+    uniformly from each episode's terrain stream; else slot ``i``'s (``terrain_seeds``:
+    ``i % T``) or 0."""
+    nb, n_t = len(seeds), params.n_terrains
+    if terrain is not None:
+        out = np.asarray(terrain, dtype=np.int64).reshape(-1)
+        if out.shape != (nb,) or out.min() < 0 or out.max() >= n_t:
+            raise ValueError(f"terrain must be ({nb},) indices in [0, {n_t - 1}]")
+        return out
+    if params.by_slot:
+        return np.arange(nb, dtype=np.int64) % n_t
+    if n_t == 1:
+        return np.zeros(nb, dtype=np.int64)
+    return np.array([_streams(s).terrain.integers(n_t) for s in seeds], dtype=np.int64)
+
+
+def _streams(seed: Seed) -> Streams:
+    if isinstance(seed, Streams):
+        return seed
+    ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    return make_streams(child(ss, SIMULATION))
+
+
 def seed_streams(seed: Seed) -> tuple[np.random.Generator, np.random.Generator]:
     """The target and robot streams of a search, as ``WisarEnv.reset(seed=seed)`` makes them
     (given :class:`~wisar_env.seeding.Streams`, the next draws of those streams)."""
-    if isinstance(seed, Streams):
-        return seed.target, seed.robots
-    ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-    streams = make_streams(child(ss, SIMULATION))
+    streams = _streams(seed)
     return streams.target, streams.robots
 
 
@@ -106,6 +128,7 @@ def reset(
     target_speed_mps: F64 | None = None,
     target_heading_rad: F64 | None = None,
     robots_m: F64 | None = None,
+    terrain: I64 | None = None,
 ) -> SimState:
     """Start ``B = len(seeds)`` searches: head start, curves at ``T_hs``, deployment.
 
@@ -115,13 +138,16 @@ def reset(
         target_speed_mps, target_heading_rad: Optional (B,) overrides of the person's nominal
             speed / heading (NaN: the config's or drawn).
         robots_m: Optional (B, n, 2) start positions replacing the configured deployment.
+        terrain: Optional (B,) terrains of the searches in the parameters' stack (a batch
+            shell gives its slots' with ``terrain_seeds``); None: drawn from each episode's
+            terrain stream with a pool, else slot ``i``'s or 0.
 
     Returns:
         The state at the start of the search.
     """
     return reset_recorded(params, seeds, target_speed_mps=target_speed_mps,
                           target_heading_rad=target_heading_rad, robots_m=robots_m,
-                          knots=False)[0]  # fmt: skip
+                          terrain=terrain, knots=False)[0]  # fmt: skip
 
 
 def reset_recorded(
@@ -131,6 +157,7 @@ def reset_recorded(
     target_speed_mps: F64 | None = None,
     target_heading_rad: F64 | None = None,
     robots_m: F64 | None = None,
+    terrain: I64 | None = None,
     knots: bool = True,
 ) -> tuple[SimState, PersonMove]:
     """:func:`reset`, also returning the person's path over the head start (for a trail;
@@ -139,9 +166,11 @@ def reset_recorded(
     nb = len(seeds)
     if nb == 0:
         raise ValueError("seeds is invalid: give at least one seed")
+    terrains = _terrains(params, seeds, terrain)
     streams = [seed_streams(s) for s in seeds]
     person = draw_person(params, [t for t, _ in streams], target_speed_mps, target_heading_rad)
-    person, mv = advance_person(params, person, np.zeros(nb, dtype=np.intp), knots=knots)
+    person, mv = advance_person(params, person, np.zeros(nb, dtype=np.intp), terrains,
+                                knots=knots)  # fmt: skip
     cap = params.max_clues
     clue_m = np.zeros((nb, cap, 2))
     clue_t = np.zeros((nb, cap))
@@ -164,7 +193,12 @@ def reset_recorded(
     angles = np.stack([model.ray_angles(rng) for _, rng in streams])
     known0 = np.broadcast_to(params.known0, (nb, params.known0.shape[0]))
     arc, stopped, iters, points = build_many(
-        params, np.broadcast_to(lkp, (nb, 2)).copy(), angles, np.full(nb, t_hs), known0
+        params,
+        np.broadcast_to(lkp, (nb, 2)).copy(),
+        angles,
+        np.full(nb, t_hs),
+        known0,
+        terrains,
     )
     arrays["origin_m"][:] = lkp
     arrays["curve_time_s"][:] = t_hs
@@ -189,7 +223,7 @@ def reset_recorded(
             robots[b] = lkp
     density = coverage_density(params, arrays, np.arange(nb), np.zeros((nb, 0, 0)))
     state = SimState(
-        step=np.zeros(nb, dtype=np.int64), t_s=np.full(nb, t_hs), robots_m=robots,
+        terrain=terrains, step=np.zeros(nb, dtype=np.int64), t_s=np.full(nb, t_hs), robots_m=robots,
         robot_vel_mps=np.zeros((nb, n, 2)), person=person, found=np.zeros(nb, dtype=bool),
         found_s=np.full(nb, math.nan), clue_m=clue_m, clue_drop_s=clue_t, n_clues=n_clues,
         clue_found=np.zeros((nb, cap), dtype=bool), clue_found_s=np.full((nb, cap), math.nan),
@@ -263,7 +297,7 @@ def _step_live(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimSt
     t1 = tl.t1_s[rows]
     h = t1 - t0
     # ---- the person, then its clues
-    person, mv = advance_person(params, state.person, rows)
+    person, mv = advance_person(params, state.person, rows, state.terrain)
     clue_m, clue_t = state.clue_m.copy(), state.clue_drop_s.copy()
     n_clues = state.n_clues.copy()
     _drop(clue_m, clue_t, n_clues, mv.drop, mv.drop_t, mv.drop_m)
@@ -342,14 +376,14 @@ def _step_live(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimSt
             points, arrays["ray_angles_rad"][idx], cfg.observation.n_obs_rays
         )
     if prop.any():
-        propagate_batch(params, arrays, np.flatnonzero(prop), t1, known)
+        propagate_batch(params, arrays, np.flatnonzero(prop), t1, known, state.terrain)
     if reloc.any():
         relocate_batch(params, arrays, np.flatnonzero(reloc), t1, known, new_clue, clue_m,
-                        clue_t, due)  # fmt: skip
+                       clue_t, due, state.terrain)  # fmt: skip
     for b in need:  # (a re-wrap done above is not repeated)
         update_search(params, arrays, int(b), known[b], disc[b] & ~rewrap[b], clue_m[b],
-                           clue_t[b], np.flatnonzero(new_clue[b]), clue_first[b],
-                           float(t1[b]))  # fmt: skip
+                      clue_t[b], np.flatnonzero(new_clue[b]), clue_first[b], float(t1[b]),
+                      int(state.terrain[b]))  # fmt: skip
     changed = arrays["version"] != state.version
     # ---- the coverage term (as the reference: the density of the new curves, the swept fractions
     # decayed, then this step's sweep)
@@ -365,10 +399,10 @@ def _step_live(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimSt
                                rc.target_detection_radius_m)  # fmt: skip
         gain, swept, shares = sweep.gain, sweep.swept, sweep.shares
     new = SimState(
-        step=rows.astype(np.int64), t_s=t1, robots_m=robots, robot_vel_mps=vel, person=person,
-        found=found, found_s=found_s, clue_m=clue_m, clue_drop_s=clue_t, n_clues=n_clues,
-        clue_found=clue_found, clue_found_s=clue_found_s, known=known, cov_density=density,
-        cov_swept=swept, **arrays,  # type: ignore[arg-type]
+        terrain=state.terrain, step=rows.astype(np.int64), t_s=t1, robots_m=robots,
+        robot_vel_mps=vel, person=person, found=found, found_s=found_s, clue_m=clue_m,
+        clue_drop_s=clue_t, n_clues=n_clues, clue_found=clue_found, clue_found_s=clue_found_s,
+        known=known, cov_density=density, cov_swept=swept, **arrays,  # type: ignore[arg-type]
     )  # fmt: skip
     events = StepEvents(
         found=hit, new_clues=new_clue.sum(axis=1), discovered=disc.sum(axis=1),

@@ -76,13 +76,19 @@ def _store(params: CoreParams, arrays: dict[str, Any], idx: NDArray[np.intp], t1
 
 
 def propagate_batch(
-    params: CoreParams, arrays: dict[str, Any], idx: NDArray[np.intp], t1: F64, known: B8
+    params: CoreParams,
+    arrays: dict[str, Any],
+    idx: NDArray[np.intp],
+    t1: F64,
+    known: B8,
+    terrain: NDArray[np.int64],
 ) -> None:
-    """Propagate the curves of the searches ``idx`` to ``t1`` in one call, in place."""
+    """Propagate the curves of the searches ``idx`` to ``t1`` in one call, in place (each
+    search on its ``terrain`` (B,))."""
     t = t1[idx]
     new = propagate_many(
         params, arrays["origin_m"][idx], arrays["ray_angles_rad"][idx], arrays["arc_m"][idx],
-        t - arrays["curve_time_s"][idx], known[idx],
+        t - arrays["curve_time_s"][idx], known[idx], terrain[idx],
     )  # fmt: skip
     _store(params, arrays, idx, t, new)
     arrays["next_prop_s"][idx] = _next_propagation(params, t)
@@ -90,7 +96,7 @@ def propagate_batch(
 
 def relocate_batch(
     params: CoreParams, arrays: dict[str, Any], idx: NDArray[np.intp], t1: F64, known: B8,
-    new_clue: B8, clue_m: F64, clue_t: F64, due: B8,
+    new_clue: B8, clue_m: F64, clue_t: F64, due: B8, terrain: NDArray[np.int64],
 ) -> None:  # fmt: skip
     """Relocate the curves of the searches ``idx`` (one clue found each) to that clue
     (§III-D, as ``IsoprobabilityModel.relocate``), in one call, in place."""
@@ -102,7 +108,8 @@ def relocate_batch(
     else:
         t_drop = clue_times(params, arrays["origin_m"][idx], arrays["origin_time_s"][idx],
                             arrays["curve_time_s"][idx], xy, t)  # fmt: skip
-    new = build_many(params, xy, arrays["ray_angles_rad"][idx], t - t_drop, known[idx])
+    new = build_many(params, xy, arrays["ray_angles_rad"][idx], t - t_drop, known[idx],
+                     terrain[idx])  # fmt: skip
     arrays["origin_m"][idx] = xy
     arrays["origin_time_s"][idx] = t_drop
     _store(params, arrays, idx, t, new)
@@ -114,13 +121,14 @@ def relocate_batch(
 def update_search(
     params: CoreParams, arrays: dict[str, Any], b: int, known: B8, disc: B8,
     clue_m: F64, clue_t: F64, clues: NDArray[np.intp], clue_first: F64, t1: float,
+    terrain: int,
 ) -> None:  # fmt: skip
     """Search ``b``'s re-wrap, relocations and propagation (as the reference's
-    ``update_search``), written into ``arrays`` in place."""
+    ``update_search``) on its terrain, written into ``arrays`` in place."""
     cfg = params.config
     version = arrays["version"]
     curves = curves_from(arrays, b, levels_of(params))
-    model = params.model_for(known)
+    model = params.model_for(known, terrain)
     before = int(version[b])
     if disc.any():
         curves = model.rewrap(curves)
