@@ -7,7 +7,8 @@ float32. Each is one kernel call (:mod:`wisar_env.core._jit`): a loop over searc
 with the entries written in the order of the table, in float64 and rounded once to float32,
 except the curve and teammate blocks, which are float32 differences of float32 positions
 scaled by ``1 / L`` (as the first version wrote them). Nearest items are chosen nearest first,
-ties in index order; absent slots are zero. Every entry is clipped to ``[-clip, clip]``.
+ties in index order (by the Euclidean norm); absent slots are zero. Every entry is clipped to
+``[-clip, clip]``.
 (The rewards are :func:`wisar_env.rewards.team_reward`, which takes (B,) events.)
 """
 
@@ -30,16 +31,6 @@ F32 = NDArray[np.float32]
 
 
 @kernel
-def _clip(v: float | np.floating, c: float) -> float | np.floating:
-    """``v`` clipped to ``[-c, c]`` (NaN stays NaN)."""
-    if v > c:
-        return c
-    if v < -c:
-        return -c
-    return v
-
-
-@kernel
 def _nearest_slots(
     out: F32, base: int, xs: F64, ys: F64, dist: F64, radii: F64, count: int, clip: float
 ) -> None:  # fmt: skip
@@ -58,10 +49,10 @@ def _nearest_slots(
                 out[o + q] = 0.0
             return
         dist[arg] = math.inf
-        out[o] = _clip(xs[arg], clip)
-        out[o + 1] = _clip(ys[arg], clip)
+        out[o] = min(max(xs[arg], -clip), clip)
+        out[o + 1] = min(max(ys[arg], -clip), clip)
         if width == 4:
-            out[o + 2] = _clip(radii[arg], clip)
+            out[o + 2] = min(max(radii[arg], -clip), clip)
         out[o + width - 1] = 1.0
 
 
@@ -79,45 +70,54 @@ def _observe(
     n_pts = curves.shape[1]
     m, n_s = centers.shape[0], shelters.shape[0]
     o_curve, o_mate, o_obst, o_shel, o_time, o_clue = offsets
+    c32 = np.float32(clip)
     for b in prange(nb):
         xs = np.empty(max(m, n_s, n))
         ys = np.empty_like(xs)
         dist = np.empty_like(xs)
         rad = np.empty(m)
+        # the scaled float32 points the curve and teammate blocks subtract from (per search)
+        pts = np.empty(2 * (n_pts + 1), dtype=np.float32)  # the curve points, then the origin
+        for p in range(n_pts):
+            pts[2 * p], pts[2 * p + 1] = curves[b, p, 0] * inv, curves[b, p, 1] * inv
+        pts[2 * n_pts], pts[2 * n_pts + 1] = origin[b, 0] * inv, origin[b, 1] * inv
+        mates = np.empty(2 * n, dtype=np.float32)
+        for j in range(n):
+            mates[2 * j], mates[2 * j + 1] = robots[b, j, 0] * inv, robots[b, j, 1] * inv
         tf0 = (t[b] - head_start) / time_limit
         tf1 = (next_prop[b] - t[b]) / period
         tf2 = (t[b] - origin_t[b]) / time_limit
         for i in range(n):
             row = out[b, i]
             rx, ry = robots[b, i, 0] * inv, robots[b, i, 1] * inv
-            rx32, ry32 = np.float32(rx), np.float32(ry)
-            row[0] = _clip((robots[b, i, 0] - centre[0]) / half[0], clip)
-            row[1] = _clip((robots[b, i, 1] - centre[1]) / half[1], clip)
-            row[2] = _clip(vel[b, i, 0] * inv_speed, clip)
-            row[3] = _clip(vel[b, i, 1] * inv_speed, clip)
-            for p in range(n_pts + 1):  # the curve points, then the origin
-                px = curves[b, p, 0] if p < n_pts else origin[b, 0]
-                py = curves[b, p, 1] if p < n_pts else origin[b, 1]
-                row[o_curve + 2 * p] = _clip(np.float32(px * inv) - rx32, clip)
-                row[o_curve + 2 * p + 1] = _clip(np.float32(py * inv) - ry32, clip)
+            rx32, ry32 = mates[2 * i], mates[2 * i + 1]
+            row[0] = min(max((robots[b, i, 0] - centre[0]) / half[0], -clip), clip)
+            row[1] = min(max((robots[b, i, 1] - centre[1]) / half[1], -clip), clip)
+            row[2] = min(max(vel[b, i, 0] * inv_speed, -clip), clip)
+            row[3] = min(max(vel[b, i, 1] * inv_speed, -clip), clip)
+            for q in range(0, 2 * (n_pts + 1), 2):
+                row[o_curve + q] = min(max(pts[q] - rx32, -c32), c32)
+                row[o_curve + q + 1] = min(max(pts[q + 1] - ry32, -c32), c32)
             if n_mates < 0:
                 k = o_mate
                 for j in range(n):
                     if j != i:
-                        row[k] = _clip(np.float32(robots[b, j, 0] * inv) - rx32, clip)
-                        row[k + 1] = _clip(np.float32(robots[b, j, 1] * inv) - ry32, clip)
+                        row[k] = min(max(mates[2 * j] - rx32, -c32), c32)
+                        row[k + 1] = min(max(mates[2 * j + 1] - ry32, -c32), c32)
                         k += 2
             elif n_mates > 0:
                 for j in range(n):
                     xs[j] = robots[b, j, 0] * inv - rx
                     ys[j] = robots[b, j, 1] * inv - ry
-                    dist[j] = math.inf if j == i else math.hypot(xs[j], ys[j])
+                    dist[j] = math.inf if j == i else math.sqrt(xs[j] * xs[j] + ys[j] * ys[j])
                 _nearest_slots(row, o_mate, xs, ys, dist[:n], rad[:0], n_mates, clip)
             for j in range(m):
                 xs[j] = centers[j, 0] * inv - rx
                 ys[j] = centers[j, 1] * inv - ry
                 rad[j] = radii[j] * inv
-                dist[j] = math.hypot(xs[j], ys[j]) - rad[j] if known[b, j] else math.inf
+                dist[j] = (
+                    math.sqrt(xs[j] * xs[j] + ys[j] * ys[j]) - rad[j] if known[b, j] else math.inf
+                )
             if m > 0:
                 _nearest_slots(row, o_obst, xs, ys, dist[:m], rad, n_obst, clip)
             else:
@@ -125,18 +125,18 @@ def _observe(
             for j in range(n_s):
                 xs[j] = shelters[j, 0] * inv - rx
                 ys[j] = shelters[j, 1] * inv - ry
-                dist[j] = math.hypot(xs[j], ys[j])
+                dist[j] = math.sqrt(xs[j] * xs[j] + ys[j] * ys[j])
             if n_s > 0:
                 _nearest_slots(row, o_shel, xs, ys, dist[:n_s], rad[:0], 1, clip)
             else:
                 row[o_shel : o_shel + 3] = 0.0
-            row[o_time] = _clip(tf0, clip)
-            row[o_time + 1] = _clip(tf1, clip)
-            row[o_time + 2] = _clip(tf2, clip)
-            row[o_clue] = _clip(clues_found[b] / 10.0, clip)
+            row[o_time] = min(max(tf0, -clip), clip)
+            row[o_time + 1] = min(max(tf1, -clip), clip)
+            row[o_time + 2] = min(max(tf2, -clip), clip)
+            row[o_clue] = min(max(clues_found[b] / 10.0, -clip), clip)
             if clues_found[b] > 0:
-                row[o_clue + 1] = _clip(last_clue[b, 0] * inv - rx, clip)
-                row[o_clue + 2] = _clip(last_clue[b, 1] * inv - ry, clip)
+                row[o_clue + 1] = min(max(last_clue[b, 0] * inv - rx, -clip), clip)
+                row[o_clue + 2] = min(max(last_clue[b, 1] * inv - ry, -clip), clip)
                 row[o_clue + 3] = 1.0
             else:
                 row[o_clue + 1 : o_clue + 4] = 0.0
@@ -180,36 +180,38 @@ def _team_state(
         row = out[b]
         for i in range(n):
             for d in range(2):
-                row[o_pos + 2 * i + d] = _clip((robots[b, i, d] - centre[d]) * inv, clip)
-                row[o_vel + 2 * i + d] = _clip(vel[b, i, d] / speed, clip)
+                row[o_pos + 2 * i + d] = min(max((robots[b, i, d] - centre[d]) * inv, -clip), clip)
+                row[o_vel + 2 * i + d] = min(max(vel[b, i, d] / speed, -clip), clip)
         for p in range(curves.shape[1]):
             for d in range(2):
-                row[o_curve + 2 * p + d] = _clip((curves[b, p, d] - centre[d]) * inv, clip)
+                row[o_curve + 2 * p + d] = min(
+                    max((curves[b, p, d] - centre[d]) * inv, -clip), clip
+                )
         for d in range(2):
-            row[o_orig + d] = _clip((origin[b, d] - centre[d]) * inv, clip)
+            row[o_orig + d] = min(max((origin[b, d] - centre[d]) * inv, -clip), clip)
         for j in range(centers.shape[0]):
             k = o_obst + 4 * j
             if known[b, j]:
-                row[k] = _clip((centers[j, 0] - centre[0]) * inv, clip)
-                row[k + 1] = _clip((centers[j, 1] - centre[1]) * inv, clip)
-                row[k + 2] = _clip(radii[j] * inv, clip)
+                row[k] = min(max((centers[j, 0] - centre[0]) * inv, -clip), clip)
+                row[k + 1] = min(max((centers[j, 1] - centre[1]) * inv, -clip), clip)
+                row[k + 2] = min(max(radii[j] * inv, -clip), clip)
                 row[k + 3] = 1.0
             else:
                 row[k : k + 4] = 0.0
         for j in range(shelters.shape[0]):
             for d in range(2):
-                row[o_shel + 2 * j + d] = _clip((shelters[j, d] - centre[d]) * inv, clip)
+                row[o_shel + 2 * j + d] = min(max((shelters[j, d] - centre[d]) * inv, -clip), clip)
         for c in range(clue_found.shape[1]):
             k = o_clue + 3 * c
             if clue_found[b, c]:
-                row[k] = _clip((clue_m[b, c, 0] - centre[0]) * inv, clip)
-                row[k + 1] = _clip((clue_m[b, c, 1] - centre[1]) * inv, clip)
+                row[k] = min(max((clue_m[b, c, 0] - centre[0]) * inv, -clip), clip)
+                row[k + 1] = min(max((clue_m[b, c, 1] - centre[1]) * inv, -clip), clip)
                 row[k + 2] = 1.0
             else:
                 row[k : k + 3] = 0.0
-        row[o_time] = _clip((t[b] - head_start) / time_limit, clip)
-        row[o_time + 1] = _clip((next_prop[b] - t[b]) / period, clip)
-        row[o_time + 2] = _clip((t[b] - origin_t[b]) / time_limit, clip)
+        row[o_time] = min(max((t[b] - head_start) / time_limit, -clip), clip)
+        row[o_time + 1] = min(max((next_prop[b] - t[b]) / period, -clip), clip)
+        row[o_time + 2] = min(max((t[b] - origin_t[b]) / time_limit, -clip), clip)
 
 
 def team_state_batch(params: CoreParams, layout: ObservationLayout, state: SimState) -> F32:
