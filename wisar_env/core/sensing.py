@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from wisar_env.core._jit import arg, batched, kernel, prange
 from wisar_env.geometry import NEVER
 
-__all__ = ["detect", "move_robots", "pair_contact_times"]
+__all__ = ["detect", "move_robots", "pair_contact_times", "sense"]
 
 F64 = NDArray[np.float64]
 B8 = NDArray[np.bool_]
@@ -201,31 +201,114 @@ def pair_contact_times(
     return out
 
 
+@kernel
+def _search_contacts(
+    a_t0: F64, a_t1: F64, a_p0: F64, a_p1: F64, centre: F64, radius: F64, b_t0: F64,
+    b_t1: F64, b_p0: F64, b_p1: F64, ref: F64, within: F64, item_radius: F64, live: B8,
+    out: F64,
+) -> None:  # fmt: skip
+    """One search's first contacts: robot pieces (n, P), bounding circles (n, 2), (n,);
+    items (S,), (S, 2); ``out`` (S,)."""
+    n, n_p = a_t0.shape
+    for s in range(live.shape[0]):
+        first = math.inf
+        if live[s]:
+            for i in range(n):
+                dx = centre[i, 0] - ref[s, 0]
+                dy = centre[i, 1] - ref[s, 1]
+                reach = radius[i] + within[s]
+                if not dx * dx + dy * dy <= reach * reach:
+                    continue  # the broad phase: the bounding circles do not meet
+                for p in range(n_p):
+                    first = min(first, _contact(
+                        a_t0[i, p], a_t1[i, p], a_p0[i, p, 0], a_p0[i, p, 1], a_p1[i, p, 0],
+                        a_p1[i, p, 1], b_t0[s], b_t1[s], b_p0[s, 0], b_p0[s, 1], b_p1[s, 0],
+                        b_p1[s, 1], item_radius[s],
+                    ))  # fmt: skip
+        out[s] = first
+
+
 @batched
 def _detect(
     a_t0: F64, a_t1: F64, a_p0: F64, a_p1: F64, centre: F64, radius: F64, b_t0: F64,
     b_t1: F64, b_p0: F64, b_p1: F64, ref: F64, within: F64, item_radius: F64, live: B8,
     out: F64,
 ) -> None:  # fmt: skip
-    nb, n, n_p = a_t0.shape
+    for b in prange(a_t0.shape[0]):
+        _search_contacts(a_t0[b], a_t1[b], a_p0[b], a_p1[b], centre[b], radius[b], b_t0[b],
+                         b_t1[b], b_p0[b], b_p1[b], ref[b], within[b], item_radius[b], live[b],
+                         out[b])  # fmt: skip
+
+
+@batched
+def _sense(
+    a_t0: F64, a_t1: F64, a_p0: F64, a_p1: F64, centre: F64, radius: F64, knot_t: F64,
+    knot_m: F64, clue_m: F64, clue_t: F64, n_clues: NDArray[np.int64], clue_found: B8,
+    centers: F64, obstacle_r: F64, known: B8, r_target: float, r_clue: float, out: F64,
+) -> None:  # fmt: skip
+    """Fill ``out`` (B, S) with the first contact of every item of every search: the person's
+    pieces between its knots (B, Q) (Q - 1 of them), the clue slots (B, C) (dropped and not
+    found yet) and the obstacles (m) (not known yet), in that order."""
+    nb, q = knot_t.shape[0], knot_t.shape[1] - 1
+    cap, m = clue_t.shape[1], centers.shape[0]
+    size = q + cap + m
     for b in prange(nb):
-        for s in range(live.shape[1]):
-            first = math.inf
-            if live[b, s]:
-                for i in range(n):
-                    dx = centre[b, i, 0] - ref[b, s, 0]
-                    dy = centre[b, i, 1] - ref[b, s, 1]
-                    reach = radius[b, i] + within[b, s]
-                    if not dx * dx + dy * dy <= reach * reach:
-                        continue  # the broad phase: the bounding circles do not meet
-                    for p in range(n_p):
-                        first = min(first, _contact(
-                            a_t0[b, i, p], a_t1[b, i, p], a_p0[b, i, p, 0], a_p0[b, i, p, 1],
-                            a_p1[b, i, p, 0], a_p1[b, i, p, 1], b_t0[b, s], b_t1[b, s],
-                            b_p0[b, s, 0], b_p0[b, s, 1], b_p1[b, s, 0], b_p1[b, s, 1],
-                            item_radius[b, s],
-                        ))  # fmt: skip
-            out[b, s] = first
+        it0, it1 = np.empty(size), np.empty(size)
+        ip0, ip1, ref = np.empty((size, 2)), np.empty((size, 2)), np.empty((size, 2))
+        within, irad = np.empty(size), np.empty(size)
+        live = np.empty(size, dtype=np.bool_)
+        for j in range(q):  # the person moves straight between knots
+            it0[j], it1[j] = knot_t[b, j], knot_t[b, j + 1]
+            x0, y0 = knot_m[b, j, 0], knot_m[b, j, 1]
+            x1, y1 = knot_m[b, j + 1, 0], knot_m[b, j + 1, 1]
+            ip0[j, 0], ip0[j, 1], ip1[j, 0], ip1[j, 1] = x0, y0, x1, y1
+            ref[j, 0], ref[j, 1] = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+            irad[j] = r_target
+            within[j] = r_target + 0.5 * math.hypot(x1 - x0, y1 - y0)
+            live[j] = True
+        for c in range(cap):  # a clue lies still from its drop on
+            k = q + c
+            it0[k], it1[k] = clue_t[b, c], NEVER
+            for d in range(2):
+                ip0[k, d] = ip1[k, d] = ref[k, d] = clue_m[b, c, d]
+            irad[k] = within[k] = r_clue
+            live[k] = c < n_clues[b] and not clue_found[b, c]
+        for j in range(m):  # an obstacle is met on touching its grown circle
+            k = q + cap + j
+            it0[k], it1[k] = -NEVER, NEVER
+            for d in range(2):
+                ip0[k, d] = ip1[k, d] = ref[k, d] = centers[j, d]
+            irad[k] = within[k] = obstacle_r[j]
+            live[k] = not known[b, j]
+        _search_contacts(a_t0[b], a_t1[b], a_p0[b], a_p1[b], centre[b], radius[b], it0, it1,
+                         ip0, ip1, ref, within, irad, live, out[b])  # fmt: skip
+
+
+def sense(
+    pieces: Pieces, centre: F64, radius: F64, knot_t: F64, knot_m: F64, clue_m: F64,
+    clue_t: F64, n_clues: NDArray[np.int64], clue_found: B8, centers: F64, obstacle_r: F64,
+    known: B8, r_target: float, r_clue: float,
+) -> tuple[F64, F64, F64]:  # fmt: skip
+    """A step's detections, :func:`detect` over the items of every search: the person's path
+    (knots ``knot_t`` (B, Q), ``knot_m`` (B, Q, 2), within ``r_target``), the dropped clues
+    not found yet (``clue_m`` (B, C, 2) dropped at ``clue_t`` (B, C), the first ``n_clues``
+    (B,), within ``r_clue``) and the obstacles not known yet (``centers`` (m, 2), touched
+    within ``obstacle_r`` (m,)).
+
+    Returns:
+        ``(t_target, clue_first, obstacle_first)``: (B,), (B, C), (B, m) first contact
+        times, s, ``inf`` where none.
+    """
+    nb, q = knot_t.shape[0], knot_t.shape[1] - 1
+    cap = clue_t.shape[1]
+    out = np.empty((nb, q + cap + centers.shape[0]))
+    (a_t0, a_t1, a_p0, a_p1) = pieces
+    _sense(arg(a_t0), arg(a_t1), arg(a_p0), arg(a_p1), arg(centre), arg(radius), arg(knot_t),
+           arg(knot_m), arg(clue_m), arg(clue_t), arg(n_clues, np.int64),
+           arg(clue_found, np.bool_), arg(centers), arg(obstacle_r), arg(known, np.bool_),
+           float(r_target), float(r_clue), out)  # fmt: skip
+    t_target = out[:, :q].min(axis=1) if q else np.full(nb, np.inf)
+    return t_target, out[:, q : q + cap], out[:, q + cap :]
 
 
 def detect(

@@ -34,7 +34,7 @@ from wisar_env.contours import contour_polylines
 from wisar_env.core.params import CoreParams
 from wisar_env.core.person import PersonMove, advance_person, draw_person
 from wisar_env.core.predict import build_many, resample_many, wrap_rays_many
-from wisar_env.core.sensing import detect, move_robots
+from wisar_env.core.sensing import move_robots, sense
 from wisar_env.core.state import SimState
 from wisar_env.core.update import (
     coverage_density,
@@ -45,7 +45,7 @@ from wisar_env.core.update import (
     update_search,
 )
 from wisar_env.deployment import allocate_robots, deployment_positions
-from wisar_env.geometry import NEVER, place_outside
+from wisar_env.geometry import place_outside
 from wisar_env.rewards import coverage_sweep
 from wisar_env.seeding import SIMULATION, Streams, child, make_streams
 
@@ -309,34 +309,15 @@ def _step_live(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimSt
     )  # fmt: skip
     pieces = (flat[0].reshape(nb, n, -1), flat[1].reshape(nb, n, -1),
               flat[2].reshape(nb, n, -1, 2), flat[3].reshape(nb, n, -1, 2))  # fmt: skip
-    # ---- items: [target pieces | clue slots | obstacles]
-    kt, km = mv.knot_t, mv.knot_m
-    q = kt.shape[1] - 1
-    cap, m = params.max_clues, params.radii_m.shape[0]
-    r_t, r_c = rc.target_detection_radius_m, rc.clue_detection_radius_m
-    seg = km[:, 1:] - km[:, :-1]
-    half = 0.5 * np.hypot(seg[..., 0], seg[..., 1])
-    slot = np.arange(cap)
-    clue_live = (slot < n_clues[:, None]) & ~state.clue_found
-    obst_live = ~state.known
-    it0 = np.concatenate([kt[:, :-1], clue_t, np.full((nb, m), -NEVER)], axis=1)
-    it1 = np.concatenate([kt[:, 1:], np.full((nb, cap + m), NEVER)], axis=1)
-    cen = np.repeat(params.centers_m[None], nb, axis=0)  # (np.repeat: cheaper than broadcast_to)
-    ip0 = np.concatenate([km[:, :-1], clue_m, cen], axis=1)
-    ip1 = np.concatenate([km[:, 1:], clue_m, cen], axis=1)
-    irad = np.concatenate([
-        np.full((nb, q), r_t), np.full((nb, cap), r_c),
-        np.repeat((params.radii_m + rc.obstacle_contact_m)[None], nb, axis=0),
-    ], axis=1)  # fmt: skip
-    ref = np.concatenate([0.5 * (km[:, :-1] + km[:, 1:]), clue_m, cen], axis=1)
-    within = irad + np.concatenate([half, np.zeros((nb, cap + m))], axis=1)
-    live = np.concatenate([np.ones((nb, q), dtype=bool), clue_live, obst_live], axis=1)
-    first = detect(pieces, centre.reshape(nb, n, 2), radius.reshape(nb, n),
-                   (it0, it1, ip0, ip1), ref, within, irad, live)  # fmt: skip
-    t_target = first[:, :q].min(axis=1) if q else np.full(nb, np.inf)
-    clue_first = first[:, q : q + cap]
+    # ---- detections: the person's path, the clues dropped, the obstacles not known yet
+    t_target, clue_first, obst_first = sense(
+        pieces, centre.reshape(nb, n, 2), radius.reshape(nb, n), mv.knot_t, mv.knot_m, clue_m,
+        clue_t, n_clues, state.clue_found, params.centers_m,
+        params.radii_m + rc.obstacle_contact_m, state.known, rc.target_detection_radius_m,
+        rc.clue_detection_radius_m,
+    )  # fmt: skip
     new_clue = np.isfinite(clue_first)
-    disc = np.isfinite(first[:, q + cap :])
+    disc = np.isfinite(obst_first)
     # ---- state update
     robots = np.ascontiguousarray(pieces[3][:, :, -1])
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -408,6 +389,6 @@ def _step_live(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimSt
         found=hit, new_clues=new_clue.sum(axis=1), discovered=disc.sum(axis=1),
         prediction_changed=changed, terminated=found,
         truncated=~found & (t1 >= cfg.search_end_s - 1e-9), stepped=np.ones(nb, dtype=bool),
-        coverage_gain=gain, coverage_shares=shares, path_m=km, path_n=mv.n_knots,
+        coverage_gain=gain, coverage_shares=shares, path_m=mv.knot_m, path_n=mv.n_knots,
     )  # fmt: skip
     return new, events
