@@ -50,6 +50,10 @@ def arg(x: ArrayLike, dtype: DTypeLike = np.float64) -> NDArray[Any]:
     """``x`` as a kernel's array argument: ``dtype``, C-contiguous and writable (copied only
     where it is not), so each kernel compiles for one array type (numba types a read-only or
     strided array as another)."""
+    if type(x) is np.ndarray and x.dtype == dtype:
+        flags = x.flags
+        if flags.c_contiguous and flags.writeable:
+            return x  # the common case, without np.require's ~3 us
     return np.require(x, dtype, ["C", "W"])
 
 
