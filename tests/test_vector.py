@@ -328,3 +328,16 @@ def test_results_do_not_depend_on_the_thread_count() -> None:
         vector_env(2, "tiny", num_threads=0)
     with pytest.raises(ValueError, match="num_threads"):
         vector_env(2, "tiny", num_threads=10_000)
+
+
+def test_a_batch_that_cannot_fit_is_refused_before_allocating(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """With 50 MB available, 1024 paper_example searches (~120 KB each at a step's peak) are
+    refused with the estimate and the largest batch that fits; 64 are not."""
+    import wisar_env.vector as vector
+
+    monkeypatch.setattr(vector, "_available_bytes", lambda: 50 * 2**20)
+    with pytest.raises(ValueError, match=r"num_envs=1024 is invalid here: .* use at most \d+"):
+        vector_env(1024, "paper_example")
+    assert vector_env(64, "paper_example").num_envs == 64

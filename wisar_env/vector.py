@@ -15,6 +15,7 @@ the last ones of the episode that ended (valid where ``terminated | truncated``)
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -38,8 +39,47 @@ __all__ = ["MAX_ENVS", "VectorEnv", "vector_env"]
 F32 = NDArray[np.float32]
 
 
-#: Most searches of one vector env (memory grows linearly: ~0.1 MB per search).
+#: Most searches of one vector env (memory grows linearly: on ``paper_example`` about 62 KB a
+#: search held, 120 KB at the peak of a step, measured at B = 4096; docs/benchmarks.md).
 MAX_ENVS = 100_000
+#: A batch's peak memory per search, in units of (one search's state + its observations):
+#: the state, the next episode drawn ahead, the observations and a step's temporaries
+#: (measured: 120 KB peak against 11 KB + 29.5 KB on paper_example).
+_PEAK_FACTOR = 3.0
+
+
+def _available_bytes() -> int | None:
+    """Memory the OS says is available (Linux ``MemAvailable``), or None where unknown."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        return None
+    return None
+
+
+def _check_memory(num_envs: int, params: Any, layout: ObservationLayout) -> None:
+    """Refuse, before allocating, a batch whose estimated peak exceeds the available memory."""
+    one = core_reset(params, [0])
+    state = sum(a.nbytes for a in _arrays(one))
+    per = _PEAK_FACTOR * (state + 4 * layout.n_robots * layout.size)
+    need, have = per * num_envs, _available_bytes()
+    if have is not None and need > have:
+        raise ValueError(
+            f"num_envs={num_envs} is invalid here: it needs about {need / 2**30:.1f} GiB "
+            f"({per / 1024:.0f} KB a search: state, the next episodes, observations), more "
+            f"than the {have / 2**30:.1f} GiB available; use at most {int(have // per)}"
+        )
+
+
+def _arrays(state: SimState) -> list[NDArray[Any]]:
+    out: list[NDArray[Any]] = []
+    for f in dataclasses.fields(state):
+        v = getattr(state, f.name)
+        out += [getattr(v, g.name) for g in dataclasses.fields(v)] if f.name == "person" else [v]
+    return out
 
 
 def _check_seed(seed: object) -> int | None:
@@ -78,6 +118,7 @@ class VectorEnv:
         self.config = make_config(scenario, **overrides)
         self.params = make_params(self.config)
         self.layout = ObservationLayout.from_config(self.config)
+        _check_memory(num_envs, self.params, self.layout)
         self.n_agents = self.config.robots.n_robots
         self.observation_space = self.layout.observation_space()
         self._discrete = self.config.robots.action_type == "discrete"
