@@ -8,7 +8,7 @@ by wrapping the core's functions (µs per env-step = per search per step):
 
 * ``person``: the lost person's motion (:func:`wisar_env.core.person.advance_person`);
 * ``motion``: robot motion with the obstacle slide (:func:`~wisar_env.core.sensing.move_robots`);
-* ``detection``: broad phase + exact swept contacts (:func:`~wisar_env.core.sensing.detect`);
+* ``detection``: broad phase + exact swept contacts (:func:`~wisar_env.core.sensing.sense`);
 * ``prediction``: the scheduled propagations (one array call for all the searches due,
   :func:`wisar_env.core.predict.propagate_many`) and the re-wraps / relocations after a
   discovery or a clue (a Python loop over those searches);
@@ -17,11 +17,18 @@ by wrapping the core's functions (µs per env-step = per search per step):
 
 With ``--vmas`` it also steps VMAS ``simple_spread`` (N = 19, CPU, one torch thread, B = the
 largest size, random actions drawn up front) in the same run, the peer of issue 9 (``pip
-install vmas``; not in the ``bench`` extra, it needs torch).
+install vmas``; not in the ``bench`` extra, it needs torch). ``--threads 1,2`` repeats the
+largest size on each thread count (``vector_env(num_threads=...)``). ``--scaling`` prints
+how the cost grows with the work at B = 256: robots 4 / 19 / 50 / 100 / 200 (with
+``n_obs_teammates = 8``, so the observation's size stays put), model rays 16 / 64 / 360 and
+terrain grids of 257^2 / 513^2 / 1025^2 cells over the same map. ``--reset`` times one
+``reset`` of B = 1024 searches (µs a search). Every kernel is compiled (or loaded from
+numba's cache) before anything is timed.
 
 Run::
 
-    python bench/bench_core.py [--steps 30] [--sizes 1,64,256,1024] [--vmas]
+    python bench/bench_core.py [--steps 30] [--sizes 1,64,256,1024] [--vmas] [--threads 1,2]
+        [--scaling] [--reset]
 """
 
 from __future__ import annotations
@@ -75,16 +82,16 @@ def _timed(name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
 def _instrument() -> None:
     core_step.advance_person = _timed("person", core_step.advance_person)  # type: ignore[assignment]
     core_step.move_robots = _timed("motion", core_step.move_robots)  # type: ignore[assignment]
-    core_step.detect = _timed("detection", core_step.detect)  # type: ignore[assignment]
+    core_step.sense = _timed("detection", core_step.sense)  # type: ignore[assignment]
     for name in ("update_search", "propagate_batch", "relocate_batch"):
         setattr(core_step, name, _timed("prediction", getattr(core_step, name)))
     vector.observe_batch = _timed("observations", vector.observe_batch)  # type: ignore[assignment]
     vector.core_reset = _timed("reset", vector.core_reset)  # type: ignore[assignment]
 
 
-def run(b: int, steps: int, seed: int = 0) -> dict[str, float]:
+def run(b: int, steps: int, seed: int = 0, threads: int = 1, **overrides: Any) -> dict[str, float]:
     """Time ``steps`` steps of ``b`` searches; the reset before is not timed."""
-    venv = wisar_env.vector_env(b, "paper_example", seed=seed)
+    venv = wisar_env.vector_env(b, "paper_example", seed=seed, num_threads=threads, **overrides)
     rng = np.random.default_rng(seed)
     actions = rng.uniform(-1.0, 1.0, (steps, b, venv.n_agents, 2)).astype(np.float32)
     venv.reset()
@@ -124,11 +131,48 @@ def run_vmas(b: int, steps: int, n: int = 19) -> float | None:
     return steps * b / (time.perf_counter() - t0)
 
 
+def _row(label: str, r: dict[str, float]) -> str:
+    cells = [label, f"{r['env_steps_per_s']:,.0f}", f"{r['agent_steps_per_s']:,.0f}",
+             f"{r['total_us']:.0f}", *(f"{r[p]:.1f}" for p in PARTS)]  # fmt: skip
+    return "| " + " | ".join(cells) + " |"
+
+
+def _scaling(steps: int) -> None:
+    """The cost per env-step at B = 256 as robots, rays and terrain cells grow."""
+    print("\n# scaling at B = 256 (paper_example otherwise)")
+    print("| case | env-steps/s | agent-steps/s | µs/env-step | " + " | ".join(PARTS) + " |")
+    print("|" + "---|" * (4 + len(PARTS)))
+    cases: list[tuple[str, dict[str, Any]]] = [
+        (f"{n} robots", {"n_robots": n, "n_obs_teammates": 8}) for n in (4, 19, 50, 100, 200)
+    ]
+    cases += [(f"{r} rays", {"n_rays": r}) for r in (16, 64, 360)]
+    size = 3000.0  # the paper's map, sampled on finer or coarser grids
+    cases += [(f"{c}^2 cells", {"grid_shape": (c, c), "cell_size_m": size / (c - 1)})
+              for c in (257, 513, 1025)]  # fmt: skip
+    for label, kw in cases:
+        run(1, 12, **kw)  # compiles what the case's shapes need, untimed
+        print(_row(label, run(256, steps, **kw)), flush=True)
+
+
+def _reset(b: int = 1024) -> None:
+    from wisar_env.core import make_params, reset
+    from wisar_env.scenarios import make_config
+
+    params = make_params(make_config("paper_example"))
+    reset(params, list(range(8)))
+    t0 = time.perf_counter()
+    reset(params, list(range(b)))
+    print(f"\nreset of B = {b}: {1e6 * (time.perf_counter() - t0) / b:,.0f} µs a search")
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--steps", type=int, default=30, help="timed steps per batch size")
     ap.add_argument("--sizes", default="1,64,256,1024", help="batch sizes, comma-separated")
     ap.add_argument("--vmas", action="store_true", help="also time VMAS simple_spread")
+    ap.add_argument("--threads", default="", help="thread counts for the largest size, e.g. 1,2")
+    ap.add_argument("--scaling", action="store_true", help="robots / rays / terrain scaling")
+    ap.add_argument("--reset", action="store_true", help="time a reset of 1024 searches")
     args = ap.parse_args(argv)
     _instrument()
     print(f"# batched core, paper_example, {platform.processor() or platform.machine()}, "
@@ -140,10 +184,15 @@ def main(argv: list[str] | None = None) -> None:
     run(1, 12)  # untimed: loads the compiled kernels (numba's cache) once, at a propagation
     _T.clear()
     for b in sizes:
-        r = run(b, args.steps)
-        cells = [str(b), f"{r['env_steps_per_s']:,.0f}", f"{r['agent_steps_per_s']:,.0f}",
-                 f"{r['total_us']:.0f}", *(f"{r[p]:.1f}" for p in PARTS)]  # fmt: skip
-        print("| " + " | ".join(cells) + " |", flush=True)
+        print(_row(str(b), run(b, args.steps)), flush=True)
+    for t in [int(x) for x in args.threads.split(",") if x]:
+        run(64, 3, threads=t)  # compiles the threaded kernels, untimed
+        print(_row(f"{sizes[-1]}, {t} threads", run(sizes[-1], args.steps, threads=t)),
+              flush=True)  # fmt: skip
+    if args.scaling:
+        _scaling(args.steps)
+    if args.reset:
+        _reset()
     if args.vmas:
         rate = run_vmas(sizes[-1], args.steps)
         if rate is None:
