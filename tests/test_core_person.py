@@ -9,8 +9,8 @@ import numpy as np
 import wisar_env
 from wisar_env.core import make_params
 from wisar_env.core.params import CoreParams
-from wisar_env.core.person import circle_entry_at, slope_speed, terrain_height
-from wisar_env.geometry import circle_entry
+from wisar_env.core.person import slope_speed, terrain_height
+from wisar_env.geometry import circle_entry, segment_circle_entry
 from wisar_env.lost_person import slope_speed_factor
 
 
@@ -33,9 +33,10 @@ def test_terrain_height_is_the_heightmaps_sample_bit_for_bit() -> None:
     np.testing.assert_array_equal(got, ref)
 
 
-def test_circle_entry_at_is_geometrys_circle_entry() -> None:
+def test_segment_circle_entry_is_geometrys_circle_entry() -> None:
     """Same entry fraction and circle for random segments, some grazing or starting on a
-    boundary, over the scenario's obstacles."""
+    boundary, over the scenario's obstacles: without a broad phase (reach = inf) and with the
+    segment's own bounding circle as one (its midpoint, half its length)."""
     p = _params()
     c, r = p.centers_m, p.radii_m
     rng = np.random.default_rng(1)
@@ -47,8 +48,11 @@ def test_circle_entry_at_is_geometrys_circle_entry() -> None:
     d = rng.normal(0.0, 1.0, p0.shape) * rng.choice([1.0, 30.0, 300.0], (p0.shape[0], 1))
     tau, idx = circle_entry(p0, d, c, r)
     for i in range(p0.shape[0]):
-        t, j = circle_entry_at(p0[i, 0], p0[i, 1], d[i, 0], d[i, 1], c, r)
-        assert (t, j if np.isfinite(t) else 0) == (tau[i], idx[i] if np.isfinite(tau[i]) else 0)
+        x, y, dx, dy = p0[i, 0], p0[i, 1], d[i, 0], d[i, 1]
+        want = (tau[i], idx[i] if np.isfinite(tau[i]) else -1)
+        assert segment_circle_entry(x, y, dx, dy, c, r, x, y, np.inf) == want
+        half = 0.5 * np.hypot(dx, dy) * (1.0 + 1e-12)
+        assert segment_circle_entry(x, y, dx, dy, c, r, x + dx / 2, y + dy / 2, half) == want
 
 
 def test_slope_speed_is_eq6_of_the_least_squares_slope_ahead() -> None:

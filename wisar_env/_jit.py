@@ -14,8 +14,9 @@ in: how coverage and mutation testing see inside them (``make test`` runs the co
 that way once more; docs/testing.md). The same source serves ``B = 1`` and ``B = 10^5``.
 :mod:`wisar_env.core._jit` re-exports these names for the core's modules; they live below
 ``core/`` so that the model modules' kernels (the ray advance of :mod:`wisar_env.rays`)
-use them without importing the core. Numba's cache knows only the file of the kernel it
-compiled: a kernel's helpers live in its own file.
+use them without importing the core. Numba's cache stamps a kernel with a hash of every
+module of the project that defines kernels (not only its own file, numba's default), so a
+kernel may call helper kernels of other modules and a change to either recompiles it.
 
 Floating point stays IEEE (no ``fastmath``) and a search never reads another's results, so
 a kernel's output does not depend on the thread count or on the batch it runs in.
@@ -23,8 +24,11 @@ a kernel's output does not depend on the thread count or on the batch it runs in
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import os
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, Generic, TypeVar
 
 import numba
@@ -39,6 +43,63 @@ _THREADS = [1]  # the thread count of batched kernels (set_threads); one by defa
 #: Batches smaller than this run on one thread whatever the setting (starting threads costs
 #: more than a few searches' work).
 MIN_PARALLEL_BATCH = 8
+
+
+_ROOTS = (Path(__file__).resolve().parent, Path(__file__).resolve().parent.parent / "baselines")
+
+
+@functools.lru_cache(maxsize=1)
+def _kernel_sources_stamp() -> bytes:
+    """One hash of every module of the project that defines kernels (imports this one)."""
+    digest = hashlib.sha256()
+    for root in _ROOTS:
+        for path in sorted(root.rglob("*.py")):
+            text = path.read_bytes()
+            if b"_jit import" in text:
+                digest.update(path.relative_to(root.parent).as_posix().encode())
+                digest.update(text)
+    return digest.digest()
+
+
+def _stamp_whole_project() -> None:
+    """Make numba's cache stamp each of our kernels with the hash of every kernel module.
+
+    Numba stamps a cached kernel with its own file only, so a kernel compiled against a helper
+    kernel of another file would survive a change to that helper. Our locators (numba's own,
+    in the same order: ``NUMBA_CACHE_DIR``, the package's ``__pycache__``, the user-wide cache
+    for a read-only install) differ only in that stamp; other code keeps numba's. Where a
+    numba release has no such locators, its own rule applies.
+    """
+    try:
+        from numba.core import caching
+    except ImportError:  # pragma: no cover
+        return
+    names = ("UserProvidedCacheLocator", "InTreeCacheLocator", "UserWideCacheLocator")
+    bases = [getattr(caching, n, None) or getattr(caching, "_" + n, None) for n in names]
+    impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl", None)
+    if impl is None or None in bases:  # pragma: no cover
+        return
+
+    def ours(py_file: str) -> bool:
+        path = Path(py_file).resolve()
+        return any(root in path.parents for root in _ROOTS)
+
+    made = []
+    for base in bases:
+
+        class Locator(base):  # type: ignore[valid-type, misc]
+            @classmethod
+            def from_function(cls, py_func: Any, py_file: str) -> Any:
+                return super().from_function(py_func, py_file) if ours(py_file) else None
+
+            def get_source_stamp(self) -> Any:
+                return _kernel_sources_stamp()
+
+        made.append(Locator)
+    impl._locator_classes = [*made, *[c for c in impl._locator_classes if c not in made]]
+
+
+_stamp_whole_project()
 
 
 def kernel(fn: F) -> F:

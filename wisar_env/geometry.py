@@ -13,8 +13,12 @@ times s, arrays float64.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
+
+from wisar_env._jit import kernel
 
 __all__ = [
     "NEVER",
@@ -22,6 +26,7 @@ __all__ = [
     "clamp_to_extent",
     "first_contact_times",
     "push_out_of_circles",
+    "segment_circle_entry",
 ]
 
 #: Sentinel time for "never" (finite so that products stay finite).
@@ -123,6 +128,36 @@ def circle_entry(
     tau = np.where(enters, np.maximum(root, 0.0), np.inf)
     idx = np.argmin(tau, axis=1)
     return tau[np.arange(p0.shape[0]), idx], idx
+
+
+@kernel
+def segment_circle_entry(
+    px: float, py: float, dx: float, dy: float, centers: F64, radii: F64, cx: float,
+    cy: float, reach: float, tol_m: float = 1e-7,
+) -> tuple[float, int]:  # fmt: skip
+    """:func:`circle_entry` for one segment ``p + tau d``, ``tau in [0, 1]``, as a kernel:
+    ``(tau, index)`` of the first circle it enters, ``(inf, -1)`` if none, among the circles
+    within ``reach + radius`` of ``(cx, cy)`` (a broad phase; ``reach = inf`` tries them
+    all). The same arithmetic as :func:`circle_entry`, so the same result bit for bit."""
+    best, first = math.inf, -1
+    a = dx * dx + dy * dy
+    safe_a = a if a > 0.0 else 1.0
+    for j in range(radii.shape[0]):
+        if math.hypot(cx - centers[j, 0], cy - centers[j, 1]) > reach + radii[j]:
+            continue
+        wx, wy, r = px - centers[j, 0], py - centers[j, 1], radii[j]
+        b = wx * dx + wy * dy
+        if b >= 0.0:  # moving along or away
+            continue
+        tau_min = min(max(-b / safe_a, 0.0), 1.0)
+        mx, my = wx + tau_min * dx, wy + tau_min * dy
+        if not mx * mx + my * my < (r - tol_m) * (r - tol_m):  # passes outside
+            continue
+        c = wx * wx + wy * wy - r * r
+        tau = max((-b - math.sqrt(max(b * b - a * c, 0.0))) / safe_a, 0.0)
+        if tau < best:
+            best, first = tau, j
+    return best, first
 
 
 def clamp_to_extent(points_m: F64, extent_m: tuple[float, float, float, float]) -> F64:

@@ -5,11 +5,11 @@ over ``slope_length_m``, obstacle slide, edge reflection, clue drops; see its do
 written once as scalar code in the kernel :func:`move_people`, a loop over the ``B``
 searches, whose pieces are kernels too (:mod:`wisar_env.core._jit`): :func:`terrain_height`,
 :func:`slope_speed`, :func:`passable_heading`, :func:`nearest_shelter`,
-:func:`circle_entry_at`, :func:`edge_exit` and :func:`walk`. :func:`advance_person` around
-them allocates the outputs and calls :func:`move_people` once. The randomness is drawn at
-reset (:func:`draw_person`): the nominal speed and heading and a table of standard normals,
-one pair per perturbation of the episode, in the order the scalar code draws them from the
-target stream, so a step needs no generator.
+:func:`edge_exit`, :func:`walk` and :func:`~wisar_env.geometry.segment_circle_entry`.
+:func:`advance_person` around them allocates the outputs and calls :func:`move_people` once.
+The randomness is drawn at reset (:func:`draw_person`): the nominal speed and heading and a
+table of standard normals, one pair per perturbation of the episode, in the order the scalar
+code draws them from the target stream, so a step needs no generator.
 
 Shapes: ``B`` searches, ``S`` sub-intervals of a phase, ``Q`` knots. Units m, s, rad.
 """
@@ -24,13 +24,13 @@ from numpy.typing import NDArray
 
 from wisar_env.core._jit import arg, kernel, prange
 from wisar_env.core.params import CoreParams
+from wisar_env.geometry import segment_circle_entry
 
 __all__ = ["Person", "PersonMove", "advance_person", "draw_person"]
 
 F64 = NDArray[np.float64]
 B8 = NDArray[np.bool_]
 _EPS_M = 1e-6  # stand-off from a circle boundary after a contact, m (as target.py)
-_TOL_M = 1e-7  # penetration tolerated before a contact counts, m (geometry.circle_entry's)
 _MAX_CONTACTS = 8  # contacts handled per sub-interval (as target.py)
 _TURN_STEP_RAD = math.radians(15.0)
 _N_TURNS = 12  # turns tried each way, up to 180 deg
@@ -200,33 +200,6 @@ def passable_heading(
 
 
 @kernel
-def circle_entry_at(
-    x: float, y: float, dx: float, dy: float, centers: F64, radii: F64
-) -> tuple[float, int]:
-    """Entry fraction in [0, 1] of the segment ``(x, y) + tau (dx, dy)`` into the first
-    circle it enters (``inf`` if none), and that circle's index (0 if none)
-    (:func:`wisar_env.geometry.circle_entry` for one segment)."""
-    best, first = math.inf, 0
-    a = dx * dx + dy * dy
-    safe_a = a if a > 0.0 else 1.0
-    for k in range(radii.shape[0]):
-        wx, wy = x - centers[k, 0], y - centers[k, 1]
-        b = wx * dx + wy * dy
-        if b >= 0.0:  # moving along or away
-            continue
-        tau_min = min(max(-b / safe_a, 0.0), 1.0)
-        mx, my = wx + tau_min * dx, wy + tau_min * dy
-        inner = radii[k] - _TOL_M
-        if not mx * mx + my * my < inner * inner:  # passes outside
-            continue
-        c = wx * wx + wy * wy - radii[k] * radii[k]
-        tau = max((-b - math.sqrt(max(b * b - a * c, 0.0))) / safe_a, 0.0)
-        if tau < best:
-            best, first = tau, k
-    return best, first
-
-
-@kernel
 def edge_exit(
     x: float, y: float, dx: float, dy: float, xmin: float, xmax: float, ymin: float,
     ymax: float,
@@ -266,7 +239,7 @@ def walk(
     left = length
     for _ in range(_MAX_CONTACTS):
         dx, dy = mx * left, my * left
-        tau_o, j = circle_entry_at(x, y, dx, dy, centers, radii)
+        tau_o, j = segment_circle_entry(x, y, dx, dy, centers, radii, x, y, math.inf)
         tau_e, on_y = edge_exit(x, y, dx, dy, xmin, xmax, ymin, ymax)
         if min(tau_o, tau_e) >= 1.0:  # the rest of the move is free
             x, y = x + dx, y + dy
@@ -378,7 +351,9 @@ def move_people(
                 if not stuck and reach > 0.0:
                     arrive = seek_d <= reach + 1e-9
                     if arrive:  # only by an unobstructed straight final approach
-                        tau, _ = circle_entry_at(x, y, sx - x, sy - y, centers, radii)
+                        tau, _ = segment_circle_entry(
+                            x, y, sx - x, sy - y, centers, radii, x, y, math.inf
+                        )
                         arrive = tau == math.inf
                     if arrive:
                         t_arr = min(a + h * seek_d / reach, e)

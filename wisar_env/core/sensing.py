@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wisar_env.core._jit import arg, batched, kernel, prange
-from wisar_env.geometry import NEVER
+from wisar_env.geometry import NEVER, segment_circle_entry
 
 __all__ = ["detect", "move_robots", "pair_contact_times", "sense"]
 
@@ -26,37 +26,6 @@ F64 = NDArray[np.float64]
 B8 = NDArray[np.bool_]
 Pieces = tuple[F64, F64, F64, F64]
 _EPS_M = 1e-6  # stand-off from an obstacle boundary after a contact, m
-_TOL_M = 1e-7  # penetration tolerated before a contact counts (geometry.circle_entry), m
-
-
-@kernel
-def _entry(
-    px: float, py: float, dx: float, dy: float, centers: F64, radii: F64, cx: float,
-    cy: float, reach: float,
-) -> tuple[float, int]:  # fmt: skip
-    """First circle the segment ``p + tau d``, ``tau in [0, 1]``, enters, among the circles
-    within ``reach + radius`` of ``(cx, cy)`` (the broad phase): ``(tau, index)``, ``(inf,
-    -1)`` if none (:func:`wisar_env.geometry.circle_entry`'s rule: closer than
-    ``radius - tol`` while moving inwards)."""
-    best, arg = math.inf, -1
-    a = dx * dx + dy * dy
-    safe_a = a if a > 0.0 else 1.0
-    for j in range(radii.shape[0]):
-        if math.hypot(cx - centers[j, 0], cy - centers[j, 1]) > reach + radii[j]:
-            continue
-        wx, wy, r = px - centers[j, 0], py - centers[j, 1], radii[j]
-        b = wx * dx + wy * dy
-        if b >= 0.0:
-            continue
-        c = wx * wx + wy * wy - r * r
-        tau_min = min(max(-b / safe_a, 0.0), 1.0)
-        mx, my = wx + tau_min * dx, wy + tau_min * dy
-        if not mx * mx + my * my < (r - _TOL_M) * (r - _TOL_M):
-            continue
-        tau = max((-b - math.sqrt(max(b * b - a * c, 0.0))) / safe_a, 0.0)
-        if tau < best:
-            best, arg = tau, j
-    return best, arg
 
 
 @batched
@@ -80,7 +49,7 @@ def _move(
         centre[r, 0], centre[r, 1] = cx, cy
         radius[r] = 0.5 * chord
         dx, dy = ex - x0, ey - y0
-        tau, j = _entry(x0, y0, dx, dy, centers, radii, cx, cy, 0.5 * chord)
+        tau, j = segment_circle_entry(x0, y0, dx, dy, centers, radii, cx, cy, 0.5 * chord)
         if not tau <= 1.0:
             continue
         # stop _EPS_M before the boundary, then slide along the tangent (inward part removed)
@@ -95,7 +64,7 @@ def _move(
         d2x = min(max(qx + sx, xmin), xmax) - qx
         d2y = min(max(qy + sy, ymin), ymax) - qy
         radius[r] = 1.5 * chord  # the slide stays within 1.5 chords of the centre
-        tau2, _ = _entry(qx, qy, d2x, d2y, centers, radii, cx, cy, 1.5 * chord)
+        tau2, _ = segment_circle_entry(qx, qy, d2x, d2y, centers, radii, cx, cy, 1.5 * chord)
         t2 = 1.0
         if tau2 <= 1.0:
             t2 = max(tau2 - _EPS_M / max(math.hypot(d2x, d2y), 1e-300), 0.0)
