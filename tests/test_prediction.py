@@ -1098,13 +1098,20 @@ def test_grid_fill_window_equals_the_whole_fill(
     only the contours' bounding box, equals the same sums over the whole grid."""
     from wisar_env.contours import _grid_fill
 
+    def fill(window: tuple[int, int, int, int]) -> np.ndarray:
+        """The kernel's fill of rows r0:r1 and columns c0:c1, (K, r1 - r0, c1 - c0)."""
+        w0, w1, v0, v1 = window
+        out = np.empty((poly.shape[0], w1 - w0, v1 - v0), dtype=bool)
+        _grid_fill(poly, shape[1], cell, *origin, w0, w1, v0, v1, out)
+        return out
+
     r0, r1 = sorted((r0, r1))
     c0, c1 = sorted((c0, c1))
     c = flat_model(8, 0.3).build((dx, dy), 900.0)
     poly = contour_polylines(c, 64)
     shape, cell, origin = (40, 50), 12.0, (-310.0, -250.0)
-    whole = _grid_fill(poly, shape, cell, origin)
-    part = _grid_fill(poly, shape, cell, origin, (r0, r1, c0, c1))
+    whole = fill((0, shape[0], 0, shape[1]))
+    part = fill((r0, r1, c0, c1))
     np.testing.assert_array_equal(part, whole[:, r0:r1, c0:c1])
     g = density_grid(c, shape, cell, origin)
     k = c.n_contours

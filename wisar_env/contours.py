@@ -34,6 +34,7 @@ __all__ = [
 
 TWO_PI = 2.0 * math.pi
 F64 = NDArray[np.float64]
+B8 = NDArray[np.bool_]
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -217,51 +218,173 @@ def points_in_union(
     )
 
 
+@kernel
 def _grid_fill(
-    polylines: NDArray[np.float64], shape: tuple[int, int], cell_size_m: float,
-    origin_m: ArrayLike, window: tuple[int, int, int, int] | None = None,
-) -> NDArray[np.bool_]:  # fmt: skip
-    """(K, rows, cols) even-odd fill of each polyline at cell centres (scanline).
+    poly: F64, cols: int, cell: float, ox: float, oy: float,
+    r0: int, r1: int, c0: int, c1: int, inside: B8,
+) -> None:  # fmt: skip
+    """Even-odd fill of each closed polyline ``poly`` (K, M, 2) at the cell centres of rows
+    ``r0:r1`` and columns ``c0:c1`` of a grid of ``cols`` columns (spacing ``cell``, centre of
+    cell [0, 0] at ``(ox, oy)``) into ``inside`` (K, r1 - r0, c1 - c0), by scanline.
 
-    ``window = (r0, r1, c0, c1)`` fills only those rows and columns of the grid ((K, r1 - r0,
-    c1 - c0), the same values as that part of the whole fill).
+    On row ``r`` (``y = oy + cell r``) an edge that straddles ``y`` crosses it at ``x_c``;
+    the crossing toggles the cells from column ``ceil((x_c - ox) / cell)`` on (clipped to
+    the window: a crossing left of it toggles its first cell, one right of it none), so a
+    window holds the same values as that part of the whole fill.
     """
-    rows, cols = shape
-    r0, r1, c0, c1 = (0, rows, 0, cols) if window is None else window
-    ox, oy = np.asarray(origin_m, dtype=np.float64)
-    ys = oy + cell_size_m * np.arange(r0, r1)
-    k, nr, nc = polylines.shape[0], r1 - r0, c1 - c0
-    a = polylines
-    b = np.roll(polylines, -1, axis=1)
-    ay, by, ax, bx = a[..., 1], b[..., 1], a[..., 0], b[..., 0]
-    y = ys[None, :, None]  # (1, R, 1)
-    straddle = (ay[:, None, :] > y) != (by[:, None, :] > y)  # (K, R, M)
-    dy = np.where(by == ay, 1.0, by - ay)[:, None, :]
-    xc = ax[:, None, :] + (y - ay[:, None, :]) * (bx - ax)[:, None, :] / dy
-    col = np.clip(np.ceil((xc - ox) / cell_size_m), 0, cols).astype(np.int64)
-    col = np.clip(col, c0, c1) - c0  # a crossing left of the window toggles its first cell
-    kk, rr, mm = np.nonzero(straddle)
-    # crossings per (contour, row, column) as parities (bincount: the same counts as an
-    # unbuffered add), then the even-odd rule as a running parity along each row
-    flat = (kk * nr + rr) * (nc + 1) + col[kk, rr, mm]
-    odd = (np.bincount(flat, minlength=k * nr * (nc + 1)) & 1).astype(bool)
-    return np.logical_xor.accumulate(odd.reshape(k, nr, nc + 1)[..., :nc], axis=2)
+    k_n, m_n, _ = poly.shape
+    nc = c1 - c0
+    odd = np.empty(nc + 1, dtype=np.bool_)
+    for k in range(k_n):
+        for r in range(r0, r1):
+            y = oy + cell * r
+            odd[:] = False
+            for m in range(m_n):
+                m1 = (m + 1) % m_n
+                ax, ay = poly[k, m, 0], poly[k, m, 1]
+                bx, by = poly[k, m1, 0], poly[k, m1, 1]
+                if (ay > y) != (by > y):
+                    xc = ax + (y - ay) * (bx - ax) / (by - ay)
+                    v = np.ceil((xc - ox) / cell)  # a float: no overflow far off the grid
+                    col = c1 if v > c1 else (int(v) if v >= c0 else c0)  # NaN: c0
+                    odd[col - c0] = not odd[col - c0]
+            run = False
+            for c in range(nc):
+                run = run != odd[c]
+                inside[k, r - r0, c] = run
 
 
-def _cover(
-    polylines: NDArray[np.float64], shape: tuple[int, int], cell_size_m: float,
-    origin_m: ArrayLike,
-) -> tuple[int, int, int, int]:  # fmt: skip
-    """``(r0, r1, c0, c1)``: the grid rows and columns whose cell centres may lie inside a
-    polyline (its bounding box, one cell of margin; empty when it misses the grid)."""
-    rows, cols = shape
-    o = np.asarray(origin_m, dtype=np.float64)
-    pts = polylines.reshape(-1, 2)
-    lo = np.floor((pts.min(axis=0) - o) / cell_size_m) - 1.0
-    hi = np.ceil((pts.max(axis=0) - o) / cell_size_m) + 2.0
-    c0, r0 = (int(v) for v in np.clip(lo, 0, (cols, rows)))
-    c1, r1 = (int(v) for v in np.clip(hi, 0, (cols, rows)))
-    return r0, max(r0, r1), c0, max(c0, c1)
+@kernel
+def _block_sum(a: F64, lo: int, n: int) -> float:
+    """``a[lo:lo + n].sum()`` for ``n <= 128`` as numpy adds it: a plain loop below 8 terms,
+    else 8 accumulators over the multiple of 8, then the rest."""
+    if n < 8:
+        s = 0.0
+        for i in range(lo, lo + n):
+            s += a[i]
+        return s
+    s0, s1, s2, s3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    s4, s5, s6, s7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    end = lo + n - n % 8
+    for i in range(lo + 8, end, 8):
+        s0 += a[i]
+        s1 += a[i + 1]
+        s2 += a[i + 2]
+        s3 += a[i + 3]
+        s4 += a[i + 4]
+        s5 += a[i + 5]
+        s6 += a[i + 6]
+        s7 += a[i + 7]
+    s = ((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7))
+    for i in range(end, lo + n):
+        s += a[i]
+    return s
+
+
+@kernel
+def _pairwise_sum(a: F64, lo: int, n: int) -> float:
+    """``a[lo:lo + n].sum()`` as numpy adds it, bit for bit: blocks of up to 128 terms
+    (:func:`_block_sum`), a longer run as the sum of its halves (split at a multiple of 8).
+    The halving runs on an explicit stack (numba's cache does not keep recursive kernels)."""
+    if n <= 128:
+        return _block_sum(a, lo, n)
+    start = np.empty(64, dtype=np.int64)  # a frame per halving: at most log2(n) deep
+    size = np.empty(64, dtype=np.int64)
+    stage = np.empty(64, dtype=np.int64)  # 0: sum the left half next, 1: the right, 2: add
+    left = np.empty(64)
+    start[0], size[0], stage[0] = lo, n, 0
+    top, ret = 1, 0.0
+    while top > 0:
+        f = top - 1
+        m = size[f]
+        if m <= 128:
+            ret = _block_sum(a, start[f], m)
+            top -= 1
+            continue
+        h = m // 2
+        h -= h % 8
+        if stage[f] == 0:
+            stage[f] = 1
+            start[top], size[top], stage[top] = start[f], h, 0
+            top += 1
+        elif stage[f] == 1:
+            left[f] = ret
+            stage[f] = 2
+            start[top], size[top], stage[top] = start[f] + h, m - h, 0
+            top += 1
+        else:
+            ret = left[f] + ret
+            top -= 1
+    return ret
+
+
+@kernel
+def _density(
+    poly: F64, levels: F64, n: int, angle0: float, cx: float, cy: float,
+    cell: float, ox: float, oy: float, out: F64,
+) -> None:  # fmt: skip
+    """The density of :func:`density_grid` into ``out`` (rows, cols), zero on entry.
+
+    ``poly`` (K, M, 2) are the contours' polylines, ``levels`` (K,) their cumulative levels,
+    ``n`` the ray count, ``angle0`` ray 0's angle and ``(cx, cy)`` the rays' origin. Only the
+    window of the polylines' bounding box (one cell of margin) is filled; each cell takes
+    the band of the first contour holding its centre and the ray sector of its angle.
+    """
+    rows, cols = out.shape
+    k_n, m_n, _ = poly.shape
+    # the window: the bounding box, one cell of margin, clipped to the grid
+    x_lo, y_lo, x_hi, y_hi = np.inf, np.inf, -np.inf, -np.inf
+    for k in range(k_n):
+        for m in range(m_n):
+            x_lo = min(x_lo, poly[k, m, 0])
+            x_hi = max(x_hi, poly[k, m, 0])
+            y_lo = min(y_lo, poly[k, m, 1])
+            y_hi = max(y_hi, poly[k, m, 1])
+    c0 = int(min(max(np.floor((x_lo - ox) / cell) - 1.0, 0.0), cols))
+    r0 = int(min(max(np.floor((y_lo - oy) / cell) - 1.0, 0.0), rows))
+    c1 = max(c0, int(min(max(np.ceil((x_hi - ox) / cell) + 2.0, 0.0), cols)))
+    r1 = max(r0, int(min(max(np.ceil((y_hi - oy) / cell) + 2.0, 0.0), rows)))
+    if r0 == r1 or c0 == c1:
+        return
+    nr, nc = r1 - r0, c1 - c0
+    inside = np.empty((k_n, nr, nc), dtype=np.bool_)
+    _grid_fill(poly, cols, cell, ox, oy, r0, r1, c0, c1, inside)
+    # each cell's sector-band (sector K + band; -1: outside every contour)
+    ids = np.empty((nr, nc), dtype=np.int64)
+    counts = np.zeros((n, k_n), dtype=np.int64)
+    width = TWO_PI / n
+    for r in range(nr):
+        y = oy + cell * (r0 + r) - cy
+        for c in range(nc):
+            band = k_n
+            for k in range(k_n - 1, -1, -1):
+                if inside[k, r, c]:
+                    band = k
+            if band == k_n:
+                ids[r, c] = -1  # outside: no mass, whatever its sector
+                continue
+            x = ox + cell * (c0 + c) - cx
+            sector = math.floor(((math.atan2(y, x) - angle0) % TWO_PI) / width) % n
+            ids[r, c] = sector * k_n + band
+            counts[sector, band] += 1
+    # (p_k - p_{k-1}) / N per non-empty sector-band, renormalised over those
+    mass = np.zeros(n * k_n)
+    for s in range(n):
+        for k in range(k_n):
+            if counts[s, k] > 0:
+                mass[s * k_n + k] = (levels[k] - (levels[k - 1] if k > 0 else 0.0)) / n
+    total = _pairwise_sum(mass, 0, n * k_n)
+    if total == 0.0:
+        return
+    per_cell = np.empty(n * k_n)
+    for s in range(n):
+        for k in range(k_n):
+            held = mass[s * k_n + k] / counts[s, k] if counts[s, k] > 0 else 0.0
+            per_cell[s * k_n + k] = held / total
+    for r in range(nr):
+        for c in range(nc):
+            if ids[r, c] >= 0:
+                out[r0 + r, c0 + c] = per_cell[ids[r, c]]
 
 
 def density_grid(
@@ -278,7 +401,8 @@ def density_grid(
     cells of each sector-band. Sector-bands too thin to hold a cell centre give their mass to
     the rest (renormalised), so the grid sums to 1 over the cells inside the outermost contour
     (or is all zero if none lies inside). Only the cells within the contours' bounding box
-    are computed (the others hold no mass); the values are those of the whole-grid sums.
+    are computed (the others hold no mass); the values are those of the whole-grid sums. The
+    kernel :func:`_density` over the contours' polylines.
 
     Args:
         curves: snapshot.
@@ -291,33 +415,10 @@ def density_grid(
     """
     poly = contour_polylines(curves, n_samples)
     out = np.zeros(shape)
-    r0, r1, c0, c1 = _cover(poly, shape, cell_size_m, origin_m)
-    if r0 == r1 or c0 == c1:
-        return out
-    inside = _grid_fill(poly, shape, cell_size_m, origin_m, (r0, r1, c0, c1))
-    k = curves.n_contours
-    win = (r1 - r0, c1 - c0)
-    band = np.full(win, k, dtype=np.int64)  # first containing contour (k: none)
-    for j in range(k - 1, -1, -1):
-        band[inside[j]] = j
     ox, oy = np.asarray(origin_m, dtype=np.float64)
-    xs = ox + cell_size_m * np.arange(c0, c1) - curves.origin_m[0]
-    ys = oy + cell_size_m * np.arange(r0, r1) - curves.origin_m[1]
-    phi = np.arctan2(ys[:, None], xs[None, :])
-    n = curves.n_rays
-    sector = (
-        np.floor(((phi - curves.ray_angles_rad[0]) % TWO_PI) / (TWO_PI / n)).astype(np.int64) % n
-    )
-    mass_band = np.diff(np.concatenate([[0.0], curves.levels]))
-    ids = sector * (k + 1) + band
-    counts = np.bincount(ids.ravel(), minlength=n * (k + 1)).reshape(n, k + 1)[:, :k]
-    mass = np.where(counts > 0, mass_band[None, :] / n, 0.0)
-    total = mass.sum()
-    if total == 0.0:
-        return out
-    per_cell = np.zeros((n, k + 1))
-    per_cell[:, :k] = np.where(counts > 0, mass / np.maximum(counts, 1), 0.0) / total
-    out[r0:r1, c0:c1] = per_cell.ravel()[ids]
+    _density(arg(poly), arg(curves.levels), curves.n_rays, float(curves.ray_angles_rad[0]),
+             float(curves.origin_m[0]), float(curves.origin_m[1]), float(cell_size_m),
+             float(ox), float(oy), out)  # fmt: skip
     return out
 
 
