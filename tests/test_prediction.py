@@ -1102,7 +1102,7 @@ def test_grid_fill_window_equals_the_whole_fill(
         """The kernel's fill of rows r0:r1 and columns c0:c1, (K, r1 - r0, c1 - c0)."""
         w0, w1, v0, v1 = window
         out = np.empty((poly.shape[0], w1 - w0, v1 - v0), dtype=bool)
-        _grid_fill(poly, shape[1], cell, *origin, w0, w1, v0, v1, out)
+        _grid_fill(poly, cell, *origin, w0, w1, v0, v1, out)
         return out
 
     r0, r1 = sorted((r0, r1))

@@ -33,6 +33,9 @@ __all__ = [
 ]
 
 TWO_PI = 2.0 * math.pi
+#: A cell whose direction from the rays' origin is this far (rad) inside a ray sector is in
+#: it whatever the rounding of its angle (atan2, the offset, the modulo: ~1e-15 rad).
+_CLEAR = 1e-9
 F64 = NDArray[np.float64]
 B8 = NDArray[np.bool_]
 
@@ -219,35 +222,47 @@ def points_in_union(
 
 
 @kernel
+def _row_crossings(
+    poly: F64, k: int, y: float, cell: float, ox: float, c0: int, c1: int, odd: B8
+) -> None:
+    """The crossings of polyline ``k`` of ``poly`` (K, M, 2) with the scanline ``y``, as
+    parities ``odd`` (c1 - c0 + 1,) of the columns ``c0:c1 + 1`` they toggle the even-odd fill
+    from (a grid spacing ``cell``, cell [0, 0] centred at ``x = ox``).
+
+    An edge that straddles ``y`` crosses it at ``x_c`` and toggles the cells from column
+    ``ceil((x_c - ox) / cell)`` on, clipped to the window: a crossing left of it toggles its
+    first cell, one right of it none (the slot ``c1``), so a window holds the same values as
+    that part of the whole fill.
+    """
+    m_n = poly.shape[1]
+    odd[:] = False
+    for m in range(m_n):
+        m1 = (m + 1) % m_n
+        ax, ay = poly[k, m, 0], poly[k, m, 1]
+        bx, by = poly[k, m1, 0], poly[k, m1, 1]
+        if (ay > y) != (by > y):
+            xc = ax + (y - ay) * (bx - ax) / (by - ay)
+            v = np.ceil((xc - ox) / cell)  # a float: no overflow far off the grid
+            col = c1 if v > c1 else (int(v) if v >= c0 else c0)  # NaN: c0
+            odd[col - c0] = not odd[col - c0]
+
+
+@kernel
 def _grid_fill(
-    poly: F64, cols: int, cell: float, ox: float, oy: float,
-    r0: int, r1: int, c0: int, c1: int, inside: B8,
+    poly: F64, cell: float, ox: float, oy: float, r0: int, r1: int, c0: int, c1: int,
+    inside: B8,
 ) -> None:  # fmt: skip
     """Even-odd fill of each closed polyline ``poly`` (K, M, 2) at the cell centres of rows
-    ``r0:r1`` and columns ``c0:c1`` of a grid of ``cols`` columns (spacing ``cell``, centre of
-    cell [0, 0] at ``(ox, oy)``) into ``inside`` (K, r1 - r0, c1 - c0), by scanline.
-
-    On row ``r`` (``y = oy + cell r``) an edge that straddles ``y`` crosses it at ``x_c``;
-    the crossing toggles the cells from column ``ceil((x_c - ox) / cell)`` on (clipped to
-    the window: a crossing left of it toggles its first cell, one right of it none), so a
-    window holds the same values as that part of the whole fill.
+    ``r0:r1`` and columns ``c0:c1`` of a grid (spacing ``cell``, centre of cell [0, 0] at
+    ``(ox, oy)``) into ``inside`` (K, r1 - r0, c1 - c0), by scanline
+    (:func:`_row_crossings` on row ``r`` at ``y = oy + cell r``, then the running parity).
     """
-    k_n, m_n, _ = poly.shape
+    k_n = poly.shape[0]
     nc = c1 - c0
     odd = np.empty(nc + 1, dtype=np.bool_)
     for k in range(k_n):
         for r in range(r0, r1):
-            y = oy + cell * r
-            odd[:] = False
-            for m in range(m_n):
-                m1 = (m + 1) % m_n
-                ax, ay = poly[k, m, 0], poly[k, m, 1]
-                bx, by = poly[k, m1, 0], poly[k, m1, 1]
-                if (ay > y) != (by > y):
-                    xc = ax + (y - ay) * (bx - ax) / (by - ay)
-                    v = np.ceil((xc - ox) / cell)  # a float: no overflow far off the grid
-                    col = c1 if v > c1 else (int(v) if v >= c0 else c0)  # NaN: c0
-                    odd[col - c0] = not odd[col - c0]
+            _row_crossings(poly, k, oy + cell * r, cell, ox, c0, c1, odd)
             run = False
             for c in range(nc):
                 run = run != odd[c]
@@ -347,26 +362,44 @@ def _density(
     if r0 == r1 or c0 == c1:
         return
     nr, nc = r1 - r0, c1 - c0
-    inside = np.empty((k_n, nr, nc), dtype=np.bool_)
-    _grid_fill(poly, cols, cell, ox, oy, r0, r1, c0, c1, inside)
     # each cell's sector-band (sector K + band; -1: outside every contour)
     ids = np.empty((nr, nc), dtype=np.int64)
     counts = np.zeros((n, k_n), dtype=np.int64)
+    band = np.empty(nc, dtype=np.int64)
+    odd = np.empty(nc + 1, dtype=np.bool_)
     width = TWO_PI / n
+    # the sector boundaries' directions: a cell clearly between two (by _CLEAR rad) is in
+    # that sector without its atan2 (n >= 3: sectors narrower than pi)
+    bx = np.empty(n + 1)
+    by = np.empty(n + 1)
+    for j in range(n + 1):
+        bx[j] = math.cos(angle0 + j * width)
+        by[j] = math.sin(angle0 + j * width)
+    clear2 = _CLEAR * _CLEAR if n >= 3 else np.inf
     for r in range(nr):
-        y = oy + cell * (r0 + r) - cy
+        y_row = oy + cell * (r0 + r)
+        band[:] = k_n  # the first contour holding the centre (K: none)
+        for k in range(k_n - 1, -1, -1):
+            _row_crossings(poly, k, y_row, cell, ox, c0, c1, odd)
+            run = False
+            for c in range(nc):
+                run = run != odd[c]
+                if run:
+                    band[c] = k
+        y = y_row - cy
+        s = 0  # the last cell's sector
         for c in range(nc):
-            band = k_n
-            for k in range(k_n - 1, -1, -1):
-                if inside[k, r, c]:
-                    band = k
-            if band == k_n:
+            if band[c] == k_n:
                 ids[r, c] = -1  # outside: no mass, whatever its sector
                 continue
             x = ox + cell * (c0 + c) - cx
-            sector = math.floor(((math.atan2(y, x) - angle0) % TWO_PI) / width) % n
-            ids[r, c] = sector * k_n + band
-            counts[sector, band] += 1
+            lo = bx[s] * y - by[s] * x  # |p| sin(angle from boundary s)
+            hi = x * by[s + 1] - y * bx[s + 1]  # |p| sin(angle to boundary s + 1)
+            near = clear2 * (x * x + y * y)
+            if not (lo > 0.0 and hi > 0.0 and lo * lo > near and hi * hi > near):
+                s = math.floor(((math.atan2(y, x) - angle0) % TWO_PI) / width) % n
+            ids[r, c] = s * k_n + band[c]
+            counts[s, band[c]] += 1
     # (p_k - p_{k-1}) / N per non-empty sector-band, renormalised over those
     mass = np.zeros(n * k_n)
     for s in range(n):
