@@ -15,56 +15,157 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from wisar_env._jit import arg, kernel
 from wisar_env.prediction import density_grid
 
-__all__ = ["SweptMass", "swept_cells"]
+__all__ = ["SweptMass", "sweep", "swept_cells"]
+
+F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
 
 
+@kernel
 def swept_cells(
-    starts_m: NDArray[np.float64],
-    ends_m: NDArray[np.float64],
-    radius_m: float,
-    shape: tuple[int, int],
-    cell_size_m: float,
-    origin_m: NDArray[np.float64],
-) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    starts_m: F64, ends_m: F64, radius_m: float, cell_size_m: float, ox: float, oy: float,
+    rows: int, cols: int,
+) -> I64:  # fmt: skip
     """Cells whose centres lie within ``radius_m`` of any segment ``start -> end``.
 
+    Each segment is tested over a square of ``w`` cells a side from the cell below and left of
+    its bounding box less the radius (``w`` covers the longest segment and the disc's width):
+    a centre ``p`` is swept when its distance to the segment's nearest point
+    ``a + t d`` (``t`` clipped to [0, 1]) is at most the radius.
+
     Args:
-        starts_m, ends_m: (n, 2) segment end points.
-        shape: (rows, cols) of the grid (``[row, col] = [y, x]``).
-        cell_size_m: grid spacing.
-        origin_m: (2,) centre of cell [0, 0].
+        starts_m, ends_m: (n, 2) segment end points, m.
+        radius_m: detection radius, m.
+        cell_size_m: grid spacing, m.
+        ox, oy: centre of cell [0, 0], m.
+        rows, cols: grid shape (``[row, col] = [y, x]``).
 
     Returns:
-        ``(rows, cols)`` index arrays (with repeats) of the swept cells.
+        The swept cells' flat indices ``row cols + col``, ascending, each once.
     """
-    rows, cols = shape
-    length = float(np.linalg.norm(ends_m - starts_m, axis=-1).max(initial=0.0))
+    n = starts_m.shape[0]
+    length = 0.0
+    for i in range(n):
+        dx, dy = ends_m[i, 0] - starts_m[i, 0], ends_m[i, 1] - starts_m[i, 1]
+        length = max(length, math.sqrt(dx * dx + dy * dy))
     w = math.ceil((length + 2.0 * radius_m) / cell_size_m) + 2
-    lo = np.floor((np.minimum(starts_m, ends_m) - radius_m - origin_m) / cell_size_m).astype(
-        np.int64
-    )
-    off = np.arange(w)
-    cc = lo[:, 0, None, None] + off[None, None, :]  # (n, 1, w) columns
-    rr = lo[:, 1, None, None] + off[None, :, None]  # (n, w, 1) rows
-    px = origin_m[0] + cc * cell_size_m
-    py = origin_m[1] + rr * cell_size_m
-    a = starts_m[:, None, None, :]
-    d = (ends_m - starts_m)[:, None, None, :]
-    dd = np.maximum((d * d).sum(-1), 1e-12)
-    t = np.clip(((px - a[..., 0]) * d[..., 0] + (py - a[..., 1]) * d[..., 1]) / dd, 0.0, 1.0)
-    dx = px - a[..., 0] - t * d[..., 0]
-    dy = py - a[..., 1] - t * d[..., 1]
-    hit = (
-        (dx * dx + dy * dy <= radius_m * radius_m)
-        & (rr >= 0)
-        & (rr < rows)
-        & (cc >= 0)
-        & (cc < cols)
-    )
-    n_idx, r_i, c_i = np.nonzero(hit)
-    return rr[n_idx, r_i, 0], cc[n_idx, 0, c_i]
+    hits = np.empty(n * w * w, dtype=np.int64)
+    m = 0
+    r2 = radius_m * radius_m
+    for i in range(n):
+        ax, ay = starts_m[i, 0], starts_m[i, 1]
+        dx, dy = ends_m[i, 0] - ax, ends_m[i, 1] - ay
+        dd = max(dx * dx + dy * dy, 1e-12)
+        c_lo = int(np.floor((min(ax, ends_m[i, 0]) - radius_m - ox) / cell_size_m))
+        r_lo = int(np.floor((min(ay, ends_m[i, 1]) - radius_m - oy) / cell_size_m))
+        for r in range(max(r_lo, 0), min(r_lo + w, rows)):
+            py = oy + r * cell_size_m
+            for c in range(max(c_lo, 0), min(c_lo + w, cols)):
+                px = ox + c * cell_size_m
+                t = min(max(((px - ax) * dx + (py - ay) * dy) / dd, 0.0), 1.0)
+                ex = px - ax - t * dx
+                ey = py - ay - t * dy
+                if ex * ex + ey * ey <= r2:
+                    hits[m] = r * cols + c
+                    m += 1
+    hits = np.sort(hits[:m])
+    u = 0
+    for j in range(m):
+        if u == 0 or hits[j] != hits[u - 1]:
+            hits[u] = hits[j]
+            u += 1
+    return hits[:u]
+
+
+# numpy's pairwise sum, as in wisar_env.contours: numba's cache knows only the file of the
+# kernel it compiled, so a kernel's helpers live in its own file
+
+
+@kernel
+def _block_sum(a: F64, lo: int, n: int) -> float:
+    """``a[lo:lo + n].sum()`` for ``n <= 128`` as numpy adds it: a plain loop below 8 terms,
+    else 8 accumulators over the multiple of 8, then the rest."""
+    if n < 8:
+        s = 0.0
+        for i in range(lo, lo + n):
+            s += a[i]
+        return s
+    s0, s1, s2, s3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    s4, s5, s6, s7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    end = lo + n - n % 8
+    for i in range(lo + 8, end, 8):
+        s0 += a[i]
+        s1 += a[i + 1]
+        s2 += a[i + 2]
+        s3 += a[i + 3]
+        s4 += a[i + 4]
+        s5 += a[i + 5]
+        s6 += a[i + 6]
+        s7 += a[i + 7]
+    s = ((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7))
+    for i in range(end, lo + n):
+        s += a[i]
+    return s
+
+
+@kernel
+def _pairwise_sum(a: F64, lo: int, n: int) -> float:
+    """``a[lo:lo + n].sum()`` as numpy adds it, bit for bit: blocks of up to 128 terms
+    (:func:`_block_sum`), a longer run as the sum of its halves (split at a multiple of 8).
+    The halving runs on an explicit stack (numba's cache does not keep recursive kernels)."""
+    if n <= 128:
+        return _block_sum(a, lo, n)
+    start = np.empty(64, dtype=np.int64)  # a frame per halving: at most log2(n) deep
+    size = np.empty(64, dtype=np.int64)
+    stage = np.empty(64, dtype=np.int64)  # 0: sum the left half next, 1: the right, 2: add
+    left = np.empty(64)
+    start[0], size[0], stage[0] = lo, n, 0
+    top, ret = 1, 0.0
+    while top > 0:
+        f = top - 1
+        m = size[f]
+        if m <= 128:
+            ret = _block_sum(a, start[f], m)
+            top -= 1
+            continue
+        h = m // 2
+        h -= h % 8
+        if stage[f] == 0:
+            stage[f] = 1
+            start[top], size[top], stage[top] = start[f], h, 0
+            top += 1
+        elif stage[f] == 1:
+            left[f] = ret
+            stage[f] = 2
+            start[top], size[top], stage[top] = start[f] + h, m - h, 0
+            top += 1
+        else:
+            ret = left[f] + ret
+            top -= 1
+    return ret
+
+
+@kernel
+def sweep(
+    starts_m: F64, ends_m: F64, radius_m: float, cell_size_m: float, ox: float, oy: float,
+    density: F64,
+) -> float:  # fmt: skip
+    """The mass of ``density`` (rows, cols) over the cells swept by the segments
+    ``start -> end`` (:func:`swept_cells`), those cells then zeroed (swept once an epoch).
+
+    The sum runs over the cells in ascending flat order as numpy's pairwise ``sum``.
+    """
+    rows, cols = density.shape
+    cells = swept_cells(starts_m, ends_m, radius_m, cell_size_m, ox, oy, rows, cols)
+    flat = density.reshape(-1)
+    vals = np.empty(cells.shape[0])
+    for j in range(cells.shape[0]):
+        vals[j] = flat[cells[j]]
+        flat[cells[j]] = 0.0
+    return _pairwise_sum(vals, 0, cells.shape[0])
 
 
 class SweptMass:
@@ -93,6 +194,7 @@ class SweptMass:
         width, height = hm.size_m
         self._shape = (int(height // self._cell) + 1, int(width // self._cell) + 1)
         self._origin = np.asarray(hm.origin_m, dtype=np.float64)
+        self._ox, self._oy = float(self._origin[0]), float(self._origin[1])
         self._version_of, self._curves_of = version, curves
         self._version = -1
         self._epochs: list[float] = []
@@ -107,11 +209,8 @@ class SweptMass:
         """Count the cells swept by the step ``before -> after`` (robot positions, (n, 2))."""
         if self._version < 0:
             self._refresh()
-        r, c = swept_cells(before_m, after_m, self._radius, self._shape, self._cell, self._origin)
-        cells = np.unique(r * self._shape[1] + c)
-        flat = self._density.reshape(-1)
-        self._epochs[-1] += float(flat[cells].sum())
-        flat[cells] = 0.0
+        self._epochs[-1] += sweep(arg(before_m), arg(after_m), self._radius, self._cell,
+                                  self._ox, self._oy, self._density)  # fmt: skip
         if int(self._version_of()) != self._version:
             self._refresh()
 

@@ -1096,14 +1096,19 @@ def test_grid_fill_window_equals_the_whole_fill(
     """The fill of a window of the grid is that part of the whole fill, bit for bit (the
     crossings left of the window toggle its first column), and density_grid, which fills
     only the contours' bounding box, equals the same sums over the whole grid."""
-    from wisar_env.contours import _grid_fill
+    from wisar_env.contours import _row_crossings
 
     def fill(window: tuple[int, int, int, int]) -> np.ndarray:
-        """The kernel's fill of rows r0:r1 and columns c0:c1, (K, r1 - r0, c1 - c0)."""
+        """(K, r1 - r0, c1 - c0) even-odd fill of rows r0:r1, columns c0:c1 from the kernel's
+        scanline crossings (the parity run along each row)."""
         w0, w1, v0, v1 = window
-        out = np.empty((poly.shape[0], w1 - w0, v1 - v0), dtype=bool)
-        _grid_fill(poly, cell, *origin, w0, w1, v0, v1, out)
-        return out
+        odd = np.empty((poly.shape[0], w1 - w0, v1 - v0 + 1), dtype=bool)
+        for k in range(poly.shape[0]):
+            for r in range(w0, w1):
+                _row_crossings(
+                    poly, k, origin[1] + cell * r, cell, origin[0], v0, v1, odd[k, r - w0]
+                )
+        return np.logical_xor.accumulate(odd[..., : v1 - v0], axis=2)
 
     r0, r1 = sorted((r0, r1))
     c0, c1 = sorted((c0, c1))

@@ -248,28 +248,6 @@ def _row_crossings(
 
 
 @kernel
-def _grid_fill(
-    poly: F64, cell: float, ox: float, oy: float, r0: int, r1: int, c0: int, c1: int,
-    inside: B8,
-) -> None:  # fmt: skip
-    """Even-odd fill of each closed polyline ``poly`` (K, M, 2) at the cell centres of rows
-    ``r0:r1`` and columns ``c0:c1`` of a grid (spacing ``cell``, centre of cell [0, 0] at
-    ``(ox, oy)``) into ``inside`` (K, r1 - r0, c1 - c0), by scanline
-    (:func:`_row_crossings` on row ``r`` at ``y = oy + cell r``, then the running parity).
-    """
-    k_n = poly.shape[0]
-    nc = c1 - c0
-    odd = np.empty(nc + 1, dtype=np.bool_)
-    for k in range(k_n):
-        for r in range(r0, r1):
-            _row_crossings(poly, k, oy + cell * r, cell, ox, c0, c1, odd)
-            run = False
-            for c in range(nc):
-                run = run != odd[c]
-                inside[k, r - r0, c] = run
-
-
-@kernel
 def _block_sum(a: F64, lo: int, n: int) -> float:
     """``a[lo:lo + n].sum()`` for ``n <= 128`` as numpy adds it: a plain loop below 8 terms,
     else 8 accumulators over the multiple of 8, then the rest."""
