@@ -136,3 +136,32 @@ def test_density_fill_with_the_centre_on_a_row_of_cells() -> None:
     xs, ys = np.meshgrid(np.arange(21.0), np.arange(13.0))
     inside = np.hypot(xs - 10.0, ys - 6.0) < 4.5
     np.testing.assert_array_equal(got > 0.0, inside)
+
+
+def test_pairwise_sum_adds_as_numpy() -> None:
+    """The density kernel's total is numpy's pairwise sum, bit for bit: runs of 0 to 600
+    terms (the plain loop, the 8 accumulators, the halving) and 5000, from any offset, of
+    values spread over 12 decades (where the order of the additions shows)."""
+    from wisar_env.contours import _pairwise_sum
+
+    rng = np.random.default_rng(3)
+    for n in [*range(601), 1000, 5000]:
+        lo = int(rng.integers(0, 4))
+        a = rng.random(lo + n) * 10.0 ** rng.integers(-6, 6, lo + n)
+        assert _pairwise_sum(a, lo, n) == a[lo:].sum()
+
+
+def test_density_grid_of_many_contours_and_of_none_inside() -> None:
+    """16 rays x 10 circles (160 sector-bands: a total over more than 128 masses) by the
+    definition; a circle between cell centres (the window holds no centre inside: all zero)
+    and curves off the grid (an empty window: all zero)."""
+    radii = [0.828, 1.222, 1.642, 1.813, 2.386, 2.774, 3.049, 3.24, 3.618, 4.037]  # > 0.06 m
+    c = circles((20.3, 14.9), radii)  # from every cell centre
+    got = density_grid(c, (30, 42), 1.0, (0.0, 0.0), n_samples=256)
+    np.testing.assert_allclose(got, _expected_density(c, (30, 42), 1.0, (0.0, 0.0)),
+                               rtol=1e-12, atol=1e-15)  # fmt: skip
+    assert got.sum() == pytest.approx(1.0)
+    tiny = density_grid(circles((10.5, 6.5), [0.3]), (13, 21), 1.0, (0.0, 0.0))
+    assert tiny.shape == (13, 21) and not tiny.any()
+    far = density_grid(c, (13, 21), 1.0, (500.0, 0.0))
+    assert far.shape == (13, 21) and not far.any()
