@@ -1096,15 +1096,27 @@ def test_grid_fill_window_equals_the_whole_fill(
     """The fill of a window of the grid is that part of the whole fill, bit for bit (the
     crossings left of the window toggle its first column), and density_grid, which fills
     only the contours' bounding box, equals the same sums over the whole grid."""
-    from wisar_env.contours import _grid_fill
+    from wisar_env.contours import _row_crossings
+
+    def fill(window: tuple[int, int, int, int]) -> np.ndarray:
+        """(K, r1 - r0, c1 - c0) even-odd fill of rows r0:r1, columns c0:c1 from the kernel's
+        scanline crossings (the parity run along each row)."""
+        w0, w1, v0, v1 = window
+        odd = np.empty((poly.shape[0], w1 - w0, v1 - v0 + 1), dtype=bool)
+        for k in range(poly.shape[0]):
+            for r in range(w0, w1):
+                _row_crossings(
+                    poly, k, origin[1] + cell * r, cell, origin[0], v0, v1, odd[k, r - w0]
+                )
+        return np.logical_xor.accumulate(odd[..., : v1 - v0], axis=2)
 
     r0, r1 = sorted((r0, r1))
     c0, c1 = sorted((c0, c1))
     c = flat_model(8, 0.3).build((dx, dy), 900.0)
     poly = contour_polylines(c, 64)
     shape, cell, origin = (40, 50), 12.0, (-310.0, -250.0)
-    whole = _grid_fill(poly, shape, cell, origin)
-    part = _grid_fill(poly, shape, cell, origin, (r0, r1, c0, c1))
+    whole = fill((0, shape[0], 0, shape[1]))
+    part = fill((r0, r1, c0, c1))
     np.testing.assert_array_equal(part, whole[:, r0:r1, c0:c1])
     g = density_grid(c, shape, cell, origin)
     k = c.n_contours
