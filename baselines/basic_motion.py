@@ -37,17 +37,38 @@ import numpy as np
 from numpy.typing import NDArray
 
 from baselines.common import OneSearch, TeamView
-from wisar_env.contours import Curves, points_in_contours
+from baselines.motion_kernels import (
+    CIRCLE,
+    INNER,
+    RETURN,
+    SHELTER,
+    TANGENT,
+    circle_tangent_at,
+    clockwise_tangent_at,
+    inside_polygon,
+    nearest_points,
+    shelter_pick,
+)
+from wisar_env._jit import arg
+from wisar_env.contours import Curves
 
-__all__ = ["BasicMotionPolicy", "nearest_on_polyline", "shelter_inspectors"]
-
-RETURN, TANGENT, CIRCLE, SHELTER, INNER = range(5)
+__all__ = [
+    "CIRCLE",
+    "INNER",
+    "RETURN",
+    "SHELTER",
+    "TANGENT",
+    "BasicMotionPolicy",
+    "nearest_on_polyline",
+    "shelter_inspectors",
+]
 
 
 def nearest_on_polyline(
     points_m: NDArray[np.float64], polyline_m: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    """Nearest point of a closed polyline to each point.
+    """Nearest point of a closed polyline to each point (:func:`~baselines.motion_kernels.
+    nearest_on`).
 
     Args:
         points_m: (n, 2) query points.
@@ -56,14 +77,11 @@ def nearest_on_polyline(
     Returns:
         ``(nearest (n, 2), segment index (n,))``.
     """
-    a = polyline_m
-    e = np.roll(polyline_m, -1, axis=0) - a  # (M, 2)
-    rel = points_m[:, None, :] - a[None]  # (n, M, 2)
-    t = np.clip((rel * e).sum(-1) / np.maximum((e * e).sum(-1), 1e-12), 0.0, 1.0)
-    proj = a[None] + t[..., None] * e[None]
-    d2 = ((points_m[:, None, :] - proj) ** 2).sum(-1)
-    idx = np.argmin(d2, axis=1)
-    return proj[np.arange(points_m.shape[0]), idx], idx
+    points = arg(np.asarray(points_m, dtype=np.float64).reshape(-1, 2))
+    near = np.empty_like(points)
+    seg = np.empty(points.shape[0], dtype=np.int64)
+    nearest_points(points, arg(polyline_m), near, seg)
+    return near, seg
 
 
 def clockwise_tangent(
@@ -74,17 +92,19 @@ def clockwise_tangent(
     Contour polylines run with increasing ray angle, i.e. counter-clockwise about the origin;
     the clockwise direction is against the vertex order.
     """
-    e = polyline_m[seg] - polyline_m[(seg + 1) % polyline_m.shape[0]]
-    return e / np.maximum(np.linalg.norm(e, axis=-1, keepdims=True), 1e-12)
+    poly = arg(polyline_m)
+    return np.array([clockwise_tangent_at(poly, int(j)) for j in seg]).reshape(-1, 2)
 
 
 def circle_tangent_cw(
     points_m: NDArray[np.float64], center_m: NDArray[np.float64]
 ) -> NDArray[np.float64]:
     """(n, 2) unit clockwise tangent of the circle about ``center`` through each point."""
-    r = points_m - center_m
-    t = np.stack([r[:, 1], -r[:, 0]], axis=-1)
-    return t / np.maximum(np.linalg.norm(t, axis=-1, keepdims=True), 1e-12)
+    cx, cy = (float(v) for v in center_m)
+    out = np.empty((len(points_m), 2))
+    for i, (x, y) in enumerate(points_m):
+        out[i] = circle_tangent_at(float(x), float(y), cx, cy)
+    return out
 
 
 def _search0(name: str, doc: str) -> Any:
@@ -153,7 +173,8 @@ def shelter_inspectors(
     radius_m: float,
 ) -> list[int]:
     """Robots sent to inspect a shelter (§IV-E of [M11]): on each of the two curves nearest
-    to it, the nearest free robot of that curve, if it is within ``radius_m``.
+    to it, the nearest free robot of that curve, if it is within ``radius_m``
+    (:func:`~baselines.motion_kernels.shelter_pick`).
 
     Args:
         shelter_m: (2,) the shelter.
@@ -163,18 +184,14 @@ def shelter_inspectors(
         robots_m: (n, 2) robot positions.
         radius_m: robots farther than this are not sent.
     """
-    gaps = [float(np.linalg.norm(nearest_on_polyline(shelter_m[None], p)[0] - shelter_m))
-            for p in polylines_m]  # fmt: skip
-    sent = []
-    for k in np.argsort(np.array(gaps))[:2]:
-        cand = np.flatnonzero((assign == k) & free)
-        if cand.size == 0:
-            continue
-        dist = np.linalg.norm(robots_m[cand] - shelter_m, axis=-1)
-        if dist.min() <= radius_m:
-            sent.append(int(cand[np.argmin(dist)]))
-    return sent
+    sent = np.zeros(2, dtype=np.int64)
+    count = shelter_pick(
+        float(shelter_m[0]), float(shelter_m[1]), arg(polylines_m), arg(assign, np.int64),
+        arg(free, np.bool_), arg(robots_m), float(radius_m), sent,
+    )  # fmt: skip
+    return [int(r) for r in sent[:count]]
 
 
 def _inside(polyline: NDArray[np.float64], point: NDArray[np.float64]) -> bool:
-    return bool(points_in_contours(polyline[None], point[None])[0, 0])
+    """Whether ``point`` (2,) lies inside the closed ``polyline`` (M, 2) (even-odd)."""
+    return bool(inside_polygon(arg(polyline), float(point[0]), float(point[1])))

@@ -19,11 +19,12 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from baselines.motion_kernels import arc_route, arc_route_capacity
+
 __all__ = ["arc_waypoints"]
 
 
-def _angle_of(center: NDArray[np.float64], p: NDArray[np.float64]) -> float:
-    return math.atan2(float(p[1] - center[1]), float(p[0] - center[0]))
+_SIDES = {"shorter": 0, "cw": -1, "ccw": 1}
 
 
 def arc_waypoints(
@@ -38,11 +39,13 @@ def arc_waypoints(
     """Waypoints round a circle from near ``start`` to where the course emerges.
 
     The course is the line through ``start`` along ``heading``; its far intersection with the
-    circle is the emergence point. Waypoints lie on the circle grown by ``clearance_m``, from
+    circle is the emergence point (where the line misses the circle, the point of the line
+    nearest the centre). Waypoints lie on the circle grown by ``clearance_m``, from
     the angle of ``start`` to the angle of the emergence point, on the shorter side
     (``side="shorter"``) or the clockwise / counter-clockwise one (``"cw"`` / ``"ccw"``). The
     angular step keeps every chord outside the obstacle itself. The last waypoint is the
-    emergence point pushed out to the grown circle.
+    emergence point pushed out to the grown circle. The compiled
+    :func:`baselines.motion_kernels.arc_route` computes them (the strategy's detours too).
 
     Args:
         center_m: (2,) obstacle centre.
@@ -58,27 +61,13 @@ def arc_waypoints(
     c = np.asarray(center_m, dtype=np.float64)
     p = np.asarray(start_m, dtype=np.float64)
     h = np.asarray(heading, dtype=np.float64)
-    h = h / max(float(np.linalg.norm(h)), 1e-12)
     if clearance_m <= 0 or radius_m <= 0:
         raise ValueError("radius_m and clearance_m must be > 0")
-    # Far intersection of the course line with the circle (exists when it passes through it;
-    # otherwise use the tangent point nearest the line).
-    f = p - c
-    proj = -float(f @ h)
-    perp2 = float(f @ f) - proj * proj
-    chord = math.sqrt(max(radius_m * radius_m - perp2, 0.0))
-    exit_pt = p + (proj + chord) * h
-    a0 = _angle_of(c, p)
-    a1 = _angle_of(c, exit_pt)
-    delta = (a1 - a0 + math.pi) % (2.0 * math.pi) - math.pi  # shortest signed sweep
-    if side == "cw" and delta > 0:
-        delta -= 2.0 * math.pi
-    elif side == "ccw" and delta < 0:
-        delta += 2.0 * math.pi
-    elif side not in ("shorter", "cw", "ccw"):
+    if side not in _SIDES:
         raise ValueError(f"side must be 'shorter', 'cw' or 'ccw', got {side!r}")
-    grown = radius_m + clearance_m
-    max_step = 2.0 * math.acos(radius_m / grown) * 0.9
-    n = max(1, math.ceil(abs(delta) / max_step))
-    ang = a0 + delta * np.arange(1, n + 1) / n
-    return c + grown * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+    out = np.empty((arc_route_capacity(np.array([radius_m]), clearance_m, 2.0 * math.pi), 2))
+    n = arc_route(
+        float(c[0]), float(c[1]), float(radius_m), float(p[0]), float(p[1]), float(h[0]),
+        float(h[1]), float(clearance_m), _SIDES[side], out,
+    )  # fmt: skip
+    return out[:n].copy()
