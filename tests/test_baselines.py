@@ -74,6 +74,29 @@ def test_polyline_helpers() -> None:
     np.testing.assert_allclose(circle_tangent_cw(np.array([[0.0, 5.0]]), np.zeros(2)), [[1.0, 0.0]])
 
 
+def test_kernel_helpers_match_numpy() -> None:
+    """The kernels' sum is numpy's pairwise sum bit for bit (the inner robot's spiral limit is
+    a mean over the polyline), and a planned detour always fits the route buffer."""
+    from baselines.motion_kernels import arc_route, arc_route_capacity, pairwise_sum
+
+    rng = np.random.default_rng(3)
+    for n in [0, 1, 7, 8, 9, 127, 128, 129, 255, 256, 1000, 4099]:
+        x = rng.uniform(0.0, 1e4, n) * rng.choice([1e-6, 1.0, 1e6], n)
+        assert pairwise_sum(x) == x.sum()
+    for r in [0.5, 10.0, 300.0, 5000.0]:
+        cap = arc_route_capacity(np.array([1.0, r]), 2.0)
+        out = np.empty((cap, 2))
+        longest = 0
+        for ang in np.linspace(0.0, 2.0 * math.pi, 37):
+            # a course through (nearly) the centre sweeps (nearly) half the circle
+            for off in (-1e-9, 0.0, 1e-9):
+                sx, sy = r * math.cos(ang), r * math.sin(ang)
+                hx, hy = -math.cos(ang) - off * math.sin(ang), -math.sin(ang) + off * math.cos(ang)
+                w = arc_route(0.0, 0.0, r, sx, sy, hx, hy, 2.0, 0, out)
+                longest = max(longest, w)
+        assert cap - 1 <= longest <= cap
+
+
 def test_sweep_waypoints_cover_the_strip() -> None:
     """Parallel tracks two detection radii apart span the strip and start at the centre line."""
     wp = sweep_waypoints(np.zeros(2), 100.0, 4, 20.0, 1)
