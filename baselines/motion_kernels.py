@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wisar_env._jit import batched, kernel, prange
+from wisar_env.pairwise import pairwise_sum
 
 __all__ = [
     "CIRCLE",
@@ -75,71 +76,6 @@ def nearest_on(px: float, py: float, poly: F64) -> tuple[float, float, int]:
         if d2 < best or j == 0:
             best, bx, by, seg = d2, qx, qy, j
     return bx, by, seg
-
-
-@kernel
-def _block_sum(x: F64, lo: int, n: int) -> float:
-    """``x[lo:lo + n].sum()`` for ``n <= 128`` in numpy's order (8 accumulators)."""
-    if n < 8:
-        res = 0.0
-        for i in range(n):
-            res += x[lo + i]
-        return res
-    r0, r1, r2, r3 = x[lo], x[lo + 1], x[lo + 2], x[lo + 3]
-    r4, r5, r6, r7 = x[lo + 4], x[lo + 5], x[lo + 6], x[lo + 7]
-    i = 8
-    while i < n - n % 8:
-        r0 += x[lo + i]
-        r1 += x[lo + i + 1]
-        r2 += x[lo + i + 2]
-        r3 += x[lo + i + 3]
-        r4 += x[lo + i + 4]
-        r5 += x[lo + i + 5]
-        r6 += x[lo + i + 6]
-        r7 += x[lo + i + 7]
-        i += 8
-    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    while i < n:
-        res += x[lo + i]
-        i += 1
-    return res
-
-
-@kernel
-def pairwise_sum(x: F64) -> float:
-    """``x.sum()`` in numpy's pairwise order: blocks of at most 128 (:func:`_block_sum`),
-    a longer range split at half its length rounded down to a multiple of 8 and the halves'
-    sums added. Walked with an explicit stack (numba's cache breaks recursive kernels)."""
-    n = x.shape[0]
-    if n <= 128:
-        return _block_sum(x, 0, n)
-    f_lo = np.empty(64, dtype=np.int64)
-    f_n = np.empty(64, dtype=np.int64)
-    f_phase = np.zeros(64, dtype=np.int64)
-    f_left = np.empty(64)
-    depth, ret = 0, 0.0
-    f_lo[0], f_n[0] = 0, n
-    while depth >= 0:
-        lo, cn = f_lo[depth], f_n[depth]
-        if cn <= 128:
-            ret = _block_sum(x, lo, cn)
-            depth -= 1
-            continue
-        n2 = cn // 2
-        n2 -= n2 % 8
-        if f_phase[depth] == 0:  # the left half first
-            f_phase[depth] = 1
-            depth += 1
-            f_lo[depth], f_n[depth], f_phase[depth] = lo, n2, 0
-        elif f_phase[depth] == 1:  # then the right half
-            f_left[depth] = ret
-            f_phase[depth] = 2
-            depth += 1
-            f_lo[depth], f_n[depth], f_phase[depth] = lo + n2, cn - n2, 0
-        else:
-            ret = f_left[depth] + ret
-            depth -= 1
-    return ret
 
 
 @kernel
@@ -371,7 +307,7 @@ def _inner_limit(poly: F64, ox: float, oy: float, assign: I64, r_min: float, fra
     for j in range(m):
         dx, dy = poly[first, j, 0] - ox, poly[first, j, 1] - oy
         dist[j] = math.sqrt(dx * dx + dy * dy)
-    return max(frac * (pairwise_sum(dist) / m), r_min)
+    return max(frac * (pairwise_sum(dist, 0, dist.shape[0]) / m), r_min)
 
 
 @kernel

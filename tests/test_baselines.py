@@ -77,12 +77,13 @@ def test_polyline_helpers() -> None:
 def test_kernel_helpers_match_numpy() -> None:
     """The kernels' sum is numpy's pairwise sum bit for bit (the inner robot's spiral limit is
     a mean over the polyline), and a planned detour always fits the route buffer."""
-    from baselines.motion_kernels import arc_route, arc_route_capacity, pairwise_sum
+    from baselines.motion_kernels import arc_route, arc_route_capacity
+    from wisar_env.pairwise import pairwise_sum
 
     rng = np.random.default_rng(3)
     for n in [0, 1, 7, 8, 9, 127, 128, 129, 255, 256, 1000, 4099]:
         x = rng.uniform(0.0, 1e4, n) * rng.choice([1e-6, 1.0, 1e6], n)
-        assert pairwise_sum(x) == x.sum()
+        assert pairwise_sum(x, 0, x.shape[0]) == x.sum()
     for r in [0.5, 10.0, 300.0, 5000.0]:
         cap = arc_route_capacity(np.array([1.0, r]), 2.0)
         out = np.empty((cap, 2))

@@ -142,13 +142,13 @@ def test_pairwise_sum_adds_as_numpy() -> None:
     """The density kernel's total is numpy's pairwise sum, bit for bit: runs of 0 to 600
     terms (the plain loop, the 8 accumulators, the halving) and 5000, from any offset, of
     values spread over 12 decades (where the order of the additions shows)."""
-    from wisar_env.contours import _pairwise_sum
+    from wisar_env.pairwise import pairwise_sum
 
     rng = np.random.default_rng(3)
     for n in [*range(601), 1000, 5000]:
         lo = int(rng.integers(0, 4))
         a = rng.random(lo + n) * 10.0 ** rng.integers(-6, 6, lo + n)
-        assert _pairwise_sum(a, lo, n) == a[lo:].sum()
+        assert pairwise_sum(a, lo, n) == a[lo:].sum()
 
 
 def test_density_grid_of_many_contours_and_of_none_inside() -> None:
