@@ -11,9 +11,11 @@ a search's result never depends on the other searches of its batch (tested bit f
 
 Everything runs on this core: ``WisarEnv`` (PettingZoo) through :class:`wisar_env.world.World`
 (``B = 1``, with the trails), :func:`wisar_env.vector_env`, ``training.core_vec_env.CoreVecEnv``
-and ``baselines.batch.run_batch`` (``wisar-eval --batch``). One batch steps one terrain (a
-terrain drawn per episode, ``terrain_seed=None``, needs ``World``, which rebuilds the
-parameters at each reset).
+and ``baselines.batch.run_batch`` (``wisar-eval --batch``). One batch steps searches on
+different terrains (a stack in the parameters, an index per search: ``terrain_seeds``,
+``terrain_pool``); a terrain generated afresh per episode (``terrain_seed=None``) needs
+``World``, which rebuilds the parameters at each reset. The hot paths are compiled kernels
+(:mod:`wisar_env._jit`): a step is a handful of kernel calls.
 """
 
 from wisar_env.core.params import CoreParams, make_params

@@ -180,8 +180,9 @@ def _static_heightmap(cfg: EnvConfig) -> HeightMap:
         return HeightMap.flat(tc.grid_shape, tc.cell_size_m)
     if tc.terrain_seed is None:
         raise ValueError(
-            "terrain_seed=None is invalid for the batched core: it steps every search of a "
-            "batch on one terrain (give terrain_seed, a heightmap, or relief_m=0)"
+            "terrain_seed=None is invalid for the batched core: it generates its terrains once "
+            "(give terrain_seed, terrain_pool=K for a terrain drawn per episode, a heightmap, "
+            "or relief_m=0)"
         )
     return _generate(cfg, tc.terrain_seed)
 
@@ -247,8 +248,9 @@ def make_params(cfg: EnvConfig, heightmap: HeightMap | None = None) -> CoreParam
             ``World`` gives each episode's); None: the scenario's own.
 
     Raises:
-        ValueError: For terrain drawn per episode (``terrain_seed=None``) without a
-            ``heightmap``: one batch steps every search on one terrain.
+        ValueError: For a terrain generated afresh per episode (``terrain_seed=None``)
+            without a ``heightmap``: the core generates its terrains once (a pool,
+            ``terrain_pool=K``, is the batched way to draw one per episode).
     """
     hm = _static_heightmap(cfg) if heightmap is None else heightmap
     obst = cfg.layout.obstacles
