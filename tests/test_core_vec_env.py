@@ -128,3 +128,19 @@ def test_episode_time_to_find_is_the_contact_time(cls: type) -> None:
         if state.target_found:  # type: ignore[attr-defined]
             found_after = state.found_time_s - state.head_start_s  # type: ignore[attr-defined]
             assert info["time_to_find_s"] == pytest.approx(found_after)
+
+
+def test_collects_with_a_terrain_drawn_per_episode() -> None:
+    """An env spec with terrain_pool=K (as ``wisar-train --set env.terrain_pool=K`` gives)
+    collects in one batch: every copy's episode draws its terrain, the copies' terrains
+    differ, and the auto-resets draw again."""
+    env = CoreVecEnv(EnvSpec("tiny", {"terrain_pool": 5, "time_limit_s": 60.0}), 8, seed=0)
+    env.reset()
+    assert env.venv.params.heights.shape[0] == 5
+    first = env.venv.state.terrain.copy()
+    assert len(set(first.tolist())) > 1
+    act = np.zeros((env.num_envs, 2), dtype=np.float32)
+    for _ in range(2):  # 60 s: every copy's episode ends on the second step
+        env.step_async(act)
+        env.step_wait()
+    assert not np.array_equal(env.venv.state.terrain, first)
