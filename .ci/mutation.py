@@ -53,6 +53,19 @@ def tests_for(module: str, tests: list[str]) -> list[str]:
     return [*tests, f"tests/{extra.name}"] if extra.exists() else list(tests)
 
 
+_KERNEL_DECORATOR = re.compile(r"^@(kernel|batched)\n", re.M)
+
+
+def unwrap_kernels(path: Path) -> None:
+    """Drop the ``@kernel`` / ``@batched`` lines of a copied module: mutmut 3 leaves decorated
+    functions alone, and with ``NUMBA_DISABLE_JIT=1`` (set for the run) a kernel is its plain
+    Python function anyway, so the copy runs the same code with the kernels open to mutants."""
+    text = path.read_text("utf-8")
+    bare = _KERNEL_DECORATOR.sub("", text)
+    if bare != text:
+        path.write_text(bare, "utf-8")
+
+
 def prepare(module: str, tests: list[str], base: dict[str, object]) -> Path:
     wd = WORK / module.replace("/", "_")
     shutil.rmtree(wd, ignore_errors=True)
@@ -60,6 +73,8 @@ def prepare(module: str, tests: list[str], base: dict[str, object]) -> Path:
     ignore = shutil.ignore_patterns("__pycache__", ".hypothesis", ".pytest_cache")
     shutil.copytree(ROOT / "wisar_env", wd / "wisar_env", ignore=ignore)
     shutil.copytree(ROOT / "tests", wd / "tests", ignore=ignore)
+    for path in (wd / "wisar_env").rglob("*.py"):
+        unwrap_kernels(path)
     pytest_opts = tomllib.loads((ROOT / "pyproject.toml").read_text("utf-8"))["tool"]["pytest"]
     lines = ["[tool.pytest.ini_options]"]
     lines += [f"{k} = {_toml(v)}" for k, v in pytest_opts["ini_options"].items()]
