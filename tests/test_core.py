@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 import wisar_env
 from wisar_env.core import SimState, make_params, reset, step
-from wisar_env.core.sensing import pair_contact_times
+from wisar_env.core.sensing import first_contact
 from wisar_env.core.step import seed_streams
 from wisar_env.reference_world import ReferenceWorld as World
 from wisar_env.scenarios import make_config
@@ -158,7 +158,8 @@ def test_pair_contact_times_against_sampling(
     b_t0, b_t1 = np.array([t_b]), np.array([30.0])
     b_p0 = np.array([[0.0, 0.0]])
     b_p1 = b_p0 + (30.0 - t_b) * np.array([[wx, wy]])
-    got = pair_contact_times(a_t0, a_t1, a_p0, a_p1, b_t0, b_t1, b_p0, b_p1, np.array([r]))[0]
+    got = first_contact(a_t0[0], a_t1[0], a_p0[0], a_p1[0], b_t0[0], b_t1[0], *b_p0[0],
+                        *b_p1[0], r)  # fmt: skip
     t = np.linspace(0.0, 30.0, 10001)
     a_pos = np.where(
         (t < 10.0)[:, None],

@@ -1,8 +1,9 @@
 """wisar_env.core.sensing: closed-form cases mutation testing found untested (issue #13).
 
-``pair_contact_times`` is the element-wise twin of ``geometry.first_contact_times``: it must
-give the same hand-worked contact times (``CONTACT_CASES``); ``move_robots`` must stop a robot
-on an obstacle and slide it along the tangent.
+``first_contact`` is the one-pair twin of ``geometry.first_contact_times``: it must give the
+same hand-worked contact times (``CONTACT_CASES``); ``move_robots`` must stop a robot on an
+obstacle and slide it along the tangent; ``sense`` takes the first contact over the robots of
+the live items only.
 """
 
 from __future__ import annotations
@@ -13,8 +14,17 @@ import numpy as np
 import pytest
 from test_mutation_kills_geometry import CONTACT_CASES
 
-from wisar_env.core.sensing import detect, move_robots, pair_contact_times
+from wisar_env.core.sensing import first_contact, move_robots, sense
 from wisar_env.geometry import NEVER
+
+
+def pair_contact_times(a_t0, a_t1, a_p0, a_p1, b_t0, b_t1, b_p0, b_p1, radius_m) -> np.ndarray:
+    """first_contact of robot pieces (E, P) against one item piece (E,) each, row by row."""
+    return np.array([
+        first_contact(a_t0[e], a_t1[e], a_p0[e], a_p1[e], b_t0[e], b_t1[e], *b_p0[e], *b_p1[e],
+                      radius_m[e])
+        for e in range(len(b_t0))
+    ])  # fmt: skip
 
 
 @pytest.mark.parametrize(("a_t", "a_p0", "a_p1", "b_t", "b_p", "radius", "expected"), CONTACT_CASES)
@@ -91,32 +101,23 @@ def test_a_robot_is_clamped_to_the_map_and_misses_far_obstacles() -> None:
     np.testing.assert_allclose(radius, [2.5, 2.5])
 
 
-def test_detect_takes_the_earliest_robot_per_item() -> None:
+def test_sense_takes_the_earliest_robot_per_live_item() -> None:
     """Two robots, one static item at (50, 50), R = 1: robot 0 reaches it at t = 4 (from
     (45, 50) at 1 m/s), robot 1 at t = 2 (from (50, 47) at 1 m/s up); a second item is not
-    live."""
+    live (a clue slot not dropped yet)."""
     t0 = np.zeros((1, 2, 1))
     t1 = np.full((1, 2, 1), 10.0)
     p0 = np.array([[[[45.0, 50.0]], [[50.0, 47.0]]]])
     p1 = np.array([[[[55.0, 50.0]], [[50.0, 57.0]]]])
     centre = 0.5 * (p0[:, :, 0] + p1[:, :, 0])
     radius = np.full((1, 2), 5.0)
-    items = (
-        np.zeros((1, 2)),
-        np.full((1, 2), 10.0),
-        np.array([[[50.0, 50.0], [50.0, 50.0]]]),
-        np.array([[[50.0, 50.0], [50.0, 50.0]]]),
-    )
-    got = detect(
-        (t0, t1, p0, p1),
-        centre,
-        radius,
-        items,
-        items[2],
-        np.ones((1, 2)),
-        np.ones((1, 2)),
-        np.array([[True, False]]),
-    )
+    far = np.array([[[0.0, 0.0], [0.0, 0.0]]])  # the person, standing far away
+    t_target, got, obstacles = sense(
+        (t0, t1, p0, p1), centre, radius, np.array([[0.0, 10.0]]), far,
+        np.full((1, 2, 2), 50.0), np.zeros((1, 2)), np.array([1]), np.zeros((1, 2), bool),
+        np.zeros((0, 2)), np.zeros(0), np.zeros((1, 0), bool), 1.0, 1.0,
+    )  # fmt: skip
+    assert t_target[0] == math.inf and obstacles.shape == (1, 0)
     assert got.shape == (1, 2)
     assert got[0, 0] == pytest.approx(2.0)
     assert got[0, 1] == math.inf

@@ -36,7 +36,7 @@ def _contact(a_t: tuple[float, float], a_p0, a_p1, b_t: tuple[float, float], b_p
 
 
 #: (A window, A start, A end, B window, B position, R, first contact): one moving A piece
-#: against one static B piece (also used for core.sensing.pair_contact_times).
+#: against one static B piece (also used for core.sensing.first_contact).
 CONTACT_CASES = [
     # along x at 1 m/s past (5, 3), R = 5: (t - 5)^2 + 9 = 25 -> t = 1
     ((0, 10), (0, 0), (10, 0), (0, 10), (5, 3), 5.0, 1.0),

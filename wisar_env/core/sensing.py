@@ -2,10 +2,10 @@
 
 :func:`move_robots` is the robots' obstacle slide (the scalar
 :class:`~wisar_env.reference_world.ReferenceWorld` calls it too) over any number of robots
-with their own time windows. :func:`detect` is its swept detection for ``B`` searches at
+with their own time windows. :func:`sense` is its swept detection for ``B`` searches at
 once: for every (search, robot, item) a broad phase of bounding circles, then, for the pairs
 that may touch, the closed form of :func:`~wisar_env.geometry.first_contact_times` per pair of
-straight pieces (:func:`_contact`), which times them exactly. Each is one kernel call
+straight pieces (:func:`first_contact`), which times them exactly. Each is one kernel call
 (:mod:`wisar_env.core._jit`): a loop over robots or searches with the scalar arithmetic of
 the first version, operation for operation.
 """
@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from wisar_env.core._jit import arg, batched, kernel, prange
 from wisar_env.geometry import NEVER, segment_circle_entry
 
-__all__ = ["detect", "move_robots", "pair_contact_times", "sense"]
+__all__ = ["first_contact", "move_robots", "sense"]
 
 F64 = NDArray[np.float64]
 B8 = NDArray[np.bool_]
@@ -137,37 +137,20 @@ def _contact(
     return lo + min((-b - math.sqrt(disc)) / safe_a, tau_min)
 
 
-@batched
-def _pair_times(
-    a_t0: F64, a_t1: F64, a_p0: F64, a_p1: F64, b_t0: F64, b_t1: F64, b_p0: F64, b_p1: F64,
-    radius_m: F64, out: F64,
-) -> None:  # fmt: skip
-    for e in prange(a_t0.shape[0]):
-        first = math.inf
-        for p in range(a_t0.shape[1]):
-            first = min(first, _contact(
-                a_t0[e, p], a_t1[e, p], a_p0[e, p, 0], a_p0[e, p, 1], a_p1[e, p, 0],
-                a_p1[e, p, 1], b_t0[e], b_t1[e], b_p0[e, 0], b_p0[e, 1], b_p1[e, 0],
-                b_p1[e, 1], radius_m[e],
-            ))  # fmt: skip
-        out[e] = first
-
-
-def pair_contact_times(
-    a_t0: F64, a_t1: F64, a_p0: F64, a_p1: F64, b_t0: F64, b_t1: F64, b_p0: F64, b_p1: F64,
-    radius_m: F64,
-) -> F64:  # fmt: skip
-    """Earliest contact of each pair: A pieces (E, P) against one B piece (E,) each.
-
-    The closed form of :func:`~wisar_env.geometry.first_contact_times`, element by element.
-
-    Returns:
-        (E,) earliest time within ``radius_m`` (E,), s, or ``inf``.
-    """
-    out = np.empty(a_t0.shape[0])
-    _pair_times(arg(a_t0), arg(a_t1), arg(a_p0), arg(a_p1), arg(b_t0), arg(b_t1),
-                arg(b_p0), arg(b_p1), arg(radius_m), out)  # fmt: skip
-    return out
+@kernel
+def first_contact(
+    a_t0: F64, a_t1: F64, a_p0: F64, a_p1: F64, b_t0: float, b_t1: float, b_x0: float,
+    b_y0: float, b_x1: float, b_y1: float, radius_m: float,
+) -> float:  # fmt: skip
+    """Earliest time a robot's straight pieces (times (P,), positions (P, 2)) come within
+    ``radius_m`` of one item piece, ``inf`` if never (:func:`_contact` per piece): the closed
+    form of :func:`~wisar_env.geometry.first_contact_times` for one pair of movers."""
+    first = math.inf
+    for p in range(a_t0.shape[0]):
+        first = min(first, _contact(a_t0[p], a_t1[p], a_p0[p, 0], a_p0[p, 1], a_p1[p, 0],
+                                    a_p1[p, 1], b_t0, b_t1, b_x0, b_y0, b_x1, b_y1,
+                                    radius_m))  # fmt: skip
+    return first
 
 
 @kernel
@@ -178,35 +161,20 @@ def _search_contacts(
 ) -> None:  # fmt: skip
     """One search's first contacts: robot pieces (n, P), bounding circles (n, 2), (n,);
     items (S,), (S, 2); ``out`` (S,)."""
-    n, n_p = a_t0.shape
     for s in range(live.shape[0]):
         first = math.inf
         if live[s]:
-            for i in range(n):
+            for i in range(a_t0.shape[0]):
                 dx = centre[i, 0] - ref[s, 0]
                 dy = centre[i, 1] - ref[s, 1]
                 reach = radius[i] + within[s]
                 if not dx * dx + dy * dy <= reach * reach:
                     continue  # the broad phase: the bounding circles do not meet
-                for p in range(n_p):
-                    first = min(first, _contact(
-                        a_t0[i, p], a_t1[i, p], a_p0[i, p, 0], a_p0[i, p, 1], a_p1[i, p, 0],
-                        a_p1[i, p, 1], b_t0[s], b_t1[s], b_p0[s, 0], b_p0[s, 1], b_p1[s, 0],
-                        b_p1[s, 1], item_radius[s],
-                    ))  # fmt: skip
+                first = min(first, first_contact(
+                    a_t0[i], a_t1[i], a_p0[i], a_p1[i], b_t0[s], b_t1[s], b_p0[s, 0],
+                    b_p0[s, 1], b_p1[s, 0], b_p1[s, 1], item_radius[s],
+                ))  # fmt: skip
         out[s] = first
-
-
-@batched
-def _detect(
-    a_t0: F64, a_t1: F64, a_p0: F64, a_p1: F64, centre: F64, radius: F64, b_t0: F64,
-    b_t1: F64, b_p0: F64, b_p1: F64, ref: F64, within: F64, item_radius: F64, live: B8,
-    out: F64,
-) -> None:  # fmt: skip
-    for b in prange(a_t0.shape[0]):
-        _search_contacts(a_t0[b], a_t1[b], a_p0[b], a_p1[b], centre[b], radius[b], b_t0[b],
-                         b_t1[b], b_p0[b], b_p1[b], ref[b], within[b], item_radius[b], live[b],
-                         out[b])  # fmt: skip
 
 
 @batched
@@ -258,7 +226,8 @@ def sense(
     clue_t: F64, n_clues: NDArray[np.int64], clue_found: B8, centers: F64, obstacle_r: F64,
     known: B8, r_target: float, r_clue: float,
 ) -> tuple[F64, F64, F64]:  # fmt: skip
-    """A step's detections, :func:`detect` over the items of every search: the person's path
+    """A step's detections, the first contact of every item of every search with any of its
+    robots (:func:`first_contact` after a broad phase): the person's path
     (knots ``knot_t`` (B, Q), ``knot_m`` (B, Q, 2), within ``r_target``), the dropped clues
     not found yet (``clue_m`` (B, C, 2) dropped at ``clue_t`` (B, C), the first ``n_clues``
     (B,), within ``r_clue``) and the obstacles not known yet (``centers`` (m, 2), touched
@@ -278,30 +247,3 @@ def sense(
            float(r_target), float(r_clue), out)  # fmt: skip
     t_target = out[:, :q].min(axis=1) if q else np.full(nb, np.inf)
     return t_target, out[:, q : q + cap], out[:, q + cap :]
-
-
-def detect(
-    pieces: Pieces, centre: F64, radius: F64, items: Pieces, item_ref: F64, item_within: F64,
-    item_radius: F64, live: B8,
-) -> F64:  # fmt: skip
-    """First contact of every (search, item) over all its robots.
-
-    Args:
-        pieces: Robot pieces with leading axes (B, n): times (B, n, P), positions
-            (B, n, P, 2).
-        centre, radius: (B, n, 2), (B, n) bounding circles of the robot paths.
-        items: Item pieces ``(t0, t1, p0, p1)``: (B, S), (B, S), (B, S, 2), (B, S, 2).
-        item_ref, item_within: (B, S, 2), (B, S) bounding circles of the item paths, the
-            contact radius included.
-        item_radius: (B, S) contact radius, m.
-        live: (B, S) items to test.
-
-    Returns:
-        (B, S) earliest contact time, s, ``inf`` where none.
-    """
-    out = np.empty(live.shape)
-    (a_t0, a_t1, a_p0, a_p1), (b_t0, b_t1, b_p0, b_p1) = pieces, items
-    _detect(arg(a_t0), arg(a_t1), arg(a_p0), arg(a_p1), arg(centre), arg(radius),
-            arg(b_t0), arg(b_t1), arg(b_p0), arg(b_p1), arg(item_ref), arg(item_within),
-            arg(item_radius), arg(live, np.bool_), out)  # fmt: skip
-    return out

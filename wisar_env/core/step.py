@@ -7,7 +7,7 @@ simulates the head start and builds the curves. :func:`step` then needs no gener
 
 1. robots move with the obstacle slide (:func:`~wisar_env.core.sensing.move_robots`);
 2. the person moves (:func:`~wisar_env.core.person.advance_person`), dropping clues;
-3. detection is exact over the swept motion (:func:`~wisar_env.core.sensing.detect`):
+3. detection is exact over the swept motion (:func:`~wisar_env.core.sensing.sense`):
    the target, the clues, and unknown obstacles (which become known);
 4. the prediction changes as in :class:`~wisar_env.reference_world.ReferenceWorld`: re-wrap
    on a discovery, relocation per found clue (in find order), propagation every
