@@ -14,6 +14,8 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from baselines.motion_kernels import towards_all
+from wisar_env._jit import arg
 from wisar_env.contours import Curves, contour_polylines
 from wisar_env.core.view import team_view
 
@@ -94,11 +96,13 @@ class TeamView:
 def velocity_towards(
     positions_m: NDArray[np.float64], goals_m: NDArray[np.float64], speed_mps: float, dt_s: float
 ) -> NDArray[np.float64]:
-    """(n, 2) actions (fractions of max speed) reaching each goal in one step if possible."""
-    delta = goals_m - positions_m
-    dist = np.linalg.norm(delta, axis=-1, keepdims=True)
-    frac = np.minimum(1.0, dist / (speed_mps * dt_s))
-    return np.where(dist > 1e-9, delta / np.maximum(dist, 1e-12) * frac, 0.0)
+    """(..., 2) actions (fractions of max speed) reaching each goal in one step if possible
+    (the policies' kernel :func:`~baselines.motion_kernels.towards`, row by row)."""
+    pos, goals = np.broadcast_arrays(positions_m, goals_m)
+    out = np.empty(pos.shape)
+    towards_all(arg(pos.reshape(-1, 2)), arg(goals.reshape(-1, 2)), speed_mps * dt_s,
+                out.reshape(-1, 2))  # fmt: skip
+    return out
 
 
 class Policy(Protocol):

@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wisar_env._jit import batched, kernel, prange
+from wisar_env.geometry import segment_circle_entry
 from wisar_env.pairwise import pairwise_sum
 
 __all__ = [
@@ -42,6 +43,8 @@ __all__ = [
     "nearest_on",
     "new_curves",
     "shelter_pick",
+    "towards",
+    "towards_all",
 ]
 
 F64 = NDArray[np.float64]
@@ -51,9 +54,6 @@ B8 = NDArray[np.bool_]
 #: A robot's modes: back to its curve, along the curve's tangent, along the circle about the
 #: curves' origin, to a shelter, the inner robot's spiral.
 RETURN, TANGENT, CIRCLE, SHELTER, INNER = 0, 1, 2, 3, 4
-#: Penetration tolerated before a course counts as entering an obstacle, m
-#: (:func:`wisar_env.geometry.circle_entry`'s default).
-ENTRY_TOL_M = 1e-7
 #: A detour waypoint within this distance counts as reached, m.
 REACHED_M = 0.5
 
@@ -111,6 +111,14 @@ def towards(px: float, py: float, gx: float, gy: float, step: float) -> tuple[fl
 
 
 @kernel
+def towards_all(positions: F64, goals: F64, step: float, out: F64) -> None:
+    """:func:`towards` for every row of ``positions`` / ``goals`` (R, 2), into ``out``."""
+    for i in range(positions.shape[0]):
+        out[i, 0], out[i, 1] = towards(positions[i, 0], positions[i, 1], goals[i, 0],
+                                       goals[i, 1], step)  # fmt: skip
+
+
+@kernel
 def inside_polygon(poly: F64, x: float, y: float) -> bool:
     """Even-odd test of ``(x, y)`` against the closed polyline ``poly`` (M, 2)
     (:func:`wisar_env.contours.points_in_contours`'s arithmetic)."""
@@ -123,33 +131,6 @@ def inside_polygon(poly: F64, x: float, y: float) -> bool:
         if (ay > y) != (by > y) and x < ax + (y - ay) * (bx - ax) / dy:
             crossings += 1
     return crossings % 2 == 1
-
-
-@kernel
-def circle_entry_of(
-    px: float, py: float, dx: float, dy: float, centers: F64, radii: F64, known: B8
-) -> tuple[float, int]:
-    """First known circle the segment ``p + tau d``, ``tau in [0, 1]``, enters
-    (:func:`wisar_env.geometry.circle_entry` for one segment): ``(tau, index)``, ``(inf,
-    -1)`` where none (a segment that starts on a boundary and moves along or away does not
-    enter)."""
-    a = dx * dx + dy * dy
-    safe_a = a if a > 0.0 else 1.0
-    best, hit = math.inf, -1
-    for j in range(centers.shape[0]):
-        if not known[j]:
-            continue
-        wx, wy = px - centers[j, 0], py - centers[j, 1]
-        b = wx * dx + wy * dy
-        c = wx * wx + wy * wy - radii[j] * radii[j]
-        tau_min = min(max(-b / safe_a, 0.0), 1.0)
-        mx, my = wx + tau_min * dx, wy + tau_min * dy
-        deep = radii[j] - ENTRY_TOL_M
-        if mx * mx + my * my < deep * deep and b < 0.0:
-            tau = max((-b - math.sqrt(max(b * b - a * c, 0.0))) / safe_a, 0.0)
-            if tau < best:
-                best, hit = tau, j
-    return best, hit
 
 
 @kernel
@@ -404,7 +385,8 @@ def act_step(
                 shelter_of[b, r] = -1
             # the detour round a known obstacle
             if count > 0:
-                tau, hit = circle_entry_of(px, py, vx * step, vy * step, centers, radii, known[b])
+                tau, hit = segment_circle_entry(px, py, vx * step, vy * step, centers, radii,
+                                                px, py, math.inf, known[b])  # fmt: skip
                 at, length = route_at[b, r], route_len[b, r]
                 if at < length or hit >= 0:
                     while at < length:

@@ -53,6 +53,14 @@ def test_segment_circle_entry_is_geometrys_circle_entry() -> None:
         assert segment_circle_entry(x, y, dx, dy, c, r, x, y, np.inf) == want
         half = 0.5 * np.hypot(dx, dy) * (1.0 + 1e-12)
         assert segment_circle_entry(x, y, dx, dy, c, r, x + dx / 2, y + dy / 2, half) == want
+    # a mask (the policy's known obstacles): only the marked circles, indices kept
+    odd = np.arange(r.size) % 2 == 1
+    tau_odd, idx_odd = circle_entry(p0, d, c[odd], r[odd])
+    for i in range(p0.shape[0]):
+        got = segment_circle_entry(p0[i, 0], p0[i, 1], d[i, 0], d[i, 1], c, r, 0.0, 0.0,
+                                   np.inf, odd)  # fmt: skip
+        hit = np.isfinite(tau_odd[i])
+        assert got == (tau_odd[i], int(np.flatnonzero(odd)[idx_odd[i]]) if hit else -1)
 
 
 def test_slope_speed_is_eq6_of_the_least_squares_slope_ahead() -> None:

@@ -133,17 +133,22 @@ def circle_entry(
 @kernel
 def segment_circle_entry(
     px: float, py: float, dx: float, dy: float, centers: F64, radii: F64, cx: float,
-    cy: float, reach: float, tol_m: float = 1e-7,
+    cy: float, reach: float, known: NDArray[np.bool_] | None = None, tol_m: float = 1e-7,
 ) -> tuple[float, int]:  # fmt: skip
     """:func:`circle_entry` for one segment ``p + tau d``, ``tau in [0, 1]``, as a kernel:
     ``(tau, index)`` of the first circle it enters, ``(inf, -1)`` if none, among the circles
     within ``reach + radius`` of ``(cx, cy)`` (a broad phase; ``reach = inf`` tries them
-    all). The same arithmetic as :func:`circle_entry`, so the same result bit for bit."""
+    all) and, with ``known`` (m,), among those it marks only. The same arithmetic as
+    :func:`circle_entry`, so the same result bit for bit."""
     best, first = math.inf, -1
     a = dx * dx + dy * dy
     safe_a = a if a > 0.0 else 1.0
     for j in range(radii.shape[0]):
-        if math.hypot(cx - centers[j, 0], cy - centers[j, 1]) > reach + radii[j]:
+        if known is not None and not known[j]:
+            continue
+        if reach < math.inf and math.hypot(cx - centers[j, 0], cy - centers[j, 1]) > (
+            reach + radii[j]
+        ):
             continue
         wx, wy, r = px - centers[j, 0], py - centers[j, 1], radii[j]
         b = wx * dx + wy * dy
