@@ -59,7 +59,7 @@ class HeightMap:
     heights_m: NDArray[np.float64]
     cell_size_m: float
     origin_m: Pair
-    _coef: NDArray[np.float64] = field(init=False, repr=False)
+    _coef_cache: list[NDArray[np.float64]] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         raw = np.asarray(self.heights_m)
@@ -81,11 +81,19 @@ class HeightMap:
             self, "cell_size_m", finite_float(self.cell_size_m, "cell_size_m", positive=True)
         )
         object.__setattr__(self, "origin_m", real_pair(self.origin_m, "origin_m"))
-        # Per-cell bilinear coefficients h = a + b*fx + c*fy + d*fx*fy, interleaved (cells, 4)
-        # so that sampling gathers one cache line per point.
-        h00, h01, h10, h11 = h[:-1, :-1], h[:-1, 1:], h[1:, :-1], h[1:, 1:]
-        coef = np.stack([h00, h01 - h00, h10 - h00, h11 - h10 - h01 + h00], axis=-1)
-        object.__setattr__(self, "_coef", readonly(np.ascontiguousarray(coef.reshape(-1, 4))))
+        object.__setattr__(self, "_coef_cache", [])
+
+    @property
+    def _coef(self) -> NDArray[np.float64]:
+        """Per-cell bilinear coefficients h = a + b*fx + c*fy + d*fx*fy, interleaved (cells, 4)
+        so that sampling gathers one cache line per point; built on the first numpy query
+        (4x the heights' memory: the kernels form them from the corners instead)."""
+        if not self._coef_cache:
+            h = self.heights_m
+            h00, h01, h10, h11 = h[:-1, :-1], h[:-1, 1:], h[1:, :-1], h[1:, 1:]
+            coef = np.stack([h00, h01 - h00, h10 - h00, h11 - h10 - h01 + h00], axis=-1)
+            self._coef_cache.append(readonly(np.ascontiguousarray(coef.reshape(-1, 4))))
+        return self._coef_cache[0]
 
     def __reduce__(self) -> tuple[Any, ...]:
         # Pickle only the defining fields (the cache is rebuilt; works on Python 3.10 too).
@@ -338,12 +346,6 @@ class HeightMap:
         out += t
         out += g[:, 0]
         return out
-
-    def bilinear_coefficients(self) -> NDArray[np.float64]:
-        """(cells, 4) read-only per-cell ``(a, b, c, d)`` of ``h = a + b fx + c fy + d fx fy``,
-        cell ``r (cols - 1) + c`` for the cell of row ``r``, column ``c``: what the kernels'
-        scalar sampling (:func:`wisar_env.rays.height_at`) reads."""
-        return self._coef
 
     def sample(self, points_m: ArrayLike) -> NDArray[np.float64]:
         """Bilinear height at points; points outside the extent are clamped to its edge.

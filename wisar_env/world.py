@@ -153,9 +153,10 @@ class World:
 
     @property
     def model(self) -> IsoprobabilityModel:
-        """The prediction model wrapping around the obstacles the team knows now."""
+        """The prediction model on the episode's terrain, wrapping around the obstacles the
+        team knows now."""
         assert self.sim is not None, "reset() first"
-        return self.params.model_for(self.sim.known[0])
+        return self.params.model_for(self.sim.known[0], int(self.sim.terrain[0]))
 
     def reset(
         self,

@@ -112,6 +112,7 @@ class CoreParams:
     timeline: Timeline
     coverage: CoverageGrid | None
     models: dict[tuple[int, bytes], IsoprobabilityModel] = field(default_factory=dict, repr=False)
+    maps: dict[int, HeightMap] = field(default_factory=dict, repr=False)
 
     @property
     def n_terrains(self) -> int:
@@ -120,11 +121,18 @@ class CoreParams:
 
     def terrain_map(self, terrain: int) -> HeightMap:
         """Terrain ``terrain`` of the stack as a :class:`~wisar_env.terrain.HeightMap` (for the
-        one-search prediction path and the renderer; built on demand)."""
+        one-search prediction path and the renderer; built on demand, the last 16 kept)."""
         if terrain == 0:
             return self.heightmap
-        hm = self.heightmap
-        return HeightMap(self.heights[terrain], hm.cell_size_m, (hm.origin_m[0], hm.origin_m[1]))
+        hm = self.maps.get(terrain)
+        if hm is None:
+            first = self.heightmap
+            hm = HeightMap(self.heights[terrain], first.cell_size_m,
+                           (first.origin_m[0], first.origin_m[1]))  # fmt: skip
+            if len(self.maps) >= 16:
+                self.maps.pop(next(iter(self.maps)))
+            self.maps[terrain] = hm
+        return hm
 
     def model_for(self, known: NDArray[np.bool_], terrain: int = 0) -> IsoprobabilityModel:
         """The prediction model on terrain ``terrain`` wrapping around the obstacles ``known``

@@ -90,11 +90,11 @@ class StepEvents:
     path_n: NDArray[np.intp]
 
 
-def _terrains(params: CoreParams, seeds: Sequence[Seed], terrain: I64 | None) -> I64:
+def _terrains(params: CoreParams, streams: Sequence[Streams], terrain: I64 | None) -> I64:
     """(B,) the searches' terrains: ``terrain`` when given; else, with a pool, one drawn
     uniformly from each episode's terrain stream; else slot ``i``'s (``terrain_seeds``:
     ``i % T``) or 0."""
-    nb, n_t = len(seeds), params.n_terrains
+    nb, n_t = len(streams), params.n_terrains
     if terrain is not None:
         out = np.asarray(terrain, dtype=np.int64).reshape(-1)
         if out.shape != (nb,) or out.min() < 0 or out.max() >= n_t:
@@ -104,7 +104,7 @@ def _terrains(params: CoreParams, seeds: Sequence[Seed], terrain: I64 | None) ->
         return np.arange(nb, dtype=np.int64) % n_t
     if n_t == 1:
         return np.zeros(nb, dtype=np.int64)
-    return np.array([_streams(s).terrain.integers(n_t) for s in seeds], dtype=np.int64)
+    return np.array([s.terrain.integers(n_t) for s in streams], dtype=np.int64)
 
 
 def _streams(seed: Seed) -> Streams:
@@ -166,9 +166,10 @@ def reset_recorded(
     nb = len(seeds)
     if nb == 0:
         raise ValueError("seeds is invalid: give at least one seed")
-    terrains = _terrains(params, seeds, terrain)
-    streams = [seed_streams(s) for s in seeds]
-    person = draw_person(params, [t for t, _ in streams], target_speed_mps, target_heading_rad)
+    streams = [_streams(s) for s in seeds]
+    terrains = _terrains(params, streams, terrain)
+    person = draw_person(params, [s.target for s in streams], target_speed_mps,
+                         target_heading_rad)  # fmt: skip
     person, mv = advance_person(params, person, np.zeros(nb, dtype=np.intp), terrains,
                                 knots=knots)  # fmt: skip
     cap = params.max_clues
@@ -190,7 +191,7 @@ def reset_recorded(
         "points_m": np.zeros((nb, n_rays, k, 2)),
     }  # fmt: skip
     robots = np.zeros((nb, n, 2))
-    angles = np.stack([model.ray_angles(rng) for _, rng in streams])
+    angles = np.stack([model.ray_angles(s.robots) for s in streams])
     known0 = np.broadcast_to(params.known0, (nb, params.known0.shape[0]))
     arc, stopped, iters, points = build_many(
         params,
