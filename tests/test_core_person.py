@@ -9,16 +9,17 @@ import numpy as np
 import wisar_env
 from wisar_env.core import make_params
 from wisar_env.core.params import CoreParams
-from wisar_env.core.person import slope_speed, terrain_height
+from wisar_env.core.person import slope_speed
 from wisar_env.geometry import circle_entry, segment_circle_entry
 from wisar_env.lost_person import slope_speed_factor
+from wisar_env.rays import height_at
 
 
 def _params() -> CoreParams:
     return make_params(wisar_env.SCENARIOS["rugged"])
 
 
-def test_terrain_height_is_the_heightmaps_sample_bit_for_bit() -> None:
+def test_height_at_is_the_heightmaps_sample_bit_for_bit() -> None:
     """Inside the map and beyond its edges (clamped), on cell edges too."""
     hm = _params().heightmap
     xmin, xmax, ymin, ymax = hm.extent_m
@@ -28,7 +29,7 @@ def test_terrain_height_is_the_heightmaps_sample_bit_for_bit() -> None:
     pts[:50] = hm.origin_m + hm.cell_size_m * rng.integers(0, 400, (50, 2))  # grid nodes
     pts[50:60, 0] = xmax
     ref = hm.sample(pts)
-    got = [terrain_height(hm.heights_m, hm.origin_m[0], hm.origin_m[1], hm.cell_size_m, x, y)
+    got = [height_at(hm.heights_m, hm.origin_m[0], hm.origin_m[1], 1.0 / hm.cell_size_m, x, y)
            for x, y in pts]  # fmt: skip
     np.testing.assert_array_equal(got, ref)
 

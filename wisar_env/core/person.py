@@ -3,8 +3,9 @@
 The rules are those of :mod:`wisar_env.target` (perturbations, shelter seeking, slope ahead
 over ``slope_length_m``, obstacle slide, edge reflection, clue drops; see its docstring),
 written once as scalar code in the kernel :func:`move_people`, a loop over the ``B``
-searches, whose pieces are kernels too (:mod:`wisar_env.core._jit`): :func:`terrain_height`,
-:func:`slope_speed`, :func:`passable_heading`, :func:`nearest_shelter`,
+searches, whose pieces are kernels too (:mod:`wisar_env.core._jit`): :func:`slope_speed`
+(over :func:`wisar_env.rays.height_at` and :func:`~wisar_env.rays.slope_factor`, the
+prediction's own), :func:`passable_heading`, :func:`nearest_shelter`,
 :func:`edge_exit`, :func:`walk` and :func:`~wisar_env.geometry.segment_circle_entry`.
 :func:`advance_person` around them allocates the outputs and calls :func:`move_people` once.
 The randomness is drawn at reset (:func:`draw_person`): the nominal speed and heading and a
@@ -25,6 +26,7 @@ from numpy.typing import NDArray
 from wisar_env.core._jit import arg, kernel, prange
 from wisar_env.core.params import CoreParams
 from wisar_env.geometry import segment_circle_entry
+from wisar_env.rays import height_at, slope_factor
 
 __all__ = ["Person", "PersonMove", "advance_person", "draw_person"]
 
@@ -134,30 +136,6 @@ def draw_person(
 
 # ----------------------------------------------------------------------------- kernels
 @kernel
-def terrain_height(heights: F64, ox: float, oy: float, cell_m: float, x: float, y: float) -> float:
-    """Bilinear height of ``heights`` (rows, cols) at ``(x, y)``, clamped to the extent, m
-    (:meth:`wisar_env.terrain.HeightMap.sample`, the same operations in the same order).
-
-    Args:
-        heights: (rows, cols) elevations, row 0 southernmost, m.
-        ox, oy: Centre of cell [0, 0], m; ``cell_m``: the spacing, m.
-        x, y: The point, m.
-    """
-    rows, cols = heights.shape
-    inv = 1.0 / cell_m
-    u = min(max((x - ox) * inv, 0.0), cols - 1.0)
-    v = min(max((y - oy) * inv, 0.0), rows - 1.0)
-    c0 = min(float(math.floor(u)), cols - 2.0)  # the far edge belongs to the last cell
-    r0 = min(float(math.floor(v)), rows - 2.0)
-    fx, fy = u - c0, v - r0
-    i, k = int(r0), int(c0)
-    h00, h01 = heights[i, k], heights[i, k + 1]
-    h10, h11 = heights[i + 1, k], heights[i + 1, k + 1]
-    d = h11 - h10 - h01 + h00
-    return (d * fx + (h10 - h00)) * fy + (h01 - h00) * fx + h00
-
-
-@kernel
 def slope_speed(
     heights: F64, ox: float, oy: float, cell_m: float, ahead_r: F64, ahead_w: F64, law: F64,
     x: float, y: float, heading: float,
@@ -173,13 +151,9 @@ def slope_speed(
     tan_gamma = 0.0
     for k in range(ahead_r.shape[0]):
         r = ahead_r[k]
-        tan_gamma += terrain_height(heights, ox, oy, cell_m, x + r * ux, y + r * uy) * ahead_w[k]
-    gamma = math.atan(tan_gamma)
-    if not law[1] <= gamma <= law[0]:
-        return 0.0
-    if gamma >= 0.0:
-        return 1.0 + (law[2] - 1.0) / law[0] * gamma
-    return 1.0 + (law[3] - 1.0) / law[1] * gamma
+        h = height_at(heights, ox, oy, 1.0 / cell_m, x + r * ux, y + r * uy)
+        tan_gamma += h * ahead_w[k]
+    return slope_factor(math.atan(tan_gamma), law[0], law[1], law[2], law[3])
 
 
 @kernel
@@ -299,7 +273,7 @@ def move_people(
         rows: (B,) timeline row of each search; ``width``: sub-intervals to visit (S).
         t0_s, a_s, b_s, valid, perturb, drop_at, seek_at: The :class:`Timeline`'s arrays.
         stack, terrain: (T, rows, cols) heights of the terrains and (B,) each search's;
-            ``ox, oy, cell_m`` their grid (:func:`terrain_height`); ``ahead_r``,
+            ``ox, oy, cell_m`` their grid (:func:`~wisar_env.rays.height_at`); ``ahead_r``,
             ``ahead_w``, ``law``: the slope ahead (:func:`slope_speed`).
         centers, radii: (m, 2), (m,) obstacles; ``extent`` (4,) the map; ``shelters`` (s, 2).
         jitter: (3,) speed jitter (3 sigma, fraction of the nominal speed), heading jitter
