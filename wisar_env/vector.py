@@ -15,7 +15,6 @@ the last ones of the episode that ended (valid where ``terminated | truncated``)
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any
 
 import numpy as np
@@ -62,9 +61,7 @@ def _available_bytes() -> int | None:
 
 def _check_memory(num_envs: int, params: Any, layout: ObservationLayout) -> None:
     """Refuse, before allocating, a batch whose estimated peak exceeds the available memory."""
-    one = core_reset(params, [0])
-    state = sum(a.nbytes for a in _arrays(one))
-    per = _PEAK_FACTOR * (state + 4 * layout.n_robots * layout.size)
+    per = _PEAK_FACTOR * (core_reset(params, [0]).nbytes + 4 * layout.n_robots * layout.size)
     need, have = per * num_envs, _available_bytes()
     if have is not None and need > have:
         raise ValueError(
@@ -72,14 +69,6 @@ def _check_memory(num_envs: int, params: Any, layout: ObservationLayout) -> None
             f"({per / 1024:.0f} KB a search: state, the next episodes, observations), more "
             f"than the {have / 2**30:.1f} GiB available; use at most {int(have // per)}"
         )
-
-
-def _arrays(state: SimState) -> list[NDArray[Any]]:
-    out: list[NDArray[Any]] = []
-    for f in dataclasses.fields(state):
-        v = getattr(state, f.name)
-        out += [getattr(v, g.name) for g in dataclasses.fields(v)] if f.name == "person" else [v]
-    return out
 
 
 def _check_seed(seed: object) -> int | None:

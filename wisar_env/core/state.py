@@ -90,6 +90,19 @@ class SimState:
         """``B``."""
         return int(self.t_s.shape[0])
 
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by every field's array (the person's included)."""
+        total = 0
+        for f in fields(self):
+            v = getattr(self, f.name)
+            total += (
+                sum(getattr(v, g.name).nbytes for g in fields(v))
+                if f.name == "person"
+                else v.nbytes
+            )
+        return total
+
     def curves(self, b: int, levels: F64) -> Curves:
         """Search ``b``'s curves as a :class:`~wisar_env.prediction.Curves` snapshot."""
         return Curves(
