@@ -37,15 +37,30 @@ def wrap_rays_many(origin: F64, angles: F64, arc: F64, centers: F64, radii: F64,
     return out
 
 
-def propagate_many(
-    params: CoreParams,
-    origin: F64,
-    angles: F64,
-    arc0: F64,
-    dt_s: F64,
+def _advance_rays(
+    params: CoreParams, origin: F64, angles: F64, arc0: F64 | float, starts: F64, dirs: F64,
+    profile_of: NDArray[np.int64], dt: F64, profile_terrain: NDArray[np.int64],
     known: NDArray[np.bool_],
+) -> tuple[F64, NDArray[np.bool_], NDArray[np.int64], F64]:  # fmt: skip
+    """Steps 1-6 for every control point of ``G`` searches (its profile's start, direction,
+    time and terrain given), the arcs kept non-decreasing outwards, then the wrapping."""
+    model = params.model
+    g, n = angles.shape
+    k = model.contour_speeds_mps.shape[0]
+    speeds = direction_speed_factor(angles, model.direction)[..., None] * model.contour_speeds_mps
+    dist, stop, iters = _advance(
+        model.heightmap, starts, dirs, profile_of, speeds.reshape(-1), dt, model.slope_law,
+        model.config, (params.heights, profile_terrain),
+    )  # fmt: skip
+    arc = np.maximum.accumulate(arc0 + dist.reshape(g, n, k), axis=2)
+    points = wrap_rays_many(origin, angles, arc, params.centers_m, params.radii_m, known)
+    return arc, stop.reshape(g, n, k), iters.reshape(g, n, k), points
+
+
+def propagate_many(
+    params: CoreParams, origin: F64, angles: F64, arc0: F64, dt_s: F64, known: NDArray[np.bool_],
     terrain: NDArray[np.int64],
-) -> tuple[F64, NDArray[np.bool_], NDArray[np.int64], F64]:
+) -> tuple[F64, NDArray[np.bool_], NDArray[np.int64], F64]:  # fmt: skip
     """Advance the curves of ``G`` searches by ``dt_s`` (G,) (§III-B of [M11]).
 
     Args:
@@ -59,32 +74,18 @@ def propagate_many(
     Returns:
         ``(arc, stopped, iterations, points)``: (G, N, K) and (G, N, K, 2).
     """
-    model = params.model
     g, n, k = arc0.shape
     u = np.stack([np.cos(angles), np.sin(angles)], axis=-1)  # (G, N, 2)
-    speeds = (
-        direction_speed_factor(angles, model.direction)[..., None] * model.contour_speeds_mps
-    )  # (G, N, K)
     starts = (origin[:, None, None, :] + arc0[..., None] * u[:, :, None, :]).reshape(-1, 2)
-    dirs = np.repeat(u.reshape(-1, 2), k, axis=0)
-    dt = np.repeat(dt_s, n * k)
-    dist, stop, iters = _advance(
-        model.heightmap, starts, dirs, np.arange(g * n * k), speeds.reshape(-1), dt,
-        model.slope_law, model.config, (params.heights, np.repeat(terrain, n * k)),
-    )  # fmt: skip
-    arc = np.maximum.accumulate(arc0 + dist.reshape(g, n, k), axis=2)
-    points = wrap_rays_many(origin, angles, arc, params.centers_m, params.radii_m, known)
-    return arc, stop.reshape(g, n, k), iters.reshape(g, n, k), points
+    dirs = np.repeat(u.reshape(-1, 2), k, axis=0)  # every control point its own profile
+    return _advance_rays(params, origin, angles, arc0, starts, dirs, np.arange(g * n * k),
+                         np.repeat(dt_s, n * k), np.repeat(terrain, n * k), known)  # fmt: skip
 
 
 def build_many(
-    params: CoreParams,
-    origin: F64,
-    angles: F64,
-    elapsed_s: F64,
-    known: NDArray[np.bool_],
+    params: CoreParams, origin: F64, angles: F64, elapsed_s: F64, known: NDArray[np.bool_],
     terrain: NDArray[np.int64],
-) -> tuple[F64, NDArray[np.bool_], NDArray[np.int64], F64]:
+) -> tuple[F64, NDArray[np.bool_], NDArray[np.int64], F64]:  # fmt: skip
     """:meth:`~wisar_env.prediction.IsoprobabilityModel.build` for ``G`` searches: curves
     from origins (G, 2) along rays (G, N) after ``elapsed_s`` (G,) (Steps 1-6 from the
     origin, one height profile per ray), each on its terrain ``terrain`` (G,).
@@ -92,21 +93,12 @@ def build_many(
     Returns:
         ``(arc, stopped, iterations, points)``: (G, N, K) and (G, N, K, 2).
     """
-    model = params.model
     g, n = angles.shape
-    k = model.contour_speeds_mps.shape[0]
+    k = params.model.contour_speeds_mps.shape[0]
     u = np.stack([np.cos(angles), np.sin(angles)], axis=-1)  # (G, N, 2)
-    speeds = direction_speed_factor(angles, model.direction)[..., None] * model.contour_speeds_mps
-    starts = np.repeat(origin, n, axis=0)
-    profile_of = np.repeat(np.arange(g * n), k)
-    dt = np.repeat(elapsed_s, n * k)
-    dist, stop, iters = _advance(
-        model.heightmap, starts, u.reshape(-1, 2), profile_of, speeds.reshape(-1), dt,
-        model.slope_law, model.config, (params.heights, np.repeat(terrain, n)),
-    )  # fmt: skip
-    arc = np.maximum.accumulate(0.0 + dist.reshape(g, n, k), axis=2)
-    points = wrap_rays_many(origin, angles, arc, params.centers_m, params.radii_m, known)
-    return arc, stop.reshape(g, n, k), iters.reshape(g, n, k), points
+    return _advance_rays(params, origin, angles, 0.0, np.repeat(origin, n, axis=0),
+                         u.reshape(-1, 2), np.repeat(np.arange(g * n), k),
+                         np.repeat(elapsed_s, n * k), np.repeat(terrain, n), known)  # fmt: skip
 
 
 def clue_times(params: CoreParams, origin: F64, origin_time_s: F64, curve_time_s: F64,
