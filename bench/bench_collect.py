@@ -37,7 +37,8 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     cfg = tomllib.loads((ROOT / "training/configs/team19.toml").read_text())
     spec = EnvSpec(cfg["run"]["scenario"], dict(cfg["env"]))
-    env = CoreVecEnv(spec, args.copies, seed=0, terrain_seeds=cfg["run"]["train_terrains"])
+    terrains = {"terrain_seeds": tuple(cfg["run"]["train_terrains"])}
+    env = CoreVecEnv(spec, args.copies, seed=0, terrains=terrains)
     rng = np.random.default_rng(0)
     actions = rng.uniform(-1, 1, (args.steps + 5, env.num_envs, 2)).astype(np.float32)
     env.reset()

@@ -456,7 +456,7 @@ def test_protocol_run_validates_and_keeps_the_best(tmp_path: Path) -> None:
     )  # fmt: skip
     protocol = json.loads((out / "protocol.json").read_text())
     assert (protocol["train_terrains"], protocol["val_terrains"]) == ([1, 2], [3])
-    assert "highest success rate" in protocol["selection_rule"]
+    assert "most episodes found" in protocol["selection_rule"]
     checks = [json.loads(x) for x in (out / "validation.jsonl").read_text().splitlines()]
     assert len(checks) >= 3 and all(c["episodes"] == 2 for c in checks)
     best = None

@@ -19,7 +19,7 @@ from fresh child seeds of the vector env, so a whole run is reproducible from on
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -45,10 +45,10 @@ class CoreVecEnv(VecEnv):
         n_envs: Env copies (>= 1).
         seed: Base seed of the first reset (copy ``i`` gets ``seed + i``); None: OS entropy.
         monitor_path: Optional episode CSV (see :class:`~training.episode_book.EpisodeBook`).
-        terrain_seeds: Optional procedural terrains to train on: copy ``i`` runs on
-            ``terrain_seeds[i % G]``, every copy in the one batch (the scenario's
-            ``terrain_seeds``; a pool drawn per episode is ``terrain_pool`` in the spec's
-            overrides).
+        terrains: Optional terrain fields of the training copies, over the spec's:
+            ``{"terrain_seeds": seeds}`` (copy ``i`` on ``seeds[i % G]``) or a pool drawn per
+            episode, ``{"terrain_pool": K, "terrain_seed": first, "pool_roughness": mix}``
+            (:func:`training.settings.train_terrain_overrides`); every copy in the one batch.
         central_state: Append the copy's team state (``WisarEnv.state()``) to every robot's
             observation, for a centralised critic
             (:class:`training.central_critic.CentralCriticPolicy`; ``obs_dim`` is the
@@ -67,14 +67,13 @@ class CoreVecEnv(VecEnv):
         *,
         seed: int | None = None,
         monitor_path: str | Path | None = None,
-        terrain_seeds: Sequence[int] | None = None,
+        terrains: Mapping[str, Any] | None = None,
         central_state: bool = False,
     ) -> None:
         n_envs = check_int("n_envs", n_envs, lo=1)
         self.spec = EnvSpec(spec) if isinstance(spec, str) else spec
-        extra = {"terrain_seeds": tuple(terrain_seeds)} if terrain_seeds else {}
         self.venv = vector_env(n_envs, self.spec.scenario, seed=seed,
-                               **{**self.spec.overrides, **extra})  # fmt: skip
+                               **{**self.spec.overrides, **(terrains or {})})  # fmt: skip
         self.n_envs = n_envs
         self.n_agents = self.venv.n_agents
         self.central_state = bool(central_state)

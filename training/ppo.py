@@ -37,7 +37,7 @@ import argparse
 import json
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -57,6 +57,7 @@ from training.settings import (
     check_vec,
     load_settings,
     parse_set,
+    train_terrain_overrides,
 )
 from training.settings import protocol_of as protocol_of
 from wisar_env.io import atomic_write_text
@@ -66,21 +67,27 @@ __all__ = ["DEFAULTS", "build_vec_env", "load_settings", "main", "parse_set", "t
 
 def build_vec_env(
     spec: EnvSpec, n_envs: int, vec: str, *, seed: int | None = None, monitor: Path | None = None,
-    terrain_seeds: Sequence[int] | None = None, central_state: bool = False,
+    terrains: Mapping[str, Any] | None = None, central_state: bool = False,
+    team_sizes: Sequence[int] = (),
 ) -> Any:  # fmt: skip
     """The SB3 vectorised env for ``spec`` by route ``vec`` (``run.vec``): ``"core"`` (every
-    copy stepped in one call on the batched core; ``terrain_seeds`` spreads the copies over
-    those terrains, ``central_state`` appends the team state) or ``"supersuit"`` (one
-    ``WisarEnv`` per copy through SuperSuit).
+    copy stepped in one call on the batched core; ``terrains`` are the copies' terrain fields,
+    a stack or a pool, ``central_state`` appends the team state; ``team_sizes``: ``n_envs``
+    copies of each team size, :class:`training.team_mix.TeamMixVecEnv`) or ``"supersuit"``
+    (one ``WisarEnv`` per copy through SuperSuit).
 
     Raises:
         ValueError: For another route (naming the allowed ones).
     """
     if check_vec("run.vec", vec) == "core":
+        if team_sizes:
+            from training.team_mix import TeamMixVecEnv
+
+            return TeamMixVecEnv(spec, n_envs, team_sizes, seed=seed, monitor_path=monitor,
+                                 terrains=terrains, central_state=central_state)  # fmt: skip
         from training.core_vec_env import CoreVecEnv
 
-        return CoreVecEnv(spec, n_envs, seed=seed, monitor_path=monitor,
-                          terrain_seeds=terrain_seeds or None,
+        return CoreVecEnv(spec, n_envs, seed=seed, monitor_path=monitor, terrains=terrains,
                           central_state=central_state)  # fmt: skip
     from training.supersuit_route import make_supersuit_vec_env
 
@@ -120,8 +127,9 @@ def train(
     out.mkdir(parents=True, exist_ok=True)
     venv = build_vec_env(
         spec, int(run["n_envs"]), str(run["vec"]), seed=int(run["seed"]),
-        monitor=out / "episodes.csv", terrain_seeds=run["train_terrains"],
+        monitor=out / "episodes.csv", terrains=train_terrain_overrides(settings),
         central_state=settings["policy"]["critic"] == "central",
+        team_sizes=tuple(run["team_sizes"]),
     )  # fmt: skip
     env_config = _record_run(out, settings, spec, venv, resume, argv)
     model = _model(settings, venv, ck, resume)

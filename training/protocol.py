@@ -1,14 +1,17 @@
 """An honest protocol for learned teams: train, select and test on disjoint terrains.
 
-A run trains on the procedural terrains ``train_terrains`` (copy ``i`` of the batched env on
-``train_terrains[i % G]``, all in one batch: the scenario's ``terrain_seeds``), is validated every
-``val_every`` agent-steps on ``val_terrains`` (deterministic actions, the same episodes every
-time), keeps the validation-best policy as ``best/model.pt`` + ``best/model.json`` (highest
-success rate, then shortest median time to find), and is tested on ``test_terrains``, which
-neither training nor selection saw. The episodes of a terrain are a stratified slice of the
-paper's 10 x 50 grid of speeds and directions (:func:`baselines.episodes.stratified_slice`)
-with seeds offset per terrain; the test takes the whole 500-episode grid spread over the test
-terrains (episode ``i`` on terrain ``i mod T``), so every terrain meets every speed.
+A run trains on the procedural terrains ``train_terrains``: either copy ``i`` of the batched env
+on ``train_terrains[i % G]`` all run long (the scenario's ``terrain_seeds``), or, with
+``train_pool = K``, every episode draws its terrain from the ``K`` seeds ``train_pool_first`` ..
+``train_pool_first + K - 1`` (the scenario's ``terrain_pool``; ``train_roughness`` mixes the
+pool's roughness settings). It is validated every ``val_every`` agent-steps on ``val_terrains``
+(deterministic actions, the same episodes every time, at every team size of ``val_robots``),
+keeps the validation-best policy as ``best/model.pt`` + ``best/model.json`` (most episodes found,
+then shortest median time to find), and is tested on ``test_terrains``, which neither training
+nor selection saw. The episodes of a terrain are a stratified slice of the paper's 10 x 50 grid
+of speeds and directions (:func:`baselines.episodes.stratified_slice`) with seeds offset per
+terrain; the test takes the whole 500-episode grid spread over the test terrains (episode ``i``
+on terrain ``i mod T``), so every terrain meets every speed.
 
 The protocol, the seeds and the selection rule are saved with the run (``protocol.json``)
 and every validation is appended to ``validation.jsonl`` (the learning curve of the selection).
@@ -42,6 +45,7 @@ __all__ = [
     "ValidationScore",
     "grid_on_terrains",
     "main",
+    "on_terrain",
     "run_episodes",
     "score",
     "terrain_specs",
@@ -49,8 +53,9 @@ __all__ = [
 ]
 
 SELECTION_RULE = (
-    "the validation check with the highest success rate (deterministic actions, the same "
-    "episodes at every check); ties go to the shorter median time to find, then the earlier check"
+    "the validation check with the most episodes found over every validation team size "
+    "(deterministic actions, the same episodes at every check); ties go to the shorter median "
+    "time to find, then the earlier check"
 )
 
 
@@ -62,8 +67,15 @@ class Protocol:
         train_terrains: Terrains of the training env copies.
         val_terrains: Terrains of the validation episodes (checkpoint selection).
         test_terrains: Terrains of the final test (the 500-episode grid spread over them).
-        val_episodes: Validation episodes per validation terrain.
+        val_episodes: Validation episodes per validation terrain (and team size).
         val_every: Agent-steps between validations.
+        train_pool: ``K`` > 0: every training episode draws its terrain from ``K`` seeds from
+            ``train_pool_first`` (then ``train_terrains`` is that range); 0: the copies stay on
+            ``train_terrains``.
+        train_pool_first: The first seed of the pool.
+        train_roughness: The pool's roughness settings (``pool_roughness``); empty: the
+            scenario's roughness.
+        val_robots: Team sizes of every validation check; empty: the training env's.
     """
 
     train_terrains: tuple[int, ...] = tuple(range(100, 108))
@@ -71,8 +83,26 @@ class Protocol:
     test_terrains: tuple[int, ...] = tuple(range(300, 310))
     val_episodes: int = 10
     val_every: int = 1_000_000
+    train_pool: int = 0
+    train_pool_first: int = 10_000
+    train_roughness: tuple[float, ...] = ()
+    val_robots: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
+        pool = check_int("train_pool", self.train_pool, lo=0, hi=100_000)
+        first = check_int("train_pool_first", self.train_pool_first, lo=0, hi=2**62)
+        object.__setattr__(self, "train_pool", pool)
+        object.__setattr__(self, "train_pool_first", first)
+        if pool:
+            object.__setattr__(self, "train_terrains", tuple(range(first, first + pool)))
+        object.__setattr__(self, "train_roughness", tuple(map(float, self.train_roughness)))
+        if self.train_roughness and not pool:
+            raise ValueError("train_roughness is invalid without train_pool (the pool's mix)")
+        robots = tuple(check_int(f"val_robots[{i}]", n, lo=1, hi=1000)
+                       for i, n in enumerate(self.val_robots))  # fmt: skip
+        if len(set(robots)) != len(robots):
+            raise ValueError(f"val_robots={list(robots)} is invalid: give distinct team sizes")
+        object.__setattr__(self, "val_robots", robots)
         for name in ("train_terrains", "val_terrains", "test_terrains"):
             seeds = tuple(check_int(f"{name}[{i}]", s, lo=0, hi=2**63 - 1)
                           for i, s in enumerate(getattr(self, name)))  # fmt: skip
@@ -107,16 +137,23 @@ def terrain_specs(config: EnvConfig, episodes: int, offset: int) -> list[Episode
     return stratified_slice(grid, 10, 50, episodes)
 
 
+def on_terrain(config: EnvConfig, seed: int) -> EnvConfig:
+    """``config`` on the one procedural terrain ``seed`` (a training env's stack or pool
+    dropped, with the pool's roughness mix)."""
+    return config.replace(terrain_seed=int(seed), terrain_seeds=(), terrain_pool=0,
+                          pool_roughness=())  # fmt: skip
+
+
 def run_episodes(
     config: EnvConfig, make_policy: Callable[[], Any], by_terrain: dict[int, list[EpisodeSpec]]
 ) -> list[EpisodeResult]:
-    """Every terrain's episodes as one batch on the core (:func:`baselines.batch.run_batch`)."""
+    """Every terrain's episodes as one batch on the core (:func:`baselines.batch.run_batch`),
+    each on its own terrain alone (:func:`on_terrain`)."""
     from baselines.batch import run_batch
 
     results: list[EpisodeResult] = []
     for terrain, specs in by_terrain.items():
-        cfg = config.replace(terrain_seed=int(terrain))
-        results += run_batch(cfg, make_policy, specs)
+        results += run_batch(on_terrain(config, terrain), make_policy, specs)
     return results
 
 
@@ -172,6 +209,8 @@ def validation_callback(
         t: terrain_specs(config, protocol.val_episodes, offset=1_000_000 * (k + 1))
         for k, t in enumerate(protocol.val_terrains)
     }
+    sizes = protocol.val_robots or (config.robots.n_robots,)
+    configs = {n: config.replace(n_robots=n) for n in sizes}
 
     class Validate(BaseCallback):
         def __init__(self) -> None:
@@ -195,13 +234,15 @@ def validation_callback(
 
         def check(self) -> None:
             policy = PPOPolicy(self.model.policy, name="ppo")
-            results = run_episodes(config, lambda: policy, specs)
-            s = score(results, self.num_timesteps)
+            by_size = {n: run_episodes(c, lambda: policy, specs) for n, c in configs.items()}
+            s = score([r for rs in by_size.values() for r in rs], self.num_timesteps)
             best = s.better_than(self.best)
             if best:
                 self.best = s
                 save(out / "best" / "model", self.model)
-            self.log.write({**asdict(s), "success_rate": s.success_rate, "best": best})
+            found = {str(n): sum(r.found for r in rs) for n, rs in by_size.items()}
+            self.log.write({**asdict(s), "success_rate": s.success_rate, "best": best,
+                            "found_by_robots": found})  # fmt: skip
             self.logger.record("validation/success_rate", s.success_rate)
             if s.median_time_to_find_s is not None:
                 self.logger.record("validation/median_time_to_find_s", s.median_time_to_find_s)
@@ -274,7 +315,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         check_int("--episodes", args.episodes, lo=1, hi=500)
     except (OSError, ValueError) as exc:
         parser.error(str(exc))
-    base = spec.make().unwrapped.config
+    base = on_terrain(spec.make().unwrapped.config, int(proto["test_terrains"][0]))
     terrains = [int(t) for t in proto["test_terrains"]]
     by_terrain = grid_on_terrains(base, terrains, args.episodes)
     learned = f"ppo:{args.run / args.checkpoint}"

@@ -30,6 +30,7 @@ __all__ = [
     "load_settings",
     "parse_set",
     "protocol_of",
+    "train_terrain_overrides",
 ]
 
 #: The shipped settings file (package data, so it is found from a wheel install too).
@@ -52,6 +53,10 @@ DEFAULTS: dict[str, dict[str, Any]] = {
         "test_terrains": [],
         "val_episodes": 10,
         "val_every": 1_000_000,
+        "train_pool": 0,
+        "train_pool_first": 10_000,
+        "train_roughness": [],
+        "team_sizes": [],
     },
     "env": {},
     "ppo": {
@@ -125,6 +130,10 @@ _CHECKS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
         "test_terrains": lambda n, v: _seeds(n, v),
         "val_episodes": lambda n, v: check_int(n, v, lo=1, hi=500),
         "val_every": lambda n, v: check_int(n, v, lo=1, hi=10**12),
+        "train_pool": lambda n, v: check_int(n, v, lo=0, hi=100_000),
+        "train_pool_first": lambda n, v: check_int(n, v, lo=0, hi=2**62),
+        "train_roughness": lambda n, v: _reals(n, v, lo=1.0, hi=4.0),
+        "team_sizes": lambda n, v: _sizes(n, v),
     },
     "ppo": {
         "learning_rate": _pos,
@@ -166,6 +175,21 @@ def _seeds(name: str, v: Any) -> list[int]:
     return seeds
 
 
+def _reals(name: str, v: Any, *, lo: float, hi: float) -> list[float]:
+    if not isinstance(v, list | tuple) or len(v) > 64:
+        raise ValueError(f"{name}={v!r} is invalid: must be a list of at most 64 numbers")
+    return [check_real(f"{name}[{i}]", x, lo=lo, hi=hi) for i, x in enumerate(v)]
+
+
+def _sizes(name: str, v: Any) -> list[int]:
+    if not isinstance(v, list | tuple) or len(v) > 16:
+        raise ValueError(f"{name}={v!r} is invalid: must be a list of at most 16 team sizes")
+    sizes = [check_int(f"{name}[{i}]", n, lo=1, hi=1000) for i, n in enumerate(v)]
+    if len(set(sizes)) != len(sizes):
+        raise ValueError(f"{name}={sizes} is invalid: the team sizes must differ")
+    return sizes
+
+
 def _net_arch(name: str, v: Any) -> list[int]:
     if not isinstance(v, list | tuple) or not 1 <= len(v) <= 16:
         raise ValueError(f"{name}={v!r} is invalid: must be a list of 1 to 16 layer widths")
@@ -194,11 +218,36 @@ def check_settings(settings: dict[str, Any]) -> dict[str, Any]:
     run = out["run"]
     if out["policy"]["critic"] == "central" and run["vec"] != "core":
         raise ValueError("policy.critic = 'central' needs run.vec = 'core' (the team state)")
-    if run["train_terrains"] and run["vec"] != "core":
-        raise ValueError("run.train_terrains needs run.vec = 'core' (copies on several terrains)")
+    for key in ("train_terrains", "train_pool", "team_sizes"):
+        if run[key] and run["vec"] != "core":
+            raise ValueError(f"run.{key} needs run.vec = 'core' (the batched copies)")
+    if run["train_terrains"] and run["train_pool"]:
+        raise ValueError("run.train_terrains and run.train_pool are invalid together: give one")
+    if run["train_roughness"] and not run["train_pool"]:
+        raise ValueError("run.train_roughness needs run.train_pool (the pool's roughness mix)")
+    if run["train_pool"]:
+        try:  # the pool's memory and seeds, as the env checks them
+            make_config(out["run"]["scenario"], **{**out["env"], **_pool(run)})
+        except ValueError as exc:
+            raise ValueError(f"run.train_pool: {exc}") from None
     if run["val_terrains"]:
         protocol_of(out)  # disjoint seeds, or a ValueError naming them
     return out
+
+
+def _pool(run: dict[str, Any]) -> dict[str, Any]:
+    """``run.train_pool``'s env fields."""
+    return {"terrain_pool": int(run["train_pool"]), "terrain_seed": int(run["train_pool_first"]),
+            "pool_roughness": tuple(run["train_roughness"])}  # fmt: skip
+
+
+def train_terrain_overrides(settings: dict[str, Any]) -> dict[str, Any]:
+    """The training env's terrain fields: ``run.train_pool``'s pool, ``run.train_terrains``'
+    stack, or none (the scenario's terrain)."""
+    run = settings["run"]
+    if run["train_pool"]:
+        return _pool(run)
+    return {"terrain_seeds": tuple(run["train_terrains"])} if run["train_terrains"] else {}
 
 
 def protocol_of(settings: dict[str, Any]) -> Any:
@@ -208,13 +257,20 @@ def protocol_of(settings: dict[str, Any]) -> Any:
     run = settings["run"]
     if not run["val_terrains"]:
         return None
-    for name in ("train_terrains", "test_terrains"):
-        if not run[name]:
-            raise ValueError(f"run.val_terrains needs run.{name} too (disjoint terrain seeds)")
+    if not (run["train_terrains"] or run["train_pool"]):
+        raise ValueError(
+            "run.val_terrains needs run.train_terrains or run.train_pool too (disjoint "
+            "terrain seeds)"
+        )
+    if not run["test_terrains"]:
+        raise ValueError("run.val_terrains needs run.test_terrains too (disjoint terrain seeds)")
+    train = tuple(run["train_terrains"]) or (int(run["train_pool_first"]),)
     return Protocol(
-        train_terrains=tuple(run["train_terrains"]), val_terrains=tuple(run["val_terrains"]),
+        train_terrains=train, val_terrains=tuple(run["val_terrains"]),
         test_terrains=tuple(run["test_terrains"]), val_episodes=int(run["val_episodes"]),
-        val_every=int(run["val_every"]),
+        val_every=int(run["val_every"]), train_pool=int(run["train_pool"]),
+        train_pool_first=int(run["train_pool_first"]),
+        train_roughness=tuple(run["train_roughness"]), val_robots=tuple(run["team_sizes"]),
     )  # fmt: skip
 
 

@@ -61,6 +61,9 @@ class TerrainConfig:
         terrain_pool: ``K`` > 0: a pool of ``K`` procedural terrains, seeds ``terrain_seed``
             .. ``terrain_seed + K - 1``, generated once; every episode draws one, uniformly,
             from its own terrain stream at reset. 0: no pool.
+        pool_roughness: Roughness settings of the pool (``terrain_pool`` only): the pool's
+            terrain of seed ``s`` is generated with ``pool_roughness[s % R]`` instead of
+            ``roughness`` (each in [1, 4]); empty: every pool terrain has ``roughness``.
 
     A terrain stack (either of the last two) holds ``G`` or ``K`` maps of ``rows x cols``
     float64 heights in memory, shared by every search: at most
@@ -76,6 +79,7 @@ class TerrainConfig:
     heightmap: HeightMap | None = None
     terrain_seeds: tuple[int, ...] = ()
     terrain_pool: int = 0
+    pool_roughness: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         shape = self.grid_shape
@@ -101,6 +105,7 @@ class TerrainConfig:
                 f"got {type(self.heightmap).__name__}"
             )
         self._check_stack()
+        self._check_pool_roughness()
 
     def _check_stack(self) -> None:
         """``terrain_seeds`` / ``terrain_pool``: valid, not both, procedural, within memory."""
@@ -138,6 +143,27 @@ class TerrainConfig:
             )
         if pool and self.terrain_seed + pool - 1 > 2**63 - 1:  # type: ignore[operator]
             raise ValueError(f"terrain_pool={pool} is invalid: its seeds pass 2**63 - 1")
+
+    def _check_pool_roughness(self) -> None:
+        mix = self.pool_roughness
+        if isinstance(mix, str | bytes) or not hasattr(mix, "__iter__") or len(mix) > 64:
+            raise ValueError(
+                f"pool_roughness={mix!r} is invalid: must be a sequence of at most 64 "
+                "roughness values in [1, 4]"
+            )
+        mix = tuple(check_real(f"pool_roughness[{i}]", r, lo=1.0, hi=4.0)
+                    for i, r in enumerate(mix))  # fmt: skip
+        set_field(self, "pool_roughness", mix)
+        if mix and not self.terrain_pool:
+            raise ValueError(
+                "pool_roughness is invalid without terrain_pool: it sets the roughness of the "
+                "pool's terrains"
+            )
+
+    def roughness_of(self, seed: int) -> float:
+        """The roughness of the procedural terrain of ``seed`` in this config's stack."""
+        mix = self.pool_roughness
+        return mix[seed % len(mix)] if mix else self.roughness
 
     @property
     def stack_seeds(self) -> tuple[int, ...]:

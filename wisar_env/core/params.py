@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import weakref
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -173,18 +174,31 @@ def _generate(cfg: EnvConfig, seed: int) -> HeightMap:
     tc = cfg.terrain
     return HeightMap.generate(
         np.random.default_rng(seed), shape=tc.grid_shape,
-        cell_size_m=tc.cell_size_m, relief_m=tc.relief_m, roughness=tc.roughness,
+        cell_size_m=tc.cell_size_m, relief_m=tc.relief_m, roughness=tc.roughness_of(seed),
     )  # fmt: skip
 
 
+#: The terrain stacks alive in this process, by what generates them: parameters of one stack
+#: (e.g. the team sizes of one training run, each its own batch) share its heights.
+_STACKS: weakref.WeakValueDictionary[tuple[Any, ...], np.ndarray] = weakref.WeakValueDictionary()
+
+
 def _stack(cfg: EnvConfig, first: HeightMap) -> F64:
-    """(T, rows, cols) read-only heights: ``first`` alone, or the scenario's stack."""
-    seeds = cfg.terrain.stack_seeds
+    """(T, rows, cols) read-only heights: ``first`` alone, or the scenario's stack (the one
+    already in memory when another config generates the same terrains)."""
+    tc = cfg.terrain
+    seeds = tc.stack_seeds
+    key = (tc.grid_shape, tc.cell_size_m, tc.relief_m, seeds,
+           tuple(tc.roughness_of(s) for s in seeds))  # fmt: skip
+    if seeds and (cached := _STACKS.get(key)) is not None:
+        return cached
     heights = np.empty((max(1, len(seeds)), *first.shape))
     heights[0] = first.heights_m
     for t, seed in enumerate(seeds[1:], start=1):  # one map at a time: nothing else is kept
         heights[t] = _generate(cfg, seed).heights_m
     heights.flags.writeable = False
+    if seeds:
+        _STACKS[key] = heights
     return heights
 
 

@@ -1,0 +1,198 @@
+"""Training on a terrain per episode and on every team size at once: the pool's roughness mix,
+the stack shared between team sizes, the team-mix VecEnv (its groups are the single-size
+VecEnvs, its padded team state), validation on the validation terrain at every size, and a
+short run with all of it and the centralised critic."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import wisar_env
+from training.core_vec_env import CoreVecEnv
+from training.env_spec import EnvSpec
+from training.team_mix import TeamMixVecEnv, pad_team_state
+from wisar_env.terrain import HeightMap
+
+SPEC = EnvSpec("tiny", {"time_limit_s": 600.0, "n_obs_teammates": 1})
+POOL = {"terrain_pool": 4, "terrain_seed": 20, "pool_roughness": (1.5, 3.5)}
+
+
+def test_pool_roughness_sets_each_pool_terrain_by_its_seed() -> None:
+    """The pool's terrain of seed s is the map HeightMap.generate draws from seed s with
+    pool_roughness[s % R]; without pool_roughness every pool terrain has ``roughness``."""
+    from wisar_env.core.params import make_params
+
+    cfg = wisar_env.make_config("tiny", **POOL)
+    heights = make_params(cfg).heights
+    tc = cfg.terrain
+    for k, seed in enumerate(range(20, 24)):
+        rough = (1.5, 3.5)[seed % 2]
+        assert tc.roughness_of(seed) == rough
+        ref = HeightMap.generate(np.random.default_rng(seed), shape=tc.grid_shape,
+                                 cell_size_m=tc.cell_size_m, relief_m=tc.relief_m,
+                                 roughness=rough)  # fmt: skip
+        np.testing.assert_array_equal(heights[k], ref.heights_m)
+    plain = make_params(wisar_env.make_config("tiny", terrain_pool=4, terrain_seed=20)).heights
+    assert not np.array_equal(plain[1], heights[1])  # seed 21: roughness 3.5, not 3.0
+    assert wisar_env.make_config("tiny").terrain.roughness_of(21) == 3.0
+
+
+def test_pool_roughness_is_checked() -> None:
+    with pytest.raises(ValueError, match=r"pool_roughness\[1\]=0\.5 is invalid.*\[1, 4\]"):
+        wisar_env.make_config("tiny", terrain_pool=3, pool_roughness=(2.0, 0.5))
+    with pytest.raises(ValueError, match="pool_roughness is invalid without terrain_pool"):
+        wisar_env.make_config("tiny", pool_roughness=(2.0,))
+    with pytest.raises(ValueError, match="at most 64"):
+        wisar_env.make_config("tiny", terrain_pool=3, pool_roughness=[2.0] * 65)
+
+
+def test_configs_of_one_stack_share_its_heights() -> None:
+    """Two team sizes on one pool hold one stack in memory (a run's groups), a different pool
+    its own."""
+    from wisar_env.core.params import make_params
+
+    a = make_params(wisar_env.make_config("tiny", n_robots=2, **POOL))
+    b = make_params(wisar_env.make_config("tiny", n_robots=4, **POOL))
+    c = make_params(wisar_env.make_config("tiny", n_robots=4, **{**POOL, "terrain_seed": 21}))
+    assert a.heights is b.heights and not a.heights.flags.writeable
+    assert c.heights is not a.heights
+    np.testing.assert_array_equal(c.heights[:3], a.heights[1:])
+
+
+def test_pad_team_state_lays_every_size_out_alike() -> None:
+    """Positions and velocities padded to n_max robots, then the rest, then the mask."""
+    n, n_max, rest = 2, 3, 5
+    state = np.arange(4 * n + rest, dtype=np.float32) + 1.0  # p p p p v v v v r r r r r
+    out = pad_team_state(state[None], n, n_max)[0]
+    assert out.shape == (4 * n_max + rest + n_max,)
+    np.testing.assert_array_equal(out[:6], [1, 2, 3, 4, 0, 0])
+    np.testing.assert_array_equal(out[6:12], [5, 6, 7, 8, 0, 0])
+    np.testing.assert_array_equal(out[12:17], state[8:])
+    np.testing.assert_array_equal(out[17:], [1, 1, 0])
+    full = pad_team_state(np.ones((2, 4 * n_max + rest), np.float32), n_max, n_max)
+    np.testing.assert_array_equal(full, np.ones((2, 4 * n_max + rest + n_max)))
+
+
+def test_team_mix_groups_are_the_single_size_vec_envs() -> None:
+    """Each size's block of the mix steps as that size's CoreVecEnv with its seeds (copy i of
+    group g is seeded seed + g n_envs + i), on the same pool; the team state is padded."""
+    mix = TeamMixVecEnv(SPEC, 2, [2, 4], seed=7, terrains=POOL, central_state=True)
+    assert mix.num_envs == 2 * 2 + 2 * 4 and mix.obs_dim == mix.groups[0].obs_dim
+    solo = [CoreVecEnv(EnvSpec("tiny", {**SPEC.overrides, "n_robots": n}), 2, seed=7 + 2 * g,
+                       terrains=POOL, central_state=True)
+            for g, n in enumerate((2, 4))]  # fmt: skip
+    d, bounds = mix.obs_dim, (0, 4, 12)
+    rng = np.random.default_rng(0)
+    obs = [mix.reset(), *(s.reset() for s in solo)]
+    ended = 0
+    for _ in range(25):
+        a = rng.uniform(-1, 1, (mix.num_envs, 2)).astype(np.float32)
+        got = mix.step(a)
+        for g, s in enumerate(solo):
+            lo, hi = bounds[g], bounds[g + 1]
+            ref = s.step(a[lo:hi])
+            np.testing.assert_array_equal(got[0][lo:hi, :d], ref[0][:, :d])
+            n = s.n_agents
+            np.testing.assert_array_equal(got[0][lo:hi, d:], pad_team_state(ref[0][:, d:], n, 4))
+            np.testing.assert_array_equal(got[1][lo:hi], ref[1])
+            np.testing.assert_array_equal(got[2][lo:hi], ref[2])
+            for k in np.flatnonzero(ref[2]):
+                ended += 1
+                term = got[3][lo + k]["terminal_observation"]
+                assert term.shape == (mix.observation_space.shape[0],)
+                np.testing.assert_array_equal(term[d:], pad_team_state(
+                    ref[3][k]["terminal_observation"][d:], n, 4))  # fmt: skip
+    assert obs[0].shape == (12, mix.observation_space.shape[0])
+    assert ended >= 1  # 600 s episodes of 30 s decisions: every copy ended once
+    assert mix.get_attr("n_agents", [0, 5]) == [2, 4]
+    assert mix.env_method("team_states", indices=[11])[0].shape[0] == 2
+
+
+def test_team_mix_is_checked() -> None:
+    with pytest.raises(ValueError, match="two or more distinct sizes"):
+        TeamMixVecEnv(SPEC, 1, [4])
+    with pytest.raises(ValueError, match=r"observation lengths differ.*n_obs_teammates"):
+        TeamMixVecEnv(EnvSpec("tiny", {}), 1, [2, 4])
+
+
+def test_validation_runs_on_the_validation_terrain_alone() -> None:
+    """A training env's stack or pool is dropped for validation (regression: with
+    terrain_seeds the checks ran on the stack's first terrain, a training terrain)."""
+    from baselines import make_policy
+    from baselines.batch import run_batch
+    from training.protocol import on_terrain, run_episodes, terrain_specs
+
+    cfg = wisar_env.make_config("tiny", terrain_seeds=(1, 2))
+    specs = terrain_specs(cfg, 6, offset=0)
+    got = run_episodes(cfg, lambda: make_policy("basic_motion"), {3: specs})
+    ref = run_batch(wisar_env.make_config("tiny", terrain_seed=3),
+                    lambda: make_policy("basic_motion"), specs)  # fmt: skip
+    assert got == ref
+    wrong = run_batch(wisar_env.make_config("tiny", terrain_seed=1),
+                      lambda: make_policy("basic_motion"), specs)  # fmt: skip
+    assert [r.time_to_find_s for r in got] != [r.time_to_find_s for r in wrong]
+    pool = on_terrain(wisar_env.make_config("tiny", **POOL), 9).terrain
+    assert (pool.terrain_seed, pool.terrain_pool, pool.pool_roughness, pool.stack_seeds) == (
+        9,
+        0,
+        (),
+        (),
+    )
+
+
+def test_pool_and_team_settings_are_checked() -> None:
+    from training.ppo import load_settings
+
+    with pytest.raises(ValueError, match=r"train_terrains and run\.train_pool"):
+        load_settings(None, ["run.train_terrains=[1]", "run.train_pool=4"])
+    with pytest.raises(ValueError, match=r"train_roughness needs run\.train_pool"):
+        load_settings(None, ["run.train_roughness=[2.0]"])
+    with pytest.raises(ValueError, match=r"run\.train_roughness\[0\]=9.*\[1, 4\]"):
+        load_settings(None, ["run.train_pool=4", "run.train_roughness=[9]"])
+    with pytest.raises(ValueError, match="team sizes must differ"):
+        load_settings(None, ["run.team_sizes=[6, 6]"])
+    with pytest.raises(ValueError, match=r"run\.team_sizes needs run\.vec = 'core'"):
+        load_settings(None, ["run.team_sizes=[2, 4]", "run.vec='supersuit'"])
+    with pytest.raises(ValueError, match=r"run\.train_pool: terrain_pool=.*invalid"):
+        load_settings(None, ["run.train_pool=99999"])  # beyond the memory cap of the stack
+    with pytest.raises(ValueError, match="disjoint"):  # the pool's seeds meet a val terrain
+        load_settings(None, ["run.train_pool=10", "run.train_pool_first=200",
+                             "run.val_terrains=[205]", "run.test_terrains=[300]"])  # fmt: skip
+
+
+def test_pool_mix_run_validates_every_size(tmp_path: Path) -> None:
+    """wisar-train with a terrain pool, two team sizes and the centralised critic: the
+    protocol records the pool's seeds and the sizes, every check plays every size on the
+    validation terrain, and the kept policy plays either size."""
+    from tests.test_training import _train
+    from training.policy import PPOPolicy
+
+    out = _train(
+        tmp_path, "--vec", "core", "--n-envs", "1", "--set", "run.train_pool=3",
+        "--set", "run.train_pool_first=20", "--set", "run.train_roughness=[2.0, 3.0]",
+        "--set", "run.team_sizes=[2, 4]", "--set", "env.n_obs_teammates=1",
+        "--set", "run.val_terrains=[3]", "--set", "run.test_terrains=[4]",
+        "--set", "run.val_episodes=2", "--set", "run.val_every=256",
+        "--set", "policy.critic='central'",
+    )  # fmt: skip
+    protocol = json.loads((out / "protocol.json").read_text())
+    assert protocol["train_terrains"] == [20, 21, 22] and protocol["train_pool"] == 3
+    assert protocol["val_robots"] == [2, 4] and protocol["train_roughness"] == [2.0, 3.0]
+    checks = [json.loads(x) for x in (out / "validation.jsonl").read_text().splitlines()]
+    assert len(checks) >= 2
+    for c in checks:
+        assert c["episodes"] == 4 and sum(c["found_by_robots"].values()) == c["found"]
+    assert sorted(p.name for p in out.glob("episodes_*robots.csv")) == [
+        "episodes_2robots.csv",
+        "episodes_4robots.csv",
+    ]
+    policy = PPOPolicy.load(out / "best")
+    for n in (2, 4):
+        env = wisar_env.parallel_env("tiny", n_robots=n, n_obs_teammates=1, time_limit_s=600.0)
+        obs, _ = env.reset(seed=0)
+        actions = policy.act(obs, env)
+        assert len(actions) == n and all(a.shape == (2,) for a in actions.values())
