@@ -196,3 +196,46 @@ def test_pool_mix_run_validates_every_size(tmp_path: Path) -> None:
         obs, _ = env.reset(seed=0)
         actions = policy.act(obs, env)
         assert len(actions) == n and all(a.shape == (2,) for a in actions.values())
+
+
+def test_recurrent_policy_trains_saves_and_remembers(tmp_path: Path) -> None:
+    """policy.lstm_hidden_size > 0 trains sb3-contrib's RecurrentPPO; the safe checkpoint
+    rebuilds its LSTM; acting carries each robot's state (the same observation after another
+    history gives another action) from zeros at every episode start; the batched evaluator
+    plays the episodes of the single env."""
+    import dataclasses
+
+    from baselines.batch import run_batch
+    from baselines.evaluate import episode_grid, run_episode, stratified_slice
+    from tests.test_training import _train
+    from training.policy import PPOPolicy
+
+    out = _train(tmp_path, "--vec", "core", "--set", "policy.lstm_hidden_size=8")
+    policy = PPOPolicy.load(out)
+    assert policy.recurrent and policy.model.lstm_output_dim == 8
+    env = wisar_env.parallel_env("tiny", time_limit_s=600.0)
+    obs, _ = env.reset(seed=0)
+    policy.reset(env, 0)
+    first = policy.act(obs, env)
+    again = policy.act(obs, env)  # same observations, one step of memory later
+    assert any(not np.array_equal(first[a], again[a]) for a in first)
+    policy.reset(env, 0)
+    fresh = policy.act(obs, env)
+    assert all(np.array_equal(first[a], fresh[a]) for a in first)
+    cfg = wisar_env.make_config("tiny", time_limit_s=600.0)
+    specs = stratified_slice(episode_grid(cfg.target.profile.speed_pdf), 10, 50, 4)
+    got = run_batch(cfg, lambda: policy, specs)
+    for spec, res in zip(specs, got, strict=True):
+        ref, _ = run_episode(wisar_env.parallel_env(cfg), policy, spec)
+        a, b = dataclasses.asdict(res), dataclasses.asdict(ref)
+        assert (a["found"], a["clues_found"]) == (b["found"], b["clues_found"])
+        assert abs(a["steps"] - b["steps"]) <= 1
+
+
+def test_recurrent_settings_are_checked() -> None:
+    from training.ppo import load_settings
+
+    with pytest.raises(ValueError, match=r"recurrent policy.*critic = 'shared'"):
+        load_settings(None, ["policy.lstm_hidden_size=16", "policy.critic='central'"])
+    with pytest.raises(ValueError, match=r"policy\.lstm_hidden_size=-1 is invalid"):
+        load_settings(None, ["policy.lstm_hidden_size=-1"])

@@ -53,6 +53,7 @@ VERSION = 1
 _ACTIVATIONS = ("tanh", "relu")
 _MAX_WIDTH = 65_536
 _MAX_OBS = 10_000_000
+_MAX_LSTM = 4096  # the hidden size of a recurrent policy
 _MAX_PARAMS = 50_000_000  # 200 MB of float32: a description cannot ask for more
 
 
@@ -199,12 +200,18 @@ def _net_from_json(d: Any) -> dict[str, Any]:
     obs_dim = d.get("critic_obs_dim")
     if obs_dim is not None:
         obs_dim = _int("policy.critic_obs_dim", obs_dim, 1, 10**7)
+    lstm = d.get("lstm_hidden_size")
+    if lstm is not None:
+        lstm = _int("policy.lstm_hidden_size", lstm, 1, _MAX_LSTM)
+        if obs_dim is not None:
+            raise _bad("policy.lstm_hidden_size", "a recurrent policy has no centralised critic")
     return {
         "net_arch": net,
         "activation": act,
         "log_std_init": _num("policy.log_std_init", d.get("log_std_init", 0.0)),
         "ortho_init": ortho,
         "critic_obs_dim": obs_dim,
+        "lstm_hidden_size": lstm,
     }
 
 
@@ -223,7 +230,9 @@ def validate_description(d: Any) -> dict[str, Any]:
     act = _space_from_json("action_space", d.get("action_space"))
     n_in = math.prod(obs.shape)
     n_out = int(act.n) if act.shape == () else math.prod(act.shape)
-    params = 0
+    params, h = 0, net["lstm_hidden_size"]
+    if h is not None:  # an LSTM each for the actor and the critic, then the MLPs on its output
+        params, n_in = 2 * 4 * (n_in * h + h * h + 2 * h), h
     for head, out in (("pi", n_out), ("vf", 1)):
         widths = [n_in, *net["net_arch"][head], out]
         params += sum(a * b + b for a, b in itertools.pairwise(widths))
@@ -249,7 +258,9 @@ def _activation(name: str) -> Any:
 
 
 def build_policy(description: dict[str, Any]) -> Any:
-    """A fresh ``ActorCriticPolicy`` with the described spaces and network (random weights)."""
+    """A fresh ``ActorCriticPolicy`` with the described spaces and network (random weights):
+    with a centralised critic a :class:`~training.central_critic.CentralCriticPolicy`, with
+    ``lstm_hidden_size`` sb3-contrib's ``RecurrentActorCriticPolicy`` (``RecurrentPPO``)."""
     from stable_baselines3.common.policies import ActorCriticPolicy
 
     net = _net_from_json(description["policy"])
@@ -266,6 +277,13 @@ def build_policy(description: dict[str, Any]) -> Any:
         return CentralCriticPolicy(
             obs, _space_from_json("action_space", description["action_space"]), lambda _: 0.0,
             obs_dim=net["critic_obs_dim"], **kwargs,
+        )  # fmt: skip
+    if net["lstm_hidden_size"] is not None:
+        from sb3_contrib.common.recurrent.policies import RecurrentActorCriticPolicy
+
+        return RecurrentActorCriticPolicy(
+            obs, _space_from_json("action_space", description["action_space"]), lambda _: 0.0,
+            lstm_hidden_size=net["lstm_hidden_size"], **kwargs,
         )  # fmt: skip
     return ActorCriticPolicy(
         obs,
@@ -293,6 +311,11 @@ def describe(
             "log_std_init": float(log_std),
             "ortho_init": bool(policy.ortho_init),
             "critic_obs_dim": getattr(policy, "obs_dim", None),
+            **(
+                {"lstm_hidden_size": int(policy.lstm_output_dim)}
+                if hasattr(policy, "lstm_output_dim")
+                else {}
+            ),
         },
         "observation_space": _space_to_json(policy.observation_space),
         "action_space": _space_to_json(policy.action_space),

@@ -7,6 +7,8 @@ never imports this package.
 The evaluator (:mod:`baselines.evaluate`) calls ``policy.reset(env, seed)`` after each
 ``env.reset`` and ``policy.act(observations, env)`` every step. All live robots share the one
 network (parameter sharing), so their observations go through ``model.predict`` as one batch.
+A recurrent model (sb3-contrib's ``RecurrentPPO``) carries each robot's LSTM state from step to
+step, from zeros at every episode start.
 """
 
 from __future__ import annotations
@@ -51,6 +53,7 @@ class PPOPolicy:
         self.deterministic = deterministic
         self.num_timesteps = 0
         self._checked: int | None = None
+        self._memory: Any = None  # a recurrent model's LSTM state of the episode's robots
 
     @classmethod
     def load(
@@ -100,6 +103,7 @@ class PPOPolicy:
         Raises:
             ValueError: If the observation or action shape differs from the model's.
         """
+        self._memory = None
         raw = env.unwrapped
         if self._checked == id(raw):
             return
@@ -147,15 +151,31 @@ class PPOPolicy:
         obs_dim = getattr(self.model, "obs_dim", None)
         return tuple(self.model.observation_space.shape) if obs_dim is None else (int(obs_dim),)
 
+    @property
+    def recurrent(self) -> bool:
+        """Whether the model carries an LSTM state from step to step."""
+        return hasattr(self.model, "lstm_actor")
+
     def predict(self, obs: NDArray[np.float32]) -> NDArray[Any]:
         """(m, 2) actions of ``m`` robots' observations (m, D) (zeros stand in for the team
-        state of a centralised critic: the actor never reads it)."""
+        state of a centralised critic: the actor never reads it); a recurrent model continues
+        the episode's LSTM state (:meth:`reset` starts it afresh)."""
+        actions, self._memory = self.step(obs, self._memory)
+        return actions
+
+    def step(self, obs: NDArray[np.float32], memory: Any = None) -> tuple[NDArray[Any], Any]:
+        """(m, 2) actions and the LSTM state after them (None for a feed-forward model);
+        ``memory`` is the state of the same ``m`` robots after their previous step (None: an
+        episode start)."""
         full = self.model.observation_space.shape[0]
         if obs.shape[1] != full:
             obs = np.concatenate([obs, np.zeros((obs.shape[0], full - obs.shape[1]), obs.dtype)],
                                  axis=1)  # fmt: skip
-        actions, _ = self.model.predict(obs, deterministic=self.deterministic)
-        return np.asarray(actions)
+        if not self.recurrent:
+            actions, _ = self.model.predict(obs, deterministic=self.deterministic)
+            return np.asarray(actions), None
+        actions, memory = self.model.predict(obs, state=memory, deterministic=self.deterministic)
+        return np.asarray(actions), memory
 
     def batched(self, policies: Any) -> BatchPPOPolicy:
         """The batched version (:func:`baselines.batch.run_batch`): one ``predict`` for every
@@ -173,6 +193,7 @@ class BatchPPOPolicy:
     def __init__(self, policy: PPOPolicy) -> None:
         self.policy = policy
         self.name = policy.name
+        self._memory: Any = None  # a recurrent model's LSTM state of every robot
 
     def start(self, view: Any, config: Any, seeds: Any) -> None:
         """Check that the scenario's observation size is the model's.
@@ -191,13 +212,18 @@ class BatchPPOPolicy:
             )
         if config.robots.action_type != "continuous":
             raise ValueError(f"{self.name}: the batched evaluator needs continuous actions")
+        self._memory = None
 
     def act(self, view: Any, live: NDArray[np.bool_], obs: NDArray[np.float32]) -> NDArray[Any]:
-        """(B, n, 2) deterministic actions (zeros for the searches that have ended)."""
+        """(B, n, 2) deterministic actions (zeros for the searches that have ended; a
+        recurrent model steps every robot, so each keeps its own LSTM state)."""
         b, n, d = obs.shape
         out = np.zeros((b, n, 2), dtype=np.float32)
         idx = np.flatnonzero(live)
-        if idx.size:
+        if self.policy.recurrent:
+            act, self._memory = self.policy.step(obs.reshape(-1, d), self._memory)
+            out[idx] = np.asarray(act, dtype=np.float32).reshape(b, n, 2)[idx]
+        elif idx.size:
             act = self.policy.predict(obs[idx].reshape(-1, d))
             out[idx] = np.asarray(act, dtype=np.float32).reshape(idx.size, n, 2)
         return out

@@ -161,14 +161,19 @@ def _policy(settings: dict[str, Any], venv: Any, ck: Any) -> tuple[Any, dict[str
     if ck is not None:  # the network the weights were trained with
         net = ck.description["policy"]
         arch, activation, log_std = net["net_arch"], net["activation"], net["log_std_init"]
+        lstm = int(net.get("lstm_hidden_size") or 0)
     else:
         a = list(pol["net_arch"])
         arch, activation, log_std = {"pi": a, "vf": a}, pol["activation"], pol["log_std_init"]
-    policy_kwargs = {
+        lstm = int(pol["lstm_hidden_size"])
+    policy_kwargs: dict[str, Any] = {
         "net_arch": arch,
         "activation_fn": torch.nn.Tanh if activation == "tanh" else torch.nn.ReLU,
         "log_std_init": float(log_std),
     }
+    if lstm:  # sb3-contrib's RecurrentPPO: an LSTM before the actor's and critic's MLPs
+        policy_kwargs["lstm_hidden_size"] = lstm
+        return "MlpLstmPolicy", policy_kwargs
     policy_class: Any = "MlpPolicy"
     if pol["critic"] == "central":  # actor: own observation; critic: team state
         from training.central_critic import CentralCriticPolicy
@@ -195,10 +200,16 @@ def _model(settings: dict[str, Any], venv: Any, ck: Any, resume: Path | None) ->
     Raises:
         ValueError: If the checkpoint's observation shape is not the env's (``venv`` closed).
     """
-    from stable_baselines3 import PPO
-
     policy_class, policy_kwargs = _policy(settings, venv, ck)
-    model = PPO(policy_class, venv, seed=int(settings["run"]["seed"]), device="cpu",
+    if policy_class == "MlpLstmPolicy":
+        from sb3_contrib import RecurrentPPO
+
+        algo: Any = RecurrentPPO
+    else:
+        from stable_baselines3 import PPO
+
+        algo = PPO
+    model = algo(policy_class, venv, seed=int(settings["run"]["seed"]), device="cpu",
                 policy_kwargs=policy_kwargs, verbose=0, **_ppo_kwargs(settings))  # fmt: skip
     if ck is not None:
         if ck.policy.observation_space.shape != model.observation_space.shape:

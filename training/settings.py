@@ -77,6 +77,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
         "activation": "tanh",
         "log_std_init": 0.0,
         "critic": "shared",
+        "lstm_hidden_size": 0,
     },
 }
 
@@ -156,6 +157,7 @@ _CHECKS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
         "activation": lambda n, v: check_choice(n, v, _ACTIVATIONS),
         "log_std_init": lambda n, v: check_real(n, v, lo=-20.0, hi=20.0),
         "critic": lambda n, v: check_choice(n, v, ("shared", "central")),
+        "lstm_hidden_size": lambda n, v: check_int(n, v, lo=0, hi=4096),
     },
 }
 
@@ -216,6 +218,10 @@ def check_settings(settings: dict[str, Any]) -> dict[str, Any]:
     except ValueError as exc:
         raise ValueError(f"env: {exc}") from None
     run = out["run"]
+    if out["policy"]["lstm_hidden_size"] and out["policy"]["critic"] == "central":
+        raise ValueError(
+            "policy.lstm_hidden_size > 0 (a recurrent policy) needs policy.critic = 'shared'"
+        )
     if out["policy"]["critic"] == "central" and run["vec"] != "core":
         raise ValueError("policy.critic = 'central' needs run.vec = 'core' (the team state)")
     for key in ("train_terrains", "train_pool", "team_sizes"):
