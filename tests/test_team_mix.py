@@ -239,3 +239,38 @@ def test_recurrent_settings_are_checked() -> None:
         load_settings(None, ["policy.lstm_hidden_size=16", "policy.critic='central'"])
     with pytest.raises(ValueError, match=r"policy\.lstm_hidden_size=-1 is invalid"):
         load_settings(None, ["policy.lstm_hidden_size=-1"])
+
+
+def test_validation_baselines_are_the_scripted_finds_on_the_checks_episodes(
+    tmp_path: Path,
+) -> None:
+    """``python -m training.protocol RUN --validation-baselines`` stores each scripted
+    policy's finds on the run's validation episodes (every size, the checks' seeds), which
+    plot_curve --ref-file draws; the protocol reloads from protocol.json."""
+    from baselines import make_policy
+    from baselines.batch import run_batch
+    from training.plot_curve import load_refs
+    from training.protocol import Protocol, main, terrain_specs
+
+    proto = Protocol(train_terrains=(1,), val_terrains=(3, 5), test_terrains=(4,),
+                     val_episodes=3, val_robots=(2, 4), train_pool=2, train_pool_first=20)  # fmt: skip
+    run = tmp_path / "run"
+    run.mkdir()
+    proto.save(run)
+    assert Protocol.load(run / "protocol.json") == proto
+    EnvSpec("tiny", {"time_limit_s": 600.0}).save(run, wisar_env.make_config("tiny"))
+    assert main([str(run), "--validation-baselines", "--policies", "basic_motion"]) == 0
+    stored = json.loads((run / "baselines_validation.json").read_text())
+    found = 0
+    for n in (2, 4):
+        for k, t in enumerate((3, 5)):
+            cfg = wisar_env.make_config("tiny", terrain_seed=t, n_robots=n, time_limit_s=600.0)
+            specs = terrain_specs(cfg, 3, offset=1_000_000 * (k + 1))
+            found += sum(r.found for r in run_batch(cfg, lambda: make_policy("basic_motion"),
+                                                    specs))  # fmt: skip
+    assert stored["policies"] == {"basic_motion": {"found": found, "episodes": 12}}
+    assert load_refs(run / "baselines_validation.json") == {
+        "basic_motion (validation episodes)": found / 12}
+    (run / "protocol.json").write_text('{"bogus": 1}')
+    with pytest.raises(ValueError, match="unknown protocol fields"):
+        Protocol.load(run / "protocol.json")

@@ -19,10 +19,11 @@ and every validation is appended to ``validation.jsonl`` (the learning curve of 
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -49,7 +50,9 @@ __all__ = [
     "run_episodes",
     "score",
     "terrain_specs",
+    "validation_baselines",
     "validation_callback",
+    "validation_set",
 ]
 
 SELECTION_RULE = (
@@ -129,6 +132,22 @@ class Protocol:
         atomic_write_text(path, json.dumps(self.as_dict(), indent=1) + "\n")
         return path
 
+    @classmethod
+    def load(cls, path: Path) -> Protocol:
+        """A run's ``protocol.json`` (the fields checked again).
+
+        Raises:
+            ValueError: On an unknown field or an invalid value (named).
+        """
+        data = json.loads(path.read_text())
+        data.pop("selection_rule", None)
+        names = {f.name for f in fields(cls)}
+        if not isinstance(data, dict) or set(data) - names:
+            raise ValueError(f"{path}: unknown protocol fields {sorted(set(data) - names)}")
+        values: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v
+                                  for k, v in data.items()}  # fmt: skip
+        return cls(**values)
+
 
 def terrain_specs(config: EnvConfig, episodes: int, offset: int) -> list[EpisodeSpec]:
     """``episodes`` episodes of the 10 x 50 grid spread over speeds and directions, seeded
@@ -190,6 +209,36 @@ def score(results: Sequence[EpisodeResult], agent_steps: int) -> ValidationScore
     )  # fmt: skip
 
 
+def validation_set(
+    protocol: Protocol, config: EnvConfig
+) -> tuple[dict[int, EnvConfig], dict[int, list[EpisodeSpec]]]:
+    """The validation episodes: a config per team size (``val_robots``, else the training
+    env's) and per validation terrain its ``val_episodes`` episodes (seeds offset
+    ``1,000,000 (k + 1)`` on the ``k``-th terrain), the same at every check."""
+    specs = {
+        t: terrain_specs(config, protocol.val_episodes, offset=1_000_000 * (k + 1))
+        for k, t in enumerate(protocol.val_terrains)
+    }
+    sizes = protocol.val_robots or (config.robots.n_robots,)
+    return {n: config.replace(n_robots=n) for n in sizes}, specs
+
+
+def validation_baselines(
+    protocol: Protocol, config: EnvConfig, policies: Sequence[str]
+) -> dict[str, dict[str, int]]:
+    """Each scripted policy's finds on the validation episodes (all sizes together): the
+    reference lines of the learning curve (``baselines_validation.json``)."""
+    from baselines import make_policy
+
+    configs, specs = validation_set(protocol, config)
+    out: dict[str, dict[str, int]] = {}
+    for name in policies:
+        factory = functools.partial(make_policy, name)
+        results = [r for c in configs.values() for r in run_episodes(c, factory, specs)]
+        out[name] = {"found": sum(r.found for r in results), "episodes": len(results)}
+    return out
+
+
 def validation_callback(
     protocol: Protocol, config: EnvConfig, out: Path, save: Callable[[Path, Any], Path]
 ) -> Any:
@@ -205,12 +254,7 @@ def validation_callback(
 
     from training.policy import PPOPolicy
 
-    specs = {
-        t: terrain_specs(config, protocol.val_episodes, offset=1_000_000 * (k + 1))
-        for k, t in enumerate(protocol.val_terrains)
-    }
-    sizes = protocol.val_robots or (config.robots.n_robots,)
-    configs = {n: config.replace(n_robots=n) for n in sizes}
+    configs, specs = validation_set(protocol, config)
 
     class Validate(BaseCallback):
         def __init__(self) -> None:
@@ -270,6 +314,27 @@ def _test_task(
     return [{**asdict(r), "policy": policy_spec, "robots": n, "terrain": terrain} for r in results]
 
 
+def _write_validation_baselines(
+    run: Path, out: Path, config: EnvConfig, policies: Sequence[str]
+) -> int:
+    """``--validation-baselines``: write ``out/baselines_validation.json``."""
+    protocol = Protocol.load(run / "protocol.json")
+    counts = validation_baselines(protocol, config, policies)
+    sizes = list(protocol.val_robots) or [config.robots.n_robots]
+    record = {
+        "what": f"the scripted baselines on the run's validation episodes ({run}/protocol.json: "
+        f"terrains {list(protocol.val_terrains)}, {protocol.val_episodes} episodes each, team "
+        f"sizes {sizes}, as the checks of validation.jsonl); drawn by python -m "
+        "training.plot_curve ... --ref-file",
+        "env": "env_config.json of the run",
+        "policies": counts,
+    }
+    atomic_write_text(out / "baselines_validation.json", json.dumps(record, indent=1) + "\n")
+    for name, c in counts.items():
+        print(f"{name}: {c['found']} of {c['episodes']} validation episodes found")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m training.protocol``: the test stage of a protocol run."""
     import argparse
@@ -301,6 +366,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=1, help="processes (one group each)")
     parser.add_argument("--out", type=Path, help="output folder (default: the run folder)")
     parser.add_argument("--resume", action="store_true", help="keep the groups already done")
+    parser.add_argument("--validation-baselines", action="store_true",
+                        help="instead of the test: the scripted --policies on the run's "
+                        "validation episodes, written to OUT/baselines_validation.json (the "
+                        "learning curve's reference lines)")  # fmt: skip
     parser.add_argument("--overwrite", action="store_true",
                         help="replace an earlier test's episodes in the output folder")  # fmt: skip
     args = parser.parse_args(argv)
@@ -316,6 +385,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (OSError, ValueError) as exc:
         parser.error(str(exc))
     base = on_terrain(spec.make().unwrapped.config, int(proto["test_terrains"][0]))
+    if args.validation_baselines:
+        return _write_validation_baselines(args.run, out, base, args.policies)
     terrains = [int(t) for t in proto["test_terrains"]]
     by_terrain = grid_on_terrains(base, terrains, args.episodes)
     learned = f"ppo:{args.run / args.checkpoint}"
