@@ -252,8 +252,10 @@ def test_validation_baselines_are_the_scripted_finds_on_the_checks_episodes(
     from training.plot_curve import load_refs
     from training.protocol import Protocol, main, terrain_specs
 
-    proto = Protocol(train_terrains=(1,), val_terrains=(3, 5), test_terrains=(4,),
-                     val_episodes=3, val_robots=(2, 4), train_pool=2, train_pool_first=20)  # fmt: skip
+    proto = Protocol(
+        train_terrains=(1,), val_terrains=(3, 5), test_terrains=(4,), val_episodes=3,
+        val_robots=(2, 4), train_pool=2, train_pool_first=20,
+    )  # fmt: skip
     run = tmp_path / "run"
     run.mkdir()
     proto.save(run)
