@@ -272,7 +272,8 @@ def test_validation_baselines_are_the_scripted_finds_on_the_checks_episodes(
                                                     specs))  # fmt: skip
     assert stored["policies"] == {"basic_motion": {"found": found, "episodes": 12}}
     assert load_refs(run / "baselines_validation.json") == {
-        "basic_motion (validation episodes)": found / 12}
+        "basic_motion (validation episodes)": found / 12
+    }
     (run / "protocol.json").write_text('{"bogus": 1}')
     with pytest.raises(ValueError, match="unknown protocol fields"):
         Protocol.load(run / "protocol.json")
