@@ -196,6 +196,25 @@ def test_pool_mix_run_validates_every_size(tmp_path: Path) -> None:
         obs, _ = env.reset(seed=0)
         actions = policy.act(obs, env)
         assert len(actions) == n and all(a.shape == (2,) for a in actions.values())
+    # the run compared with a copy of itself under another seed: the kept checks' numbers
+    from training.compare_runs import main as compare
+
+    twin = tmp_path / "twin"
+    twin.mkdir()
+    for name in ("progress.csv", "validation.jsonl"):
+        (twin / name).write_bytes((out / name).read_bytes())
+    record = json.loads((out / "config.json").read_text())
+    record["settings"]["run"]["seed"] = 1
+    (twin / "config.json").write_text(json.dumps(record))
+    best = [c for c in checks if c["best"]][-1]
+    assert compare([str(out), str(twin), "--out", str(tmp_path / "t.md"),
+                    "--plot", str(tmp_path / "v.png")]) == 0  # fmt: skip
+    table = (tmp_path / "t.md").read_text()
+    rate = f"{100 * best['found'] / 4:.1f} %"
+    variant = "MAPPO (central critic), robots 2/4, pool 3"
+    assert f"| run | {variant} | 0 |" in table and f"| twin | {variant} | 1 |" in table
+    assert f"| {variant} | 2 | {rate} | 0.0 | {rate} | {rate} | 0.0 |" in table
+    assert (tmp_path / "v.png").read_bytes()[:4] == b"\x89PNG"
 
 
 def test_recurrent_policy_trains_saves_and_remembers(tmp_path: Path) -> None:

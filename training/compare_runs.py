@@ -1,0 +1,175 @@
+"""Compare protocol runs (seeds and variants) from their stored records, as a table and a plot.
+
+Reads each run folder's ``config.json`` (the variant: critic, LSTM, team sizes, terrain pool;
+the seed), ``progress.csv`` (agent-steps, wall time, throughput) and ``validation.jsonl`` (the
+checks); nothing is trained or played. The table has one row per run (its kept check: episodes
+found on the validation set with the Wilson 95 % interval, per team size) and one per variant
+across its seeds (mean, standard deviation, worst and best, and the worst-to-best gap in
+points). ``--plot`` draws every run's validation curve, one colour per variant, with the
+scripted baselines' stored lines (``--ref-file``, written by
+``python -m training.protocol RUN --validation-baselines``). Run::
+
+    python -m training.compare_runs runs/ippo_s0 runs/ippo_s1 runs/mappo_s0 \\
+        --out docs/data/runs.md --plot docs/figures/validation_runs.png \\
+        --ref-file runs/ippo_s0/baselines_validation.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import statistics
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from baselines.stats import wilson_interval
+from wisar_env.io import atomic_write, atomic_write_text, read_json_lines
+
+__all__ = ["RunRecord", "load_run", "main", "runs_markdown"]
+
+
+@dataclass(frozen=True, slots=True)
+class RunRecord:
+    """One run's variant, budget and kept validation check."""
+
+    path: Path
+    variant: str
+    seed: int
+    agent_steps: int
+    minutes: float
+    fps: float
+    checks: tuple[dict[str, Any], ...]
+
+    @property
+    def best(self) -> dict[str, Any]:
+        """The kept check (the last one marked best)."""
+        return [c for c in self.checks if c["best"]][-1]
+
+    @property
+    def best_rate(self) -> float:
+        return float(self.best["found"]) / float(self.best["episodes"])
+
+
+def _variant(settings: dict[str, Any]) -> str:
+    run, pol = settings["run"], settings["policy"]
+    parts = ["MAPPO (central critic)" if pol["critic"] == "central" else "IPPO (shared critic)"]
+    if pol.get("lstm_hidden_size"):
+        parts.append(f"LSTM {pol['lstm_hidden_size']}")
+    sizes = run.get("team_sizes") or [settings["env"].get("n_robots", "default")]
+    parts.append("robots " + "/".join(map(str, sizes)))
+    pool = run.get("train_pool")
+    parts.append(f"pool {pool}" if pool else f"{len(run['train_terrains'])} terrains")
+    return ", ".join(parts)
+
+
+def load_run(path: str | Path) -> RunRecord:
+    """A run folder's record.
+
+    Raises:
+        FileNotFoundError: Without ``config.json``, ``progress.csv`` or ``validation.jsonl``.
+        ValueError: If no check was kept (an empty ``validation.jsonl``).
+    """
+    path = Path(path)
+    settings = json.loads((path / "config.json").read_text())["settings"]
+    with (path / "progress.csv").open(newline="") as f:
+        last = list(csv.DictReader(f))[-1]
+    checks = tuple(read_json_lines(path / "validation.jsonl"))
+    if not any(c["best"] for c in checks):
+        raise ValueError(f"{path}/validation.jsonl has no kept check")
+    return RunRecord(
+        path=path, variant=_variant(settings), seed=int(settings["run"]["seed"]),
+        agent_steps=int(float(last["time/total_timesteps"])),
+        minutes=float(last["time/time_elapsed"]) / 60.0, fps=float(last["time/fps"]),
+        checks=checks,
+    )  # fmt: skip
+
+
+def _pct(k: int, n: int) -> str:
+    lo, hi = wilson_interval(k, n)
+    return f"{100 * k / n:.1f} % ({100 * lo:.1f}–{100 * hi:.1f})"
+
+
+def runs_markdown(runs: Sequence[RunRecord]) -> str:
+    """The per-run table and the per-variant table across seeds."""
+    sizes = sorted({n for r in runs for n in r.best.get("found_by_robots", {})}, key=int)
+    head = ["run", "variant", "seed", "agent-steps", "minutes", "agent-steps/s",
+            "kept at", "validation found (95 % CI)", *(f"{n} robots" for n in sizes)]  # fmt: skip
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in runs:
+        b, by = r.best, r.best.get("found_by_robots", {})
+        cells = [r.path.name, r.variant, str(r.seed), f"{r.agent_steps:,}", f"{r.minutes:.1f}",
+                 f"{r.fps:,.0f}", f"{int(b['agent_steps']):,}", _pct(b["found"], b["episodes"]),
+                 *(str(by.get(n, "—")) for n in sizes)]  # fmt: skip
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", "| variant | seeds | mean | sd | worst | best | worst to best (points) |",
+              "|---|---|---|---|---|---|---|"]  # fmt: skip
+    for variant in dict.fromkeys(r.variant for r in runs):
+        rates = [100 * r.best_rate for r in runs if r.variant == variant]
+        sd = statistics.stdev(rates) if len(rates) > 1 else float("nan")
+        lines.append(
+            f"| {variant} | {len(rates)} | {statistics.fmean(rates):.1f} % | {sd:.1f} | "
+            f"{min(rates):.1f} % | {max(rates):.1f} % | {max(rates) - min(rates):.1f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def plot_runs(runs: Sequence[RunRecord], out: Path, refs: dict[str, float]) -> Path:
+    """Every run's validation success vs agent-steps, one colour per variant."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    colours = {v: f"C{i}" for i, v in enumerate(dict.fromkeys(r.variant for r in runs))}
+    fig, ax = plt.subplots(figsize=(8, 4.2), constrained_layout=True)
+    labelled: set[str] = set()
+    for r in runs:
+        x = [c["agent_steps"] / 1e6 for c in r.checks]
+        y = [100 * c["found"] / c["episodes"] for c in r.checks]
+        label = None if r.variant in labelled else r.variant
+        labelled.add(r.variant)
+        ax.plot(x, y, "-o", ms=2.5, lw=1.2, color=colours[r.variant], label=label)
+    for i, (name, value) in enumerate(refs.items()):
+        ax.axhline(100 * value, color=f"C{i + 5}", ls="--", lw=1, label=name)
+    ax.set(xlabel="agent-steps (millions)", ylabel="validation episodes found (%)", ylim=(0, 102))
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=7)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write(out, lambda f: fig.savefig(f, dpi=120, format=out.suffix.lstrip(".") or "png"))
+    plt.close(fig)
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """CLI entry point (``python -m training.compare_runs --help``)."""
+    from training.plot_curve import load_refs
+
+    parser = argparse.ArgumentParser(
+        prog="python -m training.compare_runs", description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )  # fmt: skip
+    parser.add_argument("runs", type=Path, nargs="+", help="protocol run folders")
+    parser.add_argument("--out", type=Path, help="also write the tables to this markdown file")
+    parser.add_argument("--plot", type=Path, help="draw the validation curves to this PNG")
+    parser.add_argument("--ref-file", type=Path, help="stored baselines (baselines_validation)")
+    args = parser.parse_args(argv)
+    try:
+        runs = [load_run(p) for p in args.runs]
+        refs = load_refs(args.ref_file) if args.ref_file else {}
+    except (OSError, ValueError, KeyError, IndexError) as exc:
+        parser.error(f"{type(exc).__name__}: {exc}")
+    table = runs_markdown(runs)
+    print(table)
+    if args.out:
+        atomic_write_text(args.out, table)
+    if args.plot:
+        print(plot_runs(runs, args.plot, refs))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
