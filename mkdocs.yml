@@ -16,6 +16,7 @@ nav:
   - Real terrain: real_terrain.md
   - Robustness: robustness.md
   - Leaderboard: leaderboard.md
+  - Learned teams: learned_teams.md
   - Training: training.md
   - Examples: examples.md
   - Scaling out on Ray: scaling.md

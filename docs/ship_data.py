@@ -16,6 +16,10 @@ keys sorted). Every file is written atomically (a temporary name, then ``os.repl
 manifest last.
 
     python docs/ship_data.py [RESULTS] [--code-version COMMIT]
+
+``--runs RUN...`` ships training runs' records instead (what ``python -m
+training.compare_runs`` reads: ``config.json``, ``validation.jsonl`` and the last row of
+``progress.csv``) to ``docs/data/runs/<run>/``, so the runs' tables can be recomputed too.
 """
 
 from __future__ import annotations
@@ -204,6 +208,19 @@ def ship(
     return manifest
 
 
+def ship_run_records(run: Path, data: Path = DATA) -> Path:
+    """A training run's records in ``data/runs/<name>/``: its ``config.json`` and
+    ``validation.jsonl`` as they are, ``progress.csv`` cut to its header and last row."""
+    dest = data / "runs" / run.name
+    dest.mkdir(parents=True, exist_ok=True)
+    for name in ("config.json", "validation.jsonl"):
+        blob = (run / name).read_bytes()
+        atomic_write(dest / name, lambda f, b=blob: f.write(b))
+    rows = (run / "progress.csv").read_text().splitlines()
+    atomic_write_text(dest / "progress.csv", rows[0] + "\n" + rows[-1] + "\n")
+    return dest
+
+
 def read_episodes(name: str, data: Path = DATA) -> Iterator[dict[str, Any]]:
     """The episode records of one shipped file (``name`` without ``.jsonl.gz``)."""
     with gzip.open(data / f"{name}.jsonl.gz", "rt") as f:
@@ -219,7 +236,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--code-version", help="the commit that made the runs (default: git HEAD, -dirty if so)"
     )
+    parser.add_argument(
+        "--runs", type=Path, nargs="+", metavar="RUN",
+        help="ship these training runs' records instead (docs/data/runs/)",
+    )  # fmt: skip
     args = parser.parse_args(argv)
+    if args.runs:
+        for run in args.runs:
+            print(ship_run_records(run))
+        return 0
     manifest = ship(args.results, args.code_version or code_version())
     print(f"docs/data: {len(manifest['files'])} files, {manifest['total_bytes']} bytes")
     return 0
