@@ -215,6 +215,14 @@ def test_pool_mix_run_validates_every_size(tmp_path: Path) -> None:
     assert f"| run | {variant} | 0 |" in table and f"| twin | {variant} | 1 |" in table
     assert f"| {variant} | 2 | {rate} | 0.0 | {rate} | {rate} | 0.0 |" in table
     assert (tmp_path / "v.png").read_bytes()[:4] == b"\x89PNG"
+    # shipped records (docs/ship_data.py --runs) give the same row
+    from tests.test_published import ship_data
+    from training.compare_runs import load_run, runs_markdown
+
+    shipped = ship_data.ship_run_records(out, tmp_path / "data")
+    assert shipped == tmp_path / "data" / "runs" / "run"
+    assert len((shipped / "progress.csv").read_text().splitlines()) == 2
+    assert runs_markdown([load_run(shipped)]) == runs_markdown([load_run(out)])
 
 
 def test_recurrent_policy_trains_saves_and_remembers(tmp_path: Path) -> None:
