@@ -304,3 +304,41 @@ def test_validation_baselines_are_the_scripted_finds_on_the_checks_episodes(
     (run / "protocol.json").write_text('{"bogus": 1}')
     with pytest.raises(ValueError, match="unknown protocol fields"):
         Protocol.load(run / "protocol.json")
+
+
+def test_a_resumed_protocol_run_keeps_its_best_and_overwrite_starts_afresh(
+    tmp_path: Path,
+) -> None:
+    """--resume continues the selection: the first check after the resume is kept only if it
+    beats the best so far (the whole validation.jsonl follows the selection rule); --overwrite
+    removes the old checks, the kept policy and the per-size episode logs."""
+    from training.ppo import main
+    from training.protocol import ValidationScore
+
+    sets = ["--vec", "core", "--n-envs", "1", "--set", "run.train_pool=2",
+            "--set", "run.team_sizes=[2, 4]", "--set", "env.n_obs_teammates=1",
+            "--set", "run.val_terrains=[3]", "--set", "run.test_terrains=[4]",
+            "--set", "run.val_episodes=2", "--set", "run.val_every=256"]  # fmt: skip
+    out = _train_run(tmp_path, sets)
+    first = (out / "validation.jsonl").read_text().splitlines()
+    config = tmp_path / "test.toml"
+    assert main(["--config", str(config), "--out", str(out), "--timesteps", "1300",
+                 "--no-progress", "--seed", "0", "--resume", str(out), *sets]) == 0  # fmt: skip
+    checks = [json.loads(x) for x in (out / "validation.jsonl").read_text().splitlines()]
+    assert len(checks) > len(first)
+    best = None
+    for c in checks:
+        s = ValidationScore(c["agent_steps"], c["episodes"], c["found"],
+                            c["median_time_to_find_s"])  # fmt: skip
+        assert c["best"] == s.better_than(best)
+        best = s if c["best"] else best
+    assert main(["--config", str(config), "--out", str(out), "--timesteps", "300",
+                 "--no-progress", "--seed", "0", "--overwrite", "--vec", "core"]) == 0  # fmt: skip
+    for gone in ("validation.jsonl", "protocol.json", "best", "episodes_2robots.csv"):
+        assert not (out / gone).exists(), gone
+
+
+def _train_run(tmp_path: Path, sets: list[str]) -> Path:
+    from tests.test_training import _train
+
+    return _train(tmp_path, *sets)

@@ -239,6 +239,20 @@ def validation_baselines(
     return out
 
 
+def _kept_check(path: Path) -> ValidationScore | None:
+    """The best check already in a run's ``validation.jsonl`` (None: no file or none kept)."""
+    if not path.is_file():
+        return None
+    from wisar_env.io import read_json_lines
+
+    kept = [c for c in read_json_lines(path) if c.get("best")]
+    if not kept:
+        return None
+    c = kept[-1]
+    return ValidationScore(int(c["agent_steps"]), int(c["episodes"]), int(c["found"]),
+                           c["median_time_to_find_s"])  # fmt: skip
+
+
 def validation_callback(
     protocol: Protocol, config: EnvConfig, out: Path, save: Callable[[Path, Any], Path]
 ) -> Any:
@@ -259,7 +273,7 @@ def validation_callback(
     class Validate(BaseCallback):
         def __init__(self) -> None:
             super().__init__()
-            self.best: ValidationScore | None = None
+            self.best = _kept_check(out / "validation.jsonl")  # a resumed run's best so far
             self.next_at = protocol.val_every
             self.log = JsonLines(out / "validation.jsonl")
 

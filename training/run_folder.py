@@ -24,7 +24,7 @@ def _save(stem: Path, model: Any, spec: EnvSpec) -> Path:
 
 
 _RUN_FILES = ("model.pt", "model.json", "model.zip", "config.json", "env_config.json",
-              "progress.csv", "episodes.csv")  # fmt: skip
+              "progress.csv", "episodes.csv", "validation.jsonl", "protocol.json")  # fmt: skip
 
 
 def prepare_out(out: Path, *, resume: bool, overwrite: bool) -> None:
@@ -44,9 +44,11 @@ def prepare_out(out: Path, *, resume: bool, overwrite: bool) -> None:
     if busy and overwrite and not resume:
         for name in _RUN_FILES:
             (out / name).unlink(missing_ok=True)
-        for f in out.glob("events.out.tfevents.*"):
-            f.unlink()
-        shutil.rmtree(out / "checkpoints", ignore_errors=True)
+        for pattern in ("events.out.tfevents.*", "episodes_*robots.csv"):
+            for f in out.glob(pattern):
+                f.unlink()
+        for folder in ("checkpoints", "best"):
+            shutil.rmtree(out / folder, ignore_errors=True)
     try:
         check_writable(out)
     except OSError as exc:
