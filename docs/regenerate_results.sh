@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Regenerate every number of docs/results.md, docs/real_terrain.md, docs/robustness.md,
-# docs/leaderboard.md, the tables of docs/training.md and README.md's results table from
+# docs/leaderboard.md (and docs/learned_teams.md's tests), the tables of docs/training.md and
+# README.md's results table from
 # scratch (about 25 min on 2 cores), then
 # ship the episodes behind them to docs/data/ (docs/ship_data.py: one .jsonl.gz per run and
 # docs/data/manifest.json), which tests/test_published.py recomputes the pages from, and draw
@@ -24,7 +25,8 @@ run python -m baselines.studies rays --policy basic_motion_follow_curve --scenar
 run python -m baselines.studies table2-hypotheses --episodes 100 --out results/study_table2 --overwrite
 run python -m baselines.robustness --out results/robustness --overwrite
 cp results/robustness/robustness.png docs/figures/robustness.png  # the page's figure
-run python -m baselines.benchmark --policy basic_motion --policy nonprobabilistic --policy random --policy ppo:training/checkpoints/team19 --policy ppo:training/checkpoints/ppo_paper6 --policy ppo:training/checkpoints/ppo_paper6_8M --out results/benchmark --overwrite
+A=training/checkpoints/anysize
+run python -m baselines.benchmark --policy basic_motion --policy nonprobabilistic --policy random --policy ppo:training/checkpoints/team19 --policy ppo:training/checkpoints/ppo_paper6 --policy ppo:training/checkpoints/ppo_paper6_8M --policy ppo:$A/ippo_s0 --policy ppo:$A/ippo_s1 --policy ppo:$A/ippo_s2 --policy ppo:$A/mappo_s0 --policy ppo:$A/mappo_s1 --policy ppo:$A/mappo_s2 --policy ppo:$A/lstm_s0 --policy ppo:$A/pool19_s0 --policy ppo:$A/terrains8_s0 --out results/benchmark --overwrite
 echo "+ python docs/make_real_terrain.py results --workers $W"
 python docs/make_real_terrain.py results --workers "$W"
 if [ "${TEAM19:-1}" = 1 ]; then

@@ -55,6 +55,9 @@ class Run:
     kind: str  # a key of READERS: "eval", "study", "protocol" or "stream"
     pages: tuple[str, ...]
     checkpoint: str | None = None
+    #: Only the records of policies whose name starts with one of these (empty: all), e.g.
+    #: a checkpoint's own episodes out of the whole benchmark.
+    select: tuple[str, ...] = ()
 
 
 RUNS = (
@@ -88,6 +91,9 @@ RUNS = (
         "training/checkpoints/team19"),
     Run("robustness", "robustness", "stream", ("docs/robustness.md: every table",)),
     Run("benchmark", "benchmark", "stream", ("docs/leaderboard.md: every table",)),
+    Run("anysize_test", "benchmark", "stream",
+        ("docs/learned_teams.md: the tests of the any-size runs",),
+        "training/checkpoints/anysize", ("ppo:training/checkpoints/anysize/", "basic_motion")),
 )  # fmt: skip
 
 
@@ -158,6 +164,8 @@ def ship_run(
     if not folder.is_dir():
         return None
     lines, command = READERS[run.kind](folder)
+    if run.select:
+        lines = [ln for ln in lines if str(json.loads(ln)["policy"]).startswith(run.select)]
     blob = gzip_bytes(lines)
     path = data / f"{run.name}.jsonl.gz"
     atomic_write(path, lambda f: f.write(blob))
