@@ -342,3 +342,29 @@ def _train_run(tmp_path: Path, sets: list[str]) -> Path:
     from tests.test_training import _train
 
     return _train(tmp_path, *sets)
+
+
+def test_tests_markdown_counts_rates_seeds_and_paired_tests() -> None:
+    """The test tables from benchmark-like records: rates with points over basic motion, the
+    seeds' spread per variant, and the kept policy's paired counts and time difference."""
+    from baselines.stats import mcnemar_exact
+    from training.compare_runs import tests_markdown
+
+    def recs(policy: str, task: str, found: list[bool], t: float) -> list[dict[str, object]]:
+        return [{"policy": policy, "task": task, "seed": i, "index": i, "n_rays": 20, "found": f,
+                 "time_to_find_s": t if f else None} for i, f in enumerate(found)]  # fmt: skip
+
+    bm = [True] * 8 + [False] * 2  # 80 %
+    s0 = [True] * 6 + [False] * 2 + [True] * 2  # 80 %: 2 found only by it, 2 only by bm
+    s1 = [True] * 5 + [False] * 5  # 50 %
+    records = [*recs("basic_motion", "team-6", bm, 1000.0),
+               *recs("ppo:x/ippo_s0", "team-6", s0, 400.0),
+               *recs("ppo:x/ippo_s1", "team-6", s1, 400.0)]  # fmt: skip
+    text = tests_markdown(records, "ppo:x/ippo_s0", limit_s=7200.0)
+    assert "| basic_motion | 80.0 % (49.0–94.3) |" in text
+    assert "| ppo:x/ippo_s0 | 80.0 % (49.0–94.3), +0.0 |" in text
+    assert "| ppo:x/ippo_s1 | 50.0 % (23.7–76.3), -30.0 |" in text
+    assert "| ippo | team-6 | 2 | 65.0 % | 21.2 | 50.0 % | 80.0 % | 30.0 |" in text
+    # medians with misses at the limit: both 80 % found, so 400 s against 1000 s
+    p = f"{mcnemar_exact(2, 2):.2g}"
+    assert f"| team-6 | 80.0 % (49.0–94.3) | 80.0 % (49.0–94.3) | 2 / 2, p = {p} | -600 (" in text

@@ -29,7 +29,7 @@ from typing import Any
 from baselines.stats import wilson_interval
 from wisar_env.io import atomic_write, atomic_write_text, read_json_lines
 
-__all__ = ["RunRecord", "load_run", "main", "runs_markdown"]
+__all__ = ["RunRecord", "load_run", "main", "runs_markdown", "tests_markdown"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -117,6 +117,71 @@ def runs_markdown(runs: Sequence[RunRecord]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _variant_of(policy: str) -> str:
+    """``ppo:.../ippo_s2`` -> ``ippo`` (the run's name without its seed)."""
+    name = policy.rstrip("/").rsplit("/", 1)[-1]
+    stem, sep, seed = name.rpartition("_s")
+    return stem if sep and seed.isdigit() else name
+
+
+def tests_markdown(
+    records: Sequence[dict[str, Any]], kept: str, limit_s: float = 7200.0,
+    reference: str = "basic_motion",
+) -> str:  # fmt: skip
+    """Test tables of learned teams from benchmark records (``baselines.benchmark``): every
+    policy's success per task with the points it finds over ``reference`` on the same
+    episodes; per variant across its seeds (mean, sd, worst, best); and for the ``kept``
+    policy the paired tests: McNemar on found / not found and the paired bootstrap 95 %
+    interval of the median time to find (misses counted at ``limit_s``), this minus the
+    reference."""
+    from baselines.benchmark import TASKS
+    from baselines.stats import compare_paired
+
+    tasks = [t for t in TASKS if any(r["task"] == t for r in records)]
+    ok = [r for r in records if "skipped" not in r]
+    of = lambda p, t: [r for r in ok if r["policy"] == p and r["task"] == t]  # noqa: E731
+    rate = lambda rs: 100 * sum(r["found"] for r in rs) / len(rs)  # noqa: E731
+    learned = [p for p in dict.fromkeys(r["policy"] for r in ok) if p != reference]
+    lines = ["| policy | " + " | ".join(tasks) + " |", "|---|" + "---|" * len(tasks)]
+    for p in [reference, *learned]:
+        cells = []
+        for t in tasks:
+            rs, ref = of(p, t), of(reference, t)
+            cell = "—" if not rs else _pct(sum(r["found"] for r in rs), len(rs))
+            if rs and ref and p != reference:
+                cell += f", {rate(rs) - rate(ref):+.1f}"
+            cells.append(cell)
+        lines.append(f"| {p} | " + " | ".join(cells) + " |")
+    lines += ["", "| variant | task | seeds | mean | sd | worst | best | worst to best (points) |",
+              "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for v in dict.fromkeys(map(_variant_of, learned)):
+        for t in tasks:
+            rates = [rate(of(p, t)) for p in learned if _variant_of(p) == v and of(p, t)]
+            if len(rates) < 2:
+                continue
+            lines.append(
+                f"| {v} | {t} | {len(rates)} | {statistics.fmean(rates):.1f} % | "
+                f"{statistics.stdev(rates):.1f} | {min(rates):.1f} % | {max(rates):.1f} % | "
+                f"{max(rates) - min(rates):.1f} |"
+            )
+    lines += ["", f"| task | {kept}: success | {reference} | found by it only / by "
+              f"{reference} only, McNemar p | median time to find, misses at {limit_s:.0f} s: "
+              f"it − {reference} (95 % CI), s |", "|---|---|---|---|---|"]  # fmt: skip
+    for t in tasks:
+        mine, ref = of(kept, t), of(reference, t)
+        c = compare_paired(ref, mine, limit_s) if mine and ref else None
+        if c is None:
+            continue
+        est, lo, hi = c["median_ttf_diff_s"]
+        lines.append(
+            f"| {t} | {_pct(sum(r['found'] for r in mine), len(mine))} | "
+            f"{_pct(sum(r['found'] for r in ref), len(ref))} | {c['only_this']} / "
+            f"{c['only_reference']}, p = {c['mcnemar_p']:.2g} | {est:+.0f} ({lo:+.0f} to "
+            f"{hi:+.0f}) |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def plot_runs(runs: Sequence[RunRecord], out: Path, refs: dict[str, float]) -> Path:
     """Every run's validation success vs agent-steps, one colour per variant."""
     import matplotlib
@@ -144,6 +209,16 @@ def plot_runs(runs: Sequence[RunRecord], out: Path, refs: dict[str, float]) -> P
     return out
 
 
+def _records(path: Path) -> list[dict[str, Any]]:
+    """The records of a JSON-lines file, gzip-compressed or not."""
+    if path.suffix != ".gz":
+        return list(read_json_lines(path))
+    import gzip
+
+    with gzip.open(path, "rt", encoding="utf-8") as f:
+        return [json.loads(line) for line in f if line.strip()]
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """CLI entry point (``python -m training.compare_runs --help``)."""
     from training.plot_curve import load_refs
@@ -156,6 +231,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, help="also write the tables to this markdown file")
     parser.add_argument("--plot", type=Path, help="draw the validation curves to this PNG")
     parser.add_argument("--ref-file", type=Path, help="stored baselines (baselines_validation)")
+    parser.add_argument(
+        "--tests",
+        type=Path,
+        metavar="JSONL",
+        help="also the test tables from these benchmark records (.jsonl[.gz])",
+    )
+    parser.add_argument("--kept", help="the kept policy's name in --tests (its paired tests)")
     args = parser.parse_args(argv)
     try:
         runs = [load_run(p) for p in args.runs]
@@ -163,6 +245,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (OSError, ValueError, KeyError, IndexError) as exc:
         parser.error(f"{type(exc).__name__}: {exc}")
     table = runs_markdown(runs)
+    if args.tests:
+        recs = _records(args.tests)
+        table += "\n" + tests_markdown(recs, args.kept or recs[-1]["policy"])
     print(table)
     if args.out:
         atomic_write_text(args.out, table)
