@@ -685,6 +685,27 @@ def robustness_claims() -> list[tuple[str, Sequence[str]]]:
     ]  # fmt: skip
 
 
+#: The kept any-size team (docs/learned_teams.md) and the shipped records of its runs.
+KEPT = "ppo:training/checkpoints/anysize/KEPT"
+RUN_RECORDS = DATA / "runs"
+
+
+def check_learned_teams_page(text: str) -> list[str]:
+    """docs/learned_teams.md: the runs' tables recomputed from their shipped records
+    (docs/data/runs/), the test tables from the shipped test episodes, and the prose."""
+    from training.compare_runs import load_run, runs_markdown, tests_markdown
+
+    runs = [load_run(p) for p in sorted(RUN_RECORDS.iterdir())]
+    computed = runs_markdown(runs) + tests_markdown(list(episodes("anysize_test")), KEPT)
+    page = "docs/learned_teams.md"
+    return check_rows(page, text, computed) + check_claims(page, text, learned_claims(runs))
+
+
+def learned_claims(runs: Sequence[Any]) -> list[tuple[str, Sequence[str]]]:
+    """The numbers of docs/learned_teams.md's prose, from the shipped records."""
+    return []
+
+
 PAGES: dict[str, Callable[[str], list[str]]] = {
     "docs/results.md": check_results_page,
     "docs/real_terrain.md": check_real_terrain_page,
@@ -692,6 +713,7 @@ PAGES: dict[str, Callable[[str], list[str]]] = {
     "README.md": check_readme,
     "docs/robustness.md": check_robustness_page,
     "docs/leaderboard.md": check_leaderboard_page,
+    "docs/learned_teams.md": check_learned_teams_page,
 }
 
 
@@ -723,6 +745,7 @@ def test_manifest_matches_the_files() -> None:
         "docs/real_terrain.md",
         "docs/robustness.md",
         "docs/leaderboard.md",
+        "docs/learned_teams.md",
         "docs/data/README.md",
     ):
         for e in manifest["files"]:

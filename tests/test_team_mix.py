@@ -368,3 +368,20 @@ def test_tests_markdown_counts_rates_seeds_and_paired_tests() -> None:
     # medians with misses at the limit: both 80 % found, so 400 s against 1000 s
     p = f"{mcnemar_exact(2, 2):.2g}"
     assert f"| team-6 | 80.0 % (49.0–94.3) | 80.0 % (49.0–94.3) | 2 / 2, p = {p} | -600 (" in text
+
+
+def test_slim_checkpoint_acts_alike_without_the_optimizer(tmp_path: Path) -> None:
+    """``python -m training.checkpoint slim`` (how the any-size checkpoints are shipped):
+    the same actions and step count, no optimizer state, a third of the bytes."""
+    from training.checkpoint import load_checkpoint, main
+    from training.policy import PPOPolicy
+
+    src = Path(__file__).resolve().parents[1] / "training/checkpoints/ppo_paper6"
+    assert main(["slim", str(src), str(tmp_path / "model")]) == 0
+    a, b = PPOPolicy.load(src), PPOPolicy.load(tmp_path)
+    x = np.random.default_rng(0).normal(size=(7, a.actor_shape[0])).astype(np.float32)
+    np.testing.assert_array_equal(a.predict(x), b.predict(x))
+    assert a.num_timesteps == b.num_timesteps
+    assert load_checkpoint(src).optimizer_state is not None
+    assert load_checkpoint(tmp_path).optimizer_state is None
+    assert (tmp_path / "model.pt").stat().st_size < 0.5 * (src / "model.pt").stat().st_size

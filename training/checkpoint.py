@@ -463,7 +463,8 @@ def convert_sb3_zip(zip_path: str | Path, stem: str | Path) -> Path:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m training.checkpoint convert OLD.zip NEW_STEM`` (trusted files only)."""
+    """``python -m training.checkpoint convert OLD.zip NEW_STEM`` (trusted files only) or
+    ``slim CHECKPOINT NEW_STEM`` (the same policy without its optimizer state)."""
     parser = argparse.ArgumentParser(
         prog="python -m training.checkpoint",
         description=__doc__,
@@ -473,9 +474,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     conv = sub.add_parser("convert", help="SB3 zip (trusted) -> STEM.pt + STEM.json")
     conv.add_argument("zip", type=Path)
     conv.add_argument("stem", type=Path)
+    slim = sub.add_parser("slim", help="a checkpoint without its optimizer state (to ship)")
+    slim.add_argument("source", type=Path, help="checkpoint (run folder, stem, .json or .pt)")
+    slim.add_argument("stem", type=Path, help="new checkpoint stem (e.g. FOLDER/model)")
     args = parser.parse_args(argv)
     try:
-        out = convert_sb3_zip(args.zip, args.stem)
+        if args.cmd == "slim":
+            ck = load_checkpoint(args.source)
+            out = save_checkpoint(args.stem, ck.policy, num_timesteps=ck.num_timesteps,
+                                  env_spec=ck.env_spec, optimizer=False)  # fmt: skip
+        else:
+            out = convert_sb3_zip(args.zip, args.stem)
     except (OSError, ValueError) as exc:
         parser.error(str(exc))
     print(f"wrote {out} and {out.with_suffix('.pt')}")
