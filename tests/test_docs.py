@@ -59,6 +59,11 @@ NOT_RUN: dict[str, str] = {
     "4-minute test; its episodes ship (docs/data/team19_test.jsonl.gz), which "
     "tests/test_published.py recomputes the page from",
     "wisar-train --out runs/tp_old --max-minutes 2.5": "a 2.5-minute throughput measurement",
+    "wisar-train --config training/configs/anysize.toml": "a 16 M-agent-step any-size run "
+    "(25-40 minutes); its machinery runs small in tests/test_team_mix.py (pool, team sizes, "
+    "central critic, validation at every size)",
+    "python -m training.protocol runs/ippo_s0": "needs that finished run; it runs small in "
+    "tests/test_team_mix.py",
 }
 
 
