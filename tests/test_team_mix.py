@@ -385,3 +385,37 @@ def test_slim_checkpoint_acts_alike_without_the_optimizer(tmp_path: Path) -> Non
     assert load_checkpoint(src).optimizer_state is not None
     assert load_checkpoint(tmp_path).optimizer_state is None
     assert (tmp_path / "model.pt").stat().st_size < 0.5 * (src / "model.pt").stat().st_size
+
+
+ANYSIZE = Path(__file__).resolve().parents[1] / "training/checkpoints/anysize"
+RUNS = Path(__file__).resolve().parents[1] / "docs/data/runs"
+
+
+@pytest.mark.parametrize("run", sorted(p.name for p in RUNS.iterdir()) if RUNS.is_dir() else [])
+def test_shipped_anysize_checkpoint_is_its_runs_kept_check(run: str) -> None:
+    """Each shipped any-size checkpoint is its run's kept policy: its step count is the
+    agent-steps of the last check marked best in the run's shipped validation.jsonl, its
+    network is the run's (critic, LSTM), and it acts for 6, 10 and 19 robots alike."""
+    from training.policy import PPOPolicy
+
+    checks = [json.loads(x) for x in (RUNS / run / "validation.jsonl").read_text().splitlines()]
+    settings = json.loads((RUNS / run / "config.json").read_text())["settings"]
+    policy = PPOPolicy.load(ANYSIZE / run)
+    assert policy.num_timesteps == [c for c in checks if c["best"]][-1]["agent_steps"]
+    assert policy.recurrent == bool(settings["policy"]["lstm_hidden_size"])
+    central = settings["policy"]["critic"] == "central"
+    assert (getattr(policy.model, "obs_dim", None) is not None) == central
+    assert policy.actor_shape == (367,)
+    obs = np.zeros((19, 367), np.float32)
+    for n in (6, 10, 19):
+        assert policy.step(obs[:n])[0].shape == (n, 2)
+
+
+def test_linear_learning_rate_stops_at_zero_past_the_budget() -> None:
+    """SB3 ends on a whole rollout, so the last update's remaining progress is below 0; the
+    linear schedule gives 0 there, never a negative rate (which undid the last update)."""
+    from training.ppo import _ppo_kwargs, load_settings
+
+    lr = _ppo_kwargs(load_settings(None, ["ppo.lr_schedule='linear'",
+                                          "ppo.learning_rate=0.001"]))["learning_rate"]  # fmt: skip
+    assert (lr(1.0), lr(0.25), lr(0.0), lr(-0.0012)) == (0.001, 0.00025, 0.0, 0.0)

@@ -185,11 +185,13 @@ def _policy(settings: dict[str, Any], venv: Any, ck: Any) -> tuple[Any, dict[str
 
 def _ppo_kwargs(settings: dict[str, Any]) -> dict[str, Any]:
     """``[ppo]`` as ``PPO``'s keyword arguments (``lr_schedule = "linear"``: a learning rate
-    decaying to 0 at the last timestep)."""
+    decaying to 0 at the last timestep, and 0 after it)."""
     ppo = dict(settings["ppo"])
     if ppo.pop("lr_schedule", "constant") == "linear":
         lr0 = float(ppo["learning_rate"])
-        ppo["learning_rate"] = lambda remaining: lr0 * remaining
+        # SB3 finishes the rollout that passes ``timesteps``: its update sees a remaining
+        # progress below 0, which must not turn into a negative learning rate
+        ppo["learning_rate"] = lambda remaining: lr0 * max(float(remaining), 0.0)
     return ppo
 
 
