@@ -686,7 +686,7 @@ def robustness_claims() -> list[tuple[str, Sequence[str]]]:
 
 
 #: The kept any-size team (docs/learned_teams.md) and the shipped records of its runs.
-KEPT = "ppo:training/checkpoints/anysize/KEPT"
+KEPT = "ppo:training/checkpoints/anysize/lstm_s0"
 RUN_RECORDS = DATA / "runs"
 
 
