@@ -109,10 +109,12 @@ def runs_markdown(runs: Sequence[RunRecord]) -> str:
               "|---|---|---|---|---|---|---|"]  # fmt: skip
     for variant in dict.fromkeys(r.variant for r in runs):
         rates = [100 * r.best_rate for r in runs if r.variant == variant]
-        sd = statistics.stdev(rates) if len(rates) > 1 else float("nan")
+        many = len(rates) > 1
+        sd = f"{statistics.stdev(rates):.1f}" if many else "—"
+        gap = f"{max(rates) - min(rates):.1f}" if many else "—"
         lines.append(
-            f"| {variant} | {len(rates)} | {statistics.fmean(rates):.1f} % | {sd:.1f} | "
-            f"{min(rates):.1f} % | {max(rates):.1f} % | {max(rates) - min(rates):.1f} |"
+            f"| {variant} | {len(rates)} | {statistics.fmean(rates):.1f} % | {sd} | "
+            f"{min(rates):.1f} % | {max(rates):.1f} % | {gap} |"
         )
     return "\n".join(lines) + "\n"
 
