@@ -703,7 +703,40 @@ def check_learned_teams_page(text: str) -> list[str]:
 
 def learned_claims(runs: Sequence[Any]) -> list[tuple[str, Sequence[str]]]:
     """The numbers of docs/learned_teams.md's prose, from the shipped records."""
-    return []
+    recs = [r for r in episodes("anysize_test") if "skipped" not in r]
+    of = lambda p, t: [r for r in recs if (r["policy"], r["task"]) == (p, t)]  # noqa: E731
+    r = lambda p, t: pct(rate(of(p, t)))  # noqa: E731
+    bm = "basic_motion"
+    ippo = [f"ppo:training/checkpoints/anysize/ippo_s{i}" for i in range(3)]
+
+    def paired(task: str) -> list[str]:
+        c = compare_paired(of(bm, task), of(KEPT, task), LIMIT_S)
+        assert c is not None
+        return [r(KEPT, task), r(bm, task), str(c["only_this"]), str(c["only_reference"]),
+                f"{c['mcnemar_p']:.2g}"]  # fmt: skip
+
+    c19 = compare_paired(of(bm, "paper-19"), of(KEPT, "paper-19"), LIMIT_S)
+    assert c19 is not None
+    est, lo, hi = c19["median_ttf_diff_s"]
+    med_bm = float(np.median([min(x["time_to_find_s"] or LIMIT_S, LIMIT_S)
+                              for x in of(bm, "paper-19")]))  # fmt: skip
+    seeds = [100 * rate(of(p, "unseen-terrain")) for p in ippo]
+    best = max(runs, key=lambda run: run.best["found"])
+    return [
+        ("the check kept by the rule is `{}`'s at {} M agent-steps ({} of 288",
+         [best.path.name, f"{best.best['agent_steps'] / 1e6:.1f}", str(best.best["found"])]),
+        ("on `paper-19` it finds {} % against basic motion's {} % ({} / {} episodes found by "
+         "one only, McNemar p = {})", paired("paper-19")),
+        ("on `unseen-terrain` {} % against {} % ({} / {}, p = {})", paired("unseen-terrain")),
+        ("on `real-terrain` {} % against {} % ({} / {}, p = {})", paired("real-terrain")),
+        ("is {} s shorter on `paper-19` (95 % CI {} to {} s), {} % of basic motion's {} s",
+         [f"{-est:.0f}", f"{-hi:.0f}", f"{-lo:.0f}", f"{-100 * est / med_bm:.0f}",
+          f"{med_bm:.0f}"]),
+        ("`team-10` {} % against {} % ({} / {}, p = {})", paired("team-10")),
+        ("`team-6` {} % against {} % ({} / {}, p = {})", paired("team-6")),
+        ("IPPO's three seeds on `unseen-terrain` lie {} points apart ({} % to {} %)",
+         [f"{max(seeds) - min(seeds):.1f}", f"{min(seeds):.1f}", f"{max(seeds):.1f}"]),
+    ]  # fmt: skip
 
 
 PAGES: dict[str, Callable[[str], list[str]]] = {
