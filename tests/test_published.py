@@ -697,8 +697,38 @@ def check_learned_teams_page(text: str) -> list[str]:
 
     runs = [load_run(p) for p in sorted(RUN_RECORDS.iterdir())]
     computed = runs_markdown(runs) + tests_markdown(list(episodes("anysize_test")), KEPT)
+    computed += moved_table()
     page = "docs/learned_teams.md"
     return check_rows(page, text, computed) + check_claims(page, text, learned_claims(runs))
+
+
+def moved_table() -> str:
+    """docs/learned_teams.md's "what moved the number": the test's points of each change."""
+    recs = [r for r in episodes("anysize_test") if "skipped" not in r]
+    tasks = ("paper-19", "team-10", "team-6", "unseen-terrain")
+    home = "ppo:training/checkpoints/anysize/"
+
+    def r(run: str, task: str) -> float:
+        return 100 * rate([x for x in recs if (x["policy"], x["task"]) == (home + run, task)])
+
+    def mean(runs: Sequence[str], task: str) -> float:
+        return float(np.mean([r(run, task) for run in runs]))
+
+    ippo, mappo = ("ippo_s0", "ippo_s1", "ippo_s2"), ("mappo_s0", "mappo_s1")
+    rows: list[tuple[str, str, Callable[[str], float]]] = [
+        ("the critic: central instead of shared", "MAPPO (2 seeds) − IPPO (3 seeds), means",
+         lambda t: mean(mappo, t) - mean(ippo, t)),
+        ("memory: LSTM 64", "`lstm_s0` − IPPO mean", lambda t: r("lstm_s0", t) - mean(ippo, t)),
+        ("the team-size mix: 19 robots only", "`pool19_s0` − IPPO mean",
+         lambda t: r("pool19_s0", t) - mean(ippo, t)),
+        ("the terrain pool: 8 fixed terrains", "`terrains8_s0` − `pool19_s0`",
+         lambda t: r("terrains8_s0", t) - r("pool19_s0", t)),
+    ]  # fmt: skip
+    lines = ["| change | compared | " + " | ".join(tasks) + " |", "|---|---|" + "---|" * 4]
+    for name, what, diff in rows:
+        cells = " | ".join(f"{diff(t):+.1f}".replace("-", "−") for t in tasks)
+        lines.append(f"| {name} | {what} | {cells} |")
+    return "\n".join(lines) + "\n"
 
 
 def learned_claims(runs: Sequence[Any]) -> list[tuple[str, Sequence[str]]]:
@@ -723,16 +753,16 @@ def learned_claims(runs: Sequence[Any]) -> list[tuple[str, Sequence[str]]]:
     seeds = [100 * rate(of(p, "unseen-terrain")) for p in ippo]
     best = max(runs, key=lambda run: run.best["found"])
     return [
-        ("the check kept by the rule is `{}`'s at {} M agent-steps ({} of 288",
-         [best.path.name, f"{best.best['agent_steps'] / 1e6:.1f}", str(best.best["found"])]),
-        ("on `paper-19` it finds {} % against basic motion's {} % ({} / {} episodes found by "
-         "one only, McNemar p = {})", paired("paper-19")),
+        (f"the check kept by the rule is `{best.path.name}`'s at {{}} M agent-steps ({{}} of 288",
+         [f"{best.best['agent_steps'] / 1e6:.1f}", str(best.best["found"])]),
+        ("it finds {} % against basic motion's {} % ({} / {} episodes found by one only, "
+         "McNemar p = {})", paired("paper-19")),
         ("on `unseen-terrain` {} % against {} % ({} / {}, p = {})", paired("unseen-terrain")),
         ("on `real-terrain` {} % against {} % ({} / {}, p = {})", paired("real-terrain")),
         ("is {} s shorter on `paper-19` (95 % CI {} to {} s), {} % of basic motion's {} s",
          [f"{-est:.0f}", f"{-hi:.0f}", f"{-lo:.0f}", f"{-100 * est / med_bm:.0f}",
           f"{med_bm:.0f}"]),
-        ("`team-10` {} % against {} % ({} / {}, p = {})", paired("team-10")),
+        ("`team-10` {} % against {} % ({} / {}, p = {}", paired("team-10")),
         ("`team-6` {} % against {} % ({} / {}, p = {})", paired("team-6")),
         ("IPPO's three seeds on `unseen-terrain` lie {} points apart ({} % to {} %)",
          [f"{max(seeds) - min(seeds):.1f}", f"{min(seeds):.1f}", f"{max(seeds):.1f}"]),
