@@ -402,7 +402,7 @@ def test_shipped_anysize_checkpoint_is_its_runs_kept_check(run: str) -> None:
     settings = json.loads((RUNS / run / "config.json").read_text())["settings"]
     policy = PPOPolicy.load(ANYSIZE / run)
     assert policy.num_timesteps == [c for c in checks if c["best"]][-1]["agent_steps"]
-    assert policy.recurrent == bool(settings["policy"]["lstm_hidden_size"])
+    assert policy.recurrent == bool(settings["policy"].get("lstm_hidden_size"))
     central = settings["policy"]["critic"] == "central"
     assert (getattr(policy.model, "obs_dim", None) is not None) == central
     assert policy.actor_shape == (367,)

@@ -9,9 +9,9 @@ points). ``--plot`` draws every run's validation curve, one colour per variant, 
 scripted baselines' stored lines (``--ref-file``, written by
 ``python -m training.protocol RUN --validation-baselines``). Run::
 
-    python -m training.compare_runs runs/ippo_s0 runs/ippo_s1 runs/mappo_s0 \\
-        --out docs/data/runs.md --plot docs/figures/validation_runs.png \\
-        --ref-file runs/ippo_s0/baselines_validation.json
+    python -m training.compare_runs docs/data/runs --plot docs/figures/validation_runs.png \\
+        --ref-file training/checkpoints/anysize/baselines_validation.json \\
+        --tests docs/data/anysize_test.jsonl.gz --kept ppo:training/checkpoints/anysize/lstm_s0
 """
 
 from __future__ import annotations
@@ -211,6 +211,18 @@ def plot_runs(runs: Sequence[RunRecord], out: Path, refs: dict[str, float]) -> P
     return out
 
 
+def _run_folders(paths: Sequence[Path]) -> list[Path]:
+    """The run folders: each path itself, or (without ``config.json``) its run subfolders in
+    name order."""
+    out: list[Path] = []
+    for p in paths:
+        if p.is_dir() and not (p / "config.json").exists():
+            out += sorted(q for q in p.iterdir() if (q / "config.json").exists())
+        else:
+            out.append(p)
+    return out
+
+
 def _records(path: Path) -> list[dict[str, Any]]:
     """The records of a JSON-lines file, gzip-compressed or not."""
     if path.suffix != ".gz":
@@ -229,7 +241,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         prog="python -m training.compare_runs", description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )  # fmt: skip
-    parser.add_argument("runs", type=Path, nargs="+", help="protocol run folders")
+    parser.add_argument(
+        "runs",
+        type=Path,
+        nargs="+",
+        help="protocol run folders, or folders of them (e.g. docs/data/runs)",
+    )
     parser.add_argument("--out", type=Path, help="also write the tables to this markdown file")
     parser.add_argument("--plot", type=Path, help="draw the validation curves to this PNG")
     parser.add_argument("--ref-file", type=Path, help="stored baselines (baselines_validation)")
@@ -242,7 +259,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--kept", help="the kept policy's name in --tests (its paired tests)")
     args = parser.parse_args(argv)
     try:
-        runs = [load_run(p) for p in args.runs]
+        runs = [load_run(p) for p in _run_folders(args.runs)]
         refs = load_refs(args.ref_file) if args.ref_file else {}
     except (OSError, ValueError, KeyError, IndexError) as exc:
         parser.error(f"{type(exc).__name__}: {exc}")
