@@ -391,7 +391,7 @@ ANYSIZE = Path(__file__).resolve().parents[1] / "training/checkpoints/anysize"
 RUNS = Path(__file__).resolve().parents[1] / "docs/data/runs"
 
 
-@pytest.mark.parametrize("run", sorted(p.name for p in RUNS.iterdir()) if RUNS.is_dir() else [])
+@pytest.mark.parametrize("run", sorted(p.name for p in ANYSIZE.iterdir() if p.is_dir()))
 def test_shipped_anysize_checkpoint_is_its_runs_kept_check(run: str) -> None:
     """Each shipped any-size checkpoint is its run's kept policy: its step count is the
     agent-steps of the last check marked best in the run's shipped validation.jsonl, its
