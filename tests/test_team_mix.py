@@ -312,8 +312,8 @@ def test_a_resumed_protocol_run_keeps_its_best_and_overwrite_starts_afresh(
     """--resume continues the selection: the first check after the resume is kept only if it
     beats the best so far (the whole validation.jsonl follows the selection rule); --overwrite
     removes the old checks, the kept policy and the per-size episode logs."""
+    from tests.test_training import assert_selection_rule
     from training.ppo import main
-    from training.protocol import ValidationScore
 
     sets = ["--vec", "core", "--n-envs", "1", "--set", "run.train_pool=2",
             "--set", "run.team_sizes=[2, 4]", "--set", "env.n_obs_teammates=1",
@@ -326,12 +326,7 @@ def test_a_resumed_protocol_run_keeps_its_best_and_overwrite_starts_afresh(
                  "--no-progress", "--seed", "0", "--resume", str(out), *sets]) == 0  # fmt: skip
     checks = [json.loads(x) for x in (out / "validation.jsonl").read_text().splitlines()]
     assert len(checks) > len(first)
-    best = None
-    for c in checks:
-        s = ValidationScore(c["agent_steps"], c["episodes"], c["found"],
-                            c["median_time_to_find_s"])  # fmt: skip
-        assert c["best"] == s.better_than(best)
-        best = s if c["best"] else best
+    assert_selection_rule(checks)
     assert main(["--config", str(config), "--out", str(out), "--timesteps", "300",
                  "--no-progress", "--seed", "0", "--overwrite", "--vec", "core"]) == 0  # fmt: skip
     for gone in ("validation.jsonl", "protocol.json", "best", "episodes_2robots.csv"):

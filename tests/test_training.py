@@ -446,7 +446,6 @@ def test_protocol_run_validates_and_keeps_the_best(tmp_path: Path) -> None:
     every val_every agent-steps on other terrains, keeps the best check as best/model.* and
     saves the protocol; the checks in validation.jsonl follow the selection rule."""
     from training.policy import PPOPolicy
-    from training.protocol import ValidationScore
 
     out = _train(
         tmp_path, "--vec", "core", "--n-envs", "2", "--set", "run.train_terrains=[1, 2]",
@@ -459,12 +458,7 @@ def test_protocol_run_validates_and_keeps_the_best(tmp_path: Path) -> None:
     assert "most episodes found" in protocol["selection_rule"]
     checks = [json.loads(x) for x in (out / "validation.jsonl").read_text().splitlines()]
     assert len(checks) >= 3 and all(c["episodes"] == 2 for c in checks)
-    best = None
-    for c in checks:
-        s = ValidationScore(c["agent_steps"], c["episodes"], c["found"],
-                            c["median_time_to_find_s"])  # fmt: skip
-        assert c["best"] == s.better_than(best)
-        best = s if c["best"] else best
+    assert_selection_rule(checks)
     assert PPOPolicy.load(out / "best").num_timesteps in {c["agent_steps"] for c in checks}
     # the test stage: the best policy and a scripted one on the test terrain, streamed
     from training.protocol import main
@@ -481,6 +475,17 @@ def test_protocol_run_validates_and_keeps_the_best(tmp_path: Path) -> None:
     assert sorted(x.split(" | ")[0] for x in rows) == sorted(
         f"| {p}" for p in (f"ppo:{out / 'best'}", "random")
     )
+
+
+def assert_selection_rule(checks: list[dict[str, object]]) -> None:
+    """Every check of a validation.jsonl is marked best exactly when it beats the best so far."""
+    from training.protocol import ValidationScore
+
+    best = None
+    for c in checks:
+        s = ValidationScore.of(c)
+        assert c["best"] == s.better_than(best)
+        best = s if c["best"] else best
 
 
 def test_protocol_settings_are_checked() -> None:

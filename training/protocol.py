@@ -189,6 +189,12 @@ class ValidationScore:
     def success_rate(self) -> float:
         return self.found / self.episodes
 
+    @classmethod
+    def of(cls, record: dict[str, Any]) -> ValidationScore:
+        """The score of one line of ``validation.jsonl``."""
+        return cls(int(record["agent_steps"]), int(record["episodes"]), int(record["found"]),
+                   record["median_time_to_find_s"])  # fmt: skip
+
     def better_than(self, other: ValidationScore | None) -> bool:
         """The selection rule (:data:`SELECTION_RULE`)."""
         if other is None:
@@ -248,9 +254,7 @@ def _kept_check(path: Path) -> ValidationScore | None:
     kept = [c for c in read_json_lines(path) if c.get("best")]
     if not kept:
         return None
-    c = kept[-1]
-    return ValidationScore(int(c["agent_steps"]), int(c["episodes"]), int(c["found"]),
-                           c["median_time_to_find_s"])  # fmt: skip
+    return ValidationScore.of(kept[-1])
 
 
 def validation_callback(
