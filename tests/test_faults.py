@@ -410,6 +410,24 @@ def test_train_refuses_a_non_empty_out_and_resume_appends(
     assert load_checkpoint(out).num_timesteps < 512
 
 
+def test_a_stop_signal_is_deferred_to_the_next_step_and_a_second_one_is_not() -> None:
+    from training.learn_hooks import Stopped, stop_on_signals
+
+    before = signal.getsignal(signal.SIGTERM)
+    with stop_on_signals() as request:
+        os.kill(os.getpid(), signal.SIGTERM)
+        assert request.signum == signal.SIGTERM  # recorded, nothing raised here
+        with pytest.raises(Stopped) as second:
+            os.kill(os.getpid(), signal.SIGINT)
+        assert second.value.signum == signal.SIGINT
+        with pytest.raises(Stopped) as first:
+            request.raise_if_stopped()
+        assert first.value.signum == signal.SIGTERM
+    assert signal.getsignal(signal.SIGTERM) is before
+    with stop_on_signals() as quiet:
+        quiet.raise_if_stopped()  # no signal, no stop
+
+
 @torch_needed
 def test_sigterm_saves_the_model_like_sigint(tmp_path: Path) -> None:
     out = tmp_path / "term"

@@ -1,8 +1,10 @@
 """What runs beside ``model.learn()`` in ``wisar-train``: its callbacks and the stop signals.
 
 The callbacks save periodic checkpoints, stop at the wall-time budget and run the validation of
-:mod:`training.protocol`; SIGINT and SIGTERM raise :class:`Stopped`, so the model is saved on
-one path. Used by :mod:`training.ppo` (which re-exports :class:`Stopped`).
+:mod:`training.protocol`. SIGINT and SIGTERM end in :class:`Stopped`, so the model is saved on
+one path: the first signal asks ``learn()`` to stop at its next env step (never inside a
+library's lock or a half-written file), a second one raises at once. Used by
+:mod:`training.ppo` (which re-exports :class:`Stopped`).
 """
 
 from __future__ import annotations
@@ -74,16 +76,45 @@ class Stopped(KeyboardInterrupt):
         self.signum = signum
 
 
+class StopRequest:
+    """The first stop signal seen inside :func:`stop_on_signals` (``None`` until one comes)."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+
+    def callback(self) -> Any:
+        """An SB3 callback that ends ``learn()`` at the first env step after a signal."""
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        request = self
+
+        class StopOnSignal(BaseCallback):
+            def _on_step(self) -> bool:
+                return request.signum is None
+
+        return StopOnSignal()
+
+    def raise_if_stopped(self) -> None:
+        """Raise :class:`Stopped` if a signal came."""
+        if self.signum is not None:
+            raise Stopped(self.signum)
+
+
 @contextmanager
-def _stop_on_signals() -> Iterator[None]:
-    """SIGINT and SIGTERM raise :class:`Stopped` (one save path for both)."""
+def stop_on_signals() -> Iterator[StopRequest]:
+    """SIGINT and SIGTERM record themselves in the yielded :class:`StopRequest` (pass its
+    :meth:`~StopRequest.callback` to ``learn()``, then call
+    :meth:`~StopRequest.raise_if_stopped`); a second signal raises :class:`Stopped` at once."""
+    request = StopRequest()
 
     def handler(signum: int, frame: Any) -> None:
-        raise Stopped(signum)
+        if request.signum is not None:
+            raise Stopped(signum)
+        request.signum = signum
 
     old = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        yield
+        yield request
     finally:
         for sig, h in old.items():
             signal.signal(sig, h)

@@ -47,7 +47,7 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
 from training.env_spec import EnvSpec
-from training.learn_hooks import Stopped, _callbacks, _stop_on_signals
+from training.learn_hooks import Stopped, _callbacks, stop_on_signals
 from training.run_folder import _logger, _save, prepare_out
 from training.settings import (
     DEFAULT_CONFIG,
@@ -241,10 +241,11 @@ def _learn(
     t0 = time.perf_counter()
     path = out / "model.json"
     try:
-        with _stop_on_signals():
-            model.learn(max(remaining, 0), callback=callbacks,
+        with stop_on_signals() as request:
+            model.learn(max(remaining, 0), callback=[*callbacks, request.callback()],
                         progress_bar=bool(run["progress"]),
                         reset_num_timesteps=not resumed)  # fmt: skip
+            request.raise_if_stopped()
     except Stopped as stop:
         print(f"{stop.args[0]}: stopping at {model.num_timesteps} agent-steps", flush=True)
         raise
