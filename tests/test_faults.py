@@ -387,6 +387,7 @@ def test_train_refuses_a_non_empty_out_and_resume_appends(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     from training.checkpoint import load_checkpoint
+    from training.ppo import episode_seed
     from training.ppo import main as train_main
 
     cfg = _config(tmp_path)
@@ -400,7 +401,12 @@ def test_train_refuses_a_non_empty_out_and_resume_appends(
     assert (out / "model.json").read_bytes() == first  # untouched
     rows = (out / "progress.csv").read_text().splitlines()
     episodes = (out / "episodes.csv").read_text().splitlines()
+    seed = json.loads((out / "config.json").read_text())["settings"]["run"]["seed"]
+    assert json.loads((out / "config.json").read_text())["episode_seed"] == seed
+    ck = load_checkpoint(out)
     assert train_main([*base, "--timesteps", "512", "--resume", str(out)]) == 0
+    resumed_seed = json.loads((out / "config.json").read_text())["episode_seed"]
+    assert resumed_seed == episode_seed(seed, ck) != seed  # new episodes, reproducibly
     rows2 = (out / "progress.csv").read_text().splitlines()
     assert rows2[: len(rows)] == rows and len(rows2) > len(rows)  # appended, not truncated
     assert (out / "episodes.csv").read_text().splitlines()[: len(episodes)] == episodes

@@ -41,6 +41,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 try:
     import tomllib
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
@@ -125,28 +127,39 @@ def train(
         if ck.env_spec is not None:
             spec = ck.env_spec
     out.mkdir(parents=True, exist_ok=True)
+    first_seed = episode_seed(run["seed"], ck)
     venv = build_vec_env(
-        spec, int(run["n_envs"]), str(run["vec"]), seed=int(run["seed"]),
+        spec, int(run["n_envs"]), str(run["vec"]), seed=first_seed,
         monitor=out / "episodes.csv", terrains=train_terrain_overrides(settings),
         central_state=settings["policy"]["critic"] == "central",
         team_sizes=tuple(run["team_sizes"]),
     )  # fmt: skip
-    env_config = _record_run(out, settings, spec, venv, resume, argv)
+    env_config = _record_run(out, settings, spec, venv, resume, argv, first_seed)
     model = _model(settings, venv, ck, resume)
     model.set_logger(_logger(out))
     callbacks = _callbacks(settings, out, venv.num_envs, spec, env_config)
     return _learn(model, venv, out, spec, callbacks, run, resumed=ck is not None)
 
 
+def episode_seed(seed: int, ck: Any = None) -> int:
+    """The training envs' first seed: ``run.seed``, or, resuming a checkpoint of N agent-steps,
+    a seed drawn from (``run.seed``, N), so a resumed run plays new episodes, not the ones it
+    began with, and stays reproducible."""
+    if ck is None or not ck.num_timesteps:
+        return int(seed)
+    return int(np.random.SeedSequence([int(seed), int(ck.num_timesteps)]).generate_state(1)[0])
+
+
 def _record_run(
     out: Path, settings: dict[str, Any], spec: EnvSpec, venv: Any, resume: Path | None,
-    argv: Sequence[str],
+    argv: Sequence[str], first_seed: int,
 ) -> Any:  # fmt: skip
-    """Write ``env_config.json`` and ``config.json`` (settings, resume, command); return the
-    env's config."""
+    """Write ``env_config.json`` and ``config.json`` (settings, resume, the envs' first seed,
+    command); return the env's config."""
     env_config = venv.get_attr("config", indices=0)[0]
     spec.save(out, env_config)
-    record = {"settings": settings, "resume": str(resume) if resume else None}
+    record: dict[str, Any] = {"settings": settings, "resume": str(resume) if resume else None,
+                              "episode_seed": first_seed}  # fmt: skip
     record["command"] = "wisar-train " + " ".join(argv)
     atomic_write_text(out / "config.json", json.dumps(record, indent=1) + "\n")
     return env_config
