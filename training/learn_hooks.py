@@ -9,6 +9,7 @@ library's lock or a half-written file), a second one raises at once. Used by
 
 from __future__ import annotations
 
+import os
 import signal
 import time
 from collections.abc import Iterator
@@ -111,6 +112,9 @@ def stop_on_signals() -> Iterator[StopRequest]:
         if request.signum is not None:
             raise Stopped(signum)
         request.signum = signum
+        # os.write, not print: a print here could re-enter one the signal interrupted
+        os.write(2, f"{signal.Signals(signum).name}: stopping after this step "
+                    "(again to stop now)\n".encode())  # fmt: skip
 
     old = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
