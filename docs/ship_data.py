@@ -25,6 +25,7 @@ training.compare_runs`` reads: ``config.json``, ``validation.jsonl`` and the las
 from __future__ import annotations
 
 import argparse
+import csv
 import gzip
 import hashlib
 import json
@@ -218,14 +219,18 @@ def ship(
 
 def ship_run_records(run: Path, data: Path = DATA) -> Path:
     """A training run's records in ``data/runs/<name>/``: its ``config.json`` and
-    ``validation.jsonl`` as they are, ``progress.csv`` cut to its header and last row."""
+    ``validation.jsonl`` as they are, ``progress.csv`` cut to its header and the last row of
+    each training segment (one, or one more per resume)."""
+    from training.compare_runs import segment_ends
+
     dest = data / "runs" / run.name
     dest.mkdir(parents=True, exist_ok=True)
     for name in ("config.json", "validation.jsonl"):
         blob = (run / name).read_bytes()
         atomic_write(dest / name, lambda f, b=blob: f.write(b))
-    rows = (run / "progress.csv").read_text().splitlines()
-    atomic_write_text(dest / "progress.csv", rows[0] + "\n" + rows[-1] + "\n")
+    lines = (run / "progress.csv").read_text().splitlines()
+    kept = [lines[1 + i] for i in segment_ends(list(csv.DictReader(lines)))]
+    atomic_write_text(dest / "progress.csv", "\n".join([lines[0], *kept]) + "\n")
     return dest
 
 

@@ -223,6 +223,18 @@ def test_pool_mix_run_validates_every_size(tmp_path: Path) -> None:
     assert shipped == tmp_path / "data" / "runs" / "run"
     assert len((shipped / "progress.csv").read_text().splitlines()) == 2
     assert runs_markdown([load_run(shipped)]) == runs_markdown([load_run(out)])
+    # a resumed run: a second segment whose clock starts again adds its minutes
+    resumed = tmp_path / "resumed"
+    resumed.mkdir()
+    for name in ("config.json", "validation.jsonl"):
+        (resumed / name).write_bytes((out / name).read_bytes())
+    lines = (out / "progress.csv").read_text().splitlines()
+    (resumed / "progress.csv").write_text("\n".join([*lines, *lines[1:]]) + "\n")
+    one, two = load_run(out), load_run(resumed)
+    assert two.minutes == pytest.approx(2 * one.minutes) and two.fps == pytest.approx(one.fps)
+    again = ship_data.ship_run_records(resumed, tmp_path / "data")
+    assert len((again / "progress.csv").read_text().splitlines()) == 3
+    assert runs_markdown([load_run(again)]) == runs_markdown([two])
 
 
 def test_recurrent_policy_trains_saves_and_remembers(tmp_path: Path) -> None:

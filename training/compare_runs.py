@@ -1,12 +1,13 @@
 """Compare protocol runs (seeds and variants) from their stored records, as a table and a plot.
 
 Reads each run folder's ``config.json`` (the variant: critic, LSTM, team sizes, terrain pool;
-the seed), ``progress.csv`` (agent-steps, wall time, throughput) and ``validation.jsonl`` (the
-checks); nothing is trained or played. The table has one row per run (its kept check: episodes
-found on the validation set with the Wilson 95 % interval, per team size) and one per variant
-across its seeds (mean, standard deviation, worst and best, and the worst-to-best gap in
-points). ``--plot`` draws every run's validation curve, one colour per variant, with the
-scripted baselines' stored lines (``--ref-file``, written by
+the seed), ``progress.csv`` (agent-steps, wall time, throughput; a resumed run's rows go on in
+a new segment whose iterations and clock start again, and its minutes are the segments' sum) and
+``validation.jsonl`` (the checks); nothing is trained or played. The table has one row per run
+(its kept check: episodes found on the validation set with the Wilson 95 % interval, per team
+size) and one per variant across its seeds (mean, standard deviation, worst and best, and the
+worst-to-best gap in points). ``--plot`` draws every run's validation curve, one colour per
+variant, with the scripted baselines' stored lines (``--ref-file``, written by
 ``python -m training.protocol RUN --validation-baselines``). Run::
 
     python -m training.compare_runs docs/data/runs --plot docs/figures/validation_runs.png \\
@@ -29,7 +30,7 @@ from typing import Any
 from baselines.stats import wilson_interval
 from wisar_env.io import atomic_write, atomic_write_text, read_json_lines
 
-__all__ = ["RunRecord", "load_run", "main", "runs_markdown", "tests_markdown"]
+__all__ = ["RunRecord", "load_run", "main", "runs_markdown", "segment_ends", "tests_markdown"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -66,6 +67,13 @@ def _variant(settings: dict[str, Any]) -> str:
     return ", ".join(parts)
 
 
+def segment_ends(rows: Sequence[dict[str, str]]) -> list[int]:
+    """The index of the last ``progress.csv`` row of each training segment: a resumed run
+    appends rows whose ``time/iterations`` (and clock) start again from 1."""
+    it = [int(float(r["time/iterations"])) for r in rows]
+    return [i for i in range(len(rows)) if i + 1 == len(rows) or it[i + 1] <= it[i]]
+
+
 def load_run(path: str | Path) -> RunRecord:
     """A run folder's record.
 
@@ -76,15 +84,20 @@ def load_run(path: str | Path) -> RunRecord:
     path = Path(path)
     settings = json.loads((path / "config.json").read_text())["settings"]
     with (path / "progress.csv").open(newline="") as f:
-        last = list(csv.DictReader(f))[-1]
+        rows = list(csv.DictReader(f))
+    ends = [rows[i] for i in segment_ends(rows)]
+    seconds = [float(r["time/time_elapsed"]) for r in ends]
+    fps = [float(r["time/fps"]) for r in ends]
+    # the segments' throughputs weighted by their wall time (one segment: the logged one)
+    mean_fps = sum(f * t for f, t in zip(fps, seconds, strict=True)) / sum(seconds) \
+        if sum(seconds) > 0 else fps[-1]  # fmt: skip
     checks = tuple(read_json_lines(path / "validation.jsonl"))
     if not any(c["best"] for c in checks):
         raise ValueError(f"{path}/validation.jsonl has no kept check")
     return RunRecord(
         path=path, variant=_variant(settings), seed=int(settings["run"]["seed"]),
-        agent_steps=int(float(last["time/total_timesteps"])),
-        minutes=float(last["time/time_elapsed"]) / 60.0, fps=float(last["time/fps"]),
-        checks=checks,
+        agent_steps=int(float(ends[-1]["time/total_timesteps"])), minutes=sum(seconds) / 60.0,
+        fps=mean_fps, checks=checks,
     )  # fmt: skip
 
 
