@@ -219,9 +219,10 @@ def ship(
 
 def ship_run_records(run: Path, data: Path = DATA) -> Path:
     """A training run's records in ``data/runs/<name>/``: its ``config.json`` and
-    ``validation.jsonl`` as they are, ``progress.csv`` cut to its header and the last row of
-    each training segment (one, or one more per resume)."""
-    from training.compare_runs import segment_ends
+    ``validation.jsonl`` as they are, ``progress.csv`` cut to its header and the first and
+    last row of each training segment (one, or one more per resume: the first rows keep the
+    segments apart)."""
+    from training.compare_runs import segments
 
     dest = data / "runs" / run.name
     dest.mkdir(parents=True, exist_ok=True)
@@ -229,7 +230,8 @@ def ship_run_records(run: Path, data: Path = DATA) -> Path:
         blob = (run / name).read_bytes()
         atomic_write(dest / name, lambda f, b=blob: f.write(b))
     lines = (run / "progress.csv").read_text().splitlines()
-    kept = [lines[1 + i] for i in segment_ends(list(csv.DictReader(lines)))]
+    ends = sorted({i for seg in segments(list(csv.DictReader(lines))) for i in seg})
+    kept = [lines[1 + i] for i in ends]
     atomic_write_text(dest / "progress.csv", "\n".join([lines[0], *kept]) + "\n")
     return dest
 

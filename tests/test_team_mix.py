@@ -221,7 +221,7 @@ def test_pool_mix_run_validates_every_size(tmp_path: Path) -> None:
 
     shipped = ship_data.ship_run_records(out, tmp_path / "data")
     assert shipped == tmp_path / "data" / "runs" / "run"
-    assert len((shipped / "progress.csv").read_text().splitlines()) == 2
+    assert len((shipped / "progress.csv").read_text().splitlines()) == 3  # header, first, last
     assert runs_markdown([load_run(shipped)]) == runs_markdown([load_run(out)])
     # a resumed run: a second segment whose clock starts again adds its minutes
     resumed = tmp_path / "resumed"
@@ -233,7 +233,7 @@ def test_pool_mix_run_validates_every_size(tmp_path: Path) -> None:
     one, two = load_run(out), load_run(resumed)
     assert two.minutes == pytest.approx(2 * one.minutes) and two.fps == pytest.approx(one.fps)
     again = ship_data.ship_run_records(resumed, tmp_path / "data")
-    assert len((again / "progress.csv").read_text().splitlines()) == 3
+    assert len((again / "progress.csv").read_text().splitlines()) == 5
     assert runs_markdown([load_run(again)]) == runs_markdown([two])
 
 

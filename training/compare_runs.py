@@ -30,7 +30,7 @@ from typing import Any
 from baselines.stats import wilson_interval
 from wisar_env.io import atomic_write, atomic_write_text, read_json_lines
 
-__all__ = ["RunRecord", "load_run", "main", "runs_markdown", "segment_ends", "tests_markdown"]
+__all__ = ["RunRecord", "load_run", "main", "runs_markdown", "segments", "tests_markdown"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -67,11 +67,12 @@ def _variant(settings: dict[str, Any]) -> str:
     return ", ".join(parts)
 
 
-def segment_ends(rows: Sequence[dict[str, str]]) -> list[int]:
-    """The index of the last ``progress.csv`` row of each training segment: a resumed run
+def segments(rows: Sequence[dict[str, str]]) -> list[tuple[int, int]]:
+    """The first and last ``progress.csv`` row index of each training segment: a resumed run
     appends rows whose ``time/iterations`` (and clock) start again from 1."""
     it = [int(float(r["time/iterations"])) for r in rows]
-    return [i for i in range(len(rows)) if i + 1 == len(rows) or it[i + 1] <= it[i]]
+    starts = [i for i in range(len(rows)) if i == 0 or it[i] <= it[i - 1]]
+    return [(a, b - 1) for a, b in zip(starts, [*starts[1:], len(rows)], strict=True)]
 
 
 def load_run(path: str | Path) -> RunRecord:
@@ -85,7 +86,7 @@ def load_run(path: str | Path) -> RunRecord:
     settings = json.loads((path / "config.json").read_text())["settings"]
     with (path / "progress.csv").open(newline="") as f:
         rows = list(csv.DictReader(f))
-    ends = [rows[i] for i in segment_ends(rows)]
+    ends = [rows[last] for _, last in segments(rows)]
     seconds = [float(r["time/time_elapsed"]) for r in ends]
     fps = [float(r["time/fps"]) for r in ends]
     # the segments' throughputs weighted by their wall time (one segment: the logged one)
