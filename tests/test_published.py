@@ -715,10 +715,14 @@ def moved_table() -> str:
         return float(np.mean([r(run, task) for run in runs]))
 
     ippo, mappo = ("ippo_s0", "ippo_s1", "ippo_s2"), ("mappo_s0", "mappo_s1")
+    lstm = ("lstm_s0", "lstm_s1")
     rows: list[tuple[str, str, Callable[[str], float]]] = [
         ("the critic: central instead of shared", "MAPPO (2 seeds) − IPPO (3 seeds), means",
          lambda t: mean(mappo, t) - mean(ippo, t)),
-        ("memory: LSTM 64", "`lstm_s0` − IPPO mean", lambda t: r("lstm_s0", t) - mean(ippo, t)),
+        ("memory: LSTM 64", "LSTM (2 seeds) − IPPO (3 seeds), means",
+         lambda t: mean(lstm, t) - mean(ippo, t)),
+        ("memory, the better seed", "`lstm_s0` − IPPO mean",
+         lambda t: r("lstm_s0", t) - mean(ippo, t)),
         ("the team-size mix: 19 robots only", "`pool19_s0` − IPPO mean",
          lambda t: r("pool19_s0", t) - mean(ippo, t)),
         ("the terrain pool: 8 fixed terrains", "`terrains8_s0` − `pool19_s0`",
