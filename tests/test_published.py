@@ -22,7 +22,7 @@ import json
 import math
 import re
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, fields
 from functools import cache
 from pathlib import Path
@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from baselines.benchmark import TASKS
 from baselines.episodes import EpisodeResult
 from baselines.report import (
     markdown_table,
@@ -163,7 +164,7 @@ def evaluator_cells(sources: dict[str, Source]) -> dict[str, dict[str, str]]:
 
 
 def check_evaluator_table(
-    page: str, text: str, anchors: Sequence[str], sources: dict[str, Source],
+    page: str, text: str, anchors: Sequence[str], sources: Mapping[str, Source],
     not_data: Sequence[str] = (),
 ) -> list[str]:  # fmt: skip
     """A table in the evaluator's format: each row ``label -> Source``; the columns the
@@ -633,7 +634,42 @@ def check_leaderboard_page(text: str) -> list[str]:
     shipped records (:func:`baselines.benchmark.leaderboard`)."""
     from baselines.benchmark import leaderboard
 
-    return check_rows("docs/leaderboard.md", text, leaderboard(list(episodes("benchmark"))))
+    page = "docs/leaderboard.md"
+    recs = list(episodes("benchmark"))
+    return check_rows(page, text, leaderboard(recs)) + check_claims(
+        page, text, leaderboard_claims(recs)
+    )
+
+
+def leaderboard_claims(recs: Sequence[dict[str, Any]]) -> list[tuple[str, Sequence[str]]]:
+    """The numbers of docs/leaderboard.md's "Reading it", from the shipped records."""
+    recs = [r for r in recs if "skipped" not in r]
+    of = lambda p, t: [r for r in recs if (r["policy"], r["task"]) == (p, t)]  # noqa: E731
+    bm, home = "basic_motion", "ppo:training/checkpoints/anysize/"
+    big = ("paper-19", "unseen-terrain", "real-terrain")
+
+    def behind(policy: str, tasks: Sequence[str]) -> list[float]:
+        return [100 * (rate(of(bm, t)) - rate(of(policy, t))) for t in tasks]
+
+    def median_found(policy: str, task: str) -> float:
+        return float(np.median([r["time_to_find_s"] for r in of(policy, task) if r["found"]]))
+
+    ps = [c for t in big if (c := compare_paired(of(bm, t), of(KEPT, t), LIMIT_S)) is not None]
+    assert len(ps) == len(big)
+    share = [100 * median_found(KEPT, t) / median_found(bm, t) for t in big]
+    s1 = behind(home + "lstm_s1", list(TASKS))
+    t19 = behind("ppo:training/checkpoints/team19", big)
+    return [
+        ("is within {} points of basic motion on the three 19-robot tasks",
+         [f"{max(abs(x) for x in behind(KEPT, big)):.1f}"]),
+        ("(McNemar p {} to {})", [f"{min(c['mcnemar_p'] for c in ps):.2g}",
+                                  f"{max(c['mcnemar_p'] for c in ps):.2g}"]),
+        ("its median time to find is {}–{} % of basic motion's",
+         [f"{min(share):.0f}", f"{max(share):.0f}"]),
+        ("`anysize/lstm_s1`, is {} to {} points behind everywhere",
+         [f"{min(s1):.0f}", f"{max(s1):.0f}"]),
+        ("`team19` is {} to {} points behind at 19 robots", [f"{min(t19):.0f}", f"{max(t19):.0f}"]),
+    ]  # fmt: skip
 
 
 def robustness_claims() -> list[tuple[str, Sequence[str]]]:
@@ -749,12 +785,19 @@ def learned_claims(runs: Sequence[Any]) -> list[tuple[str, Sequence[str]]]:
         return [r(KEPT, task), r(bm, task), str(c["only_this"]), str(c["only_reference"]),
                 f"{c['mcnemar_p']:.2g}"]  # fmt: skip
 
-    c19 = compare_paired(of(bm, "paper-19"), of(KEPT, "paper-19"), LIMIT_S)
-    assert c19 is not None
-    est, lo, hi = c19["median_ttf_diff_s"]
-    med_bm = float(np.median([min(x["time_to_find_s"] or LIMIT_S, LIMIT_S)
-                              for x in of(bm, "paper-19")]))  # fmt: skip
+    def sooner(task: str) -> list[str]:
+        """The kept team's median time to find below basic motion's (misses at the limit):
+        seconds, the 95 % CI's ends, the percentage of basic motion's median, that median."""
+        c = compare_paired(of(bm, task), of(KEPT, task), LIMIT_S)
+        assert c is not None
+        est, lo, hi = c["median_ttf_diff_s"]
+        med = float(np.median([min(x["time_to_find_s"] or LIMIT_S, LIMIT_S)
+                               for x in of(bm, task)]))  # fmt: skip
+        return [f"{-est:.0f}", f"{-hi:.0f}", f"{-lo:.0f}", f"{-100 * est / med:.0f}", f"{med:.0f}"]
+
     seeds = [100 * rate(of(p, "unseen-terrain")) for p in ippo]
+    lstm = [f"ppo:training/checkpoints/anysize/lstm_s{i}" for i in range(2)]
+    lstm_gaps = [abs(rate(of(lstm[0], t)) - rate(of(lstm[1], t))) for t in TASKS]
     best = max(runs, key=lambda run: run.best["found"])
     return [
         (f"the check kept by the rule is `{best.path.name}`'s at {{}} M agent-steps ({{}} of 288",
@@ -764,8 +807,11 @@ def learned_claims(runs: Sequence[Any]) -> list[tuple[str, Sequence[str]]]:
         ("on `unseen-terrain` {} % against {} % ({} / {}, p = {})", paired("unseen-terrain")),
         ("on `real-terrain` {} % against {} % ({} / {}, p = {})", paired("real-terrain")),
         ("is {} s shorter on `paper-19` (95 % CI {} to {} s), {} % of basic motion's {} s",
-         [f"{-est:.0f}", f"{-hi:.0f}", f"{-lo:.0f}", f"{-100 * est / med_bm:.0f}",
-          f"{med_bm:.0f}"]),
+         sooner("paper-19")),
+        ("{} s ({} to {}) on `unseen-terrain`, {} % of {} s", sooner("unseen-terrain")),
+        ("{} s ({} to {}) on `real-terrain`, {} % of {} s", sooner("real-terrain")),
+        ("The two LSTM seeds lie {} to {} points apart on every task",
+         [pct(min(lstm_gaps)), pct(max(lstm_gaps))]),
         ("`team-10` {} % against {} % ({} / {}, p = {}", paired("team-10")),
         ("`team-6` {} % against {} % ({} / {}, p = {})", paired("team-6")),
         ("IPPO's three seeds on `unseen-terrain` lie {} points apart ({} % to {} %)",

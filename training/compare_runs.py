@@ -88,17 +88,16 @@ def load_run(path: str | Path) -> RunRecord:
         rows = list(csv.DictReader(f))
     ends = [rows[last] for _, last in segments(rows)]
     seconds = [float(r["time/time_elapsed"]) for r in ends]
-    fps = [float(r["time/fps"]) for r in ends]
     # the segments' throughputs weighted by their wall time (one segment: the logged one)
-    mean_fps = sum(f * t for f, t in zip(fps, seconds, strict=True)) / sum(seconds) \
-        if sum(seconds) > 0 else fps[-1]  # fmt: skip
+    steps = sum(float(r["time/fps"]) * t for r, t in zip(ends, seconds, strict=True))
+    fps = steps / sum(seconds) if sum(seconds) > 0 else float(ends[-1]["time/fps"])
     checks = tuple(read_json_lines(path / "validation.jsonl"))
     if not any(c["best"] for c in checks):
         raise ValueError(f"{path}/validation.jsonl has no kept check")
     return RunRecord(
         path=path, variant=_variant(settings), seed=int(settings["run"]["seed"]),
         agent_steps=int(float(ends[-1]["time/total_timesteps"])), minutes=sum(seconds) / 60.0,
-        fps=mean_fps, checks=checks,
+        fps=fps, checks=checks,
     )  # fmt: skip
 
 
