@@ -149,7 +149,7 @@ def source_records(src: Source) -> list[dict[str, Any]]:
     return [r for r in of_policy(name, policy) if not robots or r["robots"] == robots[0]]
 
 
-def evaluator_cells(sources: dict[str, Source]) -> dict[str, dict[str, str]]:
+def evaluator_cells(sources: Mapping[str, Source]) -> dict[str, dict[str, str]]:
     """Each source's row of ``markdown_table`` and of ``quantile_table`` by column name: what
     ``wisar-eval`` prints for these policies played together, the paired columns against basic
     motion (else the first source) and the times by which 25 / 50 / 75 / 90 % are found
