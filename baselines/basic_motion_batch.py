@@ -74,20 +74,15 @@ class BatchBasicMotion:
             raise ValueError("BasicMotionPolicy needs action_type='continuous'")
         b, n = view.robots_m.shape[:2]
         k = view.arc_m.shape[2]
-        self._assign = np.zeros((b, n), dtype=np.int64)
-        for i, (pol, seed) in enumerate(zip(self.scalar, seeds, strict=True)):
-            tv = TeamView.from_batch(view, i)
-            pol._prepare(tv, seed)
-            curves = pol.curves_for(tv)
-            self._assign[i] = allocate_robots(n, curves.arc_m.mean(axis=0))
-        self._mode = np.where(self._assign >= 0, RETURN, INNER).astype(np.int64)
-        self._goal = np.array(view.robots_m, dtype=np.float64)
         self._centers = arg(np.asarray(view.centers_m, dtype=np.float64).reshape(-1, 2))
         self._radii = arg(np.asarray(view.radii_m, dtype=np.float64).reshape(-1))
         self._shelters = arg(np.asarray(view.shelters_m, dtype=np.float64).reshape(-1, 2))
         if not self.settings.clearance_m > 0.0:
             raise ValueError(f"clearance_m={self.settings.clearance_m!r} must be > 0")
         width = 1 + arc_route_capacity(self._radii, self.settings.clearance_m)
+        self._assign = np.zeros((b, n), dtype=np.int64)
+        self._mode = np.zeros((b, n), dtype=np.int64)
+        self._goal = np.zeros((b, n, 2))
         self._route = np.zeros((b, n, width, 2))
         self._route_len = np.zeros((b, n), dtype=np.int64)
         self._route_at = np.zeros((b, n), dtype=np.int64)
@@ -96,8 +91,28 @@ class BatchBasicMotion:
         self._origin = np.zeros((b, 2))
         self._inspected = np.full((b, self._shelters.shape[0]), -np.inf)
         self._shelter_of = np.full((b, n), -1, dtype=np.int64)
-        self._n_known = np.asarray(view.known, dtype=bool).sum(axis=1).astype(np.int64)
-        self._inner_r = np.full((b, n), view.target_radius_m)
+        self._n_known = np.zeros(b, dtype=np.int64)
+        self._inner_r = np.zeros((b, n))
+        self.restart(view, seeds, np.arange(b))
+
+    def restart(self, view: Any, seeds: Sequence[int], rows: NDArray[np.integer[Any]]) -> None:
+        """Start new episodes in the searches ``rows`` (after :meth:`start`; a training env's
+        auto-reset), one seed each, leaving the other searches' memories as they are."""
+        for i, seed in zip(map(int, rows), seeds, strict=True):
+            tv = TeamView.from_batch(view, i)
+            pol = self.scalar[i]
+            pol._prepare(tv, seed)
+            curves = pol.curves_for(tv)
+            self._assign[i] = allocate_robots(self._assign.shape[1], curves.arc_m.mean(axis=0))
+        self._mode[rows] = np.where(self._assign[rows] >= 0, RETURN, INNER)
+        self._goal[rows] = view.robots_m[rows]
+        self._route_len[rows] = 0
+        self._route_at[rows] = 0
+        self._version[rows] = -1
+        self._inspected[rows] = -np.inf
+        self._shelter_of[rows] = -1
+        self._n_known[rows] = np.asarray(view.known, dtype=bool)[rows].sum(axis=1)
+        self._inner_r[rows] = view.target_radius_m
 
     # ------------------------------------------------------------------ acting
     def act(self, view: Any, live: NDArray[np.bool_]) -> NDArray[np.float32]:

@@ -9,7 +9,9 @@ that no shipped learned team saw in training or selection:
 * ``team-10``, ``team-6`` - the same with 10 and 6 robots;
 * ``unseen-terrain`` - 19 robots, the grid spread over the procedural terrains 300-309
   (grid episode ``i`` on terrain ``300 + i mod 10``: the test of ``training.protocol``);
-* ``real-terrain`` - 19 robots on the shipped real DEM (``jacksboro``).
+* ``real-terrain`` - 19 robots on the shipped real DEM (``jacksboro``);
+* ``team-4``, ``team-30``, ``team-50`` - ``paper_example`` with team sizes no shipped learned
+  team trained on (an any-size policy's reach beyond its training sizes).
 
 Every policy meets the same people on a task: a loaded policy (``ppo:PATH``) runs on the
 task's scenario and team size with its own saved observation and reward settings, which
@@ -107,6 +109,9 @@ TASKS: MappingProxyType[str, BenchTask] = MappingProxyType(
                 tuple(range(300, 310)),
             ),
             BenchTask("real-terrain", "jacksboro (real DEM), 19 robots", "jacksboro", 19),
+            BenchTask("team-4", "paper_example, 4 robots (untrained size)", "paper_example", 4),
+            BenchTask("team-30", "paper_example, 30 robots (untrained size)", "paper_example", 30),
+            BenchTask("team-50", "paper_example, 50 robots (untrained size)", "paper_example", 50),
         )
     }
 )

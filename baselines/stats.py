@@ -7,12 +7,19 @@ on found / not found (:func:`mcnemar_exact`) and a paired bootstrap of a statist
 to find with misses counted at the time limit (:func:`censored_ttf`, :func:`paired_bootstrap`).
 The fraction of all episodes found by a search time (:func:`found_by`, :func:`ttf_quantiles`)
 is the planner's probability of success over time.
+
+Several training runs (seeds) of one variant, each scored on the same test episodes, are
+reported as in Gorsane et al. (NeurIPS 2022) and rliable (Agarwal et al., NeurIPS 2021): the
+interquartile mean over seeds (:func:`interquartile_mean`) and the mean, IQM and worst seed with
+stratified bootstrap intervals over seeds and episodes (:func:`stratified_bootstrap`,
+:func:`seed_spread`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -20,13 +27,17 @@ from numpy.typing import NDArray
 
 __all__ = [
     "PAIR_KEY",
+    "SeedSpread",
     "censored_ttf",
     "compare_paired",
     "discordant",
     "found_by",
+    "interquartile_mean",
     "mcnemar_exact",
     "pair_episodes",
     "paired_bootstrap",
+    "seed_spread",
+    "stratified_bootstrap",
     "ttf_quantiles",
     "wilson_interval",
 ]
@@ -228,3 +239,255 @@ def compare_paired(
         "median_ttf_diff_s": list(paired_bootstrap(x, y, np.median, n_boot, seed)),
         "mean_ttf_diff_s": list(paired_bootstrap(x, y, np.mean, n_boot, seed)),
     }
+
+
+# ---------------------------------------------------------------------- several seeds
+#: Values drawn per chunk of bootstrap replicates (episode and seed indices): bounds the memory
+#: of :func:`stratified_bootstrap` to a few arrays of this size, whatever ``n_boot``.
+_CHUNK_CELLS = 1 << 20
+#: The accepted range of bootstrap replicates.
+_N_BOOT_RANGE = (100, 1_000_000)
+
+
+def interquartile_mean(x: Sequence[float] | NDArray[np.float64]) -> float:
+    """The interquartile mean (IQM): the mean of the middle 50 % of the values.
+
+    rliable's IQM, ``scipy.stats.trim_mean(x, 0.25)``: ``floor(n / 4)`` values are cut from each
+    end of the sorted ``x``, so for ``n`` not a multiple of 4 slightly more than half is kept
+    (3 of 5), and for ``n <= 3`` nothing is cut (the mean).
+
+    Args:
+        x: Values, shape ``(n,)``, ``n >= 1``, all finite.
+
+    Raises:
+        ValueError: If ``x`` is not a non-empty 1-D array or holds a non-finite value.
+    """
+    from scipy.stats import trim_mean
+
+    a = np.asarray(x, dtype=np.float64)
+    if a.ndim != 1 or a.size == 0:
+        raise ValueError(f"x must be a non-empty 1-D array, got shape {a.shape}")
+    if not np.isfinite(a).all():
+        raise ValueError(f"x must be finite, got {int(np.sum(~np.isfinite(a)))} non-finite values")
+    return float(trim_mean(a, 0.25))
+
+
+def _iqm_rows(rows: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`interquartile_mean` of each row of ``rows`` (shape ``(n, S)``), in one call."""
+    from scipy.stats import trim_mean
+
+    return np.asarray(trim_mean(rows, 0.25, axis=1), dtype=np.float64)
+
+
+def _check_outcomes(outcomes: Sequence[Sequence[float]] | NDArray[Any]) -> NDArray[np.float64]:
+    """``outcomes`` as a float (S, E) array, checked: S >= 1 seeds, E >= 1 episodes, finite."""
+    x = np.asarray(outcomes, dtype=np.float64)
+    if x.ndim != 2 or x.shape[0] < 1 or x.shape[1] < 1:
+        raise ValueError(
+            f"outcomes must be a 2-D (seeds, episodes) array with seeds >= 1 and episodes >= 1, "
+            f"got shape {x.shape}"
+        )
+    if not np.isfinite(x).all():
+        raise ValueError(
+            f"outcomes must be finite, got {int(np.sum(~np.isfinite(x)))} non-finite values"
+        )
+    return x
+
+
+def _check_n_boot(n_boot: int) -> None:
+    lo, hi = _N_BOOT_RANGE
+    if (
+        isinstance(n_boot, bool)
+        or not isinstance(n_boot, int | np.integer)
+        or not lo <= n_boot <= hi
+    ):
+        raise ValueError(f"n_boot must be an integer in [{lo:_}, {hi:_}], got {n_boot!r}")
+
+
+def _resampled_seed_means(
+    x: NDArray[np.float64], n_boot: int, seed: int
+) -> Iterator[NDArray[np.float64]]:
+    """The per-seed means of ``n_boot`` two-level resamples of ``x`` (S, E), in chunks.
+
+    Each replicate draws S seed indices and E episode indices with replacement, the episode
+    indices shared by all drawn seeds (the episodes are paired across seeds), and yields the
+    drawn seeds' means over the drawn episodes: one row of a chunk of shape ``(c, S)``. Per
+    chunk, the seed indices ``(c, S)`` are drawn first, then the episode indices ``(c, E)``,
+    from ``numpy.random.default_rng(seed)``; ``c`` depends only on S and E, so the same seed
+    and shape give the same replicates. The mean over the drawn episodes is taken for every
+    seed at once as ``counts @ x.T / E`` (``counts``: how often each episode was drawn), so no
+    ``(c, S, E)`` block is ever formed.
+    """
+    s, e = x.shape
+    rng = np.random.default_rng(seed)
+    chunk = max(1, _CHUNK_CELLS // (s + e))
+    xt = np.ascontiguousarray(x.T)
+    for start in range(0, n_boot, chunk):
+        c = min(chunk, n_boot - start)
+        seeds = rng.integers(0, s, size=(c, s))
+        episodes = rng.integers(0, e, size=(c, e))
+        flat = (episodes + e * np.arange(c)[:, None]).ravel()
+        counts = np.bincount(flat, minlength=c * e).reshape(c, e).astype(np.float64)
+        means = counts @ xt / e  # (c, S): every seed's mean over this replicate's episodes
+        yield np.take_along_axis(means, seeds, axis=1)
+
+
+def _bootstrap_intervals(
+    x: NDArray[np.float64],
+    row_stats: Sequence[Callable[[NDArray[np.float64]], NDArray[np.float64]]],
+    names: Sequence[str],
+    n_boot: int,
+    seed: int,
+    level: float,
+) -> list[tuple[float, float]]:
+    """Percentile intervals of several statistics over the same two-level resamples.
+
+    ``row_stats[i]`` maps a chunk of per-seed means ``(c, S)`` to its ``(c,)`` statistics.
+    """
+    reps = np.empty((len(row_stats), n_boot), dtype=np.float64)
+    start = 0
+    for rows in _resampled_seed_means(x, n_boot, seed):
+        for i, f in enumerate(row_stats):
+            reps[i, start : start + rows.shape[0]] = f(rows)
+        start += rows.shape[0]
+    out = []
+    for i, name in enumerate(names):
+        bad = ~np.isfinite(reps[i])
+        if bad.any():
+            raise ValueError(f"{name} returned {int(bad.sum())} non-finite values of {n_boot}")
+        lo, hi = np.quantile(reps[i], [(1.0 - level) / 2.0, (1.0 + level) / 2.0])
+        out.append((float(lo), float(hi)))
+    return out
+
+
+def stratified_bootstrap(
+    outcomes: Sequence[Sequence[float]] | NDArray[Any],
+    statistic: Callable[[NDArray[np.float64]], float],
+    *,
+    n_boot: int = 2000,
+    seed: int = 0,
+    level: float = 0.95,
+) -> tuple[float, float]:
+    """Percentile bootstrap interval of a statistic of the per-seed means, over seeds and episodes.
+
+    Two-level resampling (rliable's stratified bootstrap, Gorsane et al.'s protocol): each of
+    ``n_boot`` replicates draws S seeds with replacement and E episodes with replacement, one
+    episode index shared by all drawn seeds since every seed met the same episodes (the same
+    seeded people), and computes ``statistic`` on the drawn seeds' means over the drawn
+    episodes, an ``(S,)`` array. The interval is the replicates' ``(1 - level) / 2`` and
+    ``(1 + level) / 2`` quantiles. With S = 1 the seed level has nothing to resample and the
+    interval comes from the episodes alone; with E = 1, from the seeds alone. Replicates are
+    drawn in chunks (``numpy.random.default_rng(seed)``), so the memory stays bounded whatever
+    ``n_boot``; the same seed and shape give the same interval.
+
+    Args:
+        outcomes: Per-episode scores, shape ``(S, E)``: S seeds (training runs) of one variant,
+            each scored on the same E test episodes (1.0 found / 0.0 missed, or any finite
+            score), ``outcomes[s, e]`` the score of seed ``s`` on episode ``e``.
+        statistic: A statistic of the per-seed means, shape ``(S,)`` -> float (``np.mean``,
+            ``np.min``, :func:`interquartile_mean`); one that takes ``axis`` (``np.mean``,
+            ``np.min``) is applied to a whole chunk of replicates at once.
+        n_boot: Replicates, in [100, 1_000_000].
+        seed: The generator's seed.
+        level: Coverage of the interval, in (0, 1).
+
+    Returns:
+        ``(lo, hi)``, ``lo <= hi``.
+
+    Raises:
+        ValueError: If ``outcomes`` is not a finite (S, E) array with S >= 1 and E >= 1,
+            ``n_boot`` or ``level`` is out of range, or ``statistic`` returns a non-finite
+            value.
+    """
+    x = _check_outcomes(outcomes)
+    _check_n_boot(n_boot)
+    if not 0.0 < level < 1.0:
+        raise ValueError(f"level must be in (0, 1), got {level!r}")
+
+    def rows_stat(rows: NDArray[np.float64]) -> NDArray[np.float64]:
+        return _resampled(rows, statistic)
+
+    return _bootstrap_intervals(x, [rows_stat], ["statistic"], n_boot, seed, level)[0]
+
+
+@dataclass(frozen=True)
+class SeedSpread:
+    """How a variant's score spreads over its training seeds (:func:`seed_spread`).
+
+    The intervals are 95 % stratified bootstrap intervals (:func:`stratified_bootstrap`),
+    all from the same replicates.
+    """
+
+    #: Seeds (training runs), S.
+    seeds: int
+    #: Test episodes per seed, E.
+    episodes: int
+    #: Each seed's mean score over its episodes, in seed order (length S).
+    per_seed: tuple[float, ...]
+    #: The mean over seeds of the per-seed means.
+    mean: float
+    mean_ci: tuple[float, float]
+    #: The interquartile mean of the per-seed means (:func:`interquartile_mean`).
+    iqm: float
+    iqm_ci: tuple[float, float]
+    #: The worst seed's mean (the minimum over seeds).
+    worst: float
+    worst_ci: tuple[float, float]
+    #: The best seed's mean (the maximum over seeds).
+    best: float
+
+    @property
+    def spread(self) -> float:
+        """``best - worst``: the range of the per-seed means (0 for one seed)."""
+        return self.best - self.worst
+
+
+def seed_spread(
+    outcomes: Sequence[Sequence[float]] | NDArray[Any], *, n_boot: int = 2000, seed: int = 0
+) -> SeedSpread:
+    """The mean, IQM, worst and best of the per-seed means, with 95 % bootstrap intervals.
+
+    The point estimates are functions of the per-seed means ``outcomes.mean(axis=1)`` alone;
+    the intervals of the mean, the IQM and the worst seed come from the same ``n_boot``
+    two-level replicates (:func:`stratified_bootstrap`: seeds and, with one index shared
+    across seeds, episodes, resampled with replacement), so ``mean_ci`` is
+    ``stratified_bootstrap(outcomes, np.mean, n_boot=n_boot, seed=seed)``. With S = 1 the seed
+    level has nothing to resample: the intervals then come from the episodes alone (and mean,
+    IQM, worst and best coincide). The bootstrap of a minimum is biased upwards at the seed
+    level (a replicate's worst seed is never below the sample's worst over the same
+    episodes), so read ``worst_ci`` as indicative, for a handful of seeds especially.
+
+    Args:
+        outcomes: Per-episode scores, shape ``(S, E)``, as in :func:`stratified_bootstrap`.
+        n_boot: Replicates, in [100, 1_000_000].
+        seed: The generator's seed (the same seed gives the same intervals).
+
+    Raises:
+        ValueError: If ``outcomes`` is not a finite (S, E) array with S >= 1 and E >= 1, or
+            ``n_boot`` is out of range.
+    """
+    x = _check_outcomes(outcomes)
+    _check_n_boot(n_boot)
+    per_seed = x.mean(axis=1)
+
+    def mean_rows(rows: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.asarray(np.mean(rows, axis=1), dtype=np.float64)
+
+    def min_rows(rows: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.asarray(np.min(rows, axis=1), dtype=np.float64)
+
+    mean_ci, iqm_ci, worst_ci = _bootstrap_intervals(
+        x, [mean_rows, _iqm_rows, min_rows], ["mean", "iqm", "worst"], n_boot, seed, 0.95
+    )
+    return SeedSpread(
+        seeds=x.shape[0],
+        episodes=x.shape[1],
+        per_seed=tuple(float(v) for v in per_seed),
+        mean=float(np.mean(per_seed)),
+        mean_ci=mean_ci,
+        iqm=interquartile_mean(per_seed),
+        iqm_ci=iqm_ci,
+        worst=float(np.min(per_seed)),
+        worst_ci=worst_ci,
+        best=float(np.max(per_seed)),
+    )

@@ -18,7 +18,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_every_task_has_the_500_grid_with_fixed_seeds() -> None:
-    assert list(TASKS) == ["paper-19", "team-10", "team-6", "unseen-terrain", "real-terrain"]
+    assert list(TASKS) == ["paper-19", "team-10", "team-6", "unseen-terrain", "real-terrain",
+                          "team-4", "team-30", "team-50"]  # fmt: skip
     for name, task in TASKS.items():
         by = task_episodes(task)
         specs = [s for v in by.values() for s in v]

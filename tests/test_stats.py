@@ -1,7 +1,8 @@
 """baselines.stats against closed forms and published values: Wilson's interval, McNemar's
 exact test, the pairing of episodes, censored times to find, the paired bootstrap (reproducible,
 and covering the true difference in a Monte Carlo check), the fraction found by a time and its
-quantiles."""
+quantiles, and the multi-seed report: the interquartile mean and the stratified (seeds x
+episodes) bootstrap, by hand and in a Monte Carlo check of its coverage."""
 
 from __future__ import annotations
 
@@ -10,16 +11,24 @@ from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 from scipy.stats import binomtest
 
+import baselines.stats as stats_module
 from baselines.episodes import EpisodeResult
 from baselines.stats import (
+    SeedSpread,
     censored_ttf,
     compare_paired,
     found_by,
+    interquartile_mean,
     mcnemar_exact,
     pair_episodes,
     paired_bootstrap,
+    seed_spread,
+    stratified_bootstrap,
     ttf_quantiles,
     wilson_interval,
 )
@@ -216,3 +225,186 @@ def test_protocol_test_table_pairs_each_policy_with_basic_motion() -> None:
     assert table.count("vs basic_motion: found by it only / by this only") == 2
     assert "| ppo:run/best | 16 | 4 | 50.0 % |" in table and "| 1 / 1 | 1 |" in table
     assert "paired" not in summarise_teams(records)[0]
+
+
+# ---------------------------------------------------------------------- several seeds
+def test_interquartile_mean_by_hand() -> None:
+    """floor(n / 4) values cut from each end of the sorted values (rliable's IQM)."""
+    assert interquartile_mean([8, 1, 7, 2, 6, 3, 5, 4]) == pytest.approx(4.5)  # mean of 3..6
+    assert interquartile_mean([5, 1, 4, 2, 3]) == pytest.approx(3.0)  # 2, 3, 4 of 5
+    assert interquartile_mean([10.0, 1.0, 2.0, 3.0]) == pytest.approx(2.5)  # 2, 3
+    assert interquartile_mean([0.0, 0.0, 9.0]) == pytest.approx(3.0)  # n <= 3: the mean
+    assert interquartile_mean(np.full(7, 0.35)) == pytest.approx(0.35, abs=1e-15)
+    assert interquartile_mean([100.0] * 12 + [-1e9, 1e9]) == pytest.approx(100.0)
+
+
+@given(st.lists(st.floats(-1e6, 1e6), min_size=1, max_size=40))
+def test_interquartile_mean_is_the_mean_of_the_middle(values: list[float]) -> None:
+    srt, n = sorted(values), len(values)
+    middle = srt[n // 4 : n - n // 4]
+    got = interquartile_mean(values)
+    assert got == pytest.approx(sum(middle) / len(middle), rel=1e-9, abs=1e-6)
+    assert srt[0] - 1e-6 <= got <= srt[-1] + 1e-6
+
+
+@pytest.mark.parametrize("bad", [[], [[1.0, 2.0]], [1.0, math.nan], [math.inf, 1.0]])
+def test_interquartile_mean_rejects_empty_and_non_finite(bad: Any) -> None:
+    with pytest.raises(ValueError, match=r"^x must"):
+        interquartile_mean(bad)
+
+
+def _by_hand(
+    x: np.ndarray, stat: Any, n_boot: int, seed: int, chunk: int, level: float = 0.95
+) -> tuple[float, float]:
+    """The two-level bootstrap spelt out, replicate by replicate: per chunk of replicates, the
+    seed indices, then the episode indices, one row shared by all drawn seeds."""
+    s, e = x.shape
+    rng = np.random.default_rng(seed)
+    reps = []
+    for start in range(0, n_boot, chunk):
+        c = min(chunk, n_boot - start)
+        seeds, episodes = rng.integers(0, s, size=(c, s)), rng.integers(0, e, size=(c, e))
+        reps += [float(stat(x[seeds[b]][:, episodes[b]].mean(axis=1))) for b in range(c)]
+    lo, hi = np.quantile(reps, [(1 - level) / 2, (1 + level) / 2])
+    return float(lo), float(hi)
+
+
+@pytest.mark.parametrize("stat", [np.mean, np.min, interquartile_mean])
+@pytest.mark.parametrize("shape", [(4, 30), (1, 25), (6, 1)])
+def test_stratified_bootstrap_by_hand(stat: Any, shape: tuple[int, int]) -> None:
+    """The interval is the percentiles of the statistic over replicates drawn as documented
+    (one chunk here); S = 1 resamples the episodes alone, E = 1 the seeds alone."""
+    x = (np.random.default_rng(7).random(shape) < 0.4).astype(np.float64)
+    x[:, 0] = 0.25  # a non-binary score too
+    got = stratified_bootstrap(x, stat, n_boot=300, seed=3, level=0.9)
+    assert got == pytest.approx(_by_hand(x, stat, 300, 3, 300, level=0.9), rel=1e-12, abs=1e-15)
+
+
+def test_stratified_bootstrap_in_several_chunks(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Small chunks (4 replicates of 3 seeds + 10 episodes in 64 cells, the last one partial)
+    give the replicates of the spelt-out loop with the same chunks."""
+    monkeypatch.setattr(stats_module, "_CHUNK_CELLS", 64)
+    x = np.random.default_rng(1).normal(size=(3, 10))
+    for stat in (np.mean, np.max):
+        got = stratified_bootstrap(x, stat, n_boot=102, seed=5)
+        assert got == pytest.approx(_by_hand(x, stat, 102, 5, 4), rel=1e-12)
+
+
+def test_stratified_bootstrap_shares_the_episodes_across_seeds() -> None:
+    """Seeds with identical rows: with one episode index per replicate shared by the seeds,
+    every replicate's seeds agree, so the interval is that of one seed (same width, within
+    Monte Carlo error), not sqrt(S) narrower as with independent indices per seed."""
+    row = (np.random.default_rng(0).random(100) < 0.5).astype(np.float64)
+    one = stratified_bootstrap(row[None, :], np.mean, n_boot=2000, seed=1)
+    six = stratified_bootstrap(np.tile(row, (6, 1)), np.mean, n_boot=2000, seed=1)
+    assert six[1] - six[0] == pytest.approx(one[1] - one[0], rel=0.15)
+    half = 1.959964 * math.sqrt(row.mean() * (1 - row.mean()) / 100)  # the normal interval
+    assert six[1] - six[0] == pytest.approx(2 * half, rel=0.15)
+
+
+@pytest.mark.parametrize("value", [0.0, 1.0, 0.5])
+@pytest.mark.parametrize("shape", [(1, 1), (1, 50), (3, 1), (5, 200)])
+def test_seed_spread_collapses_when_all_outcomes_are_equal(
+    value: float, shape: tuple[int, int]
+) -> None:
+    sp = seed_spread(np.full(shape, value), n_boot=100, seed=0)
+    assert (sp.seeds, sp.episodes) == shape
+    assert sp.per_seed == (value,) * shape[0]
+    assert (sp.mean, sp.iqm, sp.worst, sp.best, sp.spread) == (value, value, value, value, 0.0)
+    assert sp.mean_ci == sp.iqm_ci == sp.worst_ci == (value, value)
+    assert stratified_bootstrap(np.full(shape, value), np.median, n_boot=100) == (value, value)
+
+
+def test_seed_spread_by_hand() -> None:
+    """Three seeds on four episodes: found 4, 2 and 1 of them."""
+    x = np.array([[1, 1, 1, 1], [1, 0, 1, 0], [0, 0, 0, 1]], dtype=np.float64)
+    sp = seed_spread(x, n_boot=500, seed=9)
+    assert sp.per_seed == (1.0, 0.5, 0.25)
+    assert sp.mean == pytest.approx(1.75 / 3)
+    assert sp.iqm == pytest.approx(1.75 / 3)  # 3 seeds: nothing cut
+    assert (sp.worst, sp.best, sp.spread) == (0.25, 1.0, 0.75)
+    assert sp.mean_ci == stratified_bootstrap(x, np.mean, n_boot=500, seed=9)
+    assert sp.iqm_ci == stratified_bootstrap(x, interquartile_mean, n_boot=500, seed=9)
+    assert sp.worst_ci == stratified_bootstrap(x, np.min, n_boot=500, seed=9)
+    assert 0.0 <= sp.worst_ci[0] <= sp.worst_ci[1] <= 1.0
+    with pytest.raises(AttributeError):
+        sp.mean = 0.0  # type: ignore[misc]  # frozen
+
+
+_outcomes = st.tuples(st.integers(1, 6), st.integers(1, 12), st.booleans()).flatmap(
+    lambda t: arrays(
+        np.float64, (t[0], t[1]),
+        elements=st.sampled_from([0.0, 1.0]) if t[2] else st.floats(0.0, 1.0, width=32),
+    )
+)  # fmt: skip
+
+
+@given(_outcomes, st.integers(0, 2**32 - 1))
+def test_seed_spread_points_are_functions_of_the_per_seed_means(x: np.ndarray, seed: int) -> None:
+    sp = seed_spread(x, n_boot=200, seed=seed)
+    per_seed = x.mean(axis=1)
+    assert isinstance(sp, SeedSpread)
+    assert (sp.seeds, sp.episodes) == x.shape
+    assert sp.per_seed == tuple(per_seed.tolist())
+    assert sp.mean == float(np.mean(per_seed))
+    assert sp.iqm == interquartile_mean(per_seed)
+    assert (sp.worst, sp.best) == (float(per_seed.min()), float(per_seed.max()))
+    assert sp.spread == sp.best - sp.worst >= 0.0
+    for lo, hi in (sp.mean_ci, sp.iqm_ci, sp.worst_ci):
+        assert 0.0 <= lo <= hi <= 1.0 + 1e-12
+    assert sp.mean_ci[0] - 1e-12 <= sp.mean <= sp.mean_ci[1] + 1e-12
+    assert sp.worst_ci[0] <= sp.iqm_ci[1] and sp.mean_ci[0] <= sp.iqm_ci[1] + 1e-12
+
+
+def test_stratified_bootstrap_covers_the_population_mean() -> None:
+    """Monte Carlo: 200 variants of 5 seeds x 200 paired Bernoulli episodes. Seed s finds the
+    person of episode e with probability 0.6 + u_s + v_e, u_s ~ U(-0.08, 0.08) (the training
+    run), v_e ~ U(-0.2, 0.2) (the episode's difficulty, shared by all seeds), so the population
+    mean is exactly 0.6. The 95 % interval of the mean covers it in 90-99 % of the variants
+    (about 95.5 % over 2000 variants; fewer than 5 seeds or a larger seed spread undercover,
+    as percentile intervals over a handful of seeds do)."""
+    rng = np.random.default_rng(2022)
+    covered, widths = 0, []
+    for trial in range(200):
+        u, v = rng.uniform(-0.08, 0.08, size=(5, 1)), rng.uniform(-0.2, 0.2, size=(1, 200))
+        x = (rng.random((5, 200)) < 0.6 + u + v).astype(np.float64)
+        lo, hi = stratified_bootstrap(x, np.mean, n_boot=300, seed=trial)
+        covered += lo <= 0.6 <= hi
+        widths.append(hi - lo)
+    assert 0.90 <= covered / 200 <= 0.99, covered
+    # sd of the grand mean: sqrt(0.08^2/3/5 + 0.2^2/3/200 + ~0.6*0.4/1000) = 0.0296
+    assert np.mean(widths) == pytest.approx(2 * 1.96 * 0.0296, rel=0.2)
+
+
+def test_stratified_bootstrap_is_reproducible() -> None:
+    x = np.random.default_rng(4).random((4, 60))
+    one = stratified_bootstrap(x, np.mean, n_boot=400, seed=11)
+    assert one == stratified_bootstrap(x, np.mean, n_boot=400, seed=11)
+    assert one != stratified_bootstrap(x, np.mean, n_boot=400, seed=12)
+    assert seed_spread(x, n_boot=400, seed=11) == seed_spread(x, n_boot=400, seed=11)
+    wide = stratified_bootstrap(x, np.mean, n_boot=400, seed=11, level=0.99)
+    assert wide[0] <= one[0] <= one[1] <= wide[1]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [({"outcomes": [1.0, 0.0]}, "^outcomes must be a 2-D"),
+     ({"outcomes": np.zeros((0, 5))}, "^outcomes must be a 2-D"),
+     ({"outcomes": np.zeros((3, 0))}, "^outcomes must be a 2-D"),
+     ({"outcomes": [[1.0, math.nan]]}, "^outcomes must be finite"),
+     ({"outcomes": [[1.0], [-math.inf]]}, "^outcomes must be finite"),
+     ({"n_boot": 99}, r"^n_boot must be an integer in \[100, 1_000_000\]"),
+     ({"n_boot": 1_000_001}, "^n_boot must"), ({"n_boot": 500.0}, "^n_boot must"),
+     ({"n_boot": True}, "^n_boot must"), ({"level": 0.0}, r"^level must be in \(0, 1\)"),
+     ({"level": 1.0}, "^level must"), ({"level": math.nan}, "^level must"),
+     ({"statistic": lambda m: math.nan}, "^statistic returned 100 non-finite"),
+     ({"statistic": lambda m: math.inf if m.max() > 0.75 else 0.0}, "^statistic returned")],
+)  # fmt: skip
+def test_stratified_bootstrap_rejects_bad_input(kwargs: dict[str, Any], match: str) -> None:
+    args: dict[str, Any] = {"outcomes": [[1.0, 0.0], [0.0, 0.0]], "statistic": np.mean,
+                            "n_boot": 100, **kwargs}  # fmt: skip
+    with pytest.raises(ValueError, match=match):
+        stratified_bootstrap(**args)
+    if "statistic" not in kwargs and "level" not in kwargs:
+        with pytest.raises(ValueError, match=match):
+            seed_spread(args["outcomes"], n_boot=args["n_boot"])

@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from training.env_spec import EnvSpec, find_env_config
+from training.teacher import TEACHERS
 from wisar_env.io import atomic_write, atomic_write_text
 
 __all__ = [
@@ -205,6 +206,9 @@ def _net_from_json(d: Any) -> dict[str, Any]:
         lstm = _int("policy.lstm_hidden_size", lstm, 1, _MAX_LSTM)
         if obs_dim is not None:
             raise _bad("policy.lstm_hidden_size", "a recurrent policy has no centralised critic")
+    residual = d.get("residual_of")
+    if residual is not None and residual not in TEACHERS:
+        raise _bad("policy.residual_of", f"must be null or one of {TEACHERS}, got {residual!r}")
     return {
         "net_arch": net,
         "activation": act,
@@ -212,6 +216,7 @@ def _net_from_json(d: Any) -> dict[str, Any]:
         "ortho_init": ortho,
         "critic_obs_dim": obs_dim,
         "lstm_hidden_size": lstm,
+        "residual_of": residual,
     }
 
 
@@ -260,7 +265,14 @@ def _activation(name: str) -> Any:
 def build_policy(description: dict[str, Any]) -> Any:
     """A fresh ``ActorCriticPolicy`` with the described spaces and network (random weights):
     with a centralised critic a :class:`~training.central_critic.CentralCriticPolicy`, with
-    ``lstm_hidden_size`` sb3-contrib's ``RecurrentActorCriticPolicy`` (``RecurrentPPO``)."""
+    ``lstm_hidden_size`` sb3-contrib's ``RecurrentActorCriticPolicy`` (``RecurrentPPO``). A
+    residual policy's ``residual_of`` attribute names its teacher (None: a pure policy)."""
+    policy = _build_network(description)
+    policy.residual_of = _net_from_json(description["policy"])["residual_of"]
+    return policy
+
+
+def _build_network(description: dict[str, Any]) -> Any:
     from stable_baselines3.common.policies import ActorCriticPolicy
 
     net = _net_from_json(description["policy"])
@@ -311,6 +323,7 @@ def describe(
             "log_std_init": float(log_std),
             "ortho_init": bool(policy.ortho_init),
             "critic_obs_dim": getattr(policy, "obs_dim", None),
+            "residual_of": getattr(policy, "residual_of", None),
             **(
                 {"lstm_hidden_size": int(policy.lstm_output_dim)}
                 if hasattr(policy, "lstm_output_dim")

@@ -60,6 +60,10 @@ def _variant(settings: dict[str, Any]) -> str:
     parts = ["MAPPO (central critic)" if pol["critic"] == "central" else "IPPO (shared critic)"]
     if pol.get("lstm_hidden_size"):
         parts.append(f"LSTM {pol['lstm_hidden_size']}")
+    if pol.get("residual"):
+        parts.insert(0, "residual over basic motion")
+    elif pol.get("init"):
+        parts.insert(0, "pure, from imitation")
     sizes = run.get("team_sizes") or [settings["env"].get("n_robots", "default")]
     parts.append("robots " + "/".join(map(str, sizes)))
     pool = run.get("train_pool")

@@ -31,6 +31,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvS
 
 from training.env_spec import EnvSpec
 from training.episode_book import EpisodeBook
+from training.teacher import Teacher, with_teacher
 from wisar_env._checks import check_int
 from wisar_env.vector import vector_env
 
@@ -53,6 +54,8 @@ class CoreVecEnv(VecEnv):
             observation, for a centralised critic
             (:class:`training.central_critic.CentralCriticPolicy`; ``obs_dim`` is the
             robot's own part).
+        residual: Play ``teacher + action``, the teacher's action appended to the
+            observation (see the module docstring).
 
     Raises:
         ValueError: If ``n_envs < 1``, or the spec is not one the batched core runs (e.g. a
@@ -69,6 +72,7 @@ class CoreVecEnv(VecEnv):
         monitor_path: str | Path | None = None,
         terrains: Mapping[str, Any] | None = None,
         central_state: bool = False,
+        residual: bool = False,
     ) -> None:
         n_envs = check_int("n_envs", n_envs, lo=1)
         self.spec = EnvSpec(spec) if isinstance(spec, str) else spec
@@ -77,8 +81,14 @@ class CoreVecEnv(VecEnv):
         self.n_envs = n_envs
         self.n_agents = self.venv.n_agents
         self.central_state = bool(central_state)
-        self.obs_dim = int(self.venv.observation_space.shape[0])
         space = self.venv.observation_space
+        self.teacher = Teacher(self.venv) if residual else None
+        if self.teacher is not None:  # the teacher's action: two more entries in [-1, 1]
+            space = spaces.Box(with_teacher(space.low, -np.ones(2, np.float32)),
+                               with_teacher(space.high, np.ones(2, np.float32)),
+                               dtype=np.float32)  # fmt: skip
+        self.obs_dim = int(space.shape[0])
+        self._taught: NDArray[np.float32] | None = None  # the teacher's (B, n, 2) actions now
         if self.central_state:
             size = self.obs_dim + self.venv.layout.state_size
             space = spaces.Box(float(space.low.min()), float(space.high.max()), (size,),
@@ -104,6 +114,9 @@ class CoreVecEnv(VecEnv):
         self._reset_seeds()
         self._reset_options()
         self.book.restart()
+        if self.teacher is not None:
+            self._taught = self.teacher.start()
+            obs = with_teacher(obs, self._taught)
         return self._with_state(obs).reshape(self.num_envs, -1)
 
     def step_async(self, actions: NDArray[Any]) -> None:
@@ -117,9 +130,18 @@ class CoreVecEnv(VecEnv):
         actions, self._actions = self._actions, None
         b, n = self.n_envs, self.n_agents
         shape = (b, n) if actions.ndim == 1 else (b, n, -1)
-        obs, rew, term, trunc, info = self.venv.step(actions.reshape(shape))
+        actions = actions.reshape(shape)
+        if self._taught is not None:
+            actions = self._taught + actions
+        obs, rew, term, trunc, info = self.venv.step(actions)
         rewards = rew.reshape(-1).astype(np.float32)
         done = term | trunc
+        if self.teacher is not None:
+            if done.any():
+                info["final_observation"] = with_teacher(info["final_observation"],
+                                                         self.teacher.final(done))  # fmt: skip
+            self._taught = self.teacher.step(done)
+            obs = with_teacher(obs, self._taught)
         dones = np.repeat(done, n)
         infos: list[dict[str, Any]] = []
         for i in range(b):

@@ -59,6 +59,11 @@ def _callbacks(
     cbs: list[Any] = [SafeCheckpoint(every)]
     if float(run["max_minutes"]) > 0:
         cbs.append(StopAfterMinutes(float(run["max_minutes"])))
+    if int(run["actor_warmup"]) or float(settings["policy"]["anchor"]):
+        from training.keep_start import keep_start_callback
+
+        anchor = float(settings["policy"]["anchor"])
+        cbs.append(keep_start_callback(int(run["actor_warmup"]), anchor, int(run["timesteps"])))
     protocol = protocol_of(settings)
     if protocol is not None:
         from training.protocol import validation_callback

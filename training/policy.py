@@ -8,7 +8,9 @@ The evaluator (:mod:`baselines.evaluate`) calls ``policy.reset(env, seed)`` afte
 ``env.reset`` and ``policy.act(observations, env)`` every step. All live robots share the one
 network (parameter sharing), so their observations go through ``model.predict`` as one batch.
 A recurrent model (sb3-contrib's ``RecurrentPPO``) carries each robot's LSTM state from step to
-step, from zeros at every episode start.
+step, from zeros at every episode start. A residual model (``residual_of``, :mod:`training.
+teacher`) runs basic motion beside it: it reads the teacher's action after its observation and
+the robots play ``teacher + its action``.
 """
 
 from __future__ import annotations
@@ -54,6 +56,7 @@ class PPOPolicy:
         self.num_timesteps = 0
         self._checked: int | None = None
         self._memory: Any = None  # a recurrent model's LSTM state of the episode's robots
+        self._teacher: Any = None  # a residual model's basic motion in the episode's env
 
     @classmethod
     def load(
@@ -104,11 +107,17 @@ class PPOPolicy:
             ValueError: If the observation or action shape differs from the model's.
         """
         self._memory = None
+        if self.residual_of is not None:
+            from baselines import make_policy
+
+            self._teacher = make_policy(self.residual_of)
+            self._teacher.reset(env, seed)
         raw = env.unwrapped
         if self._checked == id(raw):
             return
         agent = raw.possible_agents[0]
         obs_shape = raw.observation_space(agent).shape
+        obs_shape = (obs_shape[0] + self.teacher_dims,)
         act_space = raw.action_space(agent)
         if obs_shape != self.actor_shape:
             raise ValueError(
@@ -141,8 +150,23 @@ class PPOPolicy:
         agents = [a for a in env.agents if a in observations]
         if not agents:
             return {}
-        actions = self.predict(np.stack([observations[a] for a in agents]))
+        obs = np.stack([observations[a] for a in agents])
+        if self._teacher is None:
+            return dict(zip(agents, self.predict(obs), strict=True))
+        taught = self._teacher.act(observations, env)
+        t = np.stack([taught[a] for a in agents]).astype(np.float32)
+        actions = t + np.asarray(self.predict(np.concatenate([obs, t], axis=1)), np.float32)
         return dict(zip(agents, actions, strict=True))
+
+    @property
+    def residual_of(self) -> str | None:
+        """The scripted policy a residual model corrects (None: a pure policy)."""
+        return getattr(self.model, "residual_of", None)
+
+    @property
+    def teacher_dims(self) -> int:
+        """Entries the teacher's action adds to the env's observation (2 for a residual)."""
+        return 0 if self.residual_of is None else 2
 
     @property
     def actor_shape(self) -> tuple[int, ...]:
@@ -194,6 +218,7 @@ class BatchPPOPolicy:
         self.policy = policy
         self.name = policy.name
         self._memory: Any = None  # a recurrent model's LSTM state of every robot
+        self._teacher: Any = None  # a residual model's basic motion for every search
 
     def start(self, view: Any, config: Any, seeds: Any) -> None:
         """Check that the scenario's observation size is the model's.
@@ -203,7 +228,7 @@ class BatchPPOPolicy:
         """
         from wisar_env.core.observe import ObservationLayout
 
-        size = ObservationLayout.from_config(config).size
+        size = ObservationLayout.from_config(config).size + self.policy.teacher_dims
         want = self.policy.actor_shape
         if (size,) != want:
             raise ValueError(
@@ -213,10 +238,25 @@ class BatchPPOPolicy:
         if config.robots.action_type != "continuous":
             raise ValueError(f"{self.name}: the batched evaluator needs continuous actions")
         self._memory = None
+        teacher = self.policy.residual_of
+        if teacher is not None:
+            from baselines import make_policy
+
+            scalar: list[Any] = [make_policy(teacher) for _ in seeds]
+            self._teacher = scalar[0].batched(scalar)
+            self._teacher.start(view, config, seeds)
 
     def act(self, view: Any, live: NDArray[np.bool_], obs: NDArray[np.float32]) -> NDArray[Any]:
         """(B, n, 2) deterministic actions (zeros for the searches that have ended; a
-        recurrent model steps every robot, so each keeps its own LSTM state)."""
+        recurrent model steps every robot, so each keeps its own LSTM state; a residual
+        one adds its action to the teacher's)."""
+        if self._teacher is None:
+            return self._act(live, obs)
+        taught = np.asarray(self._teacher.act(view, live), dtype=np.float32)
+        out = self._act(live, np.concatenate([obs, taught], axis=2))
+        return np.where(live[:, None, None], taught + out, 0.0).astype(np.float32)
+
+    def _act(self, live: NDArray[np.bool_], obs: NDArray[np.float32]) -> NDArray[np.float32]:
         b, n, d = obs.shape
         out = np.zeros((b, n, 2), dtype=np.float32)
         idx = np.flatnonzero(live)

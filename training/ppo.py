@@ -70,13 +70,14 @@ __all__ = ["DEFAULTS", "build_vec_env", "load_settings", "main", "parse_set", "t
 def build_vec_env(
     spec: EnvSpec, n_envs: int, vec: str, *, seed: int | None = None, monitor: Path | None = None,
     terrains: Mapping[str, Any] | None = None, central_state: bool = False,
-    team_sizes: Sequence[int] = (),
+    team_sizes: Sequence[int] = (), residual: bool = False,
 ) -> Any:  # fmt: skip
     """The SB3 vectorised env for ``spec`` by route ``vec`` (``run.vec``): ``"core"`` (every
     copy stepped in one call on the batched core; ``terrains`` are the copies' terrain fields,
     a stack or a pool, ``central_state`` appends the team state; ``team_sizes``: ``n_envs``
-    copies of each team size, :class:`training.team_mix.TeamMixVecEnv`) or ``"supersuit"``
-    (one ``WisarEnv`` per copy through SuperSuit).
+    copies of each team size, :class:`training.team_mix.TeamMixVecEnv`; ``residual``: basic
+    motion's action in the observation, ``teacher + action`` played) or ``"supersuit"`` (one
+    ``WisarEnv`` per copy through SuperSuit).
 
     Raises:
         ValueError: For another route (naming the allowed ones).
@@ -86,11 +87,12 @@ def build_vec_env(
             from training.team_mix import TeamMixVecEnv
 
             return TeamMixVecEnv(spec, n_envs, team_sizes, seed=seed, monitor_path=monitor,
-                                 terrains=terrains, central_state=central_state)  # fmt: skip
+                                 terrains=terrains, central_state=central_state,
+                                 residual=residual)  # fmt: skip
         from training.core_vec_env import CoreVecEnv
 
         return CoreVecEnv(spec, n_envs, seed=seed, monitor_path=monitor, terrains=terrains,
-                          central_state=central_state)  # fmt: skip
+                          central_state=central_state, residual=residual)  # fmt: skip
     from training.supersuit_route import make_supersuit_vec_env
 
     return make_supersuit_vec_env(spec, n_envs, seed=seed, monitor_path=monitor)
@@ -132,13 +134,29 @@ def train(
         spec, int(run["n_envs"]), str(run["vec"]), seed=first_seed,
         monitor=out / "episodes.csv", terrains=train_terrain_overrides(settings),
         central_state=settings["policy"]["critic"] == "central",
-        team_sizes=tuple(run["team_sizes"]),
+        team_sizes=tuple(run["team_sizes"]), residual=residual_run(settings, ck),
     )  # fmt: skip
     env_config = _record_run(out, settings, spec, venv, resume, argv, first_seed)
     model = _model(settings, venv, ck, resume)
     model.set_logger(_logger(out))
     callbacks = _callbacks(settings, out, venv.num_envs, spec, env_config)
     return _learn(model, venv, out, spec, callbacks, run, resumed=ck is not None)
+
+
+def residual_run(settings: dict[str, Any], ck: Any = None) -> bool:
+    """Whether the run trains a residual over basic motion: ``policy.residual``, or the
+    checkpoint resumed is one.
+
+    Raises:
+        ValueError: If ``policy.residual`` contradicts the checkpoint resumed.
+    """
+    wanted = bool(settings["policy"]["residual"])
+    if ck is None:
+        return wanted
+    have = ck.description["policy"].get("residual_of") is not None
+    if wanted and not have:
+        raise ValueError("policy.residual = true, but the checkpoint resumed is a pure policy")
+    return have
 
 
 def episode_seed(seed: int, ck: Any = None) -> int:
@@ -237,7 +255,34 @@ def _model(settings: dict[str, Any], venv: Any, ck: Any, resume: Path | None) ->
         if ck.optimizer_state is not None:
             model.policy.optimizer.load_state_dict(ck.optimizer_state)
         model.num_timesteps = ck.num_timesteps
+    elif settings["policy"]["init"]:
+        _start_from(model, Path(settings["policy"]["init"]))
+    if residual_run(settings, ck):
+        model.policy.residual_of = "basic_motion"
+        if ck is None and not settings["policy"]["init"]:  # the action 0: the teacher exactly
+            model.policy.action_net.weight.data.zero_()
+            model.policy.action_net.bias.data.zero_()
     return model
+
+
+def _start_from(model: Any, path: Path) -> None:
+    """``policy.init``: the weights of the checkpoint at ``path`` (e.g. an imitation run's,
+    :mod:`training.imitation`), not its optimizer or step count.
+
+    Raises:
+        ValueError: If its network or observation differs from the run's.
+    """
+    from training.checkpoint import load_checkpoint
+
+    ck = load_checkpoint(path)
+    mine, theirs = model.policy.state_dict(), ck.policy.state_dict()
+    shapes = {k: tuple(v.shape) for k, v in mine.items()}
+    if shapes != {k: tuple(v.shape) for k, v in theirs.items()}:
+        raise ValueError(
+            f"policy.init={str(path)!r}: its network differs from [policy]'s "
+            "(net_arch, critic, lstm_hidden_size and the observation must match)"
+        )
+    model.policy.load_state_dict(theirs)
 
 
 def _learn(

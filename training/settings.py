@@ -1,7 +1,8 @@
 """The settings of a ``wisar-train`` run: defaults, the TOML file, ``--set`` items, checks.
 
-Four tables: ``[run]``, ``[env]`` (``wisar_env`` config overrides by field name), ``[ppo]`` and
-``[policy]``; :data:`DEFAULTS` holds the built-in values, :func:`load_settings` updates them from
+Five tables: ``[run]``, ``[env]`` (``wisar_env`` config overrides by field name), ``[ppo]``,
+``[policy]`` and ``[imitation]`` (:mod:`training.imitation`'s rounds, which ``wisar-train``
+ignores); :data:`DEFAULTS` holds the built-in values, :func:`load_settings` updates them from
 a TOML file and ``--set table.key=value`` items, :func:`check_settings` checks every entry.
 Used by :mod:`training.ppo`, which re-exports these names.
 """
@@ -57,6 +58,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
         "train_pool_first": 10_000,
         "train_roughness": [],
         "team_sizes": [],
+        "actor_warmup": 0,
     },
     "env": {},
     "ppo": {
@@ -78,6 +80,19 @@ DEFAULTS: dict[str, dict[str, Any]] = {
         "log_std_init": 0.0,
         "critic": "shared",
         "lstm_hidden_size": 0,
+        "residual": False,
+        "init": "",
+        "anchor": 0.0,
+    },
+    # python -m training.imitation (DAgger on basic motion); wisar-train ignores this table
+    "imitation": {
+        "rounds": 8,
+        "steps_per_round": 128,
+        "beta": 0.5,
+        "epochs": 4,
+        "batch_size": 4096,
+        "learning_rate": 1e-3,
+        "max_samples": 1_000_000,
     },
 }
 
@@ -135,6 +150,7 @@ _CHECKS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
         "train_pool_first": lambda n, v: check_int(n, v, lo=0, hi=2**62),
         "train_roughness": lambda n, v: _reals(n, v, lo=1.0, hi=4.0),
         "team_sizes": lambda n, v: _sizes(n, v),
+        "actor_warmup": lambda n, v: check_int(n, v, lo=0, hi=10**12),
     },
     "ppo": {
         "learning_rate": _pos,
@@ -158,6 +174,18 @@ _CHECKS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
         "log_std_init": lambda n, v: check_real(n, v, lo=-20.0, hi=20.0),
         "critic": lambda n, v: check_choice(n, v, ("shared", "central")),
         "lstm_hidden_size": lambda n, v: check_int(n, v, lo=0, hi=4096),
+        "residual": check_bool,
+        "init": lambda n, v: _path(n, v),
+        "anchor": lambda n, v: check_real(n, v, lo=0.0, hi=1.0),
+    },
+    "imitation": {
+        "rounds": lambda n, v: check_int(n, v, lo=1, hi=1000),
+        "steps_per_round": lambda n, v: check_int(n, v, lo=1, hi=100_000),
+        "beta": _unit,
+        "epochs": lambda n, v: check_int(n, v, lo=1, hi=1000),
+        "batch_size": lambda n, v: check_int(n, v, lo=1, hi=10**6),
+        "learning_rate": _pos,
+        "max_samples": lambda n, v: check_int(n, v, lo=1, hi=20_000_000),
     },
 }
 
@@ -192,6 +220,12 @@ def _sizes(name: str, v: Any) -> list[int]:
     return sizes
 
 
+def _path(name: str, v: Any) -> str:
+    if not isinstance(v, str) or len(v) > 4096:
+        raise ValueError(f"{name}={v!r} is invalid: must be a checkpoint path (a string) or ''")
+    return v
+
+
 def _net_arch(name: str, v: Any) -> list[int]:
     if not isinstance(v, list | tuple) or not 1 <= len(v) <= 16:
         raise ValueError(f"{name}={v!r} is invalid: must be a list of 1 to 16 layer widths")
@@ -224,6 +258,10 @@ def check_settings(settings: dict[str, Any]) -> dict[str, Any]:
         )
     if out["policy"]["critic"] == "central" and run["vec"] != "core":
         raise ValueError("policy.critic = 'central' needs run.vec = 'core' (the team state)")
+    if out["policy"]["residual"] and run["vec"] != "core":
+        raise ValueError("policy.residual = true needs run.vec = 'core' (the batched teacher)")
+    if out["policy"]["residual"] and out["policy"]["lstm_hidden_size"]:
+        raise ValueError("policy.residual = true needs policy.lstm_hidden_size = 0")
     for key in ("train_terrains", "train_pool", "team_sizes"):
         if run[key] and run["vec"] != "core":
             raise ValueError(f"run.{key} needs run.vec = 'core' (the batched copies)")

@@ -54,7 +54,7 @@ class TeamMixVecEnv(VecEnv):
         spec: The env (its ``n_robots`` is replaced by each size).
         n_envs: Env copies per team size.
         team_sizes: Distinct team sizes.
-        seed, monitor_path, terrains, central_state: As :class:`CoreVecEnv`'s.
+        seed, monitor_path, terrains, central_state, residual: As :class:`CoreVecEnv`'s.
 
     Raises:
         ValueError: For fewer than two sizes, or sizes whose observations differ in length
@@ -64,7 +64,7 @@ class TeamMixVecEnv(VecEnv):
     def __init__(
         self, spec: EnvSpec, n_envs: int, team_sizes: Sequence[int], *, seed: int | None = None,
         monitor_path: str | Path | None = None, terrains: Mapping[str, Any] | None = None,
-        central_state: bool = False,
+        central_state: bool = False, residual: bool = False,
     ) -> None:  # fmt: skip
         sizes = [int(n) for n in team_sizes]
         if len(sizes) < 2 or len(set(sizes)) != len(sizes):
@@ -78,7 +78,7 @@ class TeamMixVecEnv(VecEnv):
             self.groups.append(CoreVecEnv(
                 EnvSpec(spec.scenario, {**spec.overrides, "n_robots": n}), n_envs,
                 seed=None if seed is None else seed + g * n_envs, monitor_path=mon,
-                terrains=terrains, central_state=central_state,
+                terrains=terrains, central_state=central_state, residual=residual,
             ))  # fmt: skip
         dims = {grp.obs_dim for grp in self.groups}
         if len(dims) != 1:
