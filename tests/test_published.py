@@ -657,7 +657,7 @@ def leaderboard_claims(recs: Sequence[dict[str, Any]]) -> list[tuple[str, Sequen
     ps = [c for t in big if (c := compare_paired(of(bm, t), of(KEPT, t), LIMIT_S)) is not None]
     assert len(ps) == len(big)
     share = [100 * median_found(KEPT, t) / median_found(bm, t) for t in big]
-    s1 = behind(home + "lstm_s1", list(TASKS))
+    s1 = behind(home + "lstm_s1", [t for t in TASKS if of(home + "lstm_s1", t)])
     t19 = behind("ppo:training/checkpoints/team19", big)
     return [
         ("is within {} points of basic motion on the three 19-robot tasks",
@@ -797,7 +797,7 @@ def learned_claims(runs: Sequence[Any]) -> list[tuple[str, Sequence[str]]]:
 
     seeds = [100 * rate(of(p, "unseen-terrain")) for p in ippo]
     lstm = [f"ppo:training/checkpoints/anysize/lstm_s{i}" for i in range(2)]
-    lstm_gaps = [abs(rate(of(lstm[0], t)) - rate(of(lstm[1], t))) for t in TASKS]
+    lstm_gaps = [abs(rate(of(lstm[0], t)) - rate(of(lstm[1], t))) for t in TASKS if of(lstm[0], t)]
     best = max(runs, key=lambda run: run.best["found"])
     return [
         (f"the check kept by the rule is `{best.path.name}`'s at {{}} M agent-steps ({{}} of 288",

@@ -143,13 +143,41 @@ def _variant_of(policy: str) -> str:
     return stem if sep and seed.isdigit() else name
 
 
+#: The header of the seeds' table (:func:`tests_markdown`).
+_SEEDS_HEADER = (
+    "| variant | task | seeds | mean (95 % CI) | IQM (95 % CI) | worst seed (95 % CI) "
+    "| best seed | worst to best (points) | worst − basic motion (points) |"
+)
+
+
+def _seeds_row(variant: str, task: str, runs: Sequence[Sequence[dict[str, Any]]],
+               reference_pct: float) -> str:  # fmt: skip
+    """One variant's seeds on one task: the success rate's mean, interquartile mean and worst
+    seed, each with its stratified-bootstrap 95 % interval over seeds and the task's episodes
+    (:func:`baselines.stats.seed_spread`); every seed played the same episodes."""
+    from baselines.stats import seed_spread
+
+    key = lambda r: (r.get("terrain") is None, r.get("terrain") or 0, r["index"])  # noqa: E731
+    ordered = [sorted(rs, key=key) for rs in runs]
+    if any([key(r) for r in rs] != [key(r) for r in ordered[0]] for rs in ordered):
+        raise ValueError(f"{variant} on {task}: the seeds did not play the same episodes")
+    sp = seed_spread([[float(r["found"]) for r in rs] for rs in ordered])
+    ci = lambda lo_hi: f"{100 * lo_hi[0]:.1f}–{100 * lo_hi[1]:.1f}"  # noqa: E731
+    return (f"| {variant} | {task} | {sp.seeds} | {100 * sp.mean:.1f} % ({ci(sp.mean_ci)}) | "
+            f"{100 * sp.iqm:.1f} % ({ci(sp.iqm_ci)}) | {100 * sp.worst:.1f} % "
+            f"({ci(sp.worst_ci)}) | {100 * sp.best:.1f} % | {100 * sp.spread:.1f} | "
+            f"{100 * sp.worst - reference_pct:+.1f} |")  # fmt: skip
+
+
 def tests_markdown(
     records: Sequence[dict[str, Any]], kept: str, limit_s: float = 7200.0,
     reference: str = "basic_motion",
 ) -> str:  # fmt: skip
     """Test tables of learned teams from benchmark records (``baselines.benchmark``): every
     policy's success per task with the points it finds over ``reference`` on the same
-    episodes; per variant across its seeds (mean, sd, worst, best); and for the ``kept``
+    episodes; per variant across its seeds (mean, interquartile mean and worst seed with
+    their stratified-bootstrap intervals, the best seed, the worst seed's points over
+    ``reference``; the protocol of Gorsane et al. 2022); and for the ``kept``
     policy the paired tests: McNemar on found / not found and the paired bootstrap 95 %
     interval of the median time to find (misses counted at ``limit_s``), this minus the
     reference."""
@@ -171,18 +199,12 @@ def tests_markdown(
                 cell += f", {rate(rs) - rate(ref):+.1f}"
             cells.append(cell)
         lines.append(f"| {p} | " + " | ".join(cells) + " |")
-    lines += ["", "| variant | task | seeds | mean | sd | worst | best | worst to best (points) |",
-              "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    lines += ["", _SEEDS_HEADER, "|---|---|---|---|---|---|---|---|---|"]
     for v in dict.fromkeys(map(_variant_of, learned)):
         for t in tasks:
-            rates = [rate(of(p, t)) for p in learned if _variant_of(p) == v and of(p, t)]
-            if len(rates) < 2:
-                continue
-            lines.append(
-                f"| {v} | {t} | {len(rates)} | {statistics.fmean(rates):.1f} % | "
-                f"{statistics.stdev(rates):.1f} | {min(rates):.1f} % | {max(rates):.1f} % | "
-                f"{max(rates) - min(rates):.1f} |"
-            )
+            seeds = [p for p in learned if _variant_of(p) == v and of(p, t)]
+            if len(seeds) >= 2:
+                lines.append(_seeds_row(v, t, [of(p, t) for p in seeds], rate(of(reference, t))))
     lines += ["", f"| task | {kept}: success | {reference} | found by it only / by "
               f"{reference} only, McNemar p | median time to find, misses at {limit_s:.0f} s: "
               f"it − {reference} (95 % CI), s |", "|---|---|---|---|---|"]  # fmt: skip
