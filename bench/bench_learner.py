@@ -113,12 +113,17 @@ def profile(recurrent: bool, n_envs: int, n_steps: int, iterations: int) -> dict
     opt = model.policy.optimizer
     with contextlib.ExitStack() as stack:
         stack.enter_context(patched(venv, "step_wait", timer.wrap("env", venv.step_wait)))
-        stack.enter_context(patched(buffer, "get", timer.wrap_generator("minibatches",
-                                                                         buffer.get)))
-        stack.enter_context(patched(model.policy, "evaluate_actions",
-                                    timer.wrap("forward", model.policy.evaluate_actions)))
-        stack.enter_context(patched(torch.autograd, "backward",
-                                    timer.wrap("backward", torch.autograd.backward)))
+        stack.enter_context(patched(buffer, "get", timer.wrap_generator("minibatches", buffer.get)))
+        stack.enter_context(
+            patched(
+                model.policy,
+                "evaluate_actions",
+                timer.wrap("forward", model.policy.evaluate_actions),
+            )
+        )
+        stack.enter_context(
+            patched(torch.autograd, "backward", timer.wrap("backward", torch.autograd.backward))
+        )
         stack.enter_context(patched(opt, "step", timer.wrap("optimiser", opt.step)))
         clip = torch.nn.utils.clip_grad_norm_
         stack.enter_context(patched(torch.nn.utils, "clip_grad_norm_",
@@ -138,8 +143,9 @@ def profile(recurrent: bool, n_envs: int, n_steps: int, iterations: int) -> dict
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--n-envs", type=int, default=16, help="copies of each team size")
     parser.add_argument("--n-steps", type=int, default=64, help="PPO's n_steps")
     parser.add_argument("--recurrent-n-steps", type=int, default=64, help="RecurrentPPO's")
