@@ -32,6 +32,7 @@ __all__ = [
     "RandomPolicy",
     "TeamView",
     "make_policy",
+    "policy_kind",
     "policy_source",
 ]
 
@@ -75,6 +76,22 @@ class PolicySource(Protocol):
         """The env saved with the policy at ``path`` (None: none), read without loading it
         (the evaluator runs on it unless the user says otherwise)."""
         ...
+
+
+def policy_kind(spec: str) -> str:
+    """What a policy spec names, for the tables: ``"scripted"`` for a name of
+    :data:`POLICIES`, else its source's ``kind(path)`` (e.g. ``"learned, residual over
+    basic_motion"``; optional, read without loading the policy), ``"learned"`` where the
+    source has none or the file cannot be read."""
+    loaded = policy_source(spec)
+    if loaded is None:
+        return "scripted" if spec in POLICIES else "unknown"
+    source, path = loaded
+    kind = getattr(source, "kind", None)
+    try:
+        return "learned" if kind is None else str(kind(path))
+    except (OSError, ValueError):
+        return "learned"
 
 
 @cache

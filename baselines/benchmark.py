@@ -207,21 +207,25 @@ def _paired(mine: Sequence[dict[str, Any]], ref: Sequence[dict[str, Any]]) -> st
 
 
 def leaderboard(records: Sequence[dict[str, Any]]) -> str:
-    """Markdown: one table per task, a row per policy (in the order first met): episodes,
+    """Markdown: one table per task, a row per policy (in the order first met): its kind
+    (:func:`baselines.policy_kind`: scripted, learned pure or residual), episodes,
     success with its Wilson 95 % interval, median time to find (s since the search started),
     and against basic motion on the same episodes the episodes found by this policy only /
     by basic motion only with McNemar's exact p; a skipped policy's row gives the reason."""
+    from baselines import policy_kind
+
     parts = []
     policies = list(dict.fromkeys(r["policy"] for r in records))
+    kinds = {p: policy_kind(p) for p in policies}
     for name in [t for t in TASKS if any(r["task"] == t for r in records)]:
         mine = [r for r in records if r["task"] == name]
         ref = [r for r in mine if r["policy"] == REFERENCE and "skipped" not in r]
         lines = [
             f"**{name}** ({TASKS[name].what})",
             "",
-            "| policy | episodes | success (95 % CI) | median time to find (s) "
+            "| policy | kind | episodes | success (95 % CI) | median time to find (s) "
             "| vs basic_motion: found by it only / by basic_motion only, McNemar p |",
-            "|---|---|---|---|---|",
+            "|---|---|---|---|---|---|",
         ]
         for p in policies:
             rs = [r for r in mine if r["policy"] == p]
@@ -229,14 +233,13 @@ def leaderboard(records: Sequence[dict[str, Any]]) -> str:
                 continue
             if any("skipped" in r for r in rs):
                 reason = next(r["skipped"] for r in rs if "skipped" in r)
-                lines.append(f"| {p} | — | does not fit: {reason} | — | — |")
+                lines.append(f"| {p} | {kinds[p]} | — | does not fit: {reason} | — | — |")
                 continue
             times = [r["time_to_find_s"] for r in rs if r["found"]]
             med = f"{np.median(times):.0f}" if times else "—"
             paired = "—" if p == REFERENCE or not ref else _paired(rs, ref)
-            lines.append(
-                f"| {p} | {len(rs)} | {_fmt_rate([r['found'] for r in rs])} | {med} | {paired} |"
-            )
+            rate = _fmt_rate([r["found"] for r in rs])
+            lines.append(f"| {p} | {kinds[p]} | {len(rs)} | {rate} | {med} | {paired} |")
         parts.append("\n".join(lines) + "\n")
     return "\n".join(parts)
 

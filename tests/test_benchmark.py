@@ -65,10 +65,10 @@ def test_leaderboard_numbers_are_the_records() -> None:
     lines = leaderboard(_records()).splitlines()
     lo, hi = wilson_interval(2, 5)
     assert lines[0] == "**team-6** (paper_example, 6 robots)"
-    assert "| basic_motion | 5 | 80.0 % (" in lines[4] and "| 250 | — |" in lines[4]
-    assert lines[5] == (f"| random | 5 | 40.0 % ({100 * lo:.1f}–{100 * hi:.1f}) | 350 "
+    assert "| basic_motion | scripted | 5 | 80.0 % (" in lines[4] and "| 250 | — |" in lines[4]
+    assert lines[5] == (f"| random | scripted | 5 | 40.0 % ({100 * lo:.1f}–{100 * hi:.1f}) | 350 "
                         f"| 0 / 2, p = {mcnemar_exact(0, 2):.2g} |")  # fmt: skip
-    assert lines[6] == "| ppo:x | — | does not fit: too big | — | — |"
+    assert lines[6] == "| ppo:x | learned | — | does not fit: too big | — | — |"
 
 
 def _run(out: Path, *extra: str) -> int:

@@ -128,6 +128,10 @@ def test_a_trained_correction_changes_the_play_and_round_trips(tmp_path: Path) -
     stem = save_checkpoint(tmp_path / "m", model.policy, num_timesteps=5, env_spec=SPEC)
     desc = json.loads(stem.read_text())
     assert desc["policy"]["residual_of"] == "basic_motion"
+    from baselines import policy_kind
+
+    assert policy_kind(f"ppo:{tmp_path / 'm'}") == "learned, residual over basic_motion"
+    assert policy_kind("basic_motion") == "scripted" and policy_kind("ppo:nowhere") == "learned"
     loaded = PPOPolicy.load(tmp_path / "m")
     config = SPEC.make().unwrapped.config
     specs = [EpisodeSpec(0, 4, 0.6, 1.0)]

@@ -42,6 +42,7 @@ __all__ = [
     "FORMAT",
     "Checkpoint",
     "checkpoint_env_spec",
+    "checkpoint_kind",
     "checkpoint_paths",
     "convert_sb3_zip",
     "describe",
@@ -506,6 +507,26 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def checkpoint_kind(path: str | Path) -> str:
+    """What the checkpoint at ``path`` is, from its JSON alone: ``"residual over basic_motion"``
+    (its ``policy.residual_of``) or ``"pure"`` (an SB3 zip is pure).
+
+    Raises:
+        FileNotFoundError: If there is no checkpoint at ``path``.
+        ValueError: If the description is not valid JSON or its network record is invalid.
+    """
+    try:
+        js, _ = checkpoint_paths(path)
+    except _ZipFound:
+        return "pure"
+    try:
+        desc = json.loads(js.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{js} is not valid JSON: {exc}") from None
+    teacher = _net_from_json(desc.get("policy") if isinstance(desc, dict) else None)["residual_of"]
+    return "pure" if teacher is None else f"residual over {teacher}"
 
 
 def checkpoint_env_spec(path: str | Path) -> EnvSpec | None:

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from baselines.tasks import RunEnv
-from training.checkpoint import checkpoint_env_spec, load_checkpoint
+from training.checkpoint import checkpoint_env_spec, checkpoint_kind, load_checkpoint
 from training.env_spec import EnvSpec
 from wisar_env._optional import require_extra
 
@@ -95,6 +95,12 @@ class PPOPolicy:
         """
         spec = checkpoint_env_spec(path)
         return None if spec is None else RunEnv.of(spec.scenario, spec.overrides)
+
+    @staticmethod
+    def kind(path: str | Path) -> str:
+        """``"learned, pure"`` or ``"learned, residual over basic_motion"``, read from the
+        checkpoint's JSON alone (:func:`training.checkpoint.checkpoint_kind`)."""
+        return f"learned, {checkpoint_kind(path)}"
 
     def deployment(self, config: Any, seed: int) -> None:
         """None: the learned team starts where the env deploys it, as in training."""
