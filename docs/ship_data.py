@@ -19,7 +19,8 @@ manifest last.
 
 ``--runs RUN...`` ships training runs' records instead (what ``python -m
 training.compare_runs`` reads: ``config.json``, ``validation.jsonl`` and the last row of
-``progress.csv``) to ``docs/data/runs/<run>/``, so the runs' tables can be recomputed too.
+``progress.csv``) to ``docs/data/runs/<run>/`` (``--runs-into FOLDER``: ``docs/data/FOLDER/``),
+so the runs' tables can be recomputed too.
 """
 
 from __future__ import annotations
@@ -95,6 +96,10 @@ RUNS = (
     Run("anysize_test", "benchmark", "stream",
         ("docs/learned_teams.md: the tests of the any-size runs",),
         "training/checkpoints/anysize", ("ppo:training/checkpoints/anysize/", "basic_motion")),
+    Run("from_strategy_test", "benchmark", "stream",
+        ("docs/learned_teams.md: the tests of the teams started from the strategy",),
+        "training/checkpoints/from_strategy",
+        ("ppo:training/checkpoints/from_strategy/", "basic_motion")),
 )  # fmt: skip
 
 
@@ -217,19 +222,22 @@ def ship(
     return manifest
 
 
-def ship_run_records(run: Path, data: Path = DATA) -> Path:
-    """A training run's records in ``data/runs/<name>/``: its ``config.json`` and
+def ship_run_records(run: Path, data: Path = DATA, into: str = "runs") -> Path:
+    """A training run's records in ``data/<into>/<name>/``: its ``config.json`` and
     ``validation.jsonl`` as they are, ``progress.csv`` cut to its header and the first and
     last row of each training segment (one, or one more per resume: the first rows keep the
-    segments apart)."""
+    segments apart); an imitation run's ``progress.csv`` (a row a round) whole."""
     from training.compare_runs import segments
 
-    dest = data / "runs" / run.name
+    dest = data / into / run.name
     dest.mkdir(parents=True, exist_ok=True)
     for name in ("config.json", "validation.jsonl"):
         blob = (run / name).read_bytes()
         atomic_write(dest / name, lambda f, b=blob: f.write(b))
     lines = (run / "progress.csv").read_text().splitlines()
+    if lines[0].startswith("round,"):  # training.imitation's rounds
+        atomic_write_text(dest / "progress.csv", "\n".join(lines) + "\n")
+        return dest
     ends = sorted({i for seg in segments(list(csv.DictReader(lines))) for i in seg})
     kept = [lines[1 + i] for i in ends]
     atomic_write_text(dest / "progress.csv", "\n".join([lines[0], *kept]) + "\n")
@@ -255,10 +263,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--runs", type=Path, nargs="+", metavar="RUN",
         help="ship these training runs' records instead (docs/data/runs/)",
     )  # fmt: skip
+    parser.add_argument("--runs-into", default="runs", metavar="FOLDER",
+                        help="the folder of docs/data the --runs go to (default runs)")
     args = parser.parse_args(argv)
     if args.runs:
         for run in args.runs:
-            print(ship_run_records(run))
+            print(ship_run_records(run, into=args.runs_into))
         return 0
     manifest = ship(args.results, args.code_version or code_version())
     print(f"docs/data: {len(manifest['files'])} files, {manifest['total_bytes']} bytes")

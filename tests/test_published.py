@@ -852,7 +852,8 @@ def test_manifest_matches_the_files() -> None:
             assert (ROOT / e["copy"]).read_bytes() == blob, e["copy"]
     checkpoints = {run.checkpoint for run in ship_data.RUNS} - {None}
     assert {str(Path(e["copy"]).parent) for e in manifest["files"] if "copy" in e} == checkpoints
-    assert manifest["total_bytes"] == sum(e["bytes"] for e in manifest["files"]) < 5_000_000
+    # 8 MB at most in all (the any-size and from-strategy tests repeat benchmark records)
+    assert manifest["total_bytes"] == sum(e["bytes"] for e in manifest["files"]) < 8_000_000
     for page in (
         "docs/results.md",
         "docs/real_terrain.md",

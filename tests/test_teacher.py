@@ -296,3 +296,28 @@ def test_a_short_dagger_run_writes_its_records(tmp_path: Path) -> None:
     assert PPOPolicy.load(out / "best").num_timesteps in (15, 30)
     with pytest.raises(SystemExit):
         main(["--out", str(out), "--no-progress", *[f"--set={s}" for s in sets]])
+
+
+def test_the_runs_curves_name_the_residual_settings_and_count_the_dips(tmp_path: Path) -> None:
+    from training.compare_runs import curves_markdown, load_run
+
+    settings = load_settings(
+        "training/configs/residual.toml", ["run.progress=false", "policy.anchor=0.2"]
+    )
+    run = tmp_path / "res_s7"
+    run.mkdir()
+    (run / "config.json").write_text(json.dumps({"settings": settings}))
+    (run / "progress.csv").write_text(
+        "time/iterations,time/time_elapsed,time/fps,time/total_timesteps\n1,10,100,1000\n"
+    )
+    found = [233, 240, 228, 245, 231]
+    best = [True, True, False, True, False]
+    (run / "validation.jsonl").write_text("".join(
+        json.dumps({"agent_steps": i, "episodes": 288, "found": f, "best": b,
+                    "median_time_to_find_s": 1.0}) + "\n"
+        for i, (f, b) in enumerate(zip(found, best, strict=True))))  # fmt: skip
+    rec = load_run(run)
+    assert rec.variant.startswith("residual over basic motion, IPPO (shared critic)")
+    assert "anchor 0.2, lr 3e-05, sd 0.1, warm-up 0.5 M, 3 M steps" in rec.variant
+    row = curves_markdown([rec], 233).splitlines()[2]
+    assert row == f"| res_s7 | {rec.variant} | 233* 240* 228 245* 231 | 245 | 228 | 2 |"

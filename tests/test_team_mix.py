@@ -371,7 +371,12 @@ def test_tests_markdown_counts_rates_seeds_and_paired_tests() -> None:
     assert "| basic_motion | 80.0 % (49.0–94.3) |" in text
     assert "| ppo:x/ippo_s0 | 80.0 % (49.0–94.3), +0.0 |" in text
     assert "| ppo:x/ippo_s1 | 50.0 % (23.7–76.3), -30.0 |" in text
-    assert "| ippo | team-6 | 2 | 65.0 % | 21.2 | 50.0 % | 80.0 % | 30.0 |" in text
+    row = next(ln for ln in text.splitlines() if ln.startswith("| ippo | team-6 | 2 |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[3].startswith("65.0 % (") and cells[4].startswith("65.0 % (")  # mean, IQM
+    assert cells[5].startswith("50.0 % (") and cells[6:] == ["80.0 %", "30.0", "-30.0"]
+    lo, hi = (float(x) for x in cells[3][8:-1].split("–"))
+    assert lo < 65.0 < hi  # the stratified bootstrap's interval of the mean
     # medians with misses at the limit: both 80 % found, so 400 s against 1000 s
     p = f"{mcnemar_exact(2, 2):.2g}"
     assert f"| team-6 | 80.0 % (49.0–94.3) | 80.0 % (49.0–94.3) | 2 / 2, p = {p} | -600 (" in text

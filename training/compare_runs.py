@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import math
 import statistics
 import sys
 from collections.abc import Sequence
@@ -30,7 +31,15 @@ from typing import Any
 from baselines.stats import wilson_interval
 from wisar_env.io import atomic_write, atomic_write_text, read_json_lines
 
-__all__ = ["RunRecord", "load_run", "main", "runs_markdown", "segments", "tests_markdown"]
+__all__ = [
+    "RunRecord",
+    "curves_markdown",
+    "load_run",
+    "main",
+    "runs_markdown",
+    "segments",
+    "tests_markdown",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -60,10 +69,14 @@ def _variant(settings: dict[str, Any]) -> str:
     parts = ["MAPPO (central critic)" if pol["critic"] == "central" else "IPPO (shared critic)"]
     if pol.get("lstm_hidden_size"):
         parts.append(f"LSTM {pol['lstm_hidden_size']}")
-    if pol.get("residual"):
-        parts.insert(0, "residual over basic motion")
-    elif pol.get("init"):
-        parts.insert(0, "pure, from imitation")
+    if pol.get("residual") or pol.get("init"):  # started from the strategy: the settings that
+        # keep it (training/keep_start.py) and the step size
+        sd = math.exp(float(pol["log_std_init"]))
+        parts.insert(0, "residual over basic motion" if pol.get("residual") else
+                     "pure, from imitation")  # fmt: skip
+        parts.append(f"anchor {pol.get('anchor', 0.0):g}, lr {settings['ppo']['learning_rate']:g}, "
+                     f"sd {sd:.2g}, warm-up {run.get('actor_warmup', 0) / 1e6:g} M, "
+                     f"{run['timesteps'] / 1e6:g} M steps")  # fmt: skip
     sizes = run.get("team_sizes") or [settings["env"].get("n_robots", "default")]
     parts.append("robots " + "/".join(map(str, sizes)))
     pool = run.get("train_pool")
@@ -133,6 +146,23 @@ def runs_markdown(runs: Sequence[RunRecord]) -> str:
             f"| {variant} | {len(rates)} | {statistics.fmean(rates):.1f} % | {sd} | "
             f"{min(rates):.1f} % | {max(rates):.1f} % | {gap} |"
         )
+    return "\n".join(lines) + "\n"
+
+
+def curves_markdown(runs: Sequence[RunRecord], reference: int) -> str:
+    """Every run's validation checks in order (episodes found), the kept one starred, with the
+    lowest check after the first and how many checks fell below ``reference`` (the teacher's
+    finds on the same episodes)."""
+    lines = ["| run | variant | validation checks in order (found; * kept) | kept | lowest | "
+             f"checks below {reference} |", "|---|---|---|---|---|---|"]  # fmt: skip
+    for r in runs:
+        found = [int(c["found"]) for c in r.checks]
+        shown = " ".join(
+            f"{f}{'*' if c['best'] else ''}" for f, c in zip(found, r.checks, strict=True)
+        )
+        later = found[1:] or found
+        lines.append(f"| {r.path.name} | {r.variant} | {shown} | {r.best['found']} | "
+                     f"{min(later)} | {sum(f < reference for f in found)} |")  # fmt: skip
     return "\n".join(lines) + "\n"
 
 
