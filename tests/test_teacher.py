@@ -321,3 +321,23 @@ def test_the_runs_curves_name_the_residual_settings_and_count_the_dips(tmp_path:
     assert "anchor 0.2, lr 3e-05, sd 0.1, warm-up 0.5 M, 3 M steps" in rec.variant
     row = curves_markdown([rec], 233).splitlines()[2]
     assert row == f"| res_s7 | {rec.variant} | 233* 240* 228 245* 231 | 245 | 228 | 2 |"
+
+
+FROM_STRATEGY = Path(__file__).resolve().parents[1] / "training/checkpoints/from_strategy"
+STRATEGY_RUNS = Path(__file__).resolve().parents[1] / "docs/data/runs_from_strategy"
+
+
+@pytest.mark.parametrize("run", sorted(p.name for p in FROM_STRATEGY.iterdir() if p.is_dir()))
+def test_shipped_start_from_strategy_checkpoint_is_its_runs_kept_check(run: str) -> None:
+    """Each shipped checkpoint of docs/learned_teams.md's new teams is its run's kept policy
+    (the step count of the last check marked best in the shipped validation.jsonl), of the
+    kind its settings say (a residual over basic motion, or pure)."""
+    from training.policy import PPOPolicy
+
+    lines = (STRATEGY_RUNS / run / "validation.jsonl").read_text().splitlines()
+    checks = [json.loads(x) for x in lines]
+    settings = json.loads((STRATEGY_RUNS / run / "config.json").read_text())["settings"]
+    policy = PPOPolicy.load(FROM_STRATEGY / run)
+    assert policy.num_timesteps == [c for c in checks if c["best"]][-1]["agent_steps"]
+    assert policy.residual_of == ("basic_motion" if settings["policy"]["residual"] else None)
+    assert policy.actor_shape == (367 + policy.teacher_dims,)
