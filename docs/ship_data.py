@@ -263,8 +263,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--runs", type=Path, nargs="+", metavar="RUN",
         help="ship these training runs' records instead (docs/data/runs/)",
     )  # fmt: skip
-    parser.add_argument("--runs-into", default="runs", metavar="FOLDER",
-                        help="the folder of docs/data the --runs go to (default runs)")
+    parser.add_argument(
+        "--runs-into",
+        default="runs",
+        metavar="FOLDER",
+        help="the folder of docs/data the --runs go to (default runs)",
+    )
     args = parser.parse_args(argv)
     if args.runs:
         for run in args.runs:
