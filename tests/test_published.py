@@ -15,6 +15,7 @@ paired columns and the sentences quoting them are checked like its rates.
 
 from __future__ import annotations
 
+import csv
 import gzip
 import hashlib
 import importlib.util
@@ -659,7 +660,19 @@ def leaderboard_claims(recs: Sequence[dict[str, Any]]) -> list[tuple[str, Sequen
     share = [100 * median_found(KEPT, t) / median_found(bm, t) for t in big]
     s1 = behind(home + "lstm_s1", [t for t in TASKS if of(home + "lstm_s1", t)])
     t19 = behind("ppo:training/checkpoints/team19", big)
+    res = [f"ppo:training/checkpoints/from_strategy/res_s{i}" for i in range(5)]
+    tasks = [t for t in TASKS if of(bm, t)]
+    kept = [c for t in tasks if (c := compare_paired(of(bm, t), of(KEPT_NEW, t), LIMIT_S))]
+    dagger = "ppo:training/checkpoints/from_strategy/dagger"
     return [
+        ("play it almost exactly: every one is within {} points of it on every task",
+         [f"{max(abs(x) for p in res for x in behind(p, tasks)):.1f}"]),
+        ("`res_s4`, within {} with no paired difference significant (its smallest McNemar p is "
+         "{})", [f"{max(abs(x) for x in behind(KEPT_NEW, tasks)):.1f}",
+                 f"{min(c['mcnemar_p'] for c in kept):.2g}"]),
+        ("(`from_strategy/dagger_s0`) is {} points behind on `paper-19`, and PPO from it "
+         "(`dagger_ft_s0`) {}.", [f"{behind(dagger + '_s0', ['paper-19'])[0]:.1f}",
+                                  f"{behind(dagger + '_ft_s0', ['paper-19'])[0]:.1f}"]),
         ("is within {} points of basic motion on the three 19-robot tasks",
          [f"{max(abs(x) for x in behind(KEPT, big)):.1f}"]),
         ("(McNemar p {} to {})", [f"{min(c['mcnemar_p'] for c in ps):.2g}",
@@ -726,16 +739,32 @@ KEPT = "ppo:training/checkpoints/anysize/lstm_s0"
 RUN_RECORDS = DATA / "runs"
 
 
+#: The kept team started from the strategy (the best check of the median seed), its runs'
+#: shipped records and the teacher's finds on their validation episodes.
+KEPT_NEW = "ppo:training/checkpoints/from_strategy/res_s4"
+STRATEGY_RUNS = DATA / "runs_from_strategy"
+STRATEGY_BASELINES = ROOT / "training/checkpoints/from_strategy/baselines_validation.json"
+
+
 def check_learned_teams_page(text: str) -> list[str]:
     """docs/learned_teams.md: the runs' tables recomputed from their shipped records
-    (docs/data/runs/), the test tables from the shipped test episodes, and the prose."""
-    from training.compare_runs import load_run, runs_markdown, tests_markdown
+    (docs/data/runs/, docs/data/runs_from_strategy/), the test tables from the shipped test
+    episodes, and the prose."""
+    from training.compare_runs import curves_markdown, load_run, runs_markdown, tests_markdown
+    from training.imitation import rounds_markdown
 
     runs = [load_run(p) for p in sorted(RUN_RECORDS.iterdir())]
     computed = runs_markdown(runs) + tests_markdown(list(episodes("anysize_test")), KEPT)
     computed += moved_table()
+    teacher = json.loads(STRATEGY_BASELINES.read_text())["policies"]["basic_motion"]["found"]
+    new = [load_run(p) for p in sorted(STRATEGY_RUNS.iterdir()) if p.name != "dagger_s0"]
+    computed += runs_markdown(new) + curves_markdown(new, teacher)
+    computed += rounds_markdown(STRATEGY_RUNS / "dagger_s0", teacher)
+    computed += tests_markdown(list(episodes("from_strategy_test")), KEPT_NEW)
     page = "docs/learned_teams.md"
-    return check_rows(page, text, computed) + check_claims(page, text, learned_claims(runs))
+    return check_rows(page, text, computed) + check_claims(
+        page, text, learned_claims(runs) + strategy_claims(new, teacher)
+    )
 
 
 def moved_table() -> str:
@@ -991,3 +1020,91 @@ def test_a_row_without_data_is_caught() -> None:
     )
     found = check_results_tables(text)
     assert found == ["docs/results.md, row 'greedy': no shipped data for this row"]
+
+
+def strategy_claims(runs: Sequence[Any], teacher: int) -> list[tuple[str, Sequence[str]]]:
+    """The numbers of docs/learned_teams.md's answer and its first sections (the teams started
+    from the strategy), from the shipped records."""
+    recs = [r for r in episodes("from_strategy_test") if "skipped" not in r]
+    old = [r for r in episodes("anysize_test") if "skipped" not in r]
+    of = lambda p, t, rs=recs: [r for r in rs if (r["policy"], r["task"]) == (p, t)]  # noqa: E731
+    r = lambda p, t: pct(rate(of(p, t)))  # noqa: E731
+    bm, home = "basic_motion", "ppo:training/checkpoints/from_strategy/"
+    res = [f"{home}res_s{i}" for i in range(5)]
+    tasks = [t for t in TASKS if of(bm, t)]
+    big = ("paper-19", "unseen-terrain", "real-terrain")
+    gap = lambda p, t: 100 * (rate(of(p, t)) - rate(of(bm, t)))  # noqa: E731
+    paired = {t: compare_paired(of(bm, t), of(KEPT_NEW, t), LIMIT_S) for t in tasks}
+    by = {run.path.name: run for run in runs}
+    checks = lambda name: [int(c["found"]) for c in by[name].checks]  # noqa: E731
+    kept = [int(by[f"res_s{i}"].best["found"]) for i in range(5)]
+
+    def spread(t: str) -> float:
+        rates = [rate(of(p, t)) for p in res]
+        return 100 * (max(rates) - min(rates))
+
+    rounds = list(csv.DictReader((STRATEGY_RUNS / "dagger_s0" / "progress.csv").open()))
+    first = ("paper-19", "team-10", "team-6", "unseen-terrain", "real-terrain")
+    ippo = [f"ppo:training/checkpoints/anysize/ippo_s{i}" for i in range(3)]
+    mean = lambda ps, t, rs: float(np.mean([rate(of(p, t, rs)) for p in ps]))  # noqa: E731
+    lead = [100 * (mean(res, t, recs) - mean(ippo, t, old)) for t in first]
+    behind = [100 * (rate(of(bm, t)) - rate(of(p, t, old))) for p in ippo for t in first]
+    lstm = compare_paired(of(bm, "team-4", old), of(KEPT, "team-4", old), LIMIT_S)
+    assert lstm is not None and all(c is not None for c in paired.values())
+    p_of = lambda t: f"{paired[t]['mcnemar_p']:.2g}"  # type: ignore[index]  # noqa: E731
+    min_p = f"{min(c['mcnemar_p'] for c in paired.values() if c):.2g}"
+    ttf = max(abs(paired[t]["median_ttf_diff_s"][0]) for t in big)  # type: ignore[index]
+    return [
+        ("lie within {} points of basic motion on every one of the 8 test tasks",
+         [f"{max(abs(gap(p, t)) for p in res for t in tasks):.1f}"]),
+        ("the kept seed is within {} points everywhere, with no paired difference significant "
+         "(its smallest McNemar p is {})", [f"{max(abs(gap(KEPT_NEW, t)) for t in tasks):.1f}",
+                                             min_p]),
+        ("Their validation gains ({} to {} of 288 episodes found, against basic motion's {})",
+         [str(min(kept)), str(max(kept)), str(teacher)]),
+        ("the clone finds {} % on `paper-19` against basic motion's {} %",
+         [r(home + "dagger_s0", "paper-19"), r(bm, "paper-19")]),
+        ("and PPO from it recovers to {} %.", [r(home + "dagger_ft_s0", "paper-19")]),
+        ("(the first residual run fell from {} to {} of 288 in a million agent-steps)",
+         [str(x) for x in checks("abl_sd037")[:2]]),
+        ("(`abl_sd037`) fell from {} to {} of 288 at its first check after the warm-up",
+         [str(x) for x in checks("abl_sd037")[:2]]),
+        ("(`abl_anchor002`) stayed between {} and {} over 3 M agent-steps but fell to {} in the "
+         "6 M", [str(min(checks("abl_anchor002"))), str(max(checks("abl_anchor002"))),
+                 str(min(checks("abl_anchor002_6M")))]),
+        ("(`abl_anchor02`) rose to {}, then fell to {} and came back; 0.5 (the seeds) never fell "
+         "below {}", [str(max(checks("abl_anchor02")[:3])), str(min(checks("abl_anchor02"))),
+                      str(min(min(checks(f"res_s{i}")) for i in range(5)))]),
+        ("(`abl_lr1e4`) the checks fell to {}", [str(min(checks("abl_lr1e4")))]),
+        ("(`abl_nowarmup`, the seeds' setting otherwise) the checks were {} to {}",
+         [str(min(checks("abl_nowarmup"))), str(max(checks("abl_nowarmup")))]),
+        ("Their kept checks are {} to {} ({} % to {} %), {} points apart",
+         [str(min(kept)), str(max(kept)), pct(min(kept) / 288), pct(max(kept) / 288),
+          pct((max(kept) - min(kept)) / 288)]),
+        ("within a tenth of top speed and finds {} of 288", [rounds[0]["found"]]),
+        ("(the loss rises from {} to {})",
+         [f"{float(rounds[0]['loss']):.3f}", f"{float(rounds[-1]['loss']):.3f}"]),
+        ("climbs to {} of 288, still {} below the teacher",
+         [str(by["dagger_ft_s0"].best["found"]), str(teacher - by["dagger_ft_s0"].best["found"])]),
+        ("The kept residual finds {} %, {} % and {} % against {} %, {} % and {} %",
+         [r(KEPT_NEW, t) for t in big] + [r(bm, t) for t in big]),
+        ("by at most {} s on each", [f"{ttf:.0f}"]),
+        ("`team-10` {} % against {} %, `team-6` {} % against {} %",
+         [r(KEPT_NEW, "team-10"), r(bm, "team-10"), r(KEPT_NEW, "team-6"), r(bm, "team-6")]),
+        ("The kept residual: {} % against {} % at 4 robots (p = {}), {} % against {} % at 30 "
+         "(p = {}), {} % against {} % at 50",
+         [r(KEPT_NEW, "team-4"), r(bm, "team-4"), p_of("team-4"), r(KEPT_NEW, "team-30"),
+          r(bm, "team-30"), p_of("team-30"), r(KEPT_NEW, "team-50"), r(bm, "team-50")]),
+        ("loses at 4 robots, {} % against {} %, p = {}",
+         [pct(rate(of(KEPT, "team-4", old))), pct(rate(of(bm, "team-4", old))),
+          f"{lstm['mcnemar_p']:.2g}"]),
+        ("the seeds lie at most {} points apart there ({} on `team-6`)",
+         [f"{max(spread(t) for t in big):.1f}", f"{spread('team-6'):.1f}"]),
+        ("+{} to +{} points on the test (the residual is basic motion, the IPPO seeds were {} "
+         "to {} behind it)", [f"{min(lead):.0f}", f"{max(lead):.0f}", f"{min(behind):.0f}",
+                               f"{max(behind):.0f}"]),
+        ("(`dagger_s0`, `dagger_ft_s0`): {} and {} of 288; {} and {} points behind on `paper-19`",
+         [rounds[0]["found"], str(by["dagger_ft_s0"].best["found"]),
+          f"{-gap(home + 'dagger_s0', 'paper-19'):.1f}",
+          f"{-gap(home + 'dagger_ft_s0', 'paper-19'):.1f}"]),
+    ]  # fmt: skip

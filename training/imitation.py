@@ -51,7 +51,7 @@ from training.settings import DEFAULT_CONFIG, load_settings, protocol_of, train_
 from training.teacher import Teacher
 from wisar_env.io import atomic_write_text
 
-__all__ = ["Dataset", "dagger", "main"]
+__all__ = ["Dataset", "dagger", "main", "rounds_markdown"]
 
 F32 = NDArray[np.float32]
 
@@ -244,6 +244,22 @@ def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
     writer.writeheader()
     writer.writerows(rows)
     atomic_write_text(path, buf.getvalue())
+
+
+def rounds_markdown(run: Path, reference: int) -> str:
+    """An imitation run's rounds from its records (``progress.csv``): the teacher's share of
+    the play, the labels so far, the fit's loss, the clone's agreement with the teacher and the
+    validation finds against ``reference`` (the teacher's on the same episodes)."""
+    with (run / "progress.csv").open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    lines = [f"| round | teacher drives (beta^k) | labels | fit loss (MSE) | actions within 0.1 "
+             f"of the teacher's | validation found (of 288; basic motion {reference}) |",
+             "|---|---|---|---|---|---|"]  # fmt: skip
+    for r in rows:
+        lines.append(f"| {r['round']} | {float(r['beta']):.3g} | {int(r['samples']):,} | "
+                     f"{float(r['loss']):.3f} | {100 * float(r['agreement']):.1f} % | "
+                     f"{r['found']} |")  # fmt: skip
+    return "\n".join(lines) + "\n"
 
 
 def main(argv: Sequence[str] | None = None) -> int:

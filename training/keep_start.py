@@ -16,13 +16,19 @@ where it fails. Two settings guard against that:
   starts at 0, it is a pull towards the teacher's own action.
 
 The start point is the actor when training (or a resumed segment) begins.
+
+SB3 gives the actor and the critic one learning rate. A step small enough for the actor to stay
+near its start starves the critic (the residual runs' explained variance stayed near 0 at
+3e-5), so ``policy.critic_lr_scale`` multiplies the critic's: :func:`scaled_optimizer` gives
+the policy an Adam with two parameter groups, the critic's steps ``scale`` times the rate SB3's
+schedule sets.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["ACTOR_PREFIXES", "actor_parameters", "keep_start_callback"]
+__all__ = ["ACTOR_PREFIXES", "actor_parameters", "keep_start_callback", "scaled_optimizer"]
 
 #: The parameter names of an SB3 actor-critic policy's actor (its shared feature extractor is a
 #: flatten, with no parameters).
@@ -77,3 +83,32 @@ def keep_start_callback(warmup: int, anchor: float, budget: int) -> Any:
             return True
 
     return KeepStart()
+
+
+def scaled_optimizer(policy: Any, critic_scale: float) -> Any:
+    """An Adam over ``policy``'s parameters in two groups, the actor's and the rest (the
+    critic), whose steps use ``critic_scale`` times the learning rate SB3 sets on every group
+    (its ``_update_learning_rate`` writes one rate into each group before an update)."""
+    import torch
+
+    class ScaledAdam(torch.optim.Adam):
+        def step(self, closure: Any = None) -> Any:  # type: ignore[override]
+            rates = [g["lr"] for g in self.param_groups]
+            for g in self.param_groups:
+                g["lr"] = g["lr"] * g["lr_scale"]
+            try:
+                return super().step(closure)
+            finally:
+                for g, lr in zip(self.param_groups, rates, strict=True):
+                    g["lr"] = lr
+
+    actor = {id(p) for p in actor_parameters(policy).values()}
+    mine = [p for p in policy.parameters() if id(p) in actor]
+    rest = [p for p in policy.parameters() if id(p) not in actor]
+    lr = policy.optimizer.param_groups[0]["lr"]
+    kwargs = {k: v for k, v in policy.optimizer.defaults.items() if k in ("eps", "betas")}
+    return ScaledAdam(
+        [{"params": mine, "lr_scale": 1.0}, {"params": rest, "lr_scale": float(critic_scale)}],
+        lr=lr,
+        **kwargs,
+    )

@@ -244,6 +244,11 @@ def _model(settings: dict[str, Any], venv: Any, ck: Any, resume: Path | None) ->
         algo = PPO
     model = algo(policy_class, venv, seed=int(settings["run"]["seed"]), device="cpu",
                 policy_kwargs=policy_kwargs, verbose=0, **_ppo_kwargs(settings))  # fmt: skip
+    scale = float(settings["policy"].get("critic_lr_scale", 1.0))
+    if scale != 1.0:  # the critic's own step size (training/keep_start.py)
+        from training.keep_start import scaled_optimizer
+
+        model.policy.optimizer = scaled_optimizer(model.policy, scale)
     if ck is not None:
         if ck.policy.observation_space.shape != model.observation_space.shape:
             venv.close()

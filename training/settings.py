@@ -83,6 +83,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
         "residual": False,
         "init": "",
         "anchor": 0.0,
+        "critic_lr_scale": 1.0,
     },
     # python -m training.imitation (DAgger on basic motion); wisar-train ignores this table
     "imitation": {
@@ -177,6 +178,7 @@ _CHECKS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
         "residual": check_bool,
         "init": lambda n, v: _path(n, v),
         "anchor": lambda n, v: check_real(n, v, lo=0.0, hi=1.0),
+        "critic_lr_scale": lambda n, v: check_real(n, v, lo=1e-3, hi=1e3),
     },
     "imitation": {
         "rounds": lambda n, v: check_int(n, v, lo=1, hi=1000),
