@@ -47,7 +47,12 @@ from numpy.typing import NDArray
 
 from training.env_spec import EnvSpec
 from training.run_folder import prepare_out
-from training.settings import DEFAULT_CONFIG, load_settings, protocol_of, train_terrain_overrides
+from training.settings import (
+    add_settings_arguments,
+    load_settings,
+    protocol_of,
+    train_terrain_overrides,
+)
 from training.teacher import Teacher
 from wisar_env.io import atomic_write_text
 
@@ -268,14 +273,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         prog="python -m training.imitation", description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )  # fmt: skip
-    parser.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="TOML settings file")
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="TABLE.KEY=VALUE",
-        help="override one setting, e.g. imitation.rounds=4; repeatable",
-    )
+    add_settings_arguments(parser, "imitation.rounds=4")
     parser.add_argument("--out", type=Path, default=Path("runs/imitation"), help="run folder")
     parser.add_argument(
         "--overwrite", action="store_true", help="replace the run in a non-empty --out folder"

@@ -52,9 +52,9 @@ from training.env_spec import EnvSpec
 from training.learn_hooks import Stopped, _callbacks, stop_on_signals
 from training.run_folder import _logger, _save, prepare_out
 from training.settings import (
-    DEFAULT_CONFIG,
     DEFAULTS,
     VEC_ROUTES,
+    add_settings_arguments,
     check_settings,
     check_vec,
     load_settings,
@@ -348,14 +348,7 @@ def _parser() -> argparse.ArgumentParser:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="TOML settings file")
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="TABLE.KEY=VALUE",
-        help="override one setting, e.g. env.w_coverage=20 or ppo.learning_rate=1e-4; repeatable",
-    )
+    add_settings_arguments(parser, "env.w_coverage=20 or ppo.learning_rate=1e-4")
     parser.add_argument("--timesteps", type=int, help="total agent-steps (run.timesteps)")
     parser.add_argument("--seed", type=int, help="seed (run.seed)")
     parser.add_argument("--n-envs", type=int, help="env copies (run.n_envs)")

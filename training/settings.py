@@ -26,6 +26,7 @@ __all__ = [
     "DEFAULTS",
     "DEFAULT_CONFIG",
     "VEC_ROUTES",
+    "add_settings_arguments",
     "check_settings",
     "check_vec",
     "load_settings",
@@ -318,6 +319,14 @@ def protocol_of(settings: dict[str, Any]) -> Any:
         train_pool_first=int(run["train_pool_first"]),
         train_roughness=tuple(run["train_roughness"]), val_robots=tuple(run["team_sizes"]),
     )  # fmt: skip
+
+
+def add_settings_arguments(parser: Any, example: str) -> None:
+    """``--config FILE`` and the repeatable ``--set TABLE.KEY=VALUE`` (``example``: one such
+    item for the help) on an ``argparse`` parser: the settings of every training command."""
+    parser.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="TOML settings file")
+    parser.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=VALUE",
+                        help=f"override one setting, e.g. {example}; repeatable")  # fmt: skip
 
 
 def parse_set(item: str) -> tuple[str, str, Any]:
