@@ -1022,6 +1022,13 @@ def test_a_row_without_data_is_caught() -> None:
     assert found == ["docs/results.md, row 'greedy': no shipped data for this row"]
 
 
+def explained_variance(run: Path) -> float:
+    """The critic's explained variance at a run's last logged update (its shipped
+    progress.csv's last row)."""
+    rows = list(csv.DictReader((run / "progress.csv").open()))
+    return float(rows[-1]["train/explained_variance"])
+
+
 def strategy_claims(runs: Sequence[Any], teacher: int) -> list[tuple[str, Sequence[str]]]:
     """The numbers of docs/learned_teams.md's answer and its first sections (the teams started
     from the strategy), from the shipped records."""
@@ -1076,6 +1083,9 @@ def strategy_claims(runs: Sequence[Any], teacher: int) -> list[tuple[str, Sequen
          "below {}", [str(max(checks("abl_anchor02")[:3])), str(min(checks("abl_anchor02"))),
                       str(min(min(checks(f"res_s{i}")) for i in range(5)))]),
         ("(`abl_lr1e4`) the checks fell to {}", [str(min(checks("abl_lr1e4")))]),
+        ("its explained variance reached {} by the end, and the checks were {} to {}",
+         [f"{explained_variance(STRATEGY_RUNS / 'abl_critic10'):.2f}",
+          str(min(checks("abl_critic10"))), str(max(checks("abl_critic10")))]),
         ("(`abl_nowarmup`, the seeds' setting otherwise) the checks were {} to {}",
          [str(min(checks("abl_nowarmup"))), str(max(checks("abl_nowarmup")))]),
         ("Their kept checks are {} to {} ({} % to {} %), {} points apart",

@@ -341,3 +341,38 @@ def test_shipped_start_from_strategy_checkpoint_is_its_runs_kept_check(run: str)
     assert policy.num_timesteps == [c for c in checks if c["best"]][-1]["agent_steps"]
     assert policy.residual_of == ("basic_motion" if settings["policy"]["residual"] else None)
     assert policy.actor_shape == (367 + policy.teacher_dims,)
+
+
+def test_the_critic_steps_scale_times_the_actor_s() -> None:
+    """policy.critic_lr_scale: Adam's first step moves each weight by about the learning rate
+    (its gradient's sign), so the critic's weights move ``scale`` times as far as the actor's;
+    the rate SB3 writes into the groups is what is left after the step."""
+    import torch
+
+    from training.keep_start import actor_parameters
+    from training.ppo import _model
+
+    s = _settings(critic_lr_scale=10.0)
+    model = _model(s, CoreVecEnv(SPEC, 1), None, None)
+    opt = model.policy.optimizer
+    assert [g["lr_scale"] for g in opt.param_groups] == [1.0, 10.0]
+    for g in opt.param_groups:
+        g["lr"] = 1e-3
+    before = {k: p.detach().clone() for k, p in model.policy.named_parameters()}
+    obs = torch.as_tensor(
+        np.random.default_rng(0).normal(size=(16, model.observation_space.shape[0])),
+        dtype=torch.float32,
+    )
+    values, logp, _ = model.policy.evaluate_actions(obs, torch.full((16, 2), 0.3))
+    (values.sum() + logp.sum()).backward()
+    opt.step()
+    actor = set(actor_parameters(model.policy))
+    moved = {
+        k: float((p.detach() - before[k]).abs().max()) for k, p in model.policy.named_parameters()
+    }
+    assert all(abs(v - 1e-3) < 1e-4 for k, v in moved.items() if k in actor and k != "log_std")
+    critic = [v for k, v in moved.items() if k.startswith(("value_net", "mlp_extractor.value_net"))]
+    assert critic and all(abs(v - 1e-2) < 1e-3 for v in critic)
+    assert [g["lr"] for g in opt.param_groups] == [1e-3, 1e-3]
+    with pytest.raises(ValueError, match=r"policy.critic_lr_scale=0.0 is invalid"):
+        load_settings(None, ["policy.critic_lr_scale=0.0"])

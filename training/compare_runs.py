@@ -77,6 +77,8 @@ def _variant(settings: dict[str, Any]) -> str:
         parts.append(f"anchor {pol.get('anchor', 0.0):g}, lr {settings['ppo']['learning_rate']:g}, "
                      f"sd {sd:.2g}, warm-up {run.get('actor_warmup', 0) / 1e6:g} M, "
                      f"{run['timesteps'] / 1e6:g} M steps")  # fmt: skip
+        if float(pol.get("critic_lr_scale", 1.0)) != 1.0:
+            parts.append(f"critic step x{float(pol['critic_lr_scale']):g}")
     sizes = run.get("team_sizes") or [settings["env"].get("n_robots", "default")]
     parts.append("robots " + "/".join(map(str, sizes)))
     pool = run.get("train_pool")
