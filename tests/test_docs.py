@@ -64,6 +64,12 @@ NOT_RUN: dict[str, str] = {
     "central critic, validation at every size)",
     "python -m training.protocol runs/ippo_s0": "needs that finished run; it runs small in "
     "tests/test_team_mix.py",
+    "wisar-train --config training/configs/residual.toml": "a 3 M-agent-step residual run (6 "
+    "minutes); its machinery runs small in tests/test_teacher.py (teacher, residual, anchor)",
+    "python -m training.imitation --config training/configs/imitation.toml": "the DAgger run "
+    "(10 minutes); it runs small in tests/test_teacher.py",
+    "wisar-train --config training/configs/imitation.toml": "PPO from the imitation (12 "
+    "minutes); policy.init and the anchor run small in tests/test_teacher.py",
 }
 
 

@@ -1099,6 +1099,7 @@ def strategy_claims(runs: Sequence[Any], teacher: int) -> list[tuple[str, Sequen
         ("The kept residual finds {} %, {} % and {} % against {} %, {} % and {} %",
          [r(KEPT_NEW, t) for t in big] + [r(bm, t) for t in big]),
         ("by at most {} s on each", [f"{ttf:.0f}"]),
+        ("19 robots, a median time to find within {} s of basic motion's", [f"{ttf:.0f}"]),
         ("`team-10` {} % against {} %, `team-6` {} % against {} %",
          [r(KEPT_NEW, "team-10"), r(bm, "team-10"), r(KEPT_NEW, "team-6"), r(bm, "team-6")]),
         ("The kept residual: {} % against {} % at 4 robots (p = {}), {} % against {} % at 30 "

@@ -282,13 +282,21 @@ def plot_runs(runs: Sequence[RunRecord], out: Path, refs: dict[str, float]) -> P
     return out
 
 
+def _imitation_run(path: Path) -> bool:
+    """A ``training.imitation`` run (its ``progress.csv`` has a row a round, not SB3's log):
+    :func:`training.imitation.rounds_markdown` reads it."""
+    progress = path / "progress.csv"
+    return progress.is_file() and progress.read_text()[:6] == "round,"
+
+
 def _run_folders(paths: Sequence[Path]) -> list[Path]:
     """The run folders: each path itself, or (without ``config.json``) its run subfolders in
-    name order."""
+    name order (imitation runs left out)."""
     out: list[Path] = []
     for p in paths:
         if p.is_dir() and not (p / "config.json").exists():
-            out += sorted(q for q in p.iterdir() if (q / "config.json").exists())
+            out += sorted(q for q in p.iterdir() if (q / "config.json").exists()
+                          and not _imitation_run(q))  # fmt: skip
         else:
             out.append(p)
     return out
