@@ -142,14 +142,13 @@ def dagger(settings: dict[str, Any], out: Path, argv: Sequence[str] = ()) -> Pat
     """Run the rounds of DAgger (module docstring); return the best round's JSON path.
 
     Raises:
-        ValueError: Without ``run.team_sizes`` or a validation protocol.
+        ValueError: Without a validation protocol (``run.val_terrains``).
     """
     import torch
     from tqdm.auto import tqdm
 
     from training.checkpoint import save_checkpoint
-    from training.policy import PPOPolicy
-    from training.protocol import run_episodes, score, validation_set
+    from training.protocol import validation_set
     from wisar_env.io import JsonLines
 
     run, imit = settings["run"], settings["imitation"]
@@ -166,10 +165,7 @@ def dagger(settings: dict[str, Any], out: Path, argv: Sequence[str] = ()) -> Pat
     groups = [_Group(spec, n, n_envs, int(run["seed"]) + g * n_envs, terrains)
               for g, n in enumerate(sizes)]  # fmt: skip
     config = groups[-1].venv.config
-    spec.save(out, config)
-    protocol.save(out)
-    record = {"settings": settings, "command": "python -m training.imitation " + " ".join(argv)}
-    atomic_write_text(out / "config.json", json.dumps(record, indent=1) + "\n")
+    _record_run(out, settings, spec, config, protocol, argv)
     policy = _actor_critic(settings, groups[0].venv)
     optimizer = torch.optim.Adam(policy.parameters(), lr=float(imit["learning_rate"]))
     data = Dataset(int(imit["max_samples"]), int(groups[0].venv.observation_space.shape[0]))
@@ -187,10 +183,7 @@ def dagger(settings: dict[str, Any], out: Path, argv: Sequence[str] = ()) -> Pat
         loss = fit(policy, data, epochs=int(imit["epochs"]), batch_size=int(imit["batch_size"]),
                    optimizer=optimizer, rng=rng)  # fmt: skip
         agree = _agreement(policy, data)
-        checker = PPOPolicy(policy, name="imitation")
-        by_size = {n: run_episodes(c, functools.partial(_same, checker), specs)
-                   for n, c in configs.items()}  # fmt: skip
-        s = score([r for rs in by_size.values() for r in rs], steps)
+        s, found = _validate(policy, configs, specs, steps)
         is_best = s.better_than(best)
         stem = save_checkpoint(out / "model", policy, num_timesteps=steps, env_spec=spec,
                                optimizer=False)  # fmt: skip
@@ -198,7 +191,6 @@ def dagger(settings: dict[str, Any], out: Path, argv: Sequence[str] = ()) -> Pat
             best = s
             save_checkpoint(out / "best" / "model", policy, num_timesteps=steps, env_spec=spec,
                             optimizer=False)  # fmt: skip
-        found = {str(n): sum(r.found for r in rs) for n, rs in by_size.items()}
         log.write({"agent_steps": s.agent_steps, "episodes": s.episodes, "found": s.found,
                    "median_time_to_find_s": s.median_time_to_find_s, "success_rate":
                    s.success_rate, "best": is_best, "found_by_robots": found,
@@ -216,6 +208,29 @@ def dagger(settings: dict[str, Any], out: Path, argv: Sequence[str] = ()) -> Pat
 def _same(policy: Any) -> Any:
     """The one policy for every episode of a batch (one network)."""
     return policy
+
+
+def _record_run(out: Path, settings: dict[str, Any], spec: EnvSpec, config: Any, protocol: Any,
+                argv: Sequence[str]) -> None:  # fmt: skip
+    """``env_config.json``, ``protocol.json`` and ``config.json`` (the settings, the command)."""
+    spec.save(out, config)
+    protocol.save(out)
+    record = {"settings": settings, "command": "python -m training.imitation " + " ".join(argv)}
+    atomic_write_text(out / "config.json", json.dumps(record, indent=1) + "\n")
+
+
+def _validate(
+    policy: Any, configs: dict[int, Any], specs: Any, steps: int
+) -> tuple[Any, dict[str, int]]:
+    """The round's validation score (:func:`training.protocol.score`) and finds per team size."""
+    from training.policy import PPOPolicy
+    from training.protocol import run_episodes, score
+
+    checker = PPOPolicy(policy, name="imitation")
+    by_size = {n: run_episodes(c, functools.partial(_same, checker), specs)
+               for n, c in configs.items()}  # fmt: skip
+    found = {str(n): sum(r.found for r in rs) for n, rs in by_size.items()}
+    return score([r for rs in by_size.values() for r in rs], steps), found
 
 
 def _actor_critic(settings: dict[str, Any], venv: Any) -> Any:
