@@ -51,6 +51,7 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
 from training.env_spec import EnvSpec
 from training.learn_hooks import Stopped, _callbacks, stop_on_signals
 from training.run_folder import _logger, _save, prepare_out
+from training.settings import DEFAULT_CONFIG as DEFAULT_CONFIG
 from training.settings import (
     DEFAULTS,
     VEC_ROUTES,
