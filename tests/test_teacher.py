@@ -376,3 +376,22 @@ def test_the_critic_steps_scale_times_the_actor_s() -> None:
     assert [g["lr"] for g in opt.param_groups] == [1e-3, 1e-3]
     with pytest.raises(ValueError, match=r"policy.critic_lr_scale=0.0 is invalid"):
         load_settings(None, ["policy.critic_lr_scale=0.0"])
+
+
+def test_the_team_mix_gives_every_size_its_teacher() -> None:
+    """``run.team_sizes`` with ``policy.residual``: each size's copies carry their own teacher
+    (the observation 2 entries longer, the same length at every size), and a zero correction
+    plays the teacher's action: the plain mix driven by those actions sees the same states."""
+    from training.team_mix import TeamMixVecEnv
+
+    spec = EnvSpec("tiny", {"time_limit_s": 900.0, "n_obs_teammates": 1})
+    mix = TeamMixVecEnv(spec, 2, [2, 3], seed=4, residual=True)
+    plain = TeamMixVecEnv(spec, 2, [2, 3], seed=4)
+    assert mix.observation_space.shape[0] == plain.observation_space.shape[0] + 2
+    assert mix.num_envs == plain.num_envs == 2 * (2 + 3)
+    obs, ref = mix.reset(), plain.reset()
+    for _ in range(40):
+        np.testing.assert_array_equal(obs[:, :-2], ref)
+        mix.step_async(np.zeros((mix.num_envs, 2), np.float32))
+        plain.step_async(obs[:, -2:].copy())
+        obs, ref = mix.step_wait()[0], plain.step_wait()[0]
