@@ -79,6 +79,8 @@ def _variant(settings: dict[str, Any]) -> str:
                      f"{run['timesteps'] / 1e6:g} M steps")  # fmt: skip
         if float(pol.get("critic_lr_scale", 1.0)) != 1.0:
             parts.append(f"critic step x{float(pol['critic_lr_scale']):g}")
+        if float(settings["env"].get("w_find", 1.0)) == 0.0:
+            parts.append("no find reward")
     sizes = run.get("team_sizes") or [settings["env"].get("n_robots", "default")]
     parts.append("robots " + "/".join(map(str, sizes)))
     pool = run.get("train_pool")
