@@ -265,7 +265,8 @@ def plot_runs(runs: Sequence[RunRecord], out: Path, refs: dict[str, float]) -> P
     import matplotlib.pyplot as plt
 
     colours = {v: f"C{i}" for i, v in enumerate(dict.fromkeys(r.variant for r in runs))}
-    fig, ax = plt.subplots(figsize=(8, 4.2), constrained_layout=True)
+    entries = len(colours) + len(refs)  # the legend goes below the axes, a line an entry
+    fig, ax = plt.subplots(figsize=(10, 3.6 + 0.17 * entries), constrained_layout=True)
     labelled: set[str] = set()
     for r in runs:
         x = [c["agent_steps"] / 1e6 for c in r.checks]
@@ -277,7 +278,7 @@ def plot_runs(runs: Sequence[RunRecord], out: Path, refs: dict[str, float]) -> P
         ax.axhline(100 * value, color=f"C{i + 5}", ls="--", lw=1, label=name)
     ax.set(xlabel="agent-steps (millions)", ylabel="validation episodes found (%)", ylim=(0, 102))
     ax.grid(alpha=0.3)
-    ax.legend(loc="lower right", fontsize=7)
+    fig.legend(loc="outside lower center", fontsize=7)
     out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write(out, lambda f: fig.savefig(f, dpi=120, format=out.suffix.lstrip(".") or "png"))
     plt.close(fig)
