@@ -227,7 +227,7 @@ def ship_run_records(run: Path, data: Path = DATA, into: str = "runs") -> Path:
     ``validation.jsonl`` as they are, ``progress.csv`` cut to its header and the first and
     last row of each training segment (one, or one more per resume: the first rows keep the
     segments apart); an imitation run's ``progress.csv`` (a row a round) whole."""
-    from training.compare_runs import segments
+    from training.compare_runs import is_imitation_run, segments
 
     dest = data / into / run.name
     dest.mkdir(parents=True, exist_ok=True)
@@ -235,7 +235,7 @@ def ship_run_records(run: Path, data: Path = DATA, into: str = "runs") -> Path:
         blob = (run / name).read_bytes()
         atomic_write(dest / name, lambda f, b=blob: f.write(b))
     lines = (run / "progress.csv").read_text().splitlines()
-    if lines[0].startswith("round,"):  # training.imitation's rounds
+    if is_imitation_run(run):  # training.imitation's rounds, a row each
         atomic_write_text(dest / "progress.csv", "\n".join(lines) + "\n")
         return dest
     ends = sorted({i for seg in segments(list(csv.DictReader(lines))) for i in seg})

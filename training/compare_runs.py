@@ -34,6 +34,7 @@ from wisar_env.io import atomic_write, atomic_write_text, read_json_lines
 __all__ = [
     "RunRecord",
     "curves_markdown",
+    "is_imitation_run",
     "load_run",
     "main",
     "runs_markdown",
@@ -285,11 +286,14 @@ def plot_runs(runs: Sequence[RunRecord], out: Path, refs: dict[str, float]) -> P
     return out
 
 
-def _imitation_run(path: Path) -> bool:
+def is_imitation_run(path: Path) -> bool:
     """A ``training.imitation`` run (its ``progress.csv`` has a row a round, not SB3's log):
     :func:`training.imitation.rounds_markdown` reads it."""
     progress = path / "progress.csv"
-    return progress.is_file() and progress.read_text()[:6] == "round,"
+    if not progress.is_file():
+        return False
+    with progress.open(encoding="utf-8") as f:
+        return f.read(6) == "round,"
 
 
 def _run_folders(paths: Sequence[Path]) -> list[Path]:
@@ -299,7 +303,7 @@ def _run_folders(paths: Sequence[Path]) -> list[Path]:
     for p in paths:
         if p.is_dir() and not (p / "config.json").exists():
             out += sorted(q for q in p.iterdir() if (q / "config.json").exists()
-                          and not _imitation_run(q))  # fmt: skip
+                          and not is_imitation_run(q))  # fmt: skip
         else:
             out.append(p)
     return out

@@ -131,7 +131,7 @@ class CoreVecEnv(VecEnv):
         b, n = self.n_envs, self.n_agents
         shape = (b, n) if actions.ndim == 1 else (b, n, -1)
         actions = actions.reshape(shape)
-        if self._taught is not None:
+        if self._taught is not None:  # residual: the teacher's action (reset() starts it) + it
             actions = self._taught + actions
         obs, rew, term, trunc, info = self.venv.step(actions)
         rewards = rew.reshape(-1).astype(np.float32)

@@ -73,12 +73,11 @@ class Dataset:
     def add(self, obs: F32, labels: F32) -> None:
         """Append rows (the oldest are overwritten once full)."""
         cap = self.obs.shape[0]
-        for start in range(0, obs.shape[0], cap):
-            o, y = obs[start : start + cap], labels[start : start + cap]
-            idx = (self._at + np.arange(o.shape[0])) % cap
-            self.obs[idx], self.labels[idx] = o, y
-            self._at = int((self._at + o.shape[0]) % cap)
-            self.size = min(cap, self.size + o.shape[0])
+        obs, labels = obs[-cap:], labels[-cap:]  # more rows than fit: only the newest stay
+        idx = (self._at + np.arange(obs.shape[0])) % cap
+        self.obs[idx], self.labels[idx] = obs, labels
+        self._at = int((self._at + obs.shape[0]) % cap)
+        self.size = min(cap, self.size + obs.shape[0])
 
 
 def _mean_action(policy: Any, obs: Any) -> Any:
@@ -131,8 +130,10 @@ class _Group:
         searches ``teacher_drives`` play the teacher's actions, the others the learner's."""
         obs, labels = self.obs, self.labels
         b, n, d = obs.shape
-        learner, _ = policy.predict(obs.reshape(-1, d), deterministic=True)
-        act = np.where(teacher_drives[:, None, None], labels, learner.reshape(b, n, 2))
+        act = labels
+        if not teacher_drives.all():  # the learner's actions, where it drives
+            learner, _ = policy.predict(obs.reshape(-1, d), deterministic=True)
+            act = np.where(teacher_drives[:, None, None], labels, learner.reshape(b, n, 2))
         self.obs, _, term, trunc, _ = self.venv.step(act)
         self.labels = self.teacher.step(term | trunc)
         return obs.reshape(-1, d), labels.reshape(-1, 2)
