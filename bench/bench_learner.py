@@ -88,8 +88,6 @@ def patched(obj: Any, name: str, value: Any) -> Iterator[None]:
 
 def profile(recurrent: bool, n_envs: int, n_steps: int, iterations: int) -> dict[str, float]:
     """Seconds per part over ``iterations`` PPO iterations, and the samples they made."""
-    from stable_baselines3.common.utils import obs_as_tensor  # noqa: F401 (SB3 loaded)
-
     settings = load_settings(CONFIG, [f"run.n_envs={n_envs}"])
     spec = EnvSpec(str(settings["run"]["scenario"]), dict(settings["env"]))
     venv = build_vec_env(spec, n_envs, "core", seed=0, terrains=train_terrain_overrides(settings),
@@ -128,15 +126,15 @@ def profile(recurrent: bool, n_envs: int, n_steps: int, iterations: int) -> dict
         clip = torch.nn.utils.clip_grad_norm_
         stack.enter_context(patched(torch.nn.utils, "clip_grad_norm_",
                                     timer.wrap("optimiser", clip)))  # fmt: skip
+        stack.enter_context(patched(model, "train", timer.wrap("train", model.train)))
         t0 = time.perf_counter()
         model.learn(iterations * samples, reset_num_timesteps=False)
         wall = time.perf_counter() - t0
     secs = dict(timer.secs)
     done = model.num_timesteps - samples
-    train = secs.get("minibatches", 0) + secs.get("forward", 0) + secs.get("backward", 0) + \
-        secs.get("optimiser", 0)  # fmt: skip
-    secs["collect"] = wall - train  # the rest of learn() is the rollout and its bookkeeping
-    secs["other"] = 0.0
+    parts = sum(secs.get(k, 0.0) for k in ("minibatches", "forward", "backward", "optimiser"))
+    secs["other"] = secs["train"] - parts  # the update's losses, statistics and logging
+    secs["collect"] = wall - secs["train"]  # the rest of learn() is the rollout
     secs["wall"], secs["samples"] = wall, float(done)
     venv.close()
     return secs
@@ -155,8 +153,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{platform.processor() or platform.machine()}, torch {torch.__version__}, 1 thread, "
           f"{args.n_envs} copies of 6 + 10 + 19 robots")  # fmt: skip
     print("| learner | agent-steps/s end to end | collect (env) | minibatches | forward | "
-          "backward | optimiser | µs a sample |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|")
+          "backward | optimiser | other | µs a sample |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|")
     for name, recurrent, n_steps in (("SB3 PPO, MLP 2 x 128", False, args.n_steps),
                                      ("sb3-contrib RecurrentPPO, LSTM 128", True,
                                       args.recurrent_n_steps)):  # fmt: skip
@@ -165,7 +163,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| {name} | {s['samples'] / s['wall']:,.0f} | {share['collect']:.0f} % "
               f"({share['env']:.0f} %) | {share['minibatches']:.0f} % | {share['forward']:.0f} % "
               f"| {share['backward']:.0f} % | {share['optimiser']:.0f} % | "
-              f"{1e6 * s['wall'] / s['samples']:.1f} |")  # fmt: skip
+              f"{share['other']:.0f} % | {1e6 * s['wall'] / s['samples']:.1f} |")  # fmt: skip
     return 0
 
 
