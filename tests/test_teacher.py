@@ -176,9 +176,9 @@ def _ppo(policy_settings: dict, run: dict):  # type: ignore[no-untyped-def]
     s["run"].update(run)
     venv = CoreVecEnv(SPEC, 2, seed=0, residual=bool(policy_settings.get("residual")))
     model = _model(s, venv, None, None)
-    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.logger import Logger
 
-    model.set_logger(configure(None, []))
+    model.set_logger(Logger(folder=None, output_formats=[]))  # logs nowhere, makes no folder
     cbs = [c for c in _callbacks(s, Path("/nonexistent"), venv.num_envs, SPEC, None)
            if type(c).__name__ == "KeepStart"]  # fmt: skip
     return model, cbs
