@@ -207,6 +207,13 @@ def _net_from_json(d: Any) -> dict[str, Any]:
         lstm = _int("policy.lstm_hidden_size", lstm, 1, _MAX_LSTM)
         if obs_dim is not None:
             raise _bad("policy.lstm_hidden_size", "a recurrent policy has no centralised critic")
+    gru = d.get("gru_hidden_size")
+    if gru is not None:
+        gru = _int("policy.gru_hidden_size", gru, 1, _MAX_LSTM)
+        if obs_dim is not None or lstm is not None:
+            raise _bad("policy.gru_hidden_size", "a GRU policy has no LSTM or centralised critic")
+        if not net["pi"] or net["pi"] != net["vf"]:
+            raise _bad("policy.net_arch", "of a GRU policy must be one non-empty list for both")
     residual = d.get("residual_of")
     if residual is not None and residual not in TEACHERS:
         raise _bad("policy.residual_of", f"must be null or one of {TEACHERS}, got {residual!r}")
@@ -217,6 +224,7 @@ def _net_from_json(d: Any) -> dict[str, Any]:
         "ortho_init": ortho,
         "critic_obs_dim": obs_dim,
         "lstm_hidden_size": lstm,
+        "gru_hidden_size": gru,
         "residual_of": residual,
     }
 
@@ -236,9 +244,13 @@ def validate_description(d: Any) -> dict[str, Any]:
     act = _space_from_json("action_space", d.get("action_space"))
     n_in = math.prod(obs.shape)
     n_out = int(act.n) if act.shape == () else math.prod(act.shape)
-    params, h = 0, net["lstm_hidden_size"]
+    params, h, g = 0, net["lstm_hidden_size"], net["gru_hidden_size"]
     if h is not None:  # an LSTM each for the actor and the critic, then the MLPs on its output
         params, n_in = 2 * 4 * (n_in * h + h * h + 2 * h), h
+    if g is not None:  # the encoder, the GRU, then the heads on [encoding, memory]
+        e = net["net_arch"]["pi"][0]
+        params, n_in = n_in * e + e + 3 * (e * g + g * g + 2 * g), e + g
+        net = {**net, "net_arch": {k: v[1:] for k, v in net["net_arch"].items()}}
     for head, out in (("pi", n_out), ("vf", 1)):
         widths = [n_in, *net["net_arch"][head], out]
         params += sum(a * b + b for a, b in itertools.pairwise(widths))
@@ -266,7 +278,8 @@ def _activation(name: str) -> Any:
 def build_policy(description: dict[str, Any]) -> Any:
     """A fresh ``ActorCriticPolicy`` with the described spaces and network (random weights):
     with a centralised critic a :class:`~training.central_critic.CentralCriticPolicy`, with
-    ``lstm_hidden_size`` sb3-contrib's ``RecurrentActorCriticPolicy`` (``RecurrentPPO``). A
+    ``lstm_hidden_size`` sb3-contrib's ``RecurrentActorCriticPolicy`` (``RecurrentPPO``), with
+    ``gru_hidden_size`` a :class:`~training.gru_policy.GRUPolicy` (the torch learner's). A
     residual policy's ``residual_of`` attribute names its teacher (None: a pure policy)."""
     policy = _build_network(description)
     policy.residual_of = _net_from_json(description["policy"])["residual_of"]
@@ -290,6 +303,13 @@ def _build_network(description: dict[str, Any]) -> Any:
         return CentralCriticPolicy(
             obs, _space_from_json("action_space", description["action_space"]), lambda _: 0.0,
             obs_dim=net["critic_obs_dim"], **kwargs,
+        )  # fmt: skip
+    if net["gru_hidden_size"] is not None:
+        from training.gru_policy import GRUPolicy
+
+        return GRUPolicy(
+            obs, _space_from_json("action_space", description["action_space"]),
+            gru_hidden_size=net["gru_hidden_size"], **kwargs,
         )  # fmt: skip
     if net["lstm_hidden_size"] is not None:
         from sb3_contrib.common.recurrent.policies import RecurrentActorCriticPolicy
@@ -328,6 +348,11 @@ def describe(
             **(
                 {"lstm_hidden_size": int(policy.lstm_output_dim)}
                 if hasattr(policy, "lstm_output_dim")
+                else {}
+            ),
+            **(
+                {"gru_hidden_size": int(policy.gru_hidden_size)}
+                if hasattr(policy, "gru_hidden_size")
                 else {}
             ),
         },

@@ -70,6 +70,10 @@ def _variant(settings: dict[str, Any]) -> str:
     parts = ["MAPPO (central critic)" if pol["critic"] == "central" else "IPPO (shared critic)"]
     if pol.get("lstm_hidden_size"):
         parts.append(f"LSTM {pol['lstm_hidden_size']}")
+    if pol.get("gru_hidden_size"):
+        parts.append(f"GRU {pol['gru_hidden_size']}")
+    if run.get("learner", "sb3") != "sb3":
+        parts.append(f"{run['learner']} learner")
     if pol.get("residual") or pol.get("init"):  # started from the strategy: the settings that
         # keep it (training/keep_start.py) and the step size
         sd = math.exp(float(pol["log_std_init"]))

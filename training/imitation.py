@@ -241,9 +241,11 @@ def _actor_critic(settings: dict[str, Any], venv: Any) -> Any:
     from training.ppo import _policy
 
     pol = settings["policy"]
-    if pol["residual"] or pol["lstm_hidden_size"] or pol["critic"] != "shared":
+    if (pol["residual"] or pol["lstm_hidden_size"] or pol["gru_hidden_size"]
+            or pol["critic"] != "shared"):  # fmt: skip
         raise ValueError("imitation trains a pure feed-forward policy: policy.residual = false, "
-                         "policy.lstm_hidden_size = 0, policy.critic = 'shared'")  # fmt: skip
+                         "policy.lstm_hidden_size = 0, policy.gru_hidden_size = 0, "
+                         "policy.critic = 'shared'")  # fmt: skip
     _, kwargs = _policy(settings, venv, None)
     return ActorCriticPolicy(venv.observation_space, venv.action_space, lambda _: 0.0, **kwargs)
 

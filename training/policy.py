@@ -7,8 +7,8 @@ never imports this package.
 The evaluator (:mod:`baselines.evaluate`) calls ``policy.reset(env, seed)`` after each
 ``env.reset`` and ``policy.act(observations, env)`` every step. All live robots share the one
 network (parameter sharing), so their observations go through ``model.predict`` as one batch.
-A recurrent model (sb3-contrib's ``RecurrentPPO``) carries each robot's LSTM state from step to
-step, from zeros at every episode start. A residual model (``residual_of``, :mod:`training.
+A recurrent model (sb3-contrib's ``RecurrentPPO``, or our GRU) carries each robot's memory from
+step to step, from zeros at every episode start. A residual model (``residual_of``, :mod:`training.
 teacher`) runs basic motion beside it: it reads the teacher's action after its observation and
 the robots play ``teacher + its action``.
 """
@@ -55,7 +55,7 @@ class PPOPolicy:
         self.deterministic = deterministic
         self.num_timesteps = 0
         self._checked: int | None = None
-        self._memory: Any = None  # a recurrent model's LSTM state of the episode's robots
+        self._memory: Any = None  # a recurrent model's memory of the episode's robots
         self._teacher: Any = None  # a residual model's basic motion in the episode's env
 
     @classmethod
@@ -183,18 +183,19 @@ class PPOPolicy:
 
     @property
     def recurrent(self) -> bool:
-        """Whether the model carries an LSTM state from step to step."""
-        return hasattr(self.model, "lstm_actor")
+        """Whether the model carries a memory from step to step (an LSTM, RecurrentPPO's, or a
+        GRU, :class:`training.gru_policy.GRUPolicy`)."""
+        return hasattr(self.model, "lstm_actor") or bool(getattr(self.model, "recurrent", False))
 
     def predict(self, obs: NDArray[np.float32]) -> NDArray[Any]:
         """(m, 2) actions of ``m`` robots' observations (m, D) (zeros stand in for the team
         state of a centralised critic: the actor never reads it); a recurrent model continues
-        the episode's LSTM state (:meth:`reset` starts it afresh)."""
+        the episode's memory (:meth:`reset` starts it afresh)."""
         actions, self._memory = self.step(obs, self._memory)
         return actions
 
     def step(self, obs: NDArray[np.float32], memory: Any = None) -> tuple[NDArray[Any], Any]:
-        """(m, 2) actions and the LSTM state after them (None for a feed-forward model);
+        """(m, 2) actions and the memory after them (None for a feed-forward model);
         ``memory`` is the state of the same ``m`` robots after their previous step (None: an
         episode start)."""
         full = self.model.observation_space.shape[0]
@@ -223,7 +224,7 @@ class BatchPPOPolicy:
     def __init__(self, policy: PPOPolicy) -> None:
         self.policy = policy
         self.name = policy.name
-        self._memory: Any = None  # a recurrent model's LSTM state of every robot
+        self._memory: Any = None  # a recurrent model's memory of every robot
         self._teacher: Any = None  # a residual model's basic motion for every search
 
     def start(self, view: Any, config: Any, seeds: Any) -> None:
@@ -254,7 +255,7 @@ class BatchPPOPolicy:
 
     def act(self, view: Any, live: NDArray[np.bool_], obs: NDArray[np.float32]) -> NDArray[Any]:
         """(B, n, 2) deterministic actions (zeros for the searches that have ended; a
-        recurrent model steps every robot, so each keeps its own LSTM state; a residual
+        recurrent model steps every robot, so each keeps its own memory; a residual
         one adds its action to the teacher's)."""
         if self._teacher is None:
             return self._act(live, obs)

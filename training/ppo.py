@@ -186,23 +186,27 @@ def _record_run(
 
 def _policy(settings: dict[str, Any], venv: Any, ck: Any) -> tuple[Any, dict[str, Any]]:
     """The policy class and its keyword arguments: the checkpoint's network when resuming,
-    else ``[policy]``'s (the centralised critic learns the robot's part of the observation)."""
+    else ``[policy]``'s (the centralised critic learns the robot's part of the observation;
+    ``"GRUPolicy"``: :class:`training.gru_policy.GRUPolicy`, the torch learner's)."""
     import torch
 
     pol = settings["policy"]
     if ck is not None:  # the network the weights were trained with
         net = ck.description["policy"]
         arch, activation, log_std = net["net_arch"], net["activation"], net["log_std_init"]
-        lstm = int(net.get("lstm_hidden_size") or 0)
+        lstm, gru = int(net.get("lstm_hidden_size") or 0), int(net.get("gru_hidden_size") or 0)
     else:
         a = list(pol["net_arch"])
         arch, activation, log_std = {"pi": a, "vf": a}, pol["activation"], pol["log_std_init"]
-        lstm = int(pol["lstm_hidden_size"])
+        lstm, gru = int(pol["lstm_hidden_size"]), int(pol["gru_hidden_size"])
     policy_kwargs: dict[str, Any] = {
         "net_arch": arch,
         "activation_fn": torch.nn.Tanh if activation == "tanh" else torch.nn.ReLU,
         "log_std_init": float(log_std),
     }
+    if gru:  # ours: an encoder, a GRU, the heads (net_arch[0] the encoder, the rest the heads)
+        policy_kwargs["gru_hidden_size"] = gru
+        return "GRUPolicy", policy_kwargs
     if lstm:  # sb3-contrib's RecurrentPPO: an LSTM before the actor's and critic's MLPs
         policy_kwargs["lstm_hidden_size"] = lstm
         return "MlpLstmPolicy", policy_kwargs
@@ -227,14 +231,30 @@ def _ppo_kwargs(settings: dict[str, Any]) -> dict[str, Any]:
     return ppo
 
 
-def _model(settings: dict[str, Any], venv: Any, ck: Any, resume: Path | None) -> Any:
-    """The PPO model on ``venv``, with the checkpoint's weights, optimizer state and step count
-    when resuming.
-
-    Raises:
-        ValueError: If the checkpoint's observation shape is not the env's (``venv`` closed).
-    """
+def _algorithm(settings: dict[str, Any], venv: Any, ck: Any) -> Any:
+    """A fresh model of ``run.learner`` on ``venv``: SB3's ``PPO`` / sb3-contrib's
+    ``RecurrentPPO``, or :class:`training.torch_ppo.TorchPPO` over an SB3 feed-forward policy
+    or a :class:`training.gru_policy.GRUPolicy`."""
     policy_class, policy_kwargs = _policy(settings, venv, ck)
+    seed, ppo = int(settings["run"]["seed"]), _ppo_kwargs(settings)
+    if settings["run"]["learner"] == "torch":
+        import torch
+
+        from training.torch_ppo import PPOSettings, TorchPPO
+
+        torch.manual_seed(seed)
+        ppo = {k: v for k, v in ppo.items() if k in PPOSettings.__dataclass_fields__}
+        lr = PPOSettings(**ppo).rate(1.0)
+        obs, act = venv.observation_space, venv.action_space
+        if policy_class == "GRUPolicy":
+            from training.gru_policy import GRUPolicy
+
+            policy: Any = GRUPolicy(obs, act, learning_rate=lr, **policy_kwargs)
+        else:
+            from stable_baselines3.common.policies import ActorCriticPolicy
+
+            policy = ActorCriticPolicy(obs, act, lambda _: lr, **policy_kwargs)
+        return TorchPPO(policy, venv, PPOSettings(**ppo), seed=seed)
     if policy_class == "MlpLstmPolicy":
         from sb3_contrib import RecurrentPPO
 
@@ -243,19 +263,29 @@ def _model(settings: dict[str, Any], venv: Any, ck: Any, resume: Path | None) ->
         from stable_baselines3 import PPO
 
         algo = PPO
-    model = algo(policy_class, venv, seed=int(settings["run"]["seed"]), device="cpu",
-                policy_kwargs=policy_kwargs, verbose=0, **_ppo_kwargs(settings))  # fmt: skip
+    return algo(policy_class, venv, seed=seed, device="cpu", policy_kwargs=policy_kwargs,
+                verbose=0, **ppo)  # fmt: skip
+
+
+def _model(settings: dict[str, Any], venv: Any, ck: Any, resume: Path | None) -> Any:
+    """The model on ``venv`` (:func:`_algorithm`), with the checkpoint's weights, optimizer
+    state and step count when resuming.
+
+    Raises:
+        ValueError: If the checkpoint's observation shape is not the env's (``venv`` closed).
+    """
+    model = _algorithm(settings, venv, ck)
     scale = float(settings["policy"].get("critic_lr_scale", 1.0))
     if scale != 1.0:  # the critic's own step size (training/keep_start.py)
         from training.keep_start import scaled_optimizer
 
         model.policy.optimizer = scaled_optimizer(model.policy, scale)
     if ck is not None:
-        if ck.policy.observation_space.shape != model.observation_space.shape:
+        if ck.policy.observation_space.shape != venv.observation_space.shape:
             venv.close()
             raise ValueError(
                 f"--resume {resume}: its observation shape {ck.policy.observation_space.shape} "
-                f"differs from the env's {model.observation_space.shape}"
+                f"differs from the env's {venv.observation_space.shape}"
             )
         model.policy.load_state_dict(ck.policy.state_dict())
         if ck.optimizer_state is not None:
@@ -286,7 +316,7 @@ def _start_from(model: Any, path: Path) -> None:
     if shapes != {k: tuple(v.shape) for k, v in theirs.items()}:
         raise ValueError(
             f"policy.init={str(path)!r}: its network differs from [policy]'s "
-            "(net_arch, critic, lstm_hidden_size and the observation must match)"
+            "(net_arch, critic, the memory and the observation must match)"
         )
     model.policy.load_state_dict(theirs)
 

@@ -25,6 +25,7 @@ from wisar_env._checks import check_bool, check_choice, check_int, check_real
 __all__ = [
     "DEFAULTS",
     "DEFAULT_CONFIG",
+    "LEARNERS",
     "VEC_ROUTES",
     "add_settings_arguments",
     "check_settings",
@@ -60,6 +61,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
         "train_roughness": [],
         "team_sizes": [],
         "actor_warmup": 0,
+        "learner": "sb3",
     },
     "env": {},
     "ppo": {
@@ -81,6 +83,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
         "log_std_init": 0.0,
         "critic": "shared",
         "lstm_hidden_size": 0,
+        "gru_hidden_size": 0,
         "residual": False,
         "init": "",
         "anchor": 0.0,
@@ -104,6 +107,13 @@ _ACTIVATIONS = ("tanh", "relu")
 #: (:class:`training.core_vec_env.CoreVecEnv`) or one ``WisarEnv`` per copy through SuperSuit
 #: (:mod:`training.supersuit_route`).
 VEC_ROUTES = ("core", "supersuit")
+
+#: The learners of ``run.learner``: SB3's PPO / sb3-contrib's RecurrentPPO, or our own loop in
+#: torch (:mod:`training.torch_ppo`, feed-forward or with ``policy.gru_hidden_size``).
+LEARNERS = ("sb3", "torch")
+
+#: ``[ppo]`` entries that only SB3's learner reads, and the value that means "off" for ours.
+SB3_ONLY_PPO = {"clip_range_vf": None, "normalize_advantage": True, "target_kl": None}
 
 
 def _pos(name: str, v: Any) -> float:
@@ -153,6 +163,7 @@ _CHECKS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
         "train_roughness": lambda n, v: _reals(n, v, lo=1.0, hi=4.0),
         "team_sizes": lambda n, v: _sizes(n, v),
         "actor_warmup": lambda n, v: check_int(n, v, lo=0, hi=10**12),
+        "learner": lambda n, v: check_choice(n, v, LEARNERS),
     },
     "ppo": {
         "learning_rate": _pos,
@@ -176,6 +187,7 @@ _CHECKS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
         "log_std_init": lambda n, v: check_real(n, v, lo=-20.0, hi=20.0),
         "critic": lambda n, v: check_choice(n, v, ("shared", "central")),
         "lstm_hidden_size": lambda n, v: check_int(n, v, lo=0, hi=4096),
+        "gru_hidden_size": lambda n, v: check_int(n, v, lo=0, hi=4096),
         "residual": check_bool,
         "init": lambda n, v: _path(n, v),
         "anchor": lambda n, v: check_real(n, v, lo=0.0, hi=1.0),
@@ -265,6 +277,7 @@ def check_settings(settings: dict[str, Any]) -> dict[str, Any]:
         raise ValueError("policy.residual = true needs run.vec = 'core' (the batched teacher)")
     if out["policy"]["residual"] and out["policy"]["lstm_hidden_size"]:
         raise ValueError("policy.residual = true needs policy.lstm_hidden_size = 0")
+    _check_learner(out)
     for key in ("train_terrains", "train_pool", "team_sizes"):
         if run[key] and run["vec"] != "core":
             raise ValueError(f"run.{key} needs run.vec = 'core' (the batched copies)")
@@ -280,6 +293,30 @@ def check_settings(settings: dict[str, Any]) -> dict[str, Any]:
     if run["val_terrains"]:
         protocol_of(out)  # disjoint seeds, or a ValueError naming them
     return out
+
+
+def _check_learner(settings: dict[str, Any]) -> None:
+    """The networks and ``[ppo]`` entries each ``run.learner`` trains.
+
+    Raises:
+        ValueError: Naming the setting that the learner cannot train.
+    """
+    pol, learner = settings["policy"], settings["run"]["learner"]
+    if learner == "sb3":
+        if pol["gru_hidden_size"]:
+            raise ValueError("policy.gru_hidden_size > 0 (a GRU policy) needs run.learner = "
+                             "'torch' (SB3 has no GRU policy; its recurrent one is "
+                             "policy.lstm_hidden_size)")  # fmt: skip
+        return
+    for key in ("lstm_hidden_size", "critic"):
+        if pol[key] != DEFAULTS["policy"][key]:
+            raise ValueError(f"policy.{key} = {pol[key]!r} needs run.learner = 'sb3' (the "
+                             "torch learner trains a feed-forward or a GRU policy with a "
+                             "shared critic)")  # fmt: skip
+    for key, off in SB3_ONLY_PPO.items():
+        if settings["ppo"].get(key, off) != off:
+            raise ValueError(f"ppo.{key} needs run.learner = 'sb3' (the torch learner does not "
+                             f"read it; leave it at {off!r})")  # fmt: skip
 
 
 def _pool(run: dict[str, Any]) -> dict[str, Any]:
