@@ -1,23 +1,25 @@
-"""Where a PPO iteration's time goes: SB3's PPO and sb3-contrib's RecurrentPPO, in one run.
+"""Where a PPO iteration's time goes, for the four learners of ``wisar-train``, in one run.
 
-For each learner, on the any-size training setting (``training/configs/anysize.toml``'s env,
-``--n-envs`` copies of 6, 10 and 19 robots on the terrain pool; one torch thread), a few
-iterations of ``collect_rollouts`` + ``train`` are timed, and the update is cut into its parts
-by timing the calls SB3 makes:
+SB3's PPO and sb3-contrib's RecurrentPPO (``run.learner = "sb3"``) and our own loop
+(``run.learner = "torch"``, :mod:`training.torch_ppo`) with its feed-forward and its GRU policy.
+Each is built as ``wisar-train`` builds it, on the any-size training setting
+(``training/configs/anysize.toml``: ``--n-envs`` copies of 6, 10 and 19 robots on the terrain
+pool, 64 steps a rollout, 4 minibatches, 3 epochs), and a few iterations are timed, cut into
+parts by timing the calls the learner makes:
 
-* ``collect``: the rollout (env steps, the policy's forward pass, the rollout buffer, callbacks);
+* ``collect``: the rollout (env steps, the policy's forward pass, the buffer, callbacks);
   ``env`` is the vec env's ``step_wait`` alone, inside it;
-* ``minibatches``: the rollout buffer's ``get`` (sampling and, for the recurrent one, padding the
-  sequences);
-* ``forward``: ``policy.evaluate_actions`` (for the recurrent one: the LSTM over the padded
-  sequences, then the heads);
+* ``minibatches``: SB3's rollout buffer's ``get`` (sampling and, for the recurrent one, padding
+  the sequences); ours indexes its tensors inside the update (counted in ``other``);
+* ``forward``: ``policy.evaluate_actions`` (SB3; for the recurrent one the LSTM over the padded
+  sequences, then the heads) or ``evaluate_sequence`` (ours; for the GRU the whole rollout);
 * ``backward``: ``torch.autograd.backward``;
 * ``optimiser``: Adam's step and the gradient clipping;
-* ``other``: the rest of ``train`` (losses, statistics, logging).
+* ``other``: the rest of the update (losses, statistics, logging).
 
-The end-to-end figure is the iteration's samples over its wall time. Run::
+The end-to-end figure is the iterations' samples over their wall time. Run::
 
-    python bench/bench_learner.py [--n-envs 16] [--iterations 3] [--recurrent-n-steps 64]
+    python bench/bench_learner.py [--n-envs 16] [--iterations 3] [--threads 1]
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ import torch
 
 from training.env_spec import EnvSpec
 from training.ppo import build_vec_env
-from training.settings import load_settings, train_terrain_overrides
+from training.settings import check_settings, load_settings, train_terrain_overrides
 
 CONFIG = Path(__file__).resolve().parents[1] / "training" / "configs" / "anysize.toml"
 PARTS = ("env", "collect", "minibatches", "forward", "backward", "optimiser", "other")
@@ -86,39 +88,51 @@ def patched(obj: Any, name: str, value: Any) -> Iterator[None]:
         setattr(obj, name, old)
 
 
-def profile(recurrent: bool, n_envs: int, n_steps: int, iterations: int) -> dict[str, float]:
-    """Seconds per part over ``iterations`` PPO iterations, and the samples they made."""
-    settings = load_settings(CONFIG, [f"run.n_envs={n_envs}"])
+#: The learners measured: a label and the ``--set`` items over ``training/configs/anysize.toml``.
+LEARNERS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("SB3 PPO, MLP 2 x 128", ()),
+    ("sb3-contrib RecurrentPPO, LSTM 128", ("policy.lstm_hidden_size=128",)),
+    ("ours (run.learner = torch), MLP 2 x 128", ("run.learner='torch'",)),
+    ("ours (run.learner = torch), GRU 64", ("run.learner='torch'", "policy.gru_hidden_size=64",
+                                             "policy.net_arch=[128, 64]")),
+)  # fmt: skip
+
+
+def profile(sets: tuple[str, ...], n_envs: int, iterations: int) -> dict[str, float]:
+    """Seconds per part over ``iterations`` PPO iterations of the learner that ``sets`` choose
+    (built as ``wisar-train`` builds it, :func:`training.ppo._algorithm`), and their samples."""
+    from training.ppo import _algorithm
+
+    settings = check_settings(load_settings(CONFIG, [f"run.n_envs={n_envs}", *sets]))
     spec = EnvSpec(str(settings["run"]["scenario"]), dict(settings["env"]))
     venv = build_vec_env(spec, n_envs, "core", seed=0, terrains=train_terrain_overrides(settings),
                          team_sizes=tuple(settings["run"]["team_sizes"]))  # fmt: skip
-    samples = n_steps * venv.num_envs
-    kwargs: dict[str, Any] = {"n_steps": n_steps, "batch_size": samples // 4, "n_epochs": 3,
-                              "device": "cpu", "verbose": 0, "seed": 0}  # fmt: skip
-    policy_kwargs: dict[str, Any] = {"net_arch": [128, 128], "activation_fn": torch.nn.Tanh}
-    if recurrent:
-        from sb3_contrib import RecurrentPPO
+    samples = int(settings["ppo"]["n_steps"]) * venv.num_envs
+    model = _algorithm(settings, venv, None)
+    ours = settings["run"]["learner"] == "torch"
+    if ours:
+        from stable_baselines3.common.logger import Logger
 
-        policy_kwargs["lstm_hidden_size"] = 128
-        model: Any = RecurrentPPO("MlpLstmPolicy", venv, policy_kwargs=policy_kwargs, **kwargs)
+        model.set_logger(Logger(folder=None, output_formats=[]))
     else:
-        from stable_baselines3 import PPO
-
-        model = PPO("MlpPolicy", venv, policy_kwargs=policy_kwargs, **kwargs)
+        model.verbose = 0
     model.learn(samples)  # warm-up: the first iteration (kernel compilation, allocations)
     timer = Timer()
-    buffer = model.rollout_buffer
     opt = model.policy.optimizer
     with contextlib.ExitStack() as stack:
         stack.enter_context(patched(venv, "step_wait", timer.wrap("env", venv.step_wait)))
-        stack.enter_context(patched(buffer, "get", timer.wrap_generator("minibatches", buffer.get)))
-        stack.enter_context(
-            patched(
-                model.policy,
-                "evaluate_actions",
-                timer.wrap("forward", model.policy.evaluate_actions),
-            )
-        )
+        if ours:  # its minibatches are index tensors, made inside the update
+            net = model.net
+            stack.enter_context(patched(net, "evaluate_sequence",
+                                        timer.wrap("forward", net.evaluate_sequence)))  # fmt: skip
+            stack.enter_context(patched(model, "update", timer.wrap("train", model.update)))
+        else:
+            buffer, pol = model.rollout_buffer, model.policy
+            get = timer.wrap_generator("minibatches", buffer.get)
+            stack.enter_context(patched(buffer, "get", get))
+            forward = timer.wrap("forward", pol.evaluate_actions)
+            stack.enter_context(patched(pol, "evaluate_actions", forward))
+            stack.enter_context(patched(model, "train", timer.wrap("train", model.train)))
         stack.enter_context(
             patched(torch.autograd, "backward", timer.wrap("backward", torch.autograd.backward))
         )
@@ -126,7 +140,6 @@ def profile(recurrent: bool, n_envs: int, n_steps: int, iterations: int) -> dict
         clip = torch.nn.utils.clip_grad_norm_
         stack.enter_context(patched(torch.nn.utils, "clip_grad_norm_",
                                     timer.wrap("optimiser", clip)))  # fmt: skip
-        stack.enter_context(patched(model, "train", timer.wrap("train", model.train)))
         t0 = time.perf_counter()
         model.learn(iterations * samples, reset_num_timesteps=False)
         wall = time.perf_counter() - t0
@@ -145,25 +158,24 @@ def main(argv: list[str] | None = None) -> int:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--n-envs", type=int, default=16, help="copies of each team size")
-    parser.add_argument("--n-steps", type=int, default=64, help="PPO's n_steps")
-    parser.add_argument("--recurrent-n-steps", type=int, default=64, help="RecurrentPPO's")
     parser.add_argument("--iterations", type=int, default=3, help="timed iterations each")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads")
     args = parser.parse_args(argv)
-    torch.set_num_threads(1)
-    print(f"{platform.processor() or platform.machine()}, torch {torch.__version__}, 1 thread, "
-          f"{args.n_envs} copies of 6 + 10 + 19 robots")  # fmt: skip
+    torch.set_num_threads(args.threads)
+    print(f"{platform.processor() or platform.machine()}, torch {torch.__version__}, "
+          f"{args.threads} thread(s), {args.n_envs} copies of 6 + 10 + 19 robots, "
+          "n_steps 64, 4 minibatches, 3 epochs")  # fmt: skip
     print("| learner | agent-steps/s end to end | collect (env) | minibatches | forward | "
           "backward | optimiser | other | µs a sample |")  # fmt: skip
     print("|---|---|---|---|---|---|---|---|---|")
-    for name, recurrent, n_steps in (("SB3 PPO, MLP 2 x 128", False, args.n_steps),
-                                     ("sb3-contrib RecurrentPPO, LSTM 128", True,
-                                      args.recurrent_n_steps)):  # fmt: skip
-        s = profile(recurrent, args.n_envs, n_steps, args.iterations)
+    for name, sets in LEARNERS:
+        s = profile(sets, args.n_envs, args.iterations)
         share = {k: 100 * s.get(k, 0.0) / s["wall"] for k in PARTS}
         print(f"| {name} | {s['samples'] / s['wall']:,.0f} | {share['collect']:.0f} % "
               f"({share['env']:.0f} %) | {share['minibatches']:.0f} % | {share['forward']:.0f} % "
               f"| {share['backward']:.0f} % | {share['optimiser']:.0f} % | "
-              f"{share['other']:.0f} % | {1e6 * s['wall'] / s['samples']:.1f} |")  # fmt: skip
+              f"{share['other']:.0f} % | {1e6 * s['wall'] / s['samples']:.1f} |",
+              flush=True)  # fmt: skip
     return 0
 
 
