@@ -65,7 +65,8 @@ NOT_RUN: dict[str, str] = {
     "python -m training.protocol runs/ippo_s0": "needs that finished run; it runs small in "
     "tests/test_team_mix.py",
     "wisar-train --config training/configs/residual.toml": "a 3 M-agent-step residual run (6 "
-    "minutes); its machinery runs small in tests/test_teacher.py (teacher, residual, anchor)",
+    "minutes); its machinery runs small in tests/test_teacher.py (teacher, residual, anchor) "
+    "and tests/test_torch_ppo.py (the torch learner and its GRU)",
     "python -m training.imitation --config training/configs/imitation.toml": "the DAgger run "
     "(10 minutes); it runs small in tests/test_teacher.py",
     "wisar-train --config training/configs/imitation.toml": "PPO from the imitation (12 "

@@ -219,6 +219,9 @@ def test_the_learner_s_settings_are_checked() -> None:
         with pytest.raises(ValueError, match=rf"{table}\.{key}"):
             check_settings(bad)
     assert PPOSettings(learning_rate=lambda r: 2 * r).rate(0.25) == 0.5
+    model = _model()
+    with pytest.raises(ValueError, match=r"ppo\.n_steps = 10000000 .* GiB rollout"):
+        TorchPPO(model.policy, model.env, PPOSettings(n_steps=10**7))
 
 
 def test_wisar_train_with_the_torch_learner_writes_a_model_the_evaluators_play(

@@ -42,6 +42,9 @@ from torch import Tensor
 
 __all__ = ["FeedForward", "PPOSettings", "TorchPPO", "gae"]
 
+#: The largest rollout the learner allocates (its tensors, in bytes).
+MAX_ROLLOUT_BYTES = 8 * 2**30
+
 #: The update's statistics and their names in SB3's logs.
 _STAT_NAMES = {"pg": "policy_gradient_loss", "vf": "value_loss", "ent": "entropy_loss",
                "kl": "approx_kl", "clip": "clip_fraction"}  # fmt: skip
@@ -163,6 +166,13 @@ class TorchPPO:
         low, high = env.action_space.low, env.action_space.high
         self._low, self._high = torch.as_tensor(low), torch.as_tensor(high)
         hidden = self._h.shape[1]
+        need = settings.n_steps * env.num_envs * (env.observation_space.shape[0] + 8 + hidden) * 4
+        if need > MAX_ROLLOUT_BYTES:
+            raise ValueError(
+                f"ppo.n_steps = {settings.n_steps} over {env.num_envs} sub-environments needs "
+                f"a {need / 2**30:.1f} GiB rollout, at most {MAX_ROLLOUT_BYTES / 2**30:.0f} GiB: "
+                "lower ppo.n_steps or run.n_envs"
+            )
         self.rollout = Rollout(settings.n_steps, env.num_envs, env.observation_space.shape[0],
                                env.action_space.shape[0], hidden)  # fmt: skip
 
