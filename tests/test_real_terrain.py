@@ -117,3 +117,46 @@ def test_jacksboro_scenario_is_the_paper_setup_on_real_terrain() -> None:
     assert all(env.observation_space(a).contains(o) for a, o in obs.items())
     slope = env.unwrapped.world.snapshot().heightmap.gradient(np.asarray([cfg.layout.lkp_m]))
     assert np.all(np.isfinite(slope))
+
+
+def test_importing_the_package_reads_no_data_file() -> None:
+    """``import wisar_env`` opens nothing under wisar_env/data; the real-terrain preset is
+    read when first used, and it is the one real_terrain builds."""
+    import subprocess
+    import sys
+
+    code = (
+        "import builtins, io, numpy as np\n"
+        "seen = []\n"
+        "real_open, real_load = io.open, np.load\n"
+        "def spy_open(f, *a, **k):\n"
+        "    seen.append(str(f)); return real_open(f, *a, **k)\n"
+        "def spy_load(f, *a, **k):\n"
+        "    seen.append(str(f)); return real_load(f, *a, **k)\n"
+        "builtins.open = io.open = spy_open\n"
+        "np.load = spy_load\n"
+        "import wisar_env\n"
+        "names = tuple(wisar_env.SCENARIOS)\n"
+        "before = [s for s in seen if '/data/' in s.replace(chr(92), '/')]\n"
+        "cfg = wisar_env.SCENARIOS['jacksboro']\n"
+        "after = [s for s in seen if '/data/' in s.replace(chr(92), '/')]\n"
+        "print(len(before), len(after), 'jacksboro' in names, len(wisar_env.SCENARIOS))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    before, after, listed, count = out.stdout.split()
+    assert (before, listed) == ("0", "True")
+    assert int(after) >= 1 and int(count) == 6
+
+
+def test_the_lazy_presets_are_the_real_terrain_module_s() -> None:
+    from wisar_env import SCENARIOS
+    from wisar_env.real_terrain import real_terrain_scenarios
+    from wisar_env.scenarios import REAL_TERRAIN_NAMES
+
+    built = real_terrain_scenarios(SCENARIOS["paper_example"])
+    assert tuple(built) == REAL_TERRAIN_NAMES
+    assert SCENARIOS["jacksboro"].as_dict() == built["jacksboro"].as_dict()
+    with pytest.raises(KeyError):
+        SCENARIOS["nowhere"]
+    with pytest.raises(TypeError):
+        SCENARIOS["flat"] = SCENARIOS["tiny"]  # type: ignore[index]

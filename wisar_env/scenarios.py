@@ -18,11 +18,15 @@
   median 44 deg, 11 % of cells steeper than 60 deg), where the slope law bends the curves
   (Fig. 3) and points meet impassable slopes (§III-B Step 4).
 * ``tiny`` - a small, fast, non-square (65 x 97 cells) world for tests.
+* ``jacksboro`` - ``paper_example`` on the shipped real DEM tile
+  (:mod:`wisar_env.real_terrain`), read when the preset is first used: importing the package
+  reads no data file.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator, Mapping
 from dataclasses import replace
 from types import MappingProxyType
 from typing import Any
@@ -96,7 +100,7 @@ _TINY = EnvConfig(
 )
 
 #: Preset scenarios by name (read-only mapping).
-SCENARIOS: MappingProxyType[str, EnvConfig] = MappingProxyType(
+_BUILT_IN: MappingProxyType[str, EnvConfig] = MappingProxyType(
     {
         "paper_example": _PAPER,
         "flat": _FLAT,
@@ -129,7 +133,37 @@ def make_config(scenario: str | EnvConfig = "paper_example", **overrides: Any) -
     return base.replace(**overrides) if overrides else base
 
 
-# Real-terrain presets (a shipped real DEM tile), appended from their own module.
-from wisar_env.real_terrain import real_terrain_scenarios  # noqa: E402
+class _Scenarios(Mapping[str, EnvConfig]):
+    """The presets by name, read-only; the real-terrain ones (a shipped DEM tile,
+    :mod:`wisar_env.real_terrain`) are built on first use, so importing the package reads no
+    data file."""
 
-SCENARIOS = MappingProxyType({**SCENARIOS, **real_terrain_scenarios(_PAPER)})
+    def __init__(self, presets: Mapping[str, EnvConfig], lazy: tuple[str, ...]) -> None:
+        self._presets = dict(presets)
+        self._names = (*presets, *lazy)
+
+    def __getitem__(self, name: str) -> EnvConfig:
+        if name not in self._presets and name in self._names:
+            from wisar_env.real_terrain import real_terrain_scenarios
+
+            self._presets.update(real_terrain_scenarios(_PAPER))
+        return self._presets[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._names
+
+    def __repr__(self) -> str:
+        return f"SCENARIOS({', '.join(self._names)})"
+
+
+#: The real-terrain presets' names (:func:`wisar_env.real_terrain.real_terrain_scenarios` builds
+#: them; a test checks the two agree).
+REAL_TERRAIN_NAMES = ("jacksboro",)
+
+SCENARIOS: Mapping[str, EnvConfig] = _Scenarios(_BUILT_IN, REAL_TERRAIN_NAMES)
