@@ -4,9 +4,8 @@ The rules (nominal speed and heading, perturbations, shelter seeking, slope ahea
 slide, edge reflection, clue drops) are those of the core's person, described in
 :mod:`wisar_env.core.person`; this is a second, independent implementation of them, one
 person at a time in plain Python and numpy (its own sub-interval cuts, slope ahead, passable
-heading, walk and shelter approach), so that the tests can check the core against it. It
-shares only records and tables with the core: :class:`~wisar_env.core.person.TargetState`
-and :func:`~wisar_env.core.params.speed_quantile_table`.
+heading, walk and shelter approach), so that the tests can check the core against it. Its
+record and speed table are the oracle's own too (:mod:`tests.oracle.motion`).
 
 Motion is piecewise linear in time; the knots returned make detection exact
 (:mod:`wisar_env.geometry`). Scalars are Python floats; angles radians, lengths m, times s.
@@ -21,8 +20,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from tests.oracle.motion import PersonState as TargetState
 from wisar_env.config import TargetConfig
-from wisar_env.core.person import TargetState
 from wisar_env.geometry import circle_entry
 from wisar_env.lost_person import SlopeSpeedLaw, slope_speed_factor
 from wisar_env.terrain import HeightMap

@@ -17,7 +17,7 @@ interval:
 1. robots move straight at their commanded velocities, clamped to the map; a robot whose
    path would enter an obstacle stops on its boundary and slides along the tangent for the
    rest of the step (the inward velocity component removed), so it is never inside one
-   (:func:`wisar_env.core.sensing.move_robots`, the core's own: not an independent check);
+   (:func:`tests.oracle.motion.move_robots`, the oracle's own);
 2. the person moves (:func:`tests.oracle.person.advance_target`);
 3. detection is exact over the swept motion (:func:`~wisar_env.geometry.first_contact_times`):
    the target within ``target_detection_radius_m``, clues within ``clue_detection_radius_m``,
@@ -37,12 +37,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from tests.oracle.motion import Grid, PersonState, move_robots, speed_table, sweep_coverage
 from wisar_env.config import EnvConfig
 from wisar_env.contours import Curves, contour_polylines
-from wisar_env.core.coverage import CoverageGrid, coverage_sweep
-from wisar_env.core.params import speed_quantile_table
-from wisar_env.core.person import TargetState
-from wisar_env.core.sensing import move_robots
 from wisar_env.deployment import allocate_robots, deployment_positions
 from wisar_env.geometry import (
     NEVER,
@@ -116,7 +113,7 @@ class ReferenceState:
     found_time_s: float = math.nan
     clue_found_s: F64 = field(default_factory=lambda: np.zeros(0))
     last_clue_m: F64 | None = None
-    target: TargetState | None = None
+    target: PersonState | None = None
     swept_frac: F64 | None = None
 
 
@@ -157,7 +154,8 @@ class ReferenceWorld:
         self._refs = np.full((m + 1 + cap, 2), _FAR_M)
         self._refs[:m] = self._centers
         self._within = np.concatenate([self._obs_within, [0.0], self._clue_within])
-        self._quantiles = speed_quantile_table(config.target)
+        pdf = config.target.person_speed_pdf
+        self._quantiles = speed_table(pdf.mean_mps, pdf.std_mps, pdf.lower_mps, pdf.upper_mps)
         self._no_shares = np.zeros(config.robots.n_robots)
         self._no_shares.flags.writeable = False
         self.state: ReferenceState | None = None
@@ -258,7 +256,7 @@ class ReferenceWorld:
         )  # fmt: skip
         self._sync_clues()
         if cfg.reward.w_coverage != 0.0:
-            self._coverage = CoverageGrid.for_extent(self._extent, cfg.reward.coverage_cell_m)
+            self._coverage = Grid.over(self._extent, cfg.reward.coverage_cell_m)
             self._density = self._coverage.density(curves)
             self.state.swept_frac = np.zeros(self._coverage.shape)
         return self.state
@@ -282,10 +280,8 @@ class ReferenceWorld:
     def _move_robots(
         self, p0: F64, vel: F64, t0: float, h: float
     ) -> tuple[tuple[F64, F64, F64, F64], F64, F64]:
-        """Robot motion over ``[t0, t0 + h]`` (:func:`wisar_env.core.sensing.move_robots`)."""
-        n = p0.shape[0]
-        return move_robots(p0, vel, np.full(n, t0), np.full(n, h), self._centers, self._radii,
-                           self._extent)  # fmt: skip
+        """Robot motion over ``[t0, t0 + h]`` (:func:`tests.oracle.motion.move_robots`)."""
+        return move_robots(p0, vel, t0, h, self._centers, self._radii, self._extent)
 
     def step(self, vel_mps: F64) -> ReferenceEvents:
         """Advance one decision interval (as :meth:`wisar_env.world.World.step`)."""
@@ -339,11 +335,10 @@ class ReferenceWorld:
             if changed:
                 self._density = self._coverage.density(s.curves)
                 s.swept_frac = s.swept_frac * cfg.reward.coverage_decay  # type: ignore[operator, assignment]
-            sweep = coverage_sweep(
+            gain, s.swept_frac, shares = sweep_coverage(
                 self._coverage, self._density, s.swept_frac, pieces[2], pieces[3],  # type: ignore[arg-type]
                 rc.target_detection_radius_m,
             )  # fmt: skip
-            gain, s.swept_frac, shares = float(sweep.gain), sweep.swept, sweep.shares
         return ReferenceEvents(
             found=s.target_found, new_clues=int(found_clues.size), discovered=int(disc.size),
             prediction_changed=changed, coverage_gain=gain, coverage_shares=shares,
