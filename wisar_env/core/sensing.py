@@ -1,7 +1,7 @@
 """Robot motion and exact swept detection for a batch of searches: compiled kernels.
 
-:func:`move_robots` is the robots' obstacle slide (the tests' scalar oracle
-``tests.oracle.world.ReferenceWorld`` calls it too) over any number of robots
+:func:`move_robots` is the robots' obstacle slide (the tests' oracle has its own,
+``tests.oracle.motion.move_robots``, compared with it) over any number of robots
 with their own time windows. :func:`sense` is its swept detection for ``B`` searches at
 once: for every (search, robot, item) a broad phase of bounding circles, then, for the pairs
 that may touch, the closed form of :func:`~wisar_env.geometry.first_contact_times` per pair of
