@@ -37,7 +37,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from baselines.basic_motion_batch import BatchBasicMotion
-from baselines.common import OneSearch, TeamView
+from baselines.common import TeamView
+from baselines.contract import Batchable, OneSearch
 from baselines.motion_kernels import (
     CIRCLE,
     INNER,
@@ -147,11 +148,18 @@ class BasicMotionPolicy(OneSearch):
         """None: start where the env deploys, spread over the curves (§IV-A)."""
         return None
 
-    def batched(self, policies: Sequence[BasicMotionPolicy]) -> BatchBasicMotion:
+    def batched(self, policies: Sequence[Batchable]) -> BatchBasicMotion:
         """The strategy for one search per policy in ``policies`` (this one first), its
         memory in arrays: the only implementation, which ``reset`` / ``act``
-        (:class:`~baselines.common.OneSearch`) run for the env's one search."""
-        return BatchBasicMotion(policies)
+        (:class:`~baselines.contract.OneSearch`) run for the env's one search.
+
+        Raises:
+            TypeError: If a policy is not a basic-motion one (their settings drive it).
+        """
+        mine = [p for p in policies if isinstance(p, BasicMotionPolicy)]
+        if len(mine) != len(policies):
+            raise TypeError("basic motion batches basic-motion policies only")
+        return BatchBasicMotion(mine)
 
     def _prepare(self, view: TeamView, seed: int) -> None:
         """Per-episode set-up for subclasses (e.g. drawing random circles)."""

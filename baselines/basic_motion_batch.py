@@ -27,7 +27,9 @@ from numpy.typing import NDArray
 from baselines.common import TeamView
 from baselines.motion_kernels import INNER, RETURN, act_step, arc_route_capacity, new_curves
 from wisar_env._jit import arg
+from wisar_env.config import EnvConfig
 from wisar_env.contours import Curves, contour_polylines
+from wisar_env.core.view import TeamViewBatch
 from wisar_env.deployment import allocate_robots
 
 __all__ = ["BatchBasicMotion", "MotionSettings"]
@@ -62,13 +64,15 @@ class BatchBasicMotion:
             ``_prepare`` hooks: the non-probabilistic variant's random circles).
     """
 
+    observe = False
+
     def __init__(self, scalar: Sequence[MotionSettings]) -> None:
         self.scalar = list(scalar)
         self.settings = self.scalar[0]  # the strategy's settings (the same for every search)
         self.name = self.settings.name
 
     # ------------------------------------------------------------------ set-up
-    def start(self, view: Any, config: Any, seeds: Sequence[int]) -> None:
+    def start(self, view: TeamViewBatch, config: EnvConfig, seeds: Sequence[int]) -> None:
         """Prepare every search's episode: the curve allocation, modes and memories."""
         if config.robots.action_type != "continuous":
             raise ValueError("BasicMotionPolicy needs action_type='continuous'")
@@ -115,7 +119,9 @@ class BatchBasicMotion:
         self._inner_r[rows] = view.target_radius_m
 
     # ------------------------------------------------------------------ acting
-    def act(self, view: Any, live: NDArray[np.bool_]) -> NDArray[np.float32]:
+    def act(
+        self, view: TeamViewBatch, live: NDArray[np.bool_], obs: NDArray[np.float32] | None = None
+    ) -> NDArray[np.float32]:
         """(B, n, 2) float32 actions (zeros for the searches that have ended)."""
         st = self.settings
         live = arg(live, np.bool_)

@@ -6,14 +6,15 @@ scripted policies).
 reading only :func:`wisar_env.core.view.team_view`. Episode by episode the results equal
 :func:`baselines.episodes.run_episode` in its own single env (tested).
 
-A batched policy has ``start(view, config, seeds)`` and ``act(view, live) -> (B, n, 2)``;
-one with ``observe = True`` (a learned policy, :class:`training.policy.BatchPPOPolicy`) gets
-the robots' observations too, ``act(view, live, obs)`` with ``obs`` (B, n, D).
+The policy is a :class:`~baselines.contract.BatchPolicy` (``start(view, config, seeds)``,
+``act(view, live, obs) -> (B, n, 2)``; one with ``observe = True``, a learned policy,
+:class:`training.policy.BatchPPOPolicy`, reads ``obs``, the robots' (B, n, D) observations),
+made from one policy per search by :func:`~baselines.contract.as_batch`.
 Basic motion, non-probabilistic, sweep and random are written for arrays only
 (:class:`~baselines.basic_motion_batch.BatchBasicMotion`,
 :class:`~baselines.reference.BatchSweepPolicy`, :class:`~baselines.reference.BatchRandomPolicy`,
 given by the policy's ``batched(policies)``; in a single env the same code runs for one
-search, :class:`~baselines.common.OneSearch`). A policy of one's own with
+search, :class:`~baselines.contract.OneSearch`). A policy of one's own with
 ``start(view, config, seed)`` / ``velocities(view)`` runs through :class:`PerSearch`, one
 instance per search fed that search's :class:`~baselines.common.TeamView`.
 """
@@ -21,48 +22,25 @@ instance per search fed that search's :class:`~baselines.common.TeamView`.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from baselines.common import TeamView
+from baselines.contract import BatchPolicy, PerSearch, as_batch
 from baselines.metrics import SweptMass
 from wisar_env.config import EnvConfig
 from wisar_env.core.actions import continuous_velocities
 from wisar_env.core.params import CoreParams, make_params
-from wisar_env.core.view import TeamViewBatch, team_view
+from wisar_env.core.view import team_view
 from wisar_env.vector import BatchShell
+
+if TYPE_CHECKING:
+    from baselines.episodes import EpisodeResult, EpisodeSpec
 
 __all__ = ["PerSearch", "run_batch"]
 
 F64 = NDArray[np.float64]
-
-
-class PerSearch:
-    """A batched policy ``act(view) -> (B, n, 2)`` made of one scalar policy per search.
-
-    Args:
-        policies: One scalar policy per search, with ``start(view, config, seed)`` and
-            ``velocities(view) -> (n, 2)`` (actions as fractions of the top speed).
-    """
-
-    def __init__(self, policies: Sequence[Any]) -> None:
-        self.policies = list(policies)
-        self.name = str(self.policies[0].name)
-
-    def start(self, view: TeamViewBatch, config: EnvConfig, seeds: Sequence[int]) -> None:
-        """Prepare every search's policy for its episode."""
-        for b, (pol, seed) in enumerate(zip(self.policies, seeds, strict=True)):
-            pol.start(TeamView.from_batch(view, b), config, seed)
-
-    def act(self, view: TeamViewBatch, live: NDArray[np.bool_]) -> NDArray[np.float32]:
-        """(B, n, 2) float32 actions (zeros for the searches that have ended)."""
-        out = np.zeros(view.robots_m.shape, dtype=np.float32)
-        for b in np.flatnonzero(live):
-            vel = self.policies[b].velocities(TeamView.from_batch(view, int(b)))
-            out[b] = np.asarray(vel).astype(np.float32)
-        return out
 
 
 def _nan(x: float | None) -> float:
@@ -70,9 +48,9 @@ def _nan(x: float | None) -> float:
 
 
 def run_batch(
-    config: EnvConfig, make_policy: Callable[[], Any], specs: Sequence[Any], *,
+    config: EnvConfig, make_policy: Callable[[], object], specs: Sequence[EpisodeSpec], *,
     params: CoreParams | None = None,
-) -> list[Any]:  # fmt: skip
+) -> list[EpisodeResult]:  # fmt: skip
     """Play the episodes ``specs`` (:class:`~baselines.episodes.EpisodeSpec`) together.
 
     Args:
@@ -87,9 +65,9 @@ def run_batch(
     """
     params = make_params(config) if params is None else params
     scalar = [make_policy() for _ in specs]
-    policy: Any = scalar[0].batched(scalar) if hasattr(scalar[0], "batched") else PerSearch(scalar)
+    policy = as_batch(scalar)
     seeds = [int(s.seed) for s in specs]
-    observe = bool(getattr(policy, "observe", False))
+    observe = bool(policy.observe)
     shell = BatchShell(config, params)
     first = shell.reset(
         seeds, robots_m=_deployments(config, scalar, seeds),
@@ -107,7 +85,7 @@ def run_batch(
             for i, spec in enumerate(specs)]  # fmt: skip
 
 
-def _deployments(config: EnvConfig, policies: Sequence[Any], seeds: Sequence[int]) -> F64 | None:
+def _deployments(config: EnvConfig, policies: Sequence[object], seeds: Sequence[int]) -> F64 | None:
     """(B, n, 2) the policies' own start positions, or None where they leave it to the env."""
     starts = [getattr(p, "deployment", lambda c, s: None)(config, s)
               for p, s in zip(policies, seeds, strict=True)]  # fmt: skip
@@ -117,7 +95,7 @@ def _deployments(config: EnvConfig, policies: Sequence[Any], seeds: Sequence[int
 
 
 def _play(
-    shell: BatchShell, policy: Any, seeds: Sequence[int], obs: NDArray[np.float32] | None
+    shell: BatchShell, policy: BatchPolicy, seeds: Sequence[int], obs: NDArray[np.float32] | None
 ) -> tuple[NDArray[np.int64], list[SweptMass]]:
     """Step every episode of ``shell`` (just reset) to its end with ``policy``.
 
@@ -144,7 +122,7 @@ def _play(
     speed = params.config.robots.robot_speed_mps
     live = ~state.found & (state.t_s < end)
     while live.any():
-        act = policy.act(view, live) if obs is None else policy.act(view, live, obs)
+        act = policy.act(view, live, obs)
         before = state.robots_m
         out = shell.step(continuous_velocities(act, speed), observe=obs is not None)
         state, obs = shell.state, out.observations
@@ -158,8 +136,8 @@ def _play(
 
 
 def _result(
-    config: EnvConfig, name: str, spec: Any, state: Any, i: int, mass: float, steps: int
-) -> Any:
+    config: EnvConfig, name: str, spec: EpisodeSpec, state: Any, i: int, mass: float, steps: int
+) -> EpisodeResult:
     """Episode ``i``'s :class:`~baselines.episodes.EpisodeResult` from the final state."""
     from baselines.episodes import EpisodeResult
 

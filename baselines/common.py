@@ -17,9 +17,9 @@ from numpy.typing import NDArray
 from baselines.motion_kernels import towards_all
 from wisar_env._jit import arg
 from wisar_env.contours import Curves, contour_polylines
-from wisar_env.core.view import team_view
+from wisar_env.core.view import TeamViewBatch, team_view
 
-__all__ = ["OneSearch", "Policy", "TeamView", "velocity_towards"]
+__all__ = ["Policy", "TeamView", "one_search_view", "velocity_towards"]
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -123,32 +123,7 @@ class Policy(Protocol):
         """Actions for every live agent."""
 
 
-class OneSearch:
-    """The evaluator's policy interface (``reset(env, seed)`` / ``act(observations, env)``)
-    over a policy's batched implementation (``batched([self])``, with ``start(view, config,
-    seeds)`` / ``act(view, live) -> (B, n, 2)``), run for the env's one search: one
-    implementation serves the single env and the batches."""
-
-    _team: Any = None
-
-    def batched(self, policies: Any) -> Any:  # pragma: no cover - each policy defines it
-        raise NotImplementedError
-
-    def reset(self, env: Any, seed: int) -> None:
-        """Start an episode of ``env`` (already reset)."""
-        self._team = self.batched([self])
-        self._team.start(one_search_view(env), env.unwrapped.config, [seed])
-
-    def act(self, observations: dict[str, Any], env: Any) -> dict[str, NDArray[np.float32]]:
-        """float32 actions for the live agents."""
-        if self._team is None:
-            raise RuntimeError("act() before reset(): call policy.reset(env, seed) first")
-        vel = self._team.act(one_search_view(env), np.ones(1, dtype=bool))[0]
-        agents = env.unwrapped.possible_agents
-        return {a: vel[i] for i, a in enumerate(agents) if a in observations}
-
-
-def one_search_view(env: Any) -> Any:
+def one_search_view(env: Any) -> TeamViewBatch:
     """The env's search as a one-search :class:`~wisar_env.core.view.TeamViewBatch`."""
     world = env.unwrapped.world
     return team_view(world.params, world.sim)

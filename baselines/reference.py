@@ -17,7 +17,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from baselines.common import OneSearch, velocity_towards
+from baselines.common import velocity_towards
+from baselines.contract import Batchable, OneSearch
+from wisar_env.config import EnvConfig
+from wisar_env.core.view import TeamViewBatch
 
 __all__ = [
     "BatchRandomPolicy",
@@ -39,7 +42,7 @@ class RandomPolicy(OneSearch):
         """All robots start at the LKP (no prediction to deploy on)."""
         return np.repeat(np.asarray(config.lkp, dtype=np.float64)[None], config.robots.n_robots, 0)
 
-    def batched(self, policies: Sequence[Any] = ()) -> BatchRandomPolicy:
+    def batched(self, policies: Sequence[Batchable] = ()) -> BatchRandomPolicy:
         """The policy for B searches (``act(view, live) -> (B, n, 2)``)."""
         return BatchRandomPolicy(name=self.name)
 
@@ -50,12 +53,15 @@ class BatchRandomPolicy:
     ``[seed, 0xA11]``; each live step draws ``2 n`` uniforms (radius, angle per robot)."""
 
     name: str = "random"
+    observe = False
     _rngs: list[np.random.Generator] = field(default_factory=list, repr=False)
 
-    def start(self, view: Any, config: Any, seeds: Sequence[int]) -> None:
+    def start(self, view: TeamViewBatch, config: EnvConfig, seeds: Sequence[int]) -> None:
         self._rngs = [np.random.default_rng([s, 0xA11]) for s in seeds]
 
-    def act(self, view: Any, live: NDArray[np.bool_]) -> NDArray[np.float32]:
+    def act(
+        self, view: TeamViewBatch, live: NDArray[np.bool_], obs: NDArray[np.float32] | None = None
+    ) -> NDArray[np.float32]:
         """(B, n, 2) float32 actions (zeros for ended searches, which draw nothing)."""
         b, n = view.robots_m.shape[:2]
         out = np.zeros((b, n, 2), dtype=np.float32)
@@ -109,7 +115,7 @@ class ParallelSweepPolicy(OneSearch):
         """Each robot starts at the first waypoint of its strip (teams dropped at sectors)."""
         return np.array([r[0] for r in self.routes(config)])
 
-    def batched(self, policies: Sequence[Any] = ()) -> BatchSweepPolicy:
+    def batched(self, policies: Sequence[Batchable] = ()) -> BatchSweepPolicy:
         """The policy for B searches (``act(view, live) -> (B, n, 2)``, memory in arrays)."""
         return BatchSweepPolicy(name=self.name)
 
@@ -121,16 +127,19 @@ class BatchSweepPolicy:
     within 0.5 m)."""
 
     name: str = "sweep"
+    observe = False
     _routes: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0, 2)), repr=False)
     _next: NDArray[np.int64] = field(
         default_factory=lambda: np.zeros((0, 0), dtype=np.int64), repr=False
     )
 
-    def start(self, view: Any, config: Any, seeds: Sequence[int]) -> None:
+    def start(self, view: TeamViewBatch, config: EnvConfig, seeds: Sequence[int]) -> None:
         self._routes = np.stack(ParallelSweepPolicy.routes(config))
         self._next = np.zeros(view.robots_m.shape[:2], dtype=np.int64)
 
-    def act(self, view: Any, live: NDArray[np.bool_]) -> NDArray[np.float32]:
+    def act(
+        self, view: TeamViewBatch, live: NDArray[np.bool_], obs: NDArray[np.float32] | None = None
+    ) -> NDArray[np.float32]:
         """(B, n, 2) float32 actions (zeros for ended searches)."""
         pos = view.robots_m
         n, w = self._routes.shape[:2]

@@ -16,16 +16,20 @@ the robots play ``teacher + its action``.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from baselines.contract import Batchable, BatchPolicy, as_batch
 from baselines.tasks import RunEnv
 from training.checkpoint import checkpoint_env_spec, checkpoint_kind, load_checkpoint
 from training.env_spec import EnvSpec
 from wisar_env._optional import require_extra
+from wisar_env.config import EnvConfig
+from wisar_env.core.view import TeamViewBatch
 
 __all__ = ["BatchPPOPolicy", "PPOPolicy"]
 
@@ -208,7 +212,7 @@ class PPOPolicy:
         actions, memory = self.model.predict(obs, state=memory, deterministic=self.deterministic)
         return np.asarray(actions), memory
 
-    def batched(self, policies: Any) -> BatchPPOPolicy:
+    def batched(self, policies: Sequence[Batchable]) -> BatchPPOPolicy:
         """The batched version (:func:`baselines.batch.run_batch`): one ``predict`` for every
         robot of every search (``policies`` are this policy's copies, one per search)."""
         return BatchPPOPolicy(self)
@@ -225,9 +229,9 @@ class BatchPPOPolicy:
         self.policy = policy
         self.name = policy.name
         self._memory: Any = None  # a recurrent model's memory of every robot
-        self._teacher: Any = None  # a residual model's basic motion for every search
+        self._teacher: BatchPolicy | None = None  # a residual's basic motion, every search
 
-    def start(self, view: Any, config: Any, seeds: Any) -> None:
+    def start(self, view: TeamViewBatch, config: EnvConfig, seeds: Sequence[int]) -> None:
         """Check that the scenario's observation size is the model's.
 
         Raises:
@@ -249,14 +253,21 @@ class BatchPPOPolicy:
         if teacher is not None:
             from baselines import make_policy
 
-            scalar: list[Any] = [make_policy(teacher) for _ in seeds]
-            self._teacher = scalar[0].batched(scalar)
+            self._teacher = as_batch([make_policy(teacher) for _ in seeds])
             self._teacher.start(view, config, seeds)
 
-    def act(self, view: Any, live: NDArray[np.bool_], obs: NDArray[np.float32]) -> NDArray[Any]:
+    def act(
+        self, view: TeamViewBatch, live: NDArray[np.bool_], obs: NDArray[np.float32] | None = None
+    ) -> NDArray[np.float32]:
         """(B, n, 2) deterministic actions (zeros for the searches that have ended; a
         recurrent model steps every robot, so each keeps its own memory; a residual
-        one adds its action to the teacher's)."""
+        one adds its action to the teacher's).
+
+        Raises:
+            ValueError: Without ``obs`` (the evaluator passes them: ``observe = True``).
+        """
+        if obs is None:
+            raise ValueError(f"{self.name}: act() needs the robots' observations (observe)")
         if self._teacher is None:
             return self._act(live, obs)
         taught = np.asarray(self._teacher.act(view, live), dtype=np.float32)

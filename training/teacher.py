@@ -55,7 +55,7 @@ class Teacher:
         self.venv = venv
         self.name = name
         scalar: list[Any] = [make_policy(name) for _ in range(venv.num_envs)]
-        self._policy = scalar[0].batched(scalar)
+        self._policy = scalar[0].batched(scalar)  # BatchBasicMotion: restart() is its own
         self._episodes = 0
 
     def _seeds(self, k: int) -> list[int]:
