@@ -761,10 +761,74 @@ def check_learned_teams_page(text: str) -> list[str]:
     computed += runs_markdown(new) + curves_markdown(new, teacher)
     computed += rounds_markdown(STRATEGY_RUNS / "dagger_s0", teacher)
     computed += tests_markdown(list(episodes("from_strategy_test")), KEPT_NEW)
+    computed += tests_markdown(memory_records(), KEPT_GRU)
     page = "docs/learned_teams.md"
     return check_rows(page, text, computed) + check_claims(
-        page, text, learned_claims(runs) + strategy_claims(new, teacher)
+        page, text, learned_claims(runs) + strategy_claims(new, teacher) + memory_claims(new)
     )
+
+
+#: The kept residual with memory (docs/learned_teams.md): a GRU seed on the torch learner.
+KEPT_GRU = "ppo:training/checkpoints/from_strategy_gru/res_gru_s0"
+
+
+def memory_records() -> list[dict[str, Any]]:
+    """Basic motion's test episodes (the from-strategy file's) and the kept GRU seed's."""
+    bm = [r for r in episodes("from_strategy_test") if r["policy"] == "basic_motion"]
+    return bm + list(episodes("memory_test"))
+
+
+def memory_claims(runs: Sequence[Any]) -> list[tuple[str, Sequence[str]]]:
+    """The numbers of docs/learned_teams.md's memory section, from the shipped records."""
+    recs = [r for r in memory_records() if "skipped" not in r]
+    of = lambda p, t: [r for r in recs if (r["policy"], r["task"]) == (p, t)]  # noqa: E731
+    bm = "basic_motion"
+    tasks = [t for t in TASKS if of(bm, t)]
+    paired = {t: compare_paired(of(bm, t), of(KEPT_GRU, t), LIMIT_S) for t in tasks}
+    assert all(c is not None for c in paired.values())
+    gap = max(abs(100 * (rate(of(KEPT_GRU, t)) - rate(of(bm, t)))) for t in tasks)
+    by = {run.path.name: run for run in runs}
+    gru = [by[f"res_gru_s{i}"] for i in range(5)]
+    ff = [by[f"res_s{i}"] for i in range(5)]
+    best = lambda rs: [int(r.best["found"]) for r in rs]  # noqa: E731
+    mean = lambda rs: f"{100 * np.mean([r.best_rate for r in rs]):.1f}"  # noqa: E731
+    tail = [int(r.checks[-1]["found"]) for r in gru]  # where each run ended
+    lost = [t for t, c in paired.items() if c and c["mcnemar_p"] < 0.05]
+    c30 = paired["team-30"]
+    est, lo, hi = paired["paper-19"]["median_ttf_diff_s"]  # type: ignore[index]
+    median = int(np.median(best(gru)))
+    kept_at = next(r.path.name for r in gru if int(r.best["found"]) == median)
+    assert lost == ["team-30"] and kept_at == "res_gru_s0"
+    old = [r for r in episodes("from_strategy_test") if "skipped" not in r]
+    ff_rate = lambda p, t: rate([r for r in old if (r["policy"], r["task"]) == (p, t)])  # noqa: E731
+    home = "ppo:training/checkpoints/from_strategy/res_s"
+    ff_gap = max(abs(100 * (ff_rate(f"{home}{i}", t) - rate(of(bm, t))))
+                 for i in range(5) for t in tasks)  # fmt: skip
+    torch_run = by["res_torch_s0"]
+    return [
+        ("keep checks of {} to {} of 288", [str(min(best(gru))), str(max(best(gru)))]),
+        ("is within {} points of basic motion on every test task, with one paired loss "
+         "(`team-30`, p = {})", [f"{gap:.1f}", f"{c30['mcnemar_p']:.2g}"]),  # type: ignore[index]
+        ("kept checks of {} to {} of 288 ({} % on average, against the feed-forward seeds' {} %), "
+         "the worst seed within {} points of the best, and every seed's last check back to {}–{}",
+         [str(min(best(gru))), str(max(best(gru))), mean(gru), mean(ff),
+          f"{100 * (max(best(gru)) - min(best(gru))) / 288:.1f}", str(min(tail)), str(max(tail))]),
+        ("the median, {}, is shared by", [str(median)]),
+        ("within {} points of basic motion on every task, loses at 30 robots ({} episodes found by "
+         "it only against {} by basic motion, p = {}), and its median time to find on `paper-19` "
+         "is {} s later (95 % CI −{} to +{} s)",
+         [f"{gap:.1f}", str(c30["only_this"]), str(c30["only_reference"]),  # type: ignore[index]
+          f"{c30['mcnemar_p']:.2g}", f"{est:.0f}", f"{-lo:.0f}", f"{hi:.0f}"]),  # type: ignore[index]
+        ("differ from it by at most {} checks of 288",
+         [str(max(abs(b - int(by[kept_at].best["found"])) for b in best(gru)))]),
+        ("kept checks {}–{} against {}–{}, means {} % against {} %",
+         [str(min(best(gru))), str(max(best(gru))), str(min(best(ff))), str(max(best(ff))),
+          mean(gru), mean(ff)]),
+        ("the kept GRU seed is within {} points of basic motion, as the feed-forward seeds are "
+         "within {}", [f"{gap:.1f}", f"{ff_gap:.1f}"]),
+        ("kept check {}, as theirs ({}–{})", [str(int(torch_run.best["found"])),
+                                              str(min(best(ff))), str(max(best(ff)))]),
+    ]  # fmt: skip
 
 
 def moved_table() -> str:

@@ -243,3 +243,19 @@ def test_wisar_train_with_the_torch_learner_writes_a_model_the_evaluators_play(
     assert policy.recurrent and policy.num_timesteps >= 200
     assert main([*args, "--timesteps", "400", "--out", str(out), "--resume", str(out)]) == 0
     assert make_policy(f"ppo:{out}").num_timesteps >= 400
+
+
+def test_the_learner_bench_times_the_four_learners(capsys: pytest.CaptureFixture[str]) -> None:
+    import runpy
+
+    bench = runpy.run_path(str(Path(__file__).parents[1] / "bench" / "bench_learner.py"))
+    assert bench["main"](["--n-envs", "1", "--iterations", "1"]) == 0
+    rows = [
+        ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("| ") and "µs" not in ln
+    ]
+    assert [r.split(" | ")[0].lstrip("| ") for r in rows] == [name for name, _ in bench["LEARNERS"]]
+    for row in rows:  # a throughput and shares that add up to about 100 %
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        assert float(cells[1].replace(",", "")) > 0
+        shares = [float(c.split(" %")[0]) for c in (cells[2], *cells[3:8])]
+        assert 95 <= sum(shares) <= 105, row

@@ -343,8 +343,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--tests",
         type=Path,
+        nargs="+",
         metavar="JSONL",
-        help="also the test tables from these benchmark records (.jsonl[.gz])",
+        help="also the test tables from these benchmark records (.jsonl[.gz], one or more)",
     )
     parser.add_argument("--kept", help="the kept policy's name in --tests (its paired tests)")
     args = parser.parse_args(argv)
@@ -355,7 +356,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"{type(exc).__name__}: {exc}")
     table = runs_markdown(runs)
     if args.tests:
-        recs = _records(args.tests)
+        recs = [r for path in args.tests for r in _records(path)]
         table += "\n" + tests_markdown(recs, args.kept or recs[-1]["policy"])
     print(table)
     if args.out:
