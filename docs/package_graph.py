@@ -45,6 +45,8 @@ LAYERS: tuple[tuple[str, ...], ...] = (
             "prediction_config",
             "obstacles",
             "terrain",
+            "terrain_files",
+            "layout",
             "rays",
             "contours",
             "lost_person",

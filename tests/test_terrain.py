@@ -12,7 +12,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from wisar_env.terrain import HeightMap, Obstacles, validate_layout
+from wisar_env.layout import validate_layout
+from wisar_env.terrain import HeightMap, Obstacles
 
 ROWS, COLS = 7, 11
 CS = 2.5

@@ -128,7 +128,7 @@ class EnvConfig:
                     f"{name} is invalid: must be a {cls.__name__}, "
                     f"got {type(getattr(self, name)).__name__}"
                 )
-        from wisar_env.terrain import validate_layout
+        from wisar_env.layout import validate_layout
 
         validate_layout(
             self.terrain.extent_proxy(),

@@ -1,5 +1,5 @@
 """Circular obstacles of the search area (known a priori to the team or not). All lengths are
-metres; a scenario's layout is checked against them by :func:`wisar_env.terrain.validate_layout`."""
+metres; a scenario's layout is checked against them by :func:`wisar_env.layout.validate_layout`."""
 
 from __future__ import annotations
 

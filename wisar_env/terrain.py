@@ -1,5 +1,6 @@
-"""Terrain for the wilderness search area: a gridded height map and circular obstacles, and the
-check of a scenario's layout against them (:func:`validate_layout`).
+"""Terrain for the wilderness search area: a gridded height map and circular obstacles (the
+files it is read from: :mod:`wisar_env.terrain_files`; the check of a scenario's layout
+against it: :mod:`wisar_env.layout`).
 
 Grid convention
 ---------------
@@ -15,9 +16,6 @@ The default grid follows [M11] §III-B (Macwan, Nejat & Benhabib, IEEE Trans. SM
 
 from __future__ import annotations
 
-import math
-import zipfile
-import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -28,20 +26,19 @@ from numpy.typing import ArrayLike, NDArray
 from wisar_env._checks import (
     finite_float,
     finite_points,
-    fmt_point,
     grid_shape,
     readonly,
     real_pair,
 )
 from wisar_env.obstacles import Obstacles  # re-exported (defined there)
+from wisar_env.terrain_files import read_heightmap
 
-__all__ = ["DEFAULT_CELL_SIZE_M", "DEFAULT_SHAPE", "HeightMap", "Obstacles", "validate_layout"]
+__all__ = ["DEFAULT_CELL_SIZE_M", "DEFAULT_SHAPE", "HeightMap", "Obstacles"]
 
 
 DEFAULT_SHAPE: tuple[int, int] = (513, 513)
 DEFAULT_CELL_SIZE_M: float = 3000.0 / 513
 Pair = tuple[float, float]
-_SUFFIXES = (".npy", ".npz", ".tif", ".tiff")
 #: Most cells a height-map file may hold (``from_file(max_cells=...)`` raises it): a
 #: compressed ``.npz`` can expand to many gigabytes, so the header is read first.
 MAX_FILE_CELLS = 4097 * 4097
@@ -169,31 +166,9 @@ class HeightMap:
             ValueError: On an unknown suffix, a truncated, empty or corrupt file, a grid over
                 ``max_cells``, missing keys, bad grid, nodata or non-finite cells.
         """
-        if origin not in ("file", "center"):
-            raise ValueError(f"origin={origin!r} is invalid: must be 'file' or 'center'")
-        if origin == "center" and origin_m is not None:
-            raise ValueError("origin='center' and origin_m are exclusive: give one of them")
-        p = Path(path)
-        if not p.is_file():
-            raise FileNotFoundError(f"heightmap file not found: {p}")
-        suffix = p.suffix.lower()
-        if suffix not in _SUFFIXES:
-            raise ValueError(f"heightmap file {p} has suffix {p.suffix!r}; allowed: {_SUFFIXES}")
-        if suffix in (".npy", ".npz"):
-            try:
-                heights, cell_size_m, origin_m = _read_numpy(p, cell_size_m, origin_m, max_cells)
-            except (EOFError, OSError, zipfile.BadZipFile, zlib.error, KeyError) as exc:
-                raise ValueError(
-                    f"heightmap file {p} is not a readable {suffix} file (truncated, empty or "
-                    f"corrupt): {type(exc).__name__}: {exc}"
-                ) from None
-        else:
-            heights, cs_tif, origin_tif = _read_geotiff(p, max_cells)
-            cell_size_m = cs_tif if cell_size_m is None else cell_size_m
-            origin_m = origin_tif if origin_m is None else origin_m
-        if np.ndim(heights) != 2:
-            raise ValueError(f"heights_m in {p} must be 2-D, got ndim={np.ndim(heights)}")
-        return cls.from_array(heights, cell_size_m, None if origin == "center" else origin_m)
+        heights, cs, org = read_heightmap(path, cell_size_m=cell_size_m, origin_m=origin_m,
+                                          origin=origin, max_cells=max_cells)  # fmt: skip
+        return cls.from_array(heights, cs, org)
 
     @classmethod
     def generate(
@@ -397,213 +372,3 @@ class HeightMap:
         xmin, xmax, ymin, ymax = self.extent_m
         x, y = pts[..., 0], pts[..., 1]
         return np.asarray((x >= xmin) & (x <= xmax) & (y >= ymin) & (y <= ymax))
-
-
-def _read_numpy(
-    p: Path, cell_size_m: float | None, origin_m: Pair | None, max_cells: int
-) -> tuple[NDArray[Any], float, Pair | None]:
-    """Heights, cell size and origin of a ``.npy``/``.npz`` height map (sizes checked first)."""
-    if p.suffix.lower() == ".npy":
-        if cell_size_m is None:
-            raise ValueError(f"cell_size_m is required to load a .npy heightmap ({p})")
-        with p.open("rb") as f:
-            _check_npy_header(f, p, "array", max_cells)
-        try:
-            return np.load(p, allow_pickle=False), cell_size_m, origin_m
-        except ValueError as exc:  # e.g. fewer bytes than the header promises
-            raise ValueError(f"heightmap file {p} is truncated or corrupt: {exc}") from None
-    with zipfile.ZipFile(p) as zf, np.load(p, allow_pickle=False) as z:
-        key = next((k for k in ("elevation", "heights_m") if k in z.files), None)
-        if key is None:
-            raise ValueError(f"{p} needs key 'elevation' or 'heights_m'; has {z.files}")
-        for name in (key, "cell_size_m", "origin_m"):  # the entries read; others are ignored
-            if name in z.files:
-                with zf.open(f"{name}.npy") as f:
-                    _check_npy_header(f, p, name, max_cells if name == key else 16)
-        heights = z[key]
-        if cell_size_m is None:
-            if "cell_size_m" not in z.files:
-                raise ValueError(f"{p} has no 'cell_size_m'; pass cell_size_m=")
-            cell_size_m = finite_float(
-                np.asarray(z["cell_size_m"]).reshape(()).item(), "cell_size_m", positive=True
-            )
-        if origin_m is None and "origin_m" in z.files:
-            origin_m = real_pair(z["origin_m"], "origin_m")
-    assert cell_size_m is not None  # set above or raised
-    return heights, cell_size_m, origin_m
-
-
-def _check_npy_header(f: Any, p: Path, name: str, max_cells: int) -> None:
-    """Read an ``.npy`` header and refuse a non-numeric dtype or more than ``max_cells``."""
-    try:
-        fmt = np.lib.format
-        version = fmt.read_magic(f)
-        read = fmt.read_array_header_1_0 if version == (1, 0) else fmt.read_array_header_2_0
-        shape, _, dtype = read(f)
-    except ValueError as exc:
-        raise ValueError(f"heightmap file {p}: {name!r} has no valid .npy header ({exc})") from None
-    if dtype.kind not in "iuf":
-        raise ValueError(f"heightmap file {p}: {name!r} has dtype {dtype}, not a real number")
-    cells = math.prod(shape)
-    if cells > max_cells:
-        raise ValueError(
-            f"heightmap file {p}: {name!r} has shape {shape} ({cells} cells), more than "
-            f"max_cells={max_cells}; pass a larger max_cells= if it is intended"
-        )
-
-
-def _read_geotiff(p: Path, max_cells: int) -> tuple[NDArray[np.float64], float, Pair]:
-    """Read band 1 of a GeoTIFF as south-up heights, cell size and cell-[0, 0] centre (the
-    size checked from the header first)."""
-    from wisar_env._optional import require_extra
-
-    require_extra("geo", "GeoTIFF heightmaps")
-    import rasterio  # type: ignore[import-not-found, import-untyped, unused-ignore]
-
-    with rasterio.open(p) as ds:
-        cells = int(ds.width) * int(ds.height)
-        if cells > max_cells:
-            raise ValueError(
-                f"heightmap file {p}: the raster has {ds.height} x {ds.width} cells, more than "
-                f"max_cells={max_cells}; pass a larger max_cells= if it is intended"
-            )
-        band = ds.read(1, masked=True)
-        t = ds.transform
-        crs = ds.crs
-    if t.b != 0.0 or t.d != 0.0:
-        raise ValueError(f"GeoTIFF {p} has a rotated transform; only north-up grids are allowed")
-    if not np.isclose(abs(t.a), abs(t.e), rtol=1e-9, atol=0.0) or t.a == 0.0:
-        raise ValueError(f"GeoTIFF {p} needs square pixels, got {abs(t.a)} x {abs(t.e)}")
-    if crs is not None and crs.is_geographic:
-        raise ValueError(f"GeoTIFF {p} uses a geographic CRS; reproject to metres first")
-    n_bad = int(np.count_nonzero(np.ma.getmaskarray(band)))
-    if n_bad:
-        raise ValueError(f"GeoTIFF {p} has {n_bad} nodata cell(s); fill them first")
-    h = np.asarray(np.ma.getdata(band), dtype=np.float64)
-    rows, cols = h.shape
-    xs = (t.c + t.a * 0.5, t.c + t.a * (cols - 0.5))
-    ys = (t.f + t.e * 0.5, t.f + t.e * (rows - 0.5))
-    h = h[:: -1 if t.e < 0 else 1, :: -1 if t.a < 0 else 1]  # to south-up, east-increasing
-    return h, float(abs(t.a)), (float(min(xs)), float(min(ys)))
-
-
-def validate_layout(
-    heightmap: HeightMap,
-    obstacles: Obstacles,
-    shelters_m: ArrayLike,
-    lkp_m: ArrayLike,
-    *,
-    map_fields: str = "the heightmap",
-    lkp_default: bool = False,
-) -> NDArray[np.float64]:
-    """Check a scenario's features against the map and the obstacles.
-
-    Obstacle centres, the last known position (LKP) and the shelters must lie inside the map
-    extent; the LKP must not lie inside or on the edge of any obstacle, and shelters must not
-    lie strictly inside one. Errors name the fields as a config spells them
-    (``obstacle_centers_m[i]``, ``obstacle_radii_m[i]``, ``shelters_m[i]``, ``lkp_m``) and the
-    fields that set the map (``map_fields``).
-
-    Args:
-        heightmap: The terrain.
-        obstacles: All obstacles (known or not).
-        shelters_m: (m, 2) shelter positions (x, y), m (m may be 0).
-        lkp_m: (2,) last known position of the lost person, m.
-        map_fields: What sets the map's extent, as the user gave it (e.g.
-            ``"grid_shape=(513, 513) and cell_size_m=5.848"``).
-        lkp_default: Whether ``lkp_m`` is the map centre because the config's ``lkp_m`` is
-            None (the errors then say so).
-
-    Returns:
-        (m, 2) float64 array of the shelters.
-
-    Raises:
-        TypeError: If ``heightmap`` or ``obstacles`` has the wrong type.
-        ValueError: Naming the offending fields and the allowed range.
-    """
-    if not isinstance(heightmap, HeightMap):
-        raise TypeError(f"heightmap must be a HeightMap, got {type(heightmap).__name__}")
-    if not isinstance(obstacles, Obstacles):
-        raise TypeError(f"obstacles must be an Obstacles, got {type(obstacles).__name__}")
-    shel, lkp = _layout_points(shelters_m, lkp_m)
-    lkp_name = f"lkp_m=None (the map centre {fmt_point(lkp)})" if lkp_default else None
-    pts = np.vstack([obstacles.centers_m.reshape(-1, 2), shel, lkp[None]])
-    out = np.flatnonzero(~heightmap.contains(pts))
-    if out.size:
-        k, n_obs = int(out[0]), len(obstacles.centers_m)
-        name = (
-            f"obstacle_centers_m[{k}]" if k < n_obs
-            else f"shelters_m[{k - n_obs}]" if k < len(pts) - 1
-            else lkp_name or "lkp_m"
-        )  # fmt: skip
-        raise ValueError(_outside_message(heightmap, name, pts[k], map_fields))
-    sd = obstacles.signed_distance(np.vstack([lkp, shel]))  # (1 + m, n)
-    hits = np.argwhere(np.vstack([sd[:1] <= 0.0, sd[1:] < 0.0]))
-    if hits.size:
-        i, j = (int(v) for v in hits[0])
-        raise ValueError(_inside_message(obstacles, j, lkp_name, lkp if i == 0 else None,
-                                         i - 1, shel))  # fmt: skip
-    return shel
-
-
-def _layout_points(
-    shelters_m: ArrayLike, lkp_m: ArrayLike
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """The shelters as (m, 2) and the LKP as (2,) float64, shapes and finiteness checked."""
-    shel = np.array(shelters_m, dtype=np.float64, copy=True)
-    if shel.size == 0:
-        shel = shel.reshape(0, 2)
-    if shel.ndim != 2 or shel.shape[1] != 2:
-        raise ValueError(f"shelters_m must have shape (m, 2), got {shel.shape}")
-    lkp = np.asarray(lkp_m, dtype=np.float64)
-    if lkp.shape != (2,):
-        raise ValueError(f"lkp_m must have shape (2,), got {lkp.shape}")
-    if not np.isfinite(lkp).all():
-        raise ValueError(f"lkp_m={fmt_point(lkp)} must be finite")
-    bad = np.flatnonzero(~np.isfinite(shel).all(axis=1))
-    if bad.size:
-        raise ValueError(f"shelters_m[{bad[0]}]={fmt_point(shel[bad[0]])} must be finite")
-    return shel, lkp
-
-
-def _inside_message(
-    obstacles: Obstacles,
-    j: int,
-    lkp_name: str | None,
-    lkp: NDArray[np.float64] | None,
-    k: int,
-    shel: NDArray[np.float64],
-) -> str:
-    """The error for the LKP (``lkp`` given) or shelter ``k`` inside obstacle ``j``."""
-    c, r = obstacles.centers_m[j], float(obstacles.radii_m[j])
-    if lkp is not None:
-        what, pt, rule = (
-            lkp_name or f"lkp_m={fmt_point(lkp)}",
-            lkp,
-            "the layout's LKP must lie outside",
-        )
-    else:
-        what, pt = f"shelters_m[{k}]={fmt_point(shel[k])}", shel[k]
-        rule = "a shelter of the layout must not lie strictly inside"
-    dist = float(np.hypot(*(pt - c)))
-    return (
-        f"{what} lies inside obstacle {j} (obstacle_centers_m[{j}]={fmt_point(c)}, "
-        f"obstacle_radii_m[{j}]={r:.6g}; {dist:.6g} m from the centre): {rule} every obstacle"
-    )
-
-
-def _outside_message(heightmap: HeightMap, name: str, pt: NDArray[np.float64], fields: str) -> str:
-    """The error for a layout point outside the map: the point, the extent, what sets it."""
-    xmin, xmax, ymin, ymax = heightmap.extent_m
-    label = name if "=" in name else f"{name}={fmt_point(pt)}"
-    msg = (
-        f"{label} lies outside the map extent x in [{xmin:.6g}, {xmax:.6g}], "
-        f"y in [{ymin:.6g}, {ymax:.6g}] m, set by {fields}: the layout's obstacle centres, "
-        "shelters and LKP must lie inside it"
-    )
-    if not heightmap.contains(np.zeros(2)):
-        msg += (
-            " (a georeferenced map keeps its map coordinates: give the LKP and layout in them, "
-            "or load it with HeightMap.from_file(..., origin='center'))"
-        )
-    return msg
