@@ -762,10 +762,40 @@ def check_learned_teams_page(text: str) -> list[str]:
     computed += rounds_markdown(STRATEGY_RUNS / "dagger_s0", teacher)
     computed += tests_markdown(list(episodes("from_strategy_test")), KEPT_NEW)
     computed += tests_markdown(memory_records(), KEPT_GRU)
+    learners = [load_run(p) for p in sorted(LEARNER_RUNS.iterdir())]
+    computed += runs_markdown(learners) + curves_markdown(learners, teacher)
     page = "docs/learned_teams.md"
     return check_rows(page, text, computed) + check_claims(
-        page, text, learned_claims(runs) + strategy_claims(new, teacher) + memory_claims(new)
+        page,
+        text,
+        learned_claims(runs)
+        + strategy_claims(new, teacher)
+        + memory_claims(new)
+        + learner_claims(learners),
     )
+
+
+#: The runs of docs/learned_teams.md's comparison of the learners (SB3's and ours, 3 seeds each).
+LEARNER_RUNS = DATA / "runs_learners"
+
+
+def learner_claims(runs: Sequence[Any]) -> list[tuple[str, Sequence[str]]]:
+    """The numbers of "Which learner trains faster", from the shipped run records."""
+    ours = [int(r.best["found"]) for r in runs if "torch" in r.path.name]
+    sb3 = [int(r.best["found"]) for r in runs if "sb3" in r.path.name]
+    gap = lambda xs: f"{100 * (max(xs) - min(xs)) / 288:.1f}"  # noqa: E731
+    assert len(ours) == len(sb3) == 3
+    by = {r.path.name: r for r in runs}
+    for i in range(3):  # "by 3 M agent-steps each is above all its SB3 twin reached in 4 M"
+        at3 = next(c for c in by[f"route_torch_s{i}"].checks if c["agent_steps"] >= 3_000_000)
+        assert at3["agent_steps"] < 3_100_000
+        assert at3["found"] > max(c["found"] for c in by[f"route_sb3_s{i}"].checks)
+    return [
+        ("ends above every SB3 run ({} to {} of 288 against {} to {})",
+         [str(min(ours)), str(max(ours)), str(min(sb3)), str(max(sb3))]),
+        ("SB3's three seeds also lie much further apart ({} points against {})",
+         [gap(sb3), gap(ours)]),
+    ]  # fmt: skip
 
 
 #: The kept residual with memory (docs/learned_teams.md): a GRU seed on the torch learner.
