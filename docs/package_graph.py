@@ -50,6 +50,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
             "rays",
             "contours",
             "lost_person",
+            "profile_files",
             "prediction",
             "deployment",
             "real_terrain",

@@ -22,9 +22,8 @@ from wisar_env.lost_person import (
     SlopeSpeedLaw,
     fit_rings,
     fit_speed_quantiles,
-    load_profile,
-    read_profile,
 )
+from wisar_env.profile_files import load_profile, read_profile
 from wisar_env.scenarios import make_config
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -34,8 +34,8 @@ from wisar_env.lost_person import (
     PROFILES,
     BoundedNormalSpeedPDF,
     LostPersonProfile,
-    load_profile,
 )
+from wisar_env.profile_files import load_profile
 from wisar_env.terrain import DEFAULT_CELL_SIZE_M, DEFAULT_SHAPE, HeightMap, Obstacles
 
 __all__ = ["LayoutConfig", "TargetConfig", "TerrainConfig"]
@@ -288,7 +288,7 @@ class TargetConfig:
 
     Attributes:
         profile: Peer-group profile (speed PDF, Eq. (6) slope law), its name in ``PROFILES``
-            or a ``.toml`` / ``.json`` profile file (:func:`~wisar_env.lost_person.load_profile`):
+            or a ``.toml`` / ``.json`` profile file (:func:`~wisar_env.profile_files.load_profile`):
             the team's belief, from which the prediction is built (and, without
             ``person_profile``, the simulated person too).
         person_profile: The profile the simulated person follows instead (or its name in
@@ -441,7 +441,7 @@ class TargetConfig:
 
 def _profile(name: str, value: Any) -> LostPersonProfile:
     """``value`` as a profile: itself, the one of that name in ``PROFILES``, or the one a
-    ``.toml`` / ``.json`` profile file holds (:func:`~wisar_env.lost_person.load_profile`;
+    ``.toml`` / ``.json`` profile file holds (:func:`~wisar_env.profile_files.load_profile`;
     parsed, no code runs)."""
     if isinstance(value, str):
         if value in PROFILES:
