@@ -353,15 +353,9 @@ def _write_validation_baselines(
     return 0
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m training.protocol``: the test stage of a protocol run."""
+def _parser() -> Any:
+    """``python -m training.protocol``'s arguments."""
     import argparse
-    import sys
-    from concurrent.futures import ProcessPoolExecutor
-
-    from baselines.report import summarise_teams, teams_markdown
-    from training.env_spec import EnvSpec
-    from wisar_env.io import check_writable, read_json_lines
 
     parser = argparse.ArgumentParser(
         prog="python -m training.protocol",
@@ -390,6 +384,37 @@ def main(argv: Sequence[str] | None = None) -> int:
                         "learning curve's reference lines)")  # fmt: skip
     parser.add_argument("--overwrite", action="store_true",
                         help="replace an earlier test's episodes in the output folder")  # fmt: skip
+    return parser
+
+
+def _earlier(path: Path, resume: bool, overwrite: bool) -> list[dict[str, Any]]:
+    """The records of an earlier test in ``path`` to keep (``--resume``), or none (the file
+    removed with ``--overwrite``).
+
+    Raises:
+        ValueError: If the file exists and neither flag is given.
+    """
+    from wisar_env.io import read_json_lines
+
+    if resume and path.exists():
+        return list(read_json_lines(path))
+    if path.exists():
+        if not overwrite:
+            raise ValueError(f"{path} exists: pass --resume to keep its groups or --overwrite")
+        path.unlink()
+    return []
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m training.protocol``: the test stage of a protocol run."""
+    import sys
+    from concurrent.futures import ProcessPoolExecutor
+
+    from baselines.report import summarise_teams, teams_markdown
+    from training.env_spec import EnvSpec
+    from wisar_env.io import check_writable
+
+    parser = _parser()
     args = parser.parse_args(argv)
     out = args.out or args.run
     try:
@@ -405,19 +430,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     base = on_terrain(spec.make().unwrapped.config, int(proto["test_terrains"][0]))
     if args.validation_baselines:
         return _write_validation_baselines(args.run, out, base, args.policies)
-    terrains = [int(t) for t in proto["test_terrains"]]
-    by_terrain = grid_on_terrains(base, terrains, args.episodes)
+    by_terrain = grid_on_terrains(base, [int(t) for t in proto["test_terrains"]], args.episodes)
     learned = f"ppo:{args.run / args.checkpoint}"
     path = out / "test_episodes.jsonl"
-    done: set[tuple[str, int, int]] = set()
-    records: list[dict[str, Any]] = []
-    if args.resume and path.exists():
-        records = list(read_json_lines(path))
-        done = {(r["policy"], r["robots"], r["terrain"]) for r in records}
-    elif path.exists():
-        if not args.overwrite:
-            parser.error(f"{path} exists: pass --resume to keep its groups or --overwrite")
-        path.unlink()
+    try:
+        records = _earlier(path, args.resume, args.overwrite)
+    except ValueError as exc:
+        parser.error(str(exc))
+    done = {(r["policy"], r["robots"], r["terrain"]) for r in records}
     tasks = [
         (p, spec.scenario, {**spec.overrides, "n_robots": n}, t, by_terrain[t])
         for n in args.robots for p in [learned, *args.policies] for t in by_terrain
