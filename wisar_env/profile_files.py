@@ -123,6 +123,30 @@ def read_profile(path: str | Path) -> ProfileFit:
         check_levels(levels)
     except ValueError as exc:
         raise f.error(f"{kind}.levels", str(exc).removeprefix("levels ")) from None
+    speeds, elapsed = _speeds(f, kind, table, len(levels))
+    lower = f.optional(table, "lower_mps", f"{kind}.lower_mps")
+    upper = f.optional(table, "upper_mps", f"{kind}.upper_mps")
+    try:
+        pdf, fitted = fit_speed_quantiles(levels, speeds, lower_mps=lower or 0.0,
+                                          upper_mps=upper)  # fmt: skip
+    except ValueError as exc:
+        raise f.error(kind, f"cannot be fitted: {exc}") from None
+    law = _slope_law(f, data["slope_law"]) if "slope_law" in data else SlopeSpeedLaw()
+    shelter = f.optional(data, "shelter_after_s", "shelter_after_s")
+    try:
+        prof = LostPersonProfile(name=name.strip(), speed_pdf=pdf, slope_law=law,
+                                 shelter_after_s=shelter)  # fmt: skip
+    except ValueError as exc:
+        raise f.error("shelter_after_s", str(exc)) from None
+    return ProfileFit(profile=prof, levels=levels, speeds_mps=speeds, fitted=fitted,
+                      elapsed_s=elapsed)  # fmt: skip
+
+
+def _speeds(
+    f: _File, kind: str, table: Mapping[str, Any], n_levels: int
+) -> tuple[tuple[float, ...], float | None]:
+    """The speeds at the levels (a ``distance`` table's distances over its ``elapsed_s``) and
+    that elapsed time (None for a ``speed`` table)."""
     elapsed: float | None = None
     if kind == "speed":
         speeds = f.numbers(table, "speeds_mps", "speed.speeds_mps")
@@ -136,37 +160,25 @@ def read_profile(path: str | Path) -> ProfileFit:
             raise f.error("distance.elapsed_s", f"must be > 0, got {elapsed:g}")
         speeds = tuple(d / elapsed for d in dist)
         values_name = "distance.distances_m"
-    if len(speeds) != len(levels):
-        raise f.error(values_name, f"must hold one value per level ({len(levels)})")
+    if len(speeds) != n_levels:
+        raise f.error(values_name, f"must hold one value per level ({n_levels})")
     if min(speeds) < 0.0 or any(b < a for a, b in itertools.pairwise(speeds)):
         raise f.error(values_name, "must be >= 0 and non-decreasing")
-    lower = f.optional(table, "lower_mps", f"{kind}.lower_mps")
-    upper = f.optional(table, "upper_mps", f"{kind}.upper_mps")
+    return speeds, elapsed
+
+
+def _slope_law(f: _File, data: Any) -> SlopeSpeedLaw:
+    """The ``slope_law`` table (angles in degrees in the file, radians in the law)."""
+    s = f.table(data, "slope_law", _SLOPE_KEYS)
+    kw: dict[str, float] = {}
+    for key in _SLOPE_KEYS:
+        if key in s:
+            v = f.number(s, key, f"slope_law.{key}")
+            kw[key.replace("_deg", "_rad")] = math.radians(v) if key.endswith("_deg") else v
     try:
-        pdf, fitted = fit_speed_quantiles(levels, speeds, lower_mps=lower or 0.0,
-                                          upper_mps=upper)  # fmt: skip
+        return SlopeSpeedLaw(**kw)
     except ValueError as exc:
-        raise f.error(kind, f"cannot be fitted: {exc}") from None
-    law = SlopeSpeedLaw()
-    if "slope_law" in data:
-        s = f.table(data["slope_law"], "slope_law", _SLOPE_KEYS)
-        kw: dict[str, float] = {}
-        for key in _SLOPE_KEYS:
-            if key in s:
-                v = f.number(s, key, f"slope_law.{key}")
-                kw[key.replace("_deg", "_rad")] = math.radians(v) if key.endswith("_deg") else v
-        try:
-            law = SlopeSpeedLaw(**kw)
-        except ValueError as exc:
-            raise f.error("slope_law", str(exc).replace("_rad", "_deg (in radians)")) from None
-    shelter = f.optional(data, "shelter_after_s", "shelter_after_s")
-    try:
-        prof = LostPersonProfile(name=name.strip(), speed_pdf=pdf, slope_law=law,
-                                 shelter_after_s=shelter)  # fmt: skip
-    except ValueError as exc:
-        raise f.error("shelter_after_s", str(exc)) from None
-    return ProfileFit(profile=prof, levels=levels, speeds_mps=speeds, fitted=fitted,
-                      elapsed_s=elapsed)  # fmt: skip
+        raise f.error("slope_law", str(exc).replace("_rad", "_deg (in radians)")) from None
 
 
 def load_profile(path: str | Path) -> LostPersonProfile:
