@@ -161,8 +161,8 @@ def _progress(total: int, enabled: bool) -> Any:
     return null_bar(total, False)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """CLI entry point (``wisar-render --help``)."""
+def _parser() -> argparse.ArgumentParser:
+    """``wisar-render``'s arguments (the module docstring is the description)."""
     parser = argparse.ArgumentParser(
         prog="wisar-render",
         description=__doc__,
@@ -196,6 +196,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("episode.gif"), help=".gif or .mp4")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing --out")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """CLI entry point (``wisar-render --help``)."""
+    parser = _parser()
     args = parser.parse_args(argv)
     overrides = dict(_parse_set(s) for s in args.set)
     if args.robots is not None:

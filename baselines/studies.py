@@ -315,7 +315,8 @@ def replot(study: str, folder: Path) -> Path:
     return PLOTS[study](data["records"], folder / "study.png")
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def _parser() -> argparse.ArgumentParser:
+    """``python -m baselines.studies``' arguments (the module docstring is the description)."""
     parser = argparse.ArgumentParser(
         prog="python -m baselines.studies",
         description=__doc__,
@@ -350,6 +351,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--replot", action="store_true", help="only redraw the figure from OUT/study.json"
     )
+    return parser
+
+
+def _conditions(args: argparse.Namespace) -> list[Condition]:
+    """The study's conditions."""
+    if args.study == "vb":
+        return vb_conditions()
+    if args.study == "rays":
+        return rays_conditions(args.scenarios, args.policy)
+    return hypotheses_conditions()
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """CLI entry point (``python -m baselines.studies --help``)."""
+    parser = _parser()
     args = parser.parse_args(argv)
     if args.replot:
         try:
@@ -364,12 +380,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if target.exists() and not args.overwrite:
         parser.error(f"{target} exists; pass --overwrite to replace it")
     args.out.mkdir(parents=True, exist_ok=True)
-    if args.study == "vb":
-        conds = vb_conditions()
-    elif args.study == "rays":
-        conds = rays_conditions(args.scenarios, args.policy)
-    else:
-        conds = hypotheses_conditions()
+    conds = _conditions(args)
     t0 = time.perf_counter()
     records = run_study(
         conds,
