@@ -176,11 +176,7 @@ def dagger(settings: dict[str, Any], out: Path, argv: Sequence[str] = ()) -> Pat
     for k in rounds:
         t0 = time.perf_counter()
         beta = float(imit["beta"]) ** k
-        for _ in range(int(imit["steps_per_round"])):
-            for grp in groups:
-                drives = rng.random(grp.venv.num_envs) < beta
-                data.add(*grp.play(policy, drives))
-                steps += grp.venv.num_envs * grp.venv.n_agents
+        steps += _play_round(groups, policy, data, beta, int(imit["steps_per_round"]), rng)
         loss = fit(policy, data, epochs=int(imit["epochs"]), batch_size=int(imit["batch_size"]),
                    optimizer=optimizer, rng=rng)  # fmt: skip
         agree = _agreement(policy, data)
@@ -192,10 +188,7 @@ def dagger(settings: dict[str, Any], out: Path, argv: Sequence[str] = ()) -> Pat
             best = s
             save_checkpoint(out / "best" / "model", policy, num_timesteps=steps, env_spec=spec,
                             optimizer=False)  # fmt: skip
-        log.write({"agent_steps": s.agent_steps, "episodes": s.episodes, "found": s.found,
-                   "median_time_to_find_s": s.median_time_to_find_s, "success_rate":
-                   s.success_rate, "best": is_best, "found_by_robots": found,
-                   "round": k})  # fmt: skip
+        log.write(_check_record(s, is_best, found, k))
         rows.append({"round": k, "agent_steps": steps, "samples": data.size, "beta": beta,
                      "loss": loss, "agreement": agree, "found": s.found,
                      "minutes": (time.perf_counter() - t0) / 60})  # fmt: skip
@@ -204,6 +197,28 @@ def dagger(settings: dict[str, Any], out: Path, argv: Sequence[str] = ()) -> Pat
     log.close()
     print(f"saved {stem}; best round: {best}", flush=True)
     return out / "best" / "model.json"
+
+
+def _play_round(
+    groups: Sequence[_Group], policy: Any, data: Dataset, beta: float, steps: int,
+    rng: np.random.Generator,
+) -> int:  # fmt: skip
+    """One round's play: ``steps`` steps of every group, each search driven by the teacher with
+    probability ``beta`` and labelled by it; the agent-steps played."""
+    played = 0
+    for _ in range(steps):
+        for grp in groups:
+            drives = rng.random(grp.venv.num_envs) < beta
+            data.add(*grp.play(policy, drives))
+            played += grp.venv.num_envs * grp.venv.n_agents
+    return played
+
+
+def _check_record(s: Any, is_best: bool, found: Any, k: int) -> dict[str, Any]:
+    """A round's line of ``validation.jsonl`` (the fields of ``wisar-train``'s checks)."""
+    return {"agent_steps": s.agent_steps, "episodes": s.episodes, "found": s.found,
+            "median_time_to_find_s": s.median_time_to_find_s, "success_rate": s.success_rate,
+            "best": is_best, "found_by_robots": found, "round": k}  # fmt: skip
 
 
 def _same(policy: Any) -> Any:
