@@ -91,3 +91,34 @@ def test_the_published_graph_is_current() -> None:
     ``python docs/package_graph.py --mermaid docs/figures/package_graph.mmd``."""
     shown = (ROOT / "docs/figures/package_graph.mmd").read_text(encoding="utf-8")
     assert shown == pg.layers_mermaid(pg.graph()) + "\n"
+
+
+#: Functions whose code (docstring aside) is over :data:`MAX_LINES`: compiled kernels whose
+#: loops #30's composed step reworks. The list may only shrink.
+LONG_KERNELS = {
+    "baselines/motion_kernels.py:act_step",
+    "wisar_env/contours.py:_density",
+    "wisar_env/core/observe.py:_observe",
+}
+MAX_LINES = 60
+
+
+def _code_lines(fn: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
+    """A function's lines from its first statement after the docstring to its last."""
+    body = fn.body
+    first = body[0]
+    if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant) and len(body) > 1:
+        body = body[1:]
+    return body[-1].end_lineno - body[0].lineno + 1  # type: ignore[operator]
+
+
+def test_no_function_is_over_sixty_lines() -> None:
+    long = set()
+    for pkg in ("wisar_env", "baselines", "training"):
+        for path in sorted((ROOT / pkg).rglob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+                fn = isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef)
+                if fn and _code_lines(node) > MAX_LINES:  # type: ignore[arg-type]
+                    long.add(f"{path.relative_to(ROOT).as_posix()}:{node.name}")  # type: ignore[attr-defined]
+    assert long <= LONG_KERNELS, f"over {MAX_LINES} lines: {sorted(long - LONG_KERNELS)}"
+    assert long == LONG_KERNELS, f"now short, drop from LONG_KERNELS: {sorted(LONG_KERNELS - long)}"
