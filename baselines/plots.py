@@ -109,7 +109,7 @@ def plot_paths(state: Any, path: Path) -> Path:
     """The final frame of one episode with robot and target paths (cf. [M11] Fig. 13)."""
     from PIL import Image
 
-    from wisar_env.render import render_frame
+    from wisar_env.viz.frames import render_frame
 
     frame = render_frame(state, size_px=(800, 800), view="auto", trails=True)
     save_png(path, lambda f: Image.fromarray(frame).save(f, format="PNG"))

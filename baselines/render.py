@@ -83,7 +83,7 @@ def render_episode(
         baselines.outputs.WriteError: If the file cannot be written (e.g. a full disk); no
             file, not even the temporary one, is left.
     """
-    from wisar_env.render import render_frame
+    from wisar_env.viz.frames import render_frame
 
     path = Path(out)
     suffix = path.suffix.lower()
@@ -130,7 +130,7 @@ def _write_atomically(
 
     Not :func:`wisar_env.io.atomic_write`: the video writers need a file name, not a file.
     """
-    from wisar_env.render import write_episode
+    from wisar_env.viz.frames import write_episode
 
     with naming(path):
         path.parent.mkdir(parents=True, exist_ok=True)

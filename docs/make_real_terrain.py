@@ -127,7 +127,7 @@ def make_figure(episode: int = 7) -> Path:
     import wisar_env
     from baselines import make_policy
     from baselines.evaluate import episode_grid, run_episode
-    from wisar_env.render import render_frame
+    from wisar_env.viz.frames import render_frame
 
     env = wisar_env.parallel_env("jacksboro")
     spec = episode_grid(env.unwrapped.config.target.profile.speed_pdf)[episode]

@@ -33,7 +33,7 @@ def test_the_graph_reader_sees_lazy_and_relative_imports(tmp_path: Path) -> None
     g = pg.graph()
     assert "wisar_env.core.step" in g["wisar_env.vector"]
     # WisarEnv.render imports the renderer inside the method; tests/oracle is not the package
-    assert "wisar_env.render" in g["wisar_env.env"]
+    assert "wisar_env.viz.frames" in g["wisar_env.env"]
     assert not any(m.startswith("tests") for m in g)
     # relative imports, at module level and inside a function
     src = tmp_path / "a.py"

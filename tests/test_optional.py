@@ -75,7 +75,7 @@ def test_geotiff_without_rasterio(without: Any, tmp_path: Path) -> None:
 
 
 def test_mp4_without_imageio(without: Any, tmp_path: Path) -> None:
-    from wisar_env.render import write_episode
+    from wisar_env.viz.frames import write_episode
 
     without("imageio_ffmpeg")
     frames = [np.zeros((8, 8, 3), np.uint8)] * 2

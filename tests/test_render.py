@@ -1,4 +1,4 @@
-"""Tests for wisar_env.render (frames, renderer, video) and wisar_env.figures."""
+"""Tests for wisar_env.viz.frames (frames, renderer, video) and wisar_env.viz.figures."""
 
 from __future__ import annotations
 
@@ -15,10 +15,11 @@ import numpy as np
 import pytest
 
 import wisar_env
-from wisar_env import draw, render
-from wisar_env.figures import FIGURES, FigureSettings, main, make_figures
 from wisar_env.prediction import contour_polylines
 from wisar_env.terrain import HeightMap
+from wisar_env.viz import draw
+from wisar_env.viz import frames as render
+from wisar_env.viz.figures import FIGURES, FigureSettings, main, make_figures
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -151,7 +152,7 @@ def test_renderer_modes(state: Any) -> None:
 def test_human_mode_draws_a_window_and_closes() -> None:
     code = (
         "import wisar_env, matplotlib.pyplot as plt\n"
-        "from wisar_env.render import Renderer\n"
+        "from wisar_env.viz.frames import Renderer\n"
         "env = wisar_env.parallel_env(scenario='tiny'); env.reset(seed=0)\n"
         "r = Renderer('human', size_px=(300, 300))\n"
         "assert r.render(env.unwrapped.world.snapshot()) is None\n"
@@ -196,7 +197,7 @@ def test_write_episode_mp4_names_the_missing_extra(tmp_path: Path) -> None:
 
 def test_import_does_not_load_matplotlib() -> None:
     code = (
-        "import sys, wisar_env.render, wisar_env.figures\n"
+        "import sys, wisar_env.viz.frames, wisar_env.viz.figures\n"
         "bad = [m for m in ('matplotlib', 'PIL') if m in sys.modules]\n"
         "assert not bad, bad\n"
     )
@@ -239,7 +240,7 @@ def test_markers_are_drawn_where_the_things_are(state: Any) -> None:
     (clear of each other, the obstacles and the shelters): the pixel under each robot has the
     robot colour, the one under the person the person's red, the LKP's the white of its star;
     and none of those colours where the same things would be with x and y swapped."""
-    from wisar_env.draw import ROBOT_COLOR, TARGET_COLOR
+    from wisar_env.viz.draw import ROBOT_COLOR, TARGET_COLOR
 
     size = (480, 360)
     robots = np.array([[-300.0, -200.0], [-300.0, 200.0], [330.0, 180.0], [260.0, -150.0]])

@@ -15,12 +15,15 @@ The package imports without matplotlib, torch or a display.
 
 from __future__ import annotations
 
+from wisar_env import _moved
 from wisar_env.config import EnvConfig
 from wisar_env.env import env, parallel_env, raw_env
 from wisar_env.scenarios import SCENARIOS, make_config
 from wisar_env.vector import VectorEnv, vector_env
 
 __version__ = "0.1.0"
+
+_moved.install()  # the old paths of moved modules, with a DeprecationWarning
 
 __all__ = [
     "SCENARIOS",

@@ -302,7 +302,7 @@ class WisarEnv(ParallelEnv[str, NDArray[np.float32], Any]):
         if self.world.sim is None:
             raise RuntimeError("render() called before reset()")
         if self._renderer is None:
-            from wisar_env.render import Renderer
+            from wisar_env.viz.frames import Renderer
 
             self._renderer = Renderer(self.render_mode)  # type: ignore[arg-type]
         return self._renderer.render(self.world.snapshot())  # type: ignore[no-any-return]

@@ -1,8 +1,8 @@
 """The figures in the manner of [M11] Figs. 2-6 and 9, and their registry :data:`FIGURES`.
 
-Each ``fig_*`` function takes a :class:`~wisar_env.figure_settings.FigureSettings` and returns a
+Each ``fig_*`` function takes a :class:`~wisar_env.viz.settings.FigureSettings` and returns a
 matplotlib ``Figure`` (no pyplot), drawn from the real prediction code;
-:mod:`wisar_env.figures` saves them (and re-exports every name here).
+:mod:`wisar_env.viz.figures` saves them (and re-exports every name here).
 """
 
 from __future__ import annotations
@@ -14,9 +14,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from wisar_env.draw import plot_marker, plot_obstacles, plot_terrain
-from wisar_env.figure_settings import LKP, FigureSettings, _flat, _model, _rugged
-from wisar_env.figure_style import (
+from wisar_env.lost_person import CHILD_1_6, DirectionPrior
+from wisar_env.prediction import IsoprobabilityModel, PredictionConfig, curve_fit_error
+from wisar_env.terrain import HeightMap, Obstacles
+from wisar_env.viz.draw import plot_marker, plot_obstacles, plot_terrain
+from wisar_env.viz.settings import LKP, FigureSettings, _flat, _model, _rugged
+from wisar_env.viz.style import (
     GREY_LINE,
     RAY_LINE,
     _draw,
@@ -25,9 +28,6 @@ from wisar_env.figure_style import (
     _label_levels,
     _legend,
 )
-from wisar_env.lost_person import CHILD_1_6, DirectionPrior
-from wisar_env.prediction import IsoprobabilityModel, PredictionConfig, curve_fit_error
-from wisar_env.terrain import HeightMap, Obstacles
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure

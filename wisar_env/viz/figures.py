@@ -1,10 +1,10 @@
 """Figures in the manner of [M11] Figs. 2-6 and 9: saving them, and their command line.
 
-:data:`FIGURES` (:mod:`wisar_env.figure_catalog`) names each ``fig_*`` function, which takes a
-:class:`FigureSettings` (:mod:`wisar_env.figure_settings`) and returns a matplotlib ``Figure``
+:data:`FIGURES` (:mod:`wisar_env.viz.catalog`) names each ``fig_*`` function, which takes a
+:class:`FigureSettings` (:mod:`wisar_env.viz.settings`) and returns a matplotlib ``Figure``
 drawn from the real prediction code (no pyplot); both are re-exported here.
 :func:`make_figures` saves them as PNGs and returns a caption per file.
-``python -m wisar_env.figures`` and ``docs/make_figures.py`` are thin command lines over
+``python -m wisar_env.viz.figures`` and ``docs/make_figures.py`` are thin command lines over
 :func:`main`. Matplotlib is imported inside the functions only.
 """
 
@@ -18,20 +18,20 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from wisar_env.figure_catalog import FIGURES
-from wisar_env.figure_catalog import curve_fit_errors as curve_fit_errors
-from wisar_env.figure_catalog import fig_clue as fig_clue
-from wisar_env.figure_catalog import fig_direction as fig_direction
-from wisar_env.figure_catalog import fig_fit_error as fig_fit_error
-from wisar_env.figure_catalog import fig_obstacles as fig_obstacles
-from wisar_env.figure_catalog import fig_rays_flat as fig_rays_flat
-from wisar_env.figure_catalog import fig_terrain_300 as fig_terrain_300
-from wisar_env.figure_catalog import fig_terrain_1800 as fig_terrain_1800
-from wisar_env.figure_settings import DEFAULT_SEED, FigureSettings
-from wisar_env.figure_settings import LKP as LKP
-from wisar_env.figure_style import GREY_LINE as GREY_LINE
-from wisar_env.figure_style import RAY_LINE as RAY_LINE
-from wisar_env.figure_style import SAMPLES as SAMPLES
+from wisar_env.viz.catalog import FIGURES
+from wisar_env.viz.catalog import curve_fit_errors as curve_fit_errors
+from wisar_env.viz.catalog import fig_clue as fig_clue
+from wisar_env.viz.catalog import fig_direction as fig_direction
+from wisar_env.viz.catalog import fig_fit_error as fig_fit_error
+from wisar_env.viz.catalog import fig_obstacles as fig_obstacles
+from wisar_env.viz.catalog import fig_rays_flat as fig_rays_flat
+from wisar_env.viz.catalog import fig_terrain_300 as fig_terrain_300
+from wisar_env.viz.catalog import fig_terrain_1800 as fig_terrain_1800
+from wisar_env.viz.settings import DEFAULT_SEED, FigureSettings
+from wisar_env.viz.settings import LKP as LKP
+from wisar_env.viz.style import GREY_LINE as GREY_LINE
+from wisar_env.viz.style import RAY_LINE as RAY_LINE
+from wisar_env.viz.style import SAMPLES as SAMPLES
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -92,7 +92,7 @@ def make_figures(
 
 
 def build_parser(prog: str, description: str, default_out: str) -> argparse.ArgumentParser:
-    """Command line shared by ``python -m wisar_env.figures`` and ``docs/make_figures.py``."""
+    """Command line shared by ``python -m wisar_env.viz.figures`` and ``docs/make_figures.py``."""
     p = argparse.ArgumentParser(prog=prog, description=description)
     p.add_argument("--out", default=default_out, help=f"output folder (default: {default_out})")
     p.add_argument(
@@ -134,4 +134,4 @@ def main(
 
 
 if __name__ == "__main__":
-    raise SystemExit(main(prog="python -m wisar_env.figures"))
+    raise SystemExit(main(prog="python -m wisar_env.viz.figures"))

@@ -1,6 +1,6 @@
 """What the model figures are computed on: :class:`FigureSettings`, the terrains and models.
 
-The settings of :mod:`wisar_env.figures` (re-exported there): the seed and grid of the
+The settings of :mod:`wisar_env.viz.figures` (re-exported there): the seed and grid of the
 procedural terrain, the curve-fit-error study; every figure puts the LKP at :data:`LKP`.
 """
 

@@ -1,6 +1,6 @@
 """The shared look of the model figures: the canvas, the framing, level labels and legend.
 
-Helpers of :mod:`wisar_env.figure_catalog` (no pyplot; matplotlib is imported inside the
+Helpers of :mod:`wisar_env.viz.catalog` (no pyplot; matplotlib is imported inside the
 functions only). Axes are in metres, x east, y north, equal aspect.
 """
 
@@ -11,8 +11,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from wisar_env.draw import plot_curves
 from wisar_env.prediction import Curves, contour_polylines
+from wisar_env.viz.draw import plot_curves
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

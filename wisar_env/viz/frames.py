@@ -5,7 +5,7 @@ in :data:`STATE_FIELDS` (``env.unwrapped.world.snapshot()``).
 Axes are in metres, x east, y north; height maps (``[row, col] = [y, x]``, row 0 south) are
 drawn with ``origin="lower"``. Matplotlib is imported inside functions only, so the package
 imports without it or a display; off-screen frames use the Agg canvas, never pyplot. The
-artists themselves (terrain, curves, markers) live in :mod:`wisar_env.draw`.
+artists themselves (terrain, curves, markers) live in :mod:`wisar_env.viz.draw`.
 
 Legend, as in [M11] §VI-B: black closed lines are the isoprobability curves, small black dots
 their control points; large dark dots are robots, the red "×" the target; light dots are clues
@@ -24,7 +24,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wisar_env.contours import Curves, contour_polylines
-from wisar_env.draw import (
+from wisar_env.terrain import HeightMap, Obstacles
+from wisar_env.viz.draw import (
     MARKERS,
     OBSTACLE_COLOR,
     OFF_MAP_COLOR,
@@ -47,7 +48,6 @@ from wisar_env.draw import (
     state_title,
     terrain_raster,
 )
-from wisar_env.terrain import HeightMap, Obstacles
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

@@ -1,9 +1,10 @@
 """Matplotlib artists for the search scene: terrain, curves, markers, obstacles, view bounds.
 
-The pieces that :mod:`wisar_env.render` composes into frames and :mod:`wisar_env.figures` into
-the model figures. Axes are in metres, x east, y north; height maps (``[row, col] = [y, x]``,
-row 0 south) are drawn with ``origin="lower"``. Matplotlib is imported inside functions only.
-The hill-shaded terrain is static per :class:`~wisar_env.terrain.HeightMap` and cached.
+The pieces that :mod:`wisar_env.viz.frames` composes into frames and
+:mod:`wisar_env.viz.figures` into the model figures. Axes are in metres, x east, y north;
+height maps (``[row, col] = [y, x]``, row 0 south) are drawn with ``origin="lower"``.
+Matplotlib is imported inside functions only. The hill-shaded terrain is static per
+:class:`~wisar_env.terrain.HeightMap` and cached.
 """
 
 from __future__ import annotations

@@ -1,0 +1,35 @@
+"""Modules that moved keep their old import paths for one release, with a warning
+(:mod:`wisar_env._moved`)."""
+
+from __future__ import annotations
+
+import importlib
+import subprocess
+import sys
+
+import pytest
+
+from wisar_env._moved import MOVED
+
+
+@pytest.mark.parametrize("old", sorted(MOVED))
+def test_an_old_path_is_the_new_module_and_warns(old: str) -> None:
+    sys.modules.pop(old, None)
+    with pytest.warns(DeprecationWarning, match=rf"{old} moved to {MOVED[old]}"):
+        mod = importlib.import_module(old)
+    assert mod is importlib.import_module(MOVED[old])
+
+
+def test_no_module_is_left_at_an_old_path() -> None:
+    home = importlib.import_module("wisar_env").__path__
+    for old in MOVED:
+        spec = importlib.machinery.PathFinder.find_spec(old.rsplit(".", 1)[1], home)
+        assert spec is None, f"{old} still has a file"
+
+
+def test_from_an_old_path_works_in_a_fresh_interpreter() -> None:
+    code = ("import warnings; warnings.simplefilter('error')\n"
+            "try:\n    from wisar_env.figures import FIGURES\n"
+            "except DeprecationWarning as e:\n    print('warned', e)\n")  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.startswith("warned wisar_env.figures moved to wisar_env.viz.figures")

@@ -1,0 +1,58 @@
+"""Old import paths of modules that moved, kept working for one release with a warning.
+
+``import wisar_env.render`` (0.1) still gives :mod:`wisar_env.viz.frames`, and warns that the
+path is deprecated; :data:`MOVED` lists every such path. A meta path finder installed by
+``wisar_env/__init__.py`` resolves them, so no stub module sits where the old one was.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.abc
+import importlib.machinery
+import sys
+import warnings
+from collections.abc import Sequence
+from types import ModuleType
+
+__all__ = ["MOVED", "install"]
+
+#: Old module path -> new (drop these in the release after 0.2).
+MOVED: dict[str, str] = {
+    "wisar_env.draw": "wisar_env.viz.draw",
+    "wisar_env.render": "wisar_env.viz.frames",
+    "wisar_env.figures": "wisar_env.viz.figures",
+    "wisar_env.figure_catalog": "wisar_env.viz.catalog",
+    "wisar_env.figure_settings": "wisar_env.viz.settings",
+    "wisar_env.figure_style": "wisar_env.viz.style",
+}
+
+
+class _Alias(importlib.abc.Loader):
+    def __init__(self, new: str) -> None:
+        self.new = new
+
+    def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType:
+        warnings.warn(
+            f"{spec.name} moved to {self.new}; the old path goes in the next release",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return importlib.import_module(self.new)
+
+    def exec_module(self, module: ModuleType) -> None:
+        """Nothing: the module is the new one, already executed."""
+
+
+class _Finder(importlib.abc.MetaPathFinder):
+    def find_spec(
+        self, fullname: str, path: Sequence[str] | None, target: ModuleType | None = None
+    ) -> importlib.machinery.ModuleSpec | None:
+        new = MOVED.get(fullname)
+        return None if new is None else importlib.machinery.ModuleSpec(fullname, _Alias(new))
+
+
+def install() -> None:
+    """Put the finder on ``sys.meta_path`` (once)."""
+    if not any(isinstance(f, _Finder) for f in sys.meta_path):
+        sys.meta_path.append(_Finder())
