@@ -15,11 +15,18 @@ from functools import cache, partial
 from importlib.metadata import entry_points
 from typing import Any, Protocol
 
-from baselines.basic_motion import BasicMotionPolicy
-from baselines.common import Policy, TeamView
-from baselines.nonprobabilistic import NonProbabilisticPolicy
-from baselines.reference import ParallelSweepPolicy, RandomPolicy
-from baselines.tasks import RunEnv
+from wisar_env._moved import install as _install_moves
+
+# the old paths of the scripted policies (0.1), kept for one release with a warning
+_install_moves({f"baselines.{m}": f"baselines.policies.{m}" for m in (
+    "basic_motion", "basic_motion_batch", "motion_kernels", "nonprobabilistic", "detours",
+    "reference")})  # fmt: skip
+
+from baselines.common import Policy, TeamView  # noqa: E402
+from baselines.policies.basic_motion import BasicMotionPolicy  # noqa: E402
+from baselines.policies.nonprobabilistic import NonProbabilisticPolicy  # noqa: E402
+from baselines.policies.reference import ParallelSweepPolicy, RandomPolicy  # noqa: E402
+from baselines.tasks import RunEnv  # noqa: E402
 
 __all__ = [
     "POLICIES",

@@ -11,8 +11,9 @@ The policy is a :class:`~baselines.contract.BatchPolicy` (``start(view, config, 
 :class:`training.policy.BatchPPOPolicy`, reads ``obs``, the robots' (B, n, D) observations),
 made from one policy per search by :func:`~baselines.contract.as_batch`.
 Basic motion, non-probabilistic, sweep and random are written for arrays only
-(:class:`~baselines.basic_motion_batch.BatchBasicMotion`,
-:class:`~baselines.reference.BatchSweepPolicy`, :class:`~baselines.reference.BatchRandomPolicy`,
+(:class:`~baselines.policies.basic_motion_batch.BatchBasicMotion`,
+:class:`~baselines.policies.reference.BatchSweepPolicy`,
+:class:`~baselines.policies.reference.BatchRandomPolicy`,
 given by the policy's ``batched(policies)``; in a single env the same code runs for one
 search, :class:`~baselines.contract.OneSearch`). A policy of one's own with
 ``start(view, config, seed)`` / ``velocities(view)`` runs through :class:`PerSearch`, one

@@ -14,7 +14,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from baselines.motion_kernels import towards_all
+from baselines.policies.motion_kernels import towards_all
 from wisar_env._jit import arg
 from wisar_env.contours import Curves, contour_polylines
 from wisar_env.core.view import TeamViewBatch, team_view
@@ -97,7 +97,7 @@ def velocity_towards(
     positions_m: NDArray[np.float64], goals_m: NDArray[np.float64], speed_mps: float, dt_s: float
 ) -> NDArray[np.float64]:
     """(..., 2) actions (fractions of max speed) reaching each goal in one step if possible
-    (the policies' kernel :func:`~baselines.motion_kernels.towards`, row by row)."""
+    (the policies' kernel :func:`~baselines.policies.motion_kernels.towards`, row by row)."""
     pos, goals = np.broadcast_arrays(positions_m, goals_m)
     out = np.empty(pos.shape)
     towards_all(arg(pos.reshape(-1, 2)), arg(goals.reshape(-1, 2)), speed_mps * dt_s,

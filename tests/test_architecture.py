@@ -96,7 +96,7 @@ def test_the_published_graph_is_current() -> None:
 #: Functions whose code (docstring aside) is over :data:`MAX_LINES`: compiled kernels whose
 #: loops #30's composed step reworks. The list may only shrink.
 LONG_KERNELS = {
-    "baselines/motion_kernels.py:act_step",
+    "baselines/policies/motion_kernels.py:act_step",
     "wisar_env/contours.py:_density",
     "wisar_env/core/observe.py:_observe",
 }

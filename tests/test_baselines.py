@@ -11,17 +11,17 @@ from hypothesis import strategies as st
 
 import wisar_env
 from baselines import POLICIES, make_policy
-from baselines.basic_motion import (
+from baselines.common import TeamView
+from baselines.evaluate import EpisodeSpec, run_episode
+from baselines.policies.basic_motion import (
     BasicMotionPolicy,
     circle_tangent_cw,
     clockwise_tangent,
     nearest_on_polyline,
 )
-from baselines.common import TeamView
-from baselines.detours import arc_waypoints
-from baselines.evaluate import EpisodeSpec, run_episode
-from baselines.nonprobabilistic import NonProbabilisticPolicy, random_circle_curves
-from baselines.reference import sweep_waypoints
+from baselines.policies.detours import arc_waypoints
+from baselines.policies.nonprobabilistic import NonProbabilisticPolicy, random_circle_curves
+from baselines.policies.reference import sweep_waypoints
 
 
 # ------------------------------------------------------------------------ detour geometry
@@ -77,7 +77,7 @@ def test_polyline_helpers() -> None:
 def test_kernel_helpers_match_numpy() -> None:
     """The kernels' sum is numpy's pairwise sum bit for bit (the inner robot's spiral limit is
     a mean over the polyline), and a planned detour always fits the route buffer."""
-    from baselines.motion_kernels import arc_route, arc_route_capacity
+    from baselines.policies.motion_kernels import arc_route, arc_route_capacity
     from wisar_env.pairwise import pairwise_sum
 
     rng = np.random.default_rng(3)
@@ -274,7 +274,7 @@ def _shelter_trips(seeds: range) -> tuple[int, int, int, int]:
     """Play basic motion on ``paper_example`` and follow every shelter trip: (started,
     finished at the shelter, ended because the shelter left the 100 % curve, still under way
     when the episode ended)."""
-    from baselines.basic_motion import SHELTER, _inside
+    from baselines.policies.basic_motion import SHELTER, _inside
 
     env = wisar_env.parallel_env()
     policy = BasicMotionPolicy()

@@ -233,7 +233,7 @@ def test_a_policy_source_of_another_package(
     ``training`` registers ``ppo``): ``PREFIX:PATH`` then loads through its source, and
     ``wisar-eval`` runs on the env saved with it."""
     import baselines
-    from baselines.reference import RandomPolicy
+    from baselines.policies.reference import RandomPolicy
     from baselines.tasks import RunEnv
 
     class Source:  # what the entry point names

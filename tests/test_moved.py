@@ -9,6 +9,7 @@ import sys
 
 import pytest
 
+import baselines  # noqa: F401  (registers its moves)
 from wisar_env._moved import MOVED
 
 
@@ -21,10 +22,11 @@ def test_an_old_path_is_the_new_module_and_warns(old: str) -> None:
 
 
 def test_no_module_is_left_at_an_old_path() -> None:
-    home = importlib.import_module("wisar_env").__path__
+    assert {old.split(".")[0] for old in MOVED} == {"wisar_env", "baselines"}
     for old in MOVED:
-        spec = importlib.machinery.PathFinder.find_spec(old.rsplit(".", 1)[1], home)
-        assert spec is None, f"{old} still has a file"
+        package, name = old.rsplit(".", 1)
+        home = importlib.import_module(package).__path__
+        assert importlib.machinery.PathFinder.find_spec(name, home) is None, old
 
 
 def test_from_an_old_path_works_in_a_fresh_interpreter() -> None:

@@ -1,6 +1,6 @@
 """The paper's basic motion strategy as a teacher beside a training env's searches.
 
-A :class:`Teacher` runs :class:`~baselines.basic_motion_batch.BatchBasicMotion` on the
+A :class:`Teacher` runs :class:`~baselines.policies.basic_motion_batch.BatchBasicMotion` on the
 searches of a :class:`wisar_env.vector.VectorEnv` while something else drives them: at every
 step it says what basic motion would do *from the state the searches are in*, its memory (curve
 assignments, modes, detours) following the trajectory actually played. That one object serves

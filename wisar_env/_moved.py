@@ -12,12 +12,13 @@ import importlib.abc
 import importlib.machinery
 import sys
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from types import ModuleType
 
 __all__ = ["MOVED", "install"]
 
-#: Old module path -> new (drop these in the release after 0.2).
+#: Old module path -> new (drop these in the release after 0.2); other packages of the project
+#: add theirs with :func:`install`.
 MOVED: dict[str, str] = {
     "wisar_env.draw": "wisar_env.viz.draw",
     "wisar_env.render": "wisar_env.viz.frames",
@@ -52,7 +53,9 @@ class _Finder(importlib.abc.MetaPathFinder):
         return None if new is None else importlib.machinery.ModuleSpec(fullname, _Alias(new))
 
 
-def install() -> None:
-    """Put the finder on ``sys.meta_path`` (once)."""
+def install(moves: Mapping[str, str] | None = None) -> None:
+    """Put the finder on ``sys.meta_path`` (once), with ``moves`` (old path -> new) added to
+    :data:`MOVED`."""
+    MOVED.update(moves or {})
     if not any(isinstance(f, _Finder) for f in sys.meta_path):
         sys.meta_path.append(_Finder())

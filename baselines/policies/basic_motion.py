@@ -16,7 +16,7 @@ with detours layered on top:
 
 * an obstacle on the course (known a priori, or met and thereby made known) is rounded on the
   shorter side from where the course enters it to where the extended course emerges, the whole
-  arc planned before moving (`baselines.detours`);
+  arc planned before moving (`baselines.policies.detours`);
 * robots on the two curves nearest a shelter, within ``shelter_radius_m`` of it, go and
   inspect it (the nearest such robot of each curve), then return to their curves (§IV-E).
   A trip once started is finished even if the curves change meanwhile, unless the shelter
@@ -36,10 +36,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from baselines.basic_motion_batch import BatchBasicMotion
 from baselines.common import TeamView
 from baselines.contract import Batchable, OneSearch
-from baselines.motion_kernels import (
+from baselines.policies.basic_motion_batch import BatchBasicMotion
+from baselines.policies.motion_kernels import (
     CIRCLE,
     INNER,
     RETURN,
@@ -69,7 +69,7 @@ __all__ = [
 def nearest_on_polyline(
     points_m: NDArray[np.float64], polyline_m: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    """Nearest point of a closed polyline to each point (:func:`~baselines.motion_kernels.
+    """Nearest point of a closed polyline to each point (:func:`~baselines.policies.motion_kernels.
     nearest_on`).
 
     Args:
@@ -181,7 +181,7 @@ def shelter_inspectors(
 ) -> list[int]:
     """Robots sent to inspect a shelter (§IV-E of [M11]): on each of the two curves nearest
     to it, the nearest free robot of that curve, if it is within ``radius_m``
-    (:func:`~baselines.motion_kernels.shelter_pick`).
+    (:func:`~baselines.policies.motion_kernels.shelter_pick`).
 
     Args:
         shelter_m: (2,) the shelter.

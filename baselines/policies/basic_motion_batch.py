@@ -1,15 +1,16 @@
 """The basic motion strategy (and its non-probabilistic variant) for ``B`` searches at once.
 
-:class:`BatchBasicMotion` is the strategy of :mod:`baselines.basic_motion` (see its module
+:class:`BatchBasicMotion` is the strategy of :mod:`baselines.policies.basic_motion` (see its module
 docstring for the rules, detours and shelter trips), its only implementation:
-:class:`~baselines.basic_motion.BasicMotionPolicy` holds the settings and the hooks
+:class:`~baselines.policies.basic_motion.BasicMotionPolicy` holds the settings and the hooks
 (``curves_for`` / ``_prepare``: the non-probabilistic variant's random circles) and runs this
 class for its one search. The memory is in arrays: curve assignments, modes, goals,
 inner-spiral radii, shelter trips and inspection times are (B, n) / (B, s) arrays, detour
 routes a (B, n, R, 2) waypoint buffer (R: the longest route round the scenario's largest
 obstacle) with a head pointer. A decision is one compiled kernel call
-(:func:`baselines.motion_kernels.act_step`: every robot's velocity, mode change and detour),
-after one (:func:`~baselines.motion_kernels.new_curves`) for the searches whose curves changed
+(:func:`baselines.policies.motion_kernels.act_step`: every robot's velocity, mode change and
+detour), after one (:func:`~baselines.policies.motion_kernels.new_curves`) for the searches
+whose curves changed
 (recalls, the way back to the curves, shelter dispatch), whose new polylines come from the
 policy's ``curves_for`` hook in Python. A search's actions do not depend on the other
 searches of its batch (tested through :func:`baselines.batch.run_batch` against one env per
@@ -25,7 +26,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from baselines.common import TeamView
-from baselines.motion_kernels import INNER, RETURN, act_step, arc_route_capacity, new_curves
+from baselines.policies.motion_kernels import (
+    INNER,
+    RETURN,
+    act_step,
+    arc_route_capacity,
+    new_curves,
+)
 from wisar_env._jit import arg
 from wisar_env.config import EnvConfig
 from wisar_env.contours import Curves, contour_polylines
@@ -37,7 +44,8 @@ __all__ = ["BatchBasicMotion", "MotionSettings"]
 
 class MotionSettings(Protocol):
     """What :class:`BatchBasicMotion` reads of one search's scalar policy: the settings and the
-    two hooks of :class:`~baselines.basic_motion.BasicMotionPolicy` (see its attributes)."""
+    two hooks of :class:`~baselines.policies.basic_motion.BasicMotionPolicy` (see its
+    attributes)."""
 
     name: str
     shelter_radius_m: float

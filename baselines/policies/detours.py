@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from baselines.motion_kernels import arc_route, arc_route_capacity
+from baselines.policies.motion_kernels import arc_route, arc_route_capacity
 
 __all__ = ["arc_waypoints"]
 
@@ -45,7 +45,7 @@ def arc_waypoints(
     (``side="shorter"``) or the clockwise / counter-clockwise one (``"cw"`` / ``"ccw"``). The
     angular step keeps every chord outside the obstacle itself. The last waypoint is the
     emergence point pushed out to the grown circle. The compiled
-    :func:`baselines.motion_kernels.arc_route` computes them (the strategy's detours too).
+    :func:`baselines.policies.motion_kernels.arc_route` computes them (the strategy's detours too).
 
     Args:
         center_m: (2,) obstacle centre.

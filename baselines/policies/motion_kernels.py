@@ -1,6 +1,8 @@
-"""Compiled kernels of the basic motion strategy ([M11] §IV; :mod:`baselines.basic_motion`).
+"""Compiled kernels of the basic motion strategy ([M11] §IV;
+:mod:`baselines.policies.basic_motion`).
 
-Two batched kernels carry the strategy of :class:`~baselines.basic_motion_batch.BatchBasicMotion`,
+Two batched kernels carry the strategy of
+:class:`~baselines.policies.basic_motion_batch.BatchBasicMotion`,
 each a loop over searches and robots in scalar code:
 
 * :func:`act_step`, once per decision: each live robot's velocity from its mode (back to its
@@ -14,7 +16,8 @@ each a loop over searches and robots in scalar code:
 The scalar helpers they share (nearest point of a closed polyline, its clockwise tangent, the
 even-odd inside test, the first circle a course enters, the detour arc, the shelter
 inspectors) live here too, as numba's cache knows only the file of the kernel it compiled;
-the public functions of :mod:`baselines.basic_motion` and :mod:`baselines.detours` call them.
+the public functions of :mod:`baselines.policies.basic_motion` and
+:mod:`baselines.policies.detours` call them.
 Each helper does the arithmetic of the numpy code it replaced, operation for operation (the
 same results bit for bit: no fused multiply-adds, sums in numpy's order).
 """
@@ -139,7 +142,7 @@ def arc_route(
     clearance: float, side: int, out: F64,
 ) -> int:  # fmt: skip
     """Detour waypoints round the circle ``(cx, cy, radius)`` from near ``(sx, sy)`` to where
-    the course along ``(hx, hy)`` emerges (:func:`baselines.detours.arc_waypoints`), on the
+    the course along ``(hx, hy)`` emerges (:func:`baselines.policies.detours.arc_waypoints`), on the
     circle grown by ``clearance``; ``side`` 0: the shorter side, -1: clockwise, 1:
     counter-clockwise. Writes them into ``out[:w]`` and returns ``w`` (>= 1; ``out`` holds
     :func:`arc_route_capacity` rows)."""
