@@ -70,7 +70,7 @@ NOT_RUN: dict[str, str] = {
     "python -m training.imitation --config training/configs/imitation.toml": "the DAgger run "
     "(10 minutes); it runs small in tests/test_teacher.py",
     "python bench/bench_learner.py": "times the four learners on 560 sub-environments (2-3 "
-    "minutes a thread count); it runs small in tests/test_torch_ppo.py",
+    "minutes a thread count); it runs small in tests/test_torch_ppo.py (slow)",
     "wisar-train --config training/configs/imitation.toml": "PPO from the imitation (12 "
     "minutes); policy.init and the anchor run small in tests/test_teacher.py",
 }

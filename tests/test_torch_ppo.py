@@ -245,6 +245,7 @@ def test_wisar_train_with_the_torch_learner_writes_a_model_the_evaluators_play(
     assert make_policy(f"ppo:{out}").num_timesteps >= 400
 
 
+@pytest.mark.slow  # 40 s: four learners built and run (make test-slow, in CI)
 def test_the_learner_bench_times_the_four_learners(capsys: pytest.CaptureFixture[str]) -> None:
     import runpy
 
