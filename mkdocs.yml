@@ -22,6 +22,7 @@ nav:
   - Scaling out on Ray: scaling.md
   - Benchmarks: benchmarks.md
   - Architecture: architecture.md
+  - Extending it: extending.md
   - Testing: testing.md
   - API:
       - Public names: api.md
