@@ -96,6 +96,40 @@ def test_the_update_s_sequence_pass_reproduces_the_rollout(gru: int) -> None:
         assert float(ro.h0.abs().max()) > 0.0
 
 
+@pytest.mark.parametrize("gru", [0, 8])
+def test_a_time_limit_adds_the_final_observation_s_value(gru: int) -> None:
+    """At a truncation the stored reward is the env's plus gamma V(final observation), the
+    value taken with the hidden state the step left; elsewhere it is the env's."""
+    model = _model(gru_hidden_size=gru, net_arch=[16, 16])
+    seen: list[tuple[np.ndarray, list[dict]]] = []
+    step_wait = model.env.step_wait
+
+    def spy():  # type: ignore[no-untyped-def]
+        out = step_wait()
+        seen.append((out[1].copy(), out[3]))
+        return out
+
+    model.env.step_wait = spy  # type: ignore[method-assign]
+    for _ in range(4):  # the tiny episodes (20 steps) end inside these rollouts
+        seen.clear()
+        h = model._h.clone()
+        _collect(model)
+        cut = 0
+        for t, (env_rewards, infos) in enumerate(seen):
+            starts = model.rollout.starts[t]
+            h = model.net.step(model.rollout.obs[t], h, starts)[3] if gru else h
+            want = torch.as_tensor(env_rewards).clone()
+            for i, info in enumerate(infos):
+                if info.get("TimeLimit.truncated"):
+                    final = torch.as_tensor(info["terminal_observation"])[None]
+                    with torch.no_grad():
+                        v = model.net.value(final, h[i : i + 1], torch.zeros(1))
+                    want[i] += 0.99 * float(v)
+                    cut += 1
+            torch.testing.assert_close(model.rollout.rewards[t], want, rtol=1e-6, atol=1e-5)
+    assert cut > 0, "no episode hit the time limit"
+
+
 def test_gae_is_sb3_s_rollout_buffer() -> None:
     from stable_baselines3.common.buffers import RolloutBuffer
 

@@ -163,6 +163,11 @@ class GRUPolicy(nn.Module):
         actions = mean if deterministic else dist.sample()
         return actions, value, dist.log_prob(actions).sum(-1), h
 
+    def value(self, obs: Tensor, h: Tensor, starts: Tensor) -> Tensor:
+        """The values (B) of one step of ``B`` robots (no action drawn)."""
+        x, _ = self.features(obs[None], starts[None], h)
+        return self.heads(x[0])[1]
+
     def evaluate_sequence(
         self, obs: Tensor, starts: Tensor, h0: Tensor, actions: Tensor
     ) -> tuple[Tensor, Tensor, Tensor]:

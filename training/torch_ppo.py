@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from numpy.typing import NDArray
 from torch import Tensor
 
 __all__ = ["FeedForward", "PPOSettings", "TorchPPO", "gae"]
@@ -87,6 +88,9 @@ class FeedForward:
         actions, values, logp = self.policy(obs)
         return actions, values.squeeze(-1), logp, h
 
+    def value(self, obs: Tensor, h: Tensor, starts: Tensor) -> Tensor:
+        return self.policy.predict_values(obs).squeeze(-1)
+
     def evaluate_sequence(
         self, obs: Tensor, starts: Tensor, h0: Tensor, actions: Tensor
     ) -> tuple[Tensor, Tensor, Tensor]:
@@ -131,8 +135,7 @@ class Rollout:
         self.values, self.logp, self.rewards, self.starts = (torch.zeros(n_steps, m)
                                                              for _ in range(4))  # fmt: skip
         self.h0 = torch.zeros(m, hidden)
-        self.adv = torch.zeros(n_steps, m)
-        self.returns = torch.zeros(n_steps, m)
+        self.adv = self.returns = torch.empty(0)  # (T, M), from :func:`gae` after the rollout
 
 
 class TorchPPO:
@@ -234,37 +237,41 @@ class TorchPPO:
             self.env.step_async(torch.clamp(actions, self._low, self._high).numpy())
             obs, rewards, dones, infos = self.env.step_wait()
             self.num_timesteps += self.env.num_envs
-            rewards = torch.as_tensor(rewards) + self._truncation_values(dones, infos, h)
-            ro.rewards[t] = rewards
+            ro.rewards[t] = torch.as_tensor(rewards)
+            ended = np.flatnonzero(dones)
+            if ended.size:
+                self._book(ended, infos)
+                self._bootstrap(ro.rewards[t], ended, infos, h)
             self._obs, self._h = torch.as_tensor(obs), h
             self._starts = torch.as_tensor(dones, dtype=torch.float32)
             cb.update_locals(locals())
             if not cb.on_step():
                 return False
         with torch.no_grad():
-            _, last, _, _ = net.step(self._obs, self._h, self._starts)
+            last = net.value(self._obs, self._h, self._starts)
         ro.adv, ro.returns = gae(ro.rewards, ro.values, ro.starts, last, self._starts,
                                  self.settings.gamma, self.settings.gae_lambda)  # fmt: skip
         cb.on_rollout_end()
         return True
 
-    def _truncation_values(self, dones: Any, infos: list[dict[str, Any]], h: Tensor) -> Tensor:
-        """(M,) ``gamma * V(final observation)`` of the robots whose episode hit the time limit
-        (0 elsewhere), with the hidden state the step left; the episode statistics booked."""
-        extra = torch.zeros(len(infos))
-        ended = np.flatnonzero(dones)
-        cut = [int(i) for i in ended if infos[i].get("TimeLimit.truncated", False)]
+    def _book(self, ended: NDArray[np.intp], infos: list[dict[str, Any]]) -> None:
+        """The finished episodes' statistics (in the first robot's info of each copy)."""
         for i in ended:
-            info = infos[i]
-            if "episode" in info:
-                self.ep_info_buffer.append(info["episode"])
-                self.ep_success_buffer.append(bool(info.get("is_success", False)))
+            if "episode" in infos[i]:
+                self.ep_info_buffer.append(infos[i]["episode"])
+                self.ep_success_buffer.append(bool(infos[i].get("is_success", False)))
+
+    def _bootstrap(
+        self, rewards: Tensor, ended: NDArray[np.intp], infos: list[dict[str, Any]], h: Tensor
+    ) -> None:
+        """Add ``gamma * V(final observation)`` to the rewards (in place) of the robots whose
+        episode hit the time limit, with the hidden state the step left."""
+        cut = [int(i) for i in ended if infos[i].get("TimeLimit.truncated", False)]
         if cut:
             final = torch.as_tensor(np.stack([infos[i]["terminal_observation"] for i in cut]))
             with torch.no_grad():
-                _, v, _, _ = self.net.step(final, h[cut], torch.zeros(len(cut)))
-            extra[cut] = self.settings.gamma * v
-        return extra
+                v = self.net.value(final, h[cut], torch.zeros(len(cut)))
+            rewards[cut] += self.settings.gamma * v
 
     # ------------------------------------------------------------------ update
     def update(self) -> None:
