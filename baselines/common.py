@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 
 from baselines.policies.motion_kernels import towards_all
 from wisar_env._jit import arg
+from wisar_env._moved import moved_names
 from wisar_env.contours import Curves, contour_polylines
 from wisar_env.core.view import TeamViewBatch, team_view
 
@@ -127,3 +128,7 @@ def one_search_view(env: Any) -> TeamViewBatch:
     """The env's search as a one-search :class:`~wisar_env.core.view.TeamViewBatch`."""
     world = env.unwrapped.world
     return team_view(world.params, world.sim)
+
+
+#: ``baselines.common.OneSearch`` (0.1) is :class:`baselines.contract.OneSearch`.
+__getattr__ = moved_names(__name__, {"OneSearch": "baselines.contract"})

@@ -32,7 +32,7 @@ LAYER_NAMES = ("foundations", "model", "core", "shells", "baselines", "training"
 LAYERS: tuple[tuple[str, ...], ...] = (
     tuple(
         f"wisar_env.{m}"
-        for m in ["_checks", "_jit", "_optional", "io", "seeding", "pairwise", "geometry"]
+        for m in ["_checks", "_jit", "_moved", "_optional", "io", "seeding", "pairwise", "geometry"]
     ),
     tuple(
         f"wisar_env.{m}"

@@ -35,3 +35,22 @@ def test_from_an_old_path_works_in_a_fresh_interpreter() -> None:
             "except DeprecationWarning as e:\n    print('warned', e)\n")  # fmt: skip
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.startswith("warned wisar_env.figures moved to wisar_env.viz.figures")
+
+
+@pytest.mark.parametrize(
+    ("old", "name", "new"),
+    [
+        ("wisar_env.terrain", "validate_layout", "wisar_env.layout"),
+        ("wisar_env.lost_person", "read_profile", "wisar_env.profile_files"),
+        ("wisar_env.lost_person", "load_profile", "wisar_env.profile_files"),
+        ("baselines.common", "OneSearch", "baselines.contract"),
+    ],
+)
+def test_a_name_that_moved_out_of_a_module_warns_and_is_the_new_one(
+    old: str, name: str, new: str
+) -> None:
+    with pytest.warns(DeprecationWarning, match=rf"{old}\.{name} moved to {new}\.{name}"):
+        got = getattr(importlib.import_module(old), name)
+    assert got is getattr(importlib.import_module(new), name)
+    with pytest.raises(AttributeError, match="no attribute 'nowhere'"):
+        importlib.import_module(old).nowhere  # noqa: B018

@@ -2,7 +2,9 @@
 
 ``import wisar_env.render`` (0.1) still gives :mod:`wisar_env.viz.frames`, and warns that the
 path is deprecated; :data:`MOVED` lists every such path. A meta path finder installed by
-``wisar_env/__init__.py`` resolves them, so no stub module sits where the old one was.
+``wisar_env/__init__.py`` resolves them, so no stub module sits where the old one was. A name
+that moved out of a module that stayed is served by :func:`moved_names` (a module
+``__getattr__``).
 """
 
 from __future__ import annotations
@@ -12,10 +14,11 @@ import importlib.abc
 import importlib.machinery
 import sys
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from types import ModuleType
+from typing import Any
 
-__all__ = ["MOVED", "install"]
+__all__ = ["MOVED", "install", "moved_names"]
 
 #: Old module path -> new (drop these in the release after 0.2); other packages of the project
 #: add theirs with :func:`install`.
@@ -59,3 +62,26 @@ def install(moves: Mapping[str, str] | None = None) -> None:
     MOVED.update(moves or {})
     if not any(isinstance(f, _Finder) for f in sys.meta_path):
         sys.meta_path.append(_Finder())
+
+
+def moved_names(module: str, names: Mapping[str, str]) -> Callable[[str], Any]:
+    """A module ``__getattr__`` for names that moved out of ``module``: ``names`` maps each
+    to its new module, imported when first asked for (by name, so no import cycle), with a
+    DeprecationWarning.
+
+    Raises:
+        AttributeError: For any other name (as a module does).
+    """
+
+    def __getattr__(name: str) -> Any:
+        new = names.get(name)
+        if new is None:
+            raise AttributeError(f"module {module!r} has no attribute {name!r}")
+        warnings.warn(
+            f"{module}.{name} moved to {new}.{name}; the old path goes in the next release",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return getattr(importlib.import_module(new), name)
+
+    return __getattr__

@@ -32,6 +32,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from wisar_env._moved import moved_names
+
 if TYPE_CHECKING:
     from scipy.stats import rv_continuous
 
@@ -519,3 +521,9 @@ CHILD_7_12 = LostPersonProfile(
 PROFILES: dict[str, LostPersonProfile] = {
     p.name: p for p in (CHILD_1_6, HIKER, DEMENTIA, CHILD_7_12)
 }
+
+
+#: ``read_profile`` / ``load_profile`` (0.1) are :mod:`wisar_env.profile_files`'.
+__getattr__ = moved_names(
+    __name__, {"read_profile": "wisar_env.profile_files", "load_profile": "wisar_env.profile_files"}
+)

@@ -30,6 +30,7 @@ from wisar_env._checks import (
     readonly,
     real_pair,
 )
+from wisar_env._moved import moved_names
 from wisar_env.obstacles import Obstacles  # re-exported (defined there)
 from wisar_env.terrain_files import read_heightmap
 
@@ -372,3 +373,7 @@ class HeightMap:
         xmin, xmax, ymin, ymax = self.extent_m
         x, y = pts[..., 0], pts[..., 1]
         return np.asarray((x >= xmin) & (x <= xmax) & (y >= ymin) & (y <= ymax))
+
+
+#: ``wisar_env.terrain.validate_layout`` (0.1) is :func:`wisar_env.layout.validate_layout`.
+__getattr__ = moved_names(__name__, {"validate_layout": "wisar_env.layout"})
