@@ -9,7 +9,7 @@ found).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -131,4 +131,5 @@ def one_search_view(env: Any) -> TeamViewBatch:
 
 
 #: ``baselines.common.OneSearch`` (0.1) is :class:`baselines.contract.OneSearch`.
-__getattr__ = moved_names(__name__, {"OneSearch": "baselines.contract"})
+if not TYPE_CHECKING:  # mypy keeps checking every other name of the module
+    __getattr__ = moved_names(__name__, {"OneSearch": "baselines.contract"})

@@ -524,6 +524,8 @@ PROFILES: dict[str, LostPersonProfile] = {
 
 
 #: ``read_profile`` / ``load_profile`` (0.1) are :mod:`wisar_env.profile_files`'.
-__getattr__ = moved_names(
-    __name__, {"read_profile": "wisar_env.profile_files", "load_profile": "wisar_env.profile_files"}
-)
+if not TYPE_CHECKING:  # mypy keeps checking every other name of the module
+    __getattr__ = moved_names(
+        __name__,
+        {"read_profile": "wisar_env.profile_files", "load_profile": "wisar_env.profile_files"},
+    )

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -376,4 +376,5 @@ class HeightMap:
 
 
 #: ``wisar_env.terrain.validate_layout`` (0.1) is :func:`wisar_env.layout.validate_layout`.
-__getattr__ = moved_names(__name__, {"validate_layout": "wisar_env.layout"})
+if not TYPE_CHECKING:  # mypy keeps checking every other name of the module
+    __getattr__ = moved_names(__name__, {"validate_layout": "wisar_env.layout"})
