@@ -17,16 +17,25 @@ from typing import Any, Protocol
 
 from wisar_env._moved import install as _install_moves
 
-# the old paths of the scripted policies (0.1), kept for one release with a warning
-_install_moves({f"baselines.{m}": f"baselines.policies.{m}" for m in (
-    "basic_motion", "basic_motion_batch", "motion_kernels", "nonprobabilistic", "detours",
-    "reference")})  # fmt: skip
+# the old paths (0.1) of the modules now in policies/, evaluation/ and studies/, kept for one
+# release with a warning
+_install_moves({
+    **{f"baselines.{m}": f"baselines.policies.{m}" for m in (
+        "basic_motion", "basic_motion_batch", "motion_kernels", "nonprobabilistic", "detours",
+        "reference")},
+    "baselines.common": "baselines.policies.team",
+    **{f"baselines.{m}": f"baselines.evaluation.{m}" for m in (
+        "batch", "benchmark", "episodes", "metrics", "outputs", "plots", "ray_backend",
+        "render", "report", "runner", "stats", "summarise", "tasks", "worker")},
+    "baselines.robustness": "baselines.studies.robustness",
+    "baselines.cases": "baselines.studies.cases",
+})  # fmt: skip
 
-from baselines.common import Policy, TeamView  # noqa: E402
+from baselines.evaluation.tasks import RunEnv  # noqa: E402
 from baselines.policies.basic_motion import BasicMotionPolicy  # noqa: E402
 from baselines.policies.nonprobabilistic import NonProbabilisticPolicy  # noqa: E402
 from baselines.policies.reference import ParallelSweepPolicy, RandomPolicy  # noqa: E402
-from baselines.tasks import RunEnv  # noqa: E402
+from baselines.policies.team import Policy, TeamView  # noqa: E402
 
 __all__ = [
     "POLICIES",

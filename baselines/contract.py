@@ -1,9 +1,9 @@
 """The one policy contract: a policy for ``B`` searches at once on the batched core.
 
 Every evaluator drives a :class:`BatchPolicy`: the batched evaluator
-(:func:`baselines.batch.run_batch`, which the benchmark, validation and the Ray backend run),
-and the single env through :class:`~baselines.contract.OneSearch` (the same batched code for its
-one search). A policy of one's own that thinks one search at a time is a
+(:func:`baselines.evaluation.batch.run_batch`, which the benchmark, validation and the Ray backend
+run), and the single env through :class:`~baselines.contract.OneSearch` (the same batched code for
+its one search). A policy of one's own that thinks one search at a time is a
 :class:`SearchPolicy`, which :class:`~baselines.contract.PerSearch` adapts to the contract.
 :func:`as_batch` is where the two meet::
 
@@ -25,7 +25,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
-from baselines.common import TeamView, one_search_view
+from baselines.policies.team import TeamView, one_search_view
 from wisar_env.config import EnvConfig
 from wisar_env.core.view import TeamViewBatch
 

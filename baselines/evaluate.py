@@ -47,19 +47,19 @@ from typing import Any
 
 import wisar_env
 from baselines import make_policy, policy_source
-from baselines.episodes import (
+from baselines.evaluation.episodes import (
     EpisodeResult,
     EpisodeSpec,
     episode_grid,
     run_episode,
     stratified_slice,
 )
-from baselines.outputs import WriteError, failure_line, naming, write_text
-from baselines.report import markdown_table, summarise, summarise_paired, write_outputs
-from baselines.runner import AUTO_BATCH, WorkerDied, evaluate
-from baselines.tasks import RunEnv, Task, TaskKey
+from baselines.evaluation.io import JsonLines, check_writable, read_json_lines
+from baselines.evaluation.outputs import WriteError, failure_line, naming, write_text
+from baselines.evaluation.report import markdown_table, summarise, summarise_paired, write_outputs
+from baselines.evaluation.runner import AUTO_BATCH, WorkerDied, evaluate
+from baselines.evaluation.tasks import RunEnv, Task, TaskKey
 from wisar_env._optional import MissingExtraError
-from wisar_env.io import JsonLines, check_writable, read_json_lines
 
 __all__ = [
     "EpisodeResult",

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from wisar_env.io import atomic_write_text
+from baselines.evaluation.io import atomic_write_text
 
 ROOT = Path(__file__).resolve().parents[1]
 TILE = ROOT / "wisar_env" / "data" / "jacksboro_utm16n_20m.npz"

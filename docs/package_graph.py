@@ -27,12 +27,14 @@ ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("wisar_env", "baselines", "training")
 
 #: The layers' names, in the order of :data:`LAYERS`.
-LAYER_NAMES = ("foundations", "model", "core", "shells", "baselines", "training")
+LAYER_NAMES = (
+    "foundations", "model", "core", "shells", "policies", "evaluation", "studies", "training",
+)  # fmt: skip
 #: Layers, lowest first: a module's layer is that of the longest prefix listed.
 LAYERS: tuple[tuple[str, ...], ...] = (
     tuple(
         f"wisar_env.{m}"
-        for m in ["_checks", "_jit", "_moved", "_optional", "io", "seeding", "pairwise", "geometry"]
+        for m in ["_checks", "_jit", "_moved", "_optional", "seeding", "pairwise", "geometry"]
     ),
     tuple(
         f"wisar_env.{m}"
@@ -59,7 +61,9 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ),
     ("wisar_env.core",),
     ("wisar_env",),
+    ("baselines.policies", "baselines.contract"),
     ("baselines",),
+    ("baselines.studies",),
     ("training",),
 )
 
@@ -190,8 +194,8 @@ def mermaid(g: dict[str, set[str]], depth: int) -> str:
 
 
 def _short(module: str) -> str:
-    """``wisar_env.core.step`` -> ``step``, ``baselines.runner`` -> ``runner`` (a package: its
-    name with ``__init__``)."""
+    """``wisar_env.core.step`` -> ``step``, ``baselines.evaluation.runner`` -> ``runner`` (a
+    package: its name with ``__init__``)."""
     parts = module.split(".")
     if parts[:2] == ["wisar_env", "core"]:
         parts = parts[1:]

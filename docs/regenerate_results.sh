@@ -23,12 +23,12 @@ run python -m baselines.studies vb --episodes 100 --out results/study_vb --overw
 run python -m baselines.studies rays --episodes 200 --out results/study_rays --overwrite
 run python -m baselines.studies rays --policy basic_motion_follow_curve --scenarios paper_example likely_direction --episodes 200 --out results/study_rays_follow --overwrite
 run python -m baselines.studies table2-hypotheses --episodes 100 --out results/study_table2 --overwrite
-run python -m baselines.robustness --out results/robustness --overwrite
+run python -m baselines.studies.robustness --out results/robustness --overwrite
 cp results/robustness/robustness.png docs/figures/robustness.png  # the page's figure
 A=training/checkpoints/anysize
 S=training/checkpoints/from_strategy
-run python -m baselines.benchmark --policy basic_motion --policy nonprobabilistic --policy random --policy ppo:training/checkpoints/team19 --policy ppo:training/checkpoints/ppo_paper6 --policy ppo:training/checkpoints/ppo_paper6_8M --policy ppo:$A/ippo_s0 --policy ppo:$A/ippo_s1 --policy ppo:$A/ippo_s2 --policy ppo:$A/mappo_s0 --policy ppo:$A/mappo_s1 --policy ppo:$A/lstm_s0 --policy ppo:$A/lstm_s1 --policy ppo:$A/pool19_s0 --policy ppo:$A/terrains8_s0 --policy ppo:$S/res_s0 --policy ppo:$S/res_s1 --policy ppo:$S/res_s2 --policy ppo:$S/res_s3 --policy ppo:$S/res_s4 --policy ppo:$S/dagger_s0 --policy ppo:$S/dagger_ft_s0 --out results/benchmark --overwrite
-run python -m baselines.benchmark --policy ppo:training/checkpoints/from_strategy_gru/res_gru_s0 --out results/memory_test --overwrite
+run python -m baselines.evaluation.benchmark --policy basic_motion --policy nonprobabilistic --policy random --policy ppo:training/checkpoints/team19 --policy ppo:training/checkpoints/ppo_paper6 --policy ppo:training/checkpoints/ppo_paper6_8M --policy ppo:$A/ippo_s0 --policy ppo:$A/ippo_s1 --policy ppo:$A/ippo_s2 --policy ppo:$A/mappo_s0 --policy ppo:$A/mappo_s1 --policy ppo:$A/lstm_s0 --policy ppo:$A/lstm_s1 --policy ppo:$A/pool19_s0 --policy ppo:$A/terrains8_s0 --policy ppo:$S/res_s0 --policy ppo:$S/res_s1 --policy ppo:$S/res_s2 --policy ppo:$S/res_s3 --policy ppo:$S/res_s4 --policy ppo:$S/dagger_s0 --policy ppo:$S/dagger_ft_s0 --out results/benchmark --overwrite
+run python -m baselines.evaluation.benchmark --policy ppo:training/checkpoints/from_strategy_gru/res_gru_s0 --out results/memory_test --overwrite
 echo "+ python docs/make_real_terrain.py results --workers $W"
 python docs/make_real_terrain.py results --workers "$W"
 if [ "${TEAM19:-1}" = 1 ]; then

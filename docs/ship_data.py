@@ -37,7 +37,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from wisar_env.io import atomic_write, atomic_write_text
+from baselines.evaluation.io import atomic_write, atomic_write_text
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "docs" / "data"

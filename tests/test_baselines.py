@@ -11,7 +11,6 @@ from hypothesis import strategies as st
 
 import wisar_env
 from baselines import POLICIES, make_policy
-from baselines.common import TeamView
 from baselines.evaluate import EpisodeSpec, run_episode
 from baselines.policies.basic_motion import (
     BasicMotionPolicy,
@@ -22,6 +21,7 @@ from baselines.policies.basic_motion import (
 from baselines.policies.detours import arc_waypoints
 from baselines.policies.nonprobabilistic import NonProbabilisticPolicy, random_circle_curves
 from baselines.policies.reference import sweep_waypoints
+from baselines.policies.team import TeamView
 
 
 # ------------------------------------------------------------------------ detour geometry

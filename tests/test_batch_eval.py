@@ -1,4 +1,4 @@
-"""Tests for baselines.batch: B evaluation episodes at once on the core equal, episode by
+"""Tests for baselines.evaluation.batch: B evaluation episodes at once on the core equal, episode by
 episode, the same episodes each in its own single env."""
 
 from __future__ import annotations
@@ -10,9 +10,9 @@ import pytest
 
 import wisar_env
 from baselines import POLICIES
-from baselines.batch import run_batch
-from baselines.common import TeamView
 from baselines.evaluate import episode_grid, run_episode, stratified_slice
+from baselines.evaluation.batch import run_batch
+from baselines.policies.team import TeamView
 from wisar_env.scenarios import make_config
 
 

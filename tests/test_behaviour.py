@@ -1,7 +1,8 @@
-"""The behavioural lost person (wisar_env.behaviour, wisar_env.core.behaviour): the strategy
-mix, Tobler's law, the linear features, closed-form walks of each strategy, reproducibility,
-and the predictor person left as it was. Small worlds (the ``tiny`` scenario's grid), so that
-the kernels also run as Python (NUMBA_DISABLE_JIT=1, Makefile NOJIT_TESTS)."""
+"""The behavioural lost person (wisar_env.behaviour, wisar_env.core.behavioural_person): the
+strategy mix, Tobler's law, the linear features, closed-form walks of each strategy,
+reproducibility, and the predictor person left as it was. Small worlds (the ``tiny``
+scenario's grid), so that the kernels also run as Python
+(NUMBA_DISABLE_JIT=1, Makefile NOJIT_TESTS)."""
 
 from __future__ import annotations
 
@@ -26,7 +27,7 @@ from wisar_env.behaviour import (
 )
 from wisar_env.config import LayoutConfig, TargetConfig
 from wisar_env.core import make_params
-from wisar_env.core.behaviour import advance_behavioural, walk_factor
+from wisar_env.core.behavioural_person import advance_behavioural, walk_factor
 from wisar_env.core.params import CoreParams
 from wisar_env.core.person import Person, PersonMove, draw_person
 from wisar_env.core.step import reset, seed_streams, step

@@ -1,4 +1,4 @@
-"""The benchmark (baselines.benchmark): its fixed episode sets, the same people for every
+"""The benchmark (baselines.evaluation.benchmark): its fixed episode sets, the same people for every
 policy, a checkpoint that does not fit a task, the leaderboard recomputed from its records,
 resume and refusal, and agreement with the shipped team19 test on the unseen terrains."""
 
@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from baselines.benchmark import TASKS, Group, leaderboard, main, run_group, task_episodes
-from baselines.stats import mcnemar_exact, wilson_interval
-from wisar_env.io import read_json_lines
+from baselines.evaluation.benchmark import TASKS, Group, leaderboard, main, run_group, task_episodes
+from baselines.evaluation.io import read_json_lines
+from baselines.evaluation.stats import mcnemar_exact, wilson_interval
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -85,7 +85,10 @@ def test_cli_streams_resumes_and_keeps_a_run(
     recs = list(read_json_lines(out / "episodes.jsonl"))
     assert len(recs) == 24 and {r["task"] for r in recs} == {"team-6"}
     board = (out / "leaderboard.md").read_text()
-    assert board.startswith("```bash\npython -m baselines.benchmark") and leaderboard(recs) in board
+    assert (
+        board.startswith("```bash\npython -m baselines.evaluation.benchmark")
+        and leaderboard(recs) in board
+    )
     lines = (out / "episodes.jsonl").read_text().splitlines()
     (out / "episodes.jsonl").write_text("\n".join(lines[:-3]) + "\n")  # killed mid-group
     assert _run(out, "--resume") == 0
@@ -107,7 +110,7 @@ def test_from_merges_a_rerun_with_the_shipped_records(
     """A rerun of shipped episodes agrees with them record for record, so ``--from`` merges it
     into the same leaderboard; a record that differs, or is not a benchmark record, is
     refused with its file and line."""
-    from baselines.benchmark import read_board
+    from baselines.evaluation.benchmark import read_board
 
     shipped = ROOT / "docs/data/benchmark.jsonl.gz"
     out = tmp_path / "mine"

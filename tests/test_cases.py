@@ -1,5 +1,5 @@
-"""Lost-person cases against the predicted curves (baselines.cases): the loader, the level of
-a find (against the closed form on flat terrain), the calibration of cases drawn from the model
+"""Lost-person cases against the predicted curves (baselines.studies.cases): the loader, the level
+of a find (against the closed form on flat terrain), the calibration of cases drawn from the model
 itself (Monte Carlo), the tables and the CLI."""
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from baselines.cases import (
+from baselines.studies.cases import (
     CHECKED_LEVELS,
     LEVEL_GRID,
     Case,
@@ -177,7 +177,7 @@ def test_cli_prints_the_tables_and_fails_cleanly(
     assert main([str(tmp_path / "c.csv"), "--heightmap", str(tmp_path / "flat.npy"),
                  "--cell-size-m", "100", "--summary-only"]) == 0  # fmt: skip
     assert main([str(tmp_path / "missing.csv")]) == 1
-    assert "baselines.cases:" in capsys.readouterr().err
+    assert "baselines.studies.cases:" in capsys.readouterr().err
     with pytest.raises(SystemExit) as exc:
         main(["--help"])
     assert exc.value.code == 0 and "lost-person" in capsys.readouterr().out.lower()

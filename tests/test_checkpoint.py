@@ -182,14 +182,14 @@ def test_full_disk_keeps_the_last_good_checkpoint(
 ) -> None:
     """A write that fails half-way (ENOSPC at flush) leaves the previous pair loadable and no
     temporary files behind."""
-    import wisar_env.io
+    import baselines.evaluation.io
 
     before = {p.name: p.read_bytes() for p in saved.parent.iterdir()}
 
     def full(fd: int) -> None:
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(wisar_env.io.os, "fsync", full)
+    monkeypatch.setattr(baselines.evaluation.io.os, "fsync", full)
     with pytest.raises(OSError, match="No space"):
         save_checkpoint(saved.with_suffix(""), model.policy, num_timesteps=999, env_spec=SPEC)
     monkeypatch.undo()

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 from baselines import make_policy
-from baselines.batch import PerSearch, run_batch
-from baselines.common import TeamView
 from baselines.contract import Batchable, BatchPolicy, SearchPolicy, as_batch
-from baselines.episodes import episode_grid
+from baselines.evaluation.batch import PerSearch, run_batch
+from baselines.evaluation.episodes import episode_grid
+from baselines.policies.team import TeamView
 from wisar_env.config import EnvConfig
 from wisar_env.scenarios import make_config
 
@@ -78,14 +78,15 @@ def _has_any(hint: object) -> bool:
 
 
 def test_the_seam_is_typed_without_any() -> None:
-    import baselines.batch
     import baselines.contract
-    import baselines.episodes
+    import baselines.evaluation.batch
+    import baselines.evaluation.episodes
 
     seams = [BatchPolicy.start, BatchPolicy.act, Batchable.batched, SearchPolicy.start,
              SearchPolicy.velocities, as_batch, run_batch, PerSearch.__init__,
              PerSearch.act]  # fmt: skip
-    ns = {**vars(baselines.contract), **vars(baselines.batch), **vars(baselines.episodes),
+    ns = {**vars(baselines.contract), **vars(baselines.evaluation.batch),
+    **vars(baselines.evaluation.episodes),
           "TeamView": TeamView}  # fmt: skip
     for fn in seams:
         hints = typing.get_type_hints(fn, globalns=ns)

@@ -219,7 +219,7 @@ def test_propagate_many_equals_one_search_propagation(scenario: str) -> None:
 def test_team_view_is_what_the_team_knows() -> None:
     """team_view(state) slot b equals TeamView.from_env of the same episode in its own env
     after some steps (curves, known obstacles, clues found), and holds no ground truth."""
-    from baselines.common import TeamView
+    from baselines.policies.team import TeamView
     from wisar_env.core.view import TeamViewBatch, team_view
 
     names = {f.name for f in fields(TeamViewBatch)}

@@ -46,10 +46,10 @@ NOT_RUN: dict[str, str] = {
     "python docs/make_real_terrain.py": "regenerates the published numbers (minutes)",
     "python -m baselines.studies": "regenerates a published study (tens of minutes); its "
     "machinery runs small in tests/test_studies.py",
-    "python -m baselines.robustness": "regenerates the robustness study (6 minutes); its "
+    "python -m baselines.studies.robustness": "regenerates the robustness study (6 minutes); its "
     "machinery runs small in tests/test_robustness.py",
-    "python -m baselines.benchmark": "scores policies on the benchmark tasks (minutes); its "
-    "machinery runs small in tests/test_benchmark.py",
+    "python -m baselines.evaluation.benchmark": "scores policies on the benchmark tasks "
+    "(minutes); its machinery runs small in tests/test_benchmark.py",
     "wisar-train --config training/configs/team19.toml": "the 75-minute protocol run; its "
     "machinery runs small in tests/test_training.py (protocol, validation, best policy)",
     "python -m training.protocol runs/team19": "tests that finished run (12 minutes); it runs "

@@ -22,7 +22,7 @@ from baselines.evaluate import (
     run_episode,
     summarise,
 )
-from wisar_env.io import read_json_lines
+from baselines.evaluation.io import read_json_lines
 from wisar_env.lost_person import CHILD_1_6
 
 RECORD_KEYS = {
@@ -233,8 +233,8 @@ def test_a_policy_source_of_another_package(
     ``training`` registers ``ppo``): ``PREFIX:PATH`` then loads through its source, and
     ``wisar-eval`` runs on the env saved with it."""
     import baselines
+    from baselines.evaluation.tasks import RunEnv
     from baselines.policies.reference import RandomPolicy
-    from baselines.tasks import RunEnv
 
     class Source:  # what the entry point names
         @staticmethod
@@ -336,7 +336,7 @@ def test_summary_tabulates_the_time_by_which_episodes_are_found(paired_run: Path
 def test_found_by_curves_count_every_episode() -> None:
     """The time-to-find plot's curves: the fraction of ALL episodes found by t (misses in
     the denominator), from 0 at t = 0 to the success rate at the time limit."""
-    from baselines.plots import found_by_curves
+    from baselines.evaluation.plots import found_by_curves
 
     recs = [_record("a", 16, 0, 100.0, 0, 0.0), _record("a", 16, 1, None, 0, 0.0),
             _record("a", 16, 2, 300.0, 0, 0.0), _record("a", 16, 3, None, 0, 0.0),

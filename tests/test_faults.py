@@ -20,7 +20,7 @@ from typing import Any
 import pytest
 
 from baselines.evaluate import evaluate, main, write_outputs
-from wisar_env.io import JsonLines, atomic_write_text, read_json_lines
+from baselines.evaluation.io import JsonLines, atomic_write_text, read_json_lines
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["--scenario", "tiny", "--speeds", "1", "--directions", "2", "--workers", "1",
@@ -35,7 +35,7 @@ def _env() -> dict[str, str]:
 def test_atomic_write_keeps_the_old_file_on_a_full_disk(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import wisar_env.io
+    import baselines.evaluation.io
 
     target = tmp_path / "summary.json"
     atomic_write_text(target, '{"good": 1}')
@@ -43,7 +43,7 @@ def test_atomic_write_keeps_the_old_file_on_a_full_disk(
     def full(fd: int) -> None:
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(wisar_env.io.os, "fsync", full)
+    monkeypatch.setattr(baselines.evaluation.io.os, "fsync", full)
     with pytest.raises(OSError, match="No space"):
         atomic_write_text(target, '{"half": ')
     assert target.read_text() == '{"good": 1}'
@@ -53,13 +53,13 @@ def test_atomic_write_keeps_the_old_file_on_a_full_disk(
 def test_evaluator_outputs_survive_a_full_disk(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import wisar_env.io
+    import baselines.evaluation.io
 
     res = evaluate(["random"], scenario="tiny", n_speeds=1, n_directions=2, progress=False)
     meta = {"scenario": "tiny", "command": "x", "wall_s": 1.0, "time_limit_s": 1800.0}
     write_outputs(res, tmp_path, meta=meta)
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
-    monkeypatch.setattr(wisar_env.io.os, "fsync", lambda fd: (_ for _ in ()).throw(
+    monkeypatch.setattr(baselines.evaluation.io.os, "fsync", lambda fd: (_ for _ in ()).throw(
         OSError(errno.ENOSPC, "No space left on device")))  # fmt: skip
     with pytest.raises(OSError):
         write_outputs(res[:1], tmp_path, meta=meta)
@@ -189,12 +189,12 @@ def test_eval_usage_errors(
 
 # ---------------------------------------------------------------------- a full disk
 def _full_disk_for(monkeypatch: pytest.MonkeyPatch, suffix: str) -> None:
-    """Every temporary file :func:`wisar_env.io.atomic_write` opens for a target ending in
-    ``suffix`` writes to ``/dev/full``: the kernel answers each write with ENOSPC, as a full
+    """Every temporary file :func:`baselines.evaluation.io.atomic_write` opens for a target ending
+    in ``suffix`` writes to ``/dev/full``: the kernel answers each write with ENOSPC, as a full
     disk does, and the real writers (matplotlib, Pillow) meet it."""
     import tempfile
 
-    import wisar_env.io
+    import baselines.evaluation.io
 
     if not os.path.exists("/dev/full"):
         pytest.skip("no /dev/full")
@@ -207,7 +207,7 @@ def _full_disk_for(monkeypatch: pytest.MonkeyPatch, suffix: str) -> None:
             fd = os.open("/dev/full", os.O_WRONLY)
         return fd, path
 
-    monkeypatch.setattr(wisar_env.io.tempfile, "mkstemp", mkstemp)
+    monkeypatch.setattr(baselines.evaluation.io.tempfile, "mkstemp", mkstemp)
 
 
 def _one_error_line(err: str) -> str:
@@ -250,7 +250,7 @@ def test_studies_write_their_records_before_the_figure(
 ) -> None:
     """A full disk on study.png: one line naming it, exit status 1, study.json and study.md
     whole (the figure can be redrawn with --replot), no temporary file."""
-    import baselines.studies as studies
+    import baselines.studies.paper as studies
 
     summary = {"success_rate": 0.5, "ci95": [0.3, 0.7], "median_time_to_find_s": 900.0}
     records = [{"condition": {"policy": "basic_motion",
@@ -263,7 +263,7 @@ def test_studies_write_their_records_before_the_figure(
         assert studies.main(["rays", "--out", str(out), "--no-progress"]) == 1
     line = _one_error_line(capsys.readouterr().err)
     assert line == (
-        f"baselines.studies: error: cannot write {out / 'study.png'}: No space left on device"
+        f"baselines.studies.paper: error: cannot write {out / 'study.png'}: No space left on device"
     )
     assert sorted(p.name for p in out.iterdir()) == ["study.json", "study.md"]
     assert json.loads((out / "study.json").read_text())["records"] == records
@@ -285,7 +285,7 @@ def _small_disk(path: Path, kib: int) -> None:
 def test_render_on_a_really_full_disk(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """wisar-render onto a 16 KiB disk (the GIF needs more): one line naming the file and
     the cause, exit status 1, nothing left on the disk (the temporary file removed)."""
-    from baselines.render import main as render_main
+    from baselines.evaluation.render import main as render_main
 
     disk = tmp_path / "disk"
     _small_disk(disk, 16)

@@ -1,5 +1,5 @@
-"""The evaluator's swept-mass metric (baselines.metrics): the mass of the cells swept in each
-prediction epoch, the mean over epochs (the sweep itself: tests/test_core_coverage.py)."""
+"""The evaluator's swept-mass metric (baselines.evaluation.metrics): the mass of the cells swept in
+each prediction epoch, the mean over epochs (the sweep itself: tests/test_core_coverage.py)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from baselines.metrics import SweptMass
+from baselines.evaluation.metrics import SweptMass
 from wisar_env.contours import Curves, density_grid
 from wisar_env.core.coverage import swept_cells
 

@@ -54,3 +54,29 @@ def test_a_name_that_moved_out_of_a_module_warns_and_is_the_new_one(
     assert got is getattr(importlib.import_module(new), name)
     with pytest.raises(AttributeError, match="no attribute 'nowhere'"):
         importlib.import_module(old).nowhere  # noqa: B018
+
+
+def test_python_m_on_an_old_path_runs_the_new_module_and_warns() -> None:
+    """``python -m baselines.robustness`` (the command the shipped manifest records) still
+    runs the study's command line, with the warning."""
+    command = [sys.executable, "-W", "always::DeprecationWarning", "-m", "baselines.robustness"]
+    out = subprocess.run([*command, "--help"], capture_output=True, text=True, check=True)
+    assert out.stdout.startswith("usage: python -m baselines.studies.robustness")
+    assert "python -m baselines.robustness: the module moved to baselines.studies.robustness" in (
+        out.stderr
+    )
+
+
+def test_python_m_baselines_studies_runs_the_papers_studies() -> None:
+    out = subprocess.run([sys.executable, "-m", "baselines.studies", "--help"],
+                         capture_output=True, text=True, check=True)  # fmt: skip
+    assert out.stdout.startswith("usage: python -m baselines.studies ")
+    assert "table2-hypotheses" in out.stdout
+
+
+def test_the_old_studies_names_warn_and_are_the_papers() -> None:
+    import baselines.studies
+    from baselines.studies import paper
+
+    with pytest.warns(DeprecationWarning, match=r"baselines\.studies\.vb_table moved to"):
+        assert baselines.studies.vb_table is paper.vb_table

@@ -254,8 +254,8 @@ def _mean_sq(pdf: BoundedNormalSpeedPDF) -> float:
 def test_episode_grids_take_the_persons_speeds() -> None:
     """The evaluator's and the training protocol's grids take their target speeds from the
     person's PDF (the quantiles at (i + 1/2) / 10), not the belief's."""
-    from baselines.runner import _episodes
-    from baselines.tasks import RunEnv
+    from baselines.evaluation.runner import _episodes
+    from baselines.evaluation.tasks import RunEnv
     from training.protocol import terrain_specs
 
     want = PROFILES["dementia"].speed_pdf.contour_speeds((np.arange(10) + 0.5) / 10.0)

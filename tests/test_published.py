@@ -2,14 +2,16 @@
 
 The pages are docs/results.md, docs/real_terrain.md, docs/training.md and README.md's results
 table. Each check reads a page's markdown table (found by the text before it) or sentence,
-recomputes it from the episodes with the evaluator's own code (``baselines.report.summarise``
-and ``markdown_table``, ``baselines.studies.vb_table`` / ``rays_table``) and reports every cell
+recomputes it from the episodes with the evaluator's own code
+(``baselines.evaluation.report.summarise``
+and ``markdown_table``, ``baselines.studies.paper.vb_table`` / ``rays_table``) and reports every
+cell
 that differs, naming the page, the row and both values. The controls alter one number of a
 page and expect the check to catch it.
 
 A table in the evaluator's format is recomputed with the paired comparisons its summary
-prints (``baselines.report.summarise_paired``: the episodes found by one side only, McNemar's
-exact p, the paired bootstrap intervals of the differences in time to find), so a page's
+prints (``baselines.evaluation.report.summarise_paired``: the episodes found by one side only,
+McNemar's exact p, the paired bootstrap intervals of the differences in time to find), so a page's
 paired columns and the sentences quoting them are checked like its rates.
 """
 
@@ -32,17 +34,17 @@ from typing import Any
 import numpy as np
 import pytest
 
-from baselines.benchmark import TASKS
-from baselines.episodes import EpisodeResult
-from baselines.report import (
+from baselines.evaluation.benchmark import TASKS
+from baselines.evaluation.episodes import EpisodeResult
+from baselines.evaluation.report import (
     markdown_table,
     quantile_table,
     summarise,
     summarise_paired,
     wilson_interval,
 )
-from baselines.stats import compare_paired, mcnemar_exact, pair_episodes
-from baselines.studies import hypotheses_table, rays_table, vb_table
+from baselines.evaluation.stats import compare_paired, mcnemar_exact, pair_episodes
+from baselines.studies.paper import hypotheses_table, rays_table, vb_table
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "docs" / "data"
@@ -321,7 +323,8 @@ def check_found_by_speed(text: str) -> list[str]:
 
 @cache
 def study_records(name: str) -> tuple[dict[str, Any], ...]:
-    """A study's records as ``baselines.studies`` builds them: condition, summary, episodes."""
+    """A study's records as ``baselines.studies.paper`` builds them: condition, summary,
+    episodes."""
     groups: dict[str, list[dict[str, Any]]] = {}
     for r in episodes(name):
         groups.setdefault(json.dumps(r["condition"], sort_keys=True), []).append(r)
@@ -483,7 +486,7 @@ def validation_claims() -> list[tuple[str, Sequence[str]]]:
 
 def discordant(ref: Source, other: Source) -> dict[str, str]:
     """The paired counts and McNemar's p of ``other`` against ``ref`` as the summary prints
-    them (:func:`baselines.stats.compare_paired` on the shipped episodes)."""
+    them (:func:`baselines.evaluation.stats.compare_paired` on the shipped episodes)."""
     c = compare_paired(results(source_records(ref)), results(source_records(other)), LIMIT_S)
     assert c is not None, f"no common episodes of {ref} and {other}"
     return {"ref": str(c["only_reference"]), "this": str(c["only_this"]),
@@ -621,8 +624,8 @@ def command_of(name: str) -> str:
 
 def check_robustness_page(text: str) -> list[str]:
     """docs/robustness.md: every table of the study's report recomputed from the shipped
-    episodes (:func:`baselines.robustness.report`), and the numbers of its answer."""
-    from baselines.robustness import report
+    episodes (:func:`baselines.studies.robustness.report`), and the numbers of its answer."""
+    from baselines.studies.robustness import report
 
     computed, _ = report(list(episodes("robustness")), 7200.0, command_of("robustness"))
     return check_rows("docs/robustness.md", text, computed) + check_claims(
@@ -632,8 +635,8 @@ def check_robustness_page(text: str) -> list[str]:
 
 def check_leaderboard_page(text: str) -> list[str]:
     """docs/leaderboard.md: every table of the benchmark's leaderboard recomputed from the
-    shipped records (:func:`baselines.benchmark.leaderboard`)."""
-    from baselines.benchmark import leaderboard
+    shipped records (:func:`baselines.evaluation.benchmark.leaderboard`)."""
+    from baselines.evaluation.benchmark import leaderboard
 
     page = "docs/leaderboard.md"
     recs = list(episodes("benchmark"))

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from baselines.evaluate import evaluate, main
-from baselines.ray_backend import _chunks
+from baselines.evaluation.ray_backend import _chunks
 
 GRID = {"scenario": "tiny", "overrides": {"time_limit_s": 900.0}, "n_speeds": 2, "n_directions": 3}
 

@@ -9,7 +9,7 @@ import pytest
 from PIL import Image
 
 from baselines.evaluate import evaluate
-from baselines.render import main, render_episode
+from baselines.evaluation.render import main, render_episode
 
 SHORT = {"time_limit_s": 300.0}  # 10 steps of 30 s
 

@@ -1,5 +1,6 @@
-"""The robustness study (baselines.robustness) on the tiny scenario: layouts, the same episodes
-for every policy, tables recomputed from the streamed records, resume and refusal, the CLI."""
+"""The robustness study (baselines.studies.robustness) on the tiny scenario: layouts, the same
+episodes for every policy, tables recomputed from the streamed records, resume and refusal, the
+CLI."""
 
 from __future__ import annotations
 
@@ -12,9 +13,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from baselines.episodes import EpisodeSpec
-from baselines.report import summarise_groups
-from baselines.robustness import (
+from baselines.evaluation.episodes import EpisodeSpec
+from baselines.evaluation.io import read_json_lines
+from baselines.evaluation.report import summarise_groups
+from baselines.evaluation.stats import mcnemar_exact
+from baselines.studies.robustness import (
     LAYOUTS,
     WORLDS,
     cell_tasks,
@@ -26,9 +29,7 @@ from baselines.robustness import (
     start_table,
     study_config,
 )
-from baselines.stats import mcnemar_exact
 from wisar_env import make_config
-from wisar_env.io import read_json_lines
 
 TINY = make_config("tiny")
 
@@ -121,7 +122,7 @@ def test_cli_tables_recompute_from_the_records_and_runs_are_kept(
     assert f"| {100 * (only_bm - only_np) / len(bm):+.1f} | {only_bm} / {only_np} |" in row
     assert f"{mcnemar_exact(only_bm, only_np):.2g}" in row
     md = (out / "robustness.md").read_text()
-    assert md.startswith("# Robustness") and "python -m baselines.robustness" in md
+    assert md.startswith("# Robustness") and "python -m baselines.studies.robustness" in md
     assert (out / "robustness.png").read_bytes()[:4] == b"\x89PNG"
     # an existing run is neither overwritten nor resumed under another plan
     lines = (out / "episodes.jsonl").read_text()
@@ -145,7 +146,7 @@ def test_cli_rejects_bad_counts(capsys: pytest.CaptureFixture[str], tmp_path: Pa
 
 
 def test_the_learned_team_sets_the_shared_env() -> None:
-    from baselines.robustness import LEARNED, _base
+    from baselines.studies.robustness import LEARNED, _base
 
     base = _base("paper_example", LEARNED)
     assert base.observation.n_obs_teammates == 5 and base.robots.n_robots == 19
@@ -171,7 +172,7 @@ def test_start_table_reads_each_episode_once() -> None:
 
 
 def test_each_terrain_meets_every_speed_decile() -> None:
-    from baselines.episodes import grid_on_terrains
+    from baselines.evaluation.episodes import grid_on_terrains
 
     by = grid_on_terrains(make_config("paper_example"), list(range(300, 310)), 200, balanced=True)
     assert sorted(by) == list(range(300, 310))

@@ -1,8 +1,8 @@
-"""baselines.stats against closed forms and published values: Wilson's interval, McNemar's
-exact test, the pairing of episodes, censored times to find, the paired bootstrap (reproducible,
-and covering the true difference in a Monte Carlo check), the fraction found by a time and its
-quantiles, and the multi-seed report: the interquartile mean and the stratified (seeds x
-episodes) bootstrap, by hand and in a Monte Carlo check of its coverage."""
+"""baselines.evaluation.stats against closed forms and published values: Wilson's interval,
+McNemar's exact test, the pairing of episodes, censored times to find, the paired bootstrap
+(reproducible, and covering the true difference in a Monte Carlo check), the fraction found by a
+time and its quantiles, and the multi-seed report: the interquartile mean and the stratified (seeds
+x episodes) bootstrap, by hand and in a Monte Carlo check of its coverage."""
 
 from __future__ import annotations
 
@@ -16,9 +16,9 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.stats import binomtest
 
-import baselines.stats as stats_module
-from baselines.episodes import EpisodeResult
-from baselines.stats import (
+import baselines.evaluation.stats as stats_module
+from baselines.evaluation.episodes import EpisodeResult
+from baselines.evaluation.stats import (
     SeedSpread,
     censored_ttf,
     compare_paired,
@@ -208,7 +208,7 @@ def test_protocol_test_table_pairs_each_policy_with_basic_motion() -> None:
     per team size, the reference being basic motion; without a time limit, none."""
     from dataclasses import asdict
 
-    from baselines.report import summarise_teams, teams_markdown
+    from baselines.evaluation.report import summarise_teams, teams_markdown
 
     times = {"ppo:run/best": [100.0, None, 300.0, None], "basic_motion": [200.0, 50.0, None, None]}
     records = [{**asdict(_rec(i, t, policy)), "robots": n, "terrain": 300}

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import wisar_env
-from baselines.common import TeamView
 from baselines.policies.basic_motion import BasicMotionPolicy, shelter_inspectors
+from baselines.policies.team import TeamView
 
 STEP_M = 1.4 * 30.0  # a robot's reach per decision interval, m
 

@@ -1,4 +1,4 @@
-"""The paper studies' machinery (baselines.studies) on tiny grids: conditions, the same
+"""The paper studies' machinery (baselines.studies.paper) on tiny grids: conditions, the same
 stratified episodes for every condition, tables with Wilson intervals, figures, CLI."""
 
 from __future__ import annotations
@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from baselines.stats import mcnemar_exact
-from baselines.studies import (
+from baselines.evaluation.stats import mcnemar_exact
+from baselines.studies.paper import (
     HEAD_STARTS_S,
     HYPOTHESES,
     RAYS,
@@ -124,7 +124,7 @@ def test_hypotheses_cover_table_ii_and_pair_cells_on_the_same_episodes() -> None
 def test_hypotheses_and_vb_cli_write_table_and_figure(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from baselines import studies
+    from baselines.studies import paper as studies
 
     tiny = [Condition("basic_motion", "tiny", {"n_rays": r, "ray_speed_jitter_3sigma": 0.5},
                       {"hypothesis": "j", "n_rays": r}) for r in (3, 4)]  # fmt: skip

@@ -15,8 +15,8 @@ from pathlib import Path
 import pytest
 
 from baselines.evaluate import main as wisar_eval
-from baselines.summarise import main as wisar_summary
-from baselines.summarise import read_records
+from baselines.evaluation.summarise import main as wisar_summary
+from baselines.evaluation.summarise import read_records
 
 ROOT = Path(__file__).resolve().parents[1]
 ARGS = ["--scenario", "tiny", "--episodes", "8", "--workers", "1", "--no-progress"]

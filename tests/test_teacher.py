@@ -17,8 +17,8 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 from baselines import make_policy
-from baselines.batch import run_batch
-from baselines.episodes import EpisodeSpec, episode_grid, run_episode
+from baselines.evaluation.batch import run_batch
+from baselines.evaluation.episodes import EpisodeSpec, episode_grid, run_episode
 from training.core_vec_env import CoreVecEnv
 from training.env_spec import EnvSpec
 from training.settings import DEFAULTS, check_settings, load_settings

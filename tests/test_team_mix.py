@@ -123,7 +123,7 @@ def test_validation_runs_on_the_validation_terrain_alone() -> None:
     """A training env's stack or pool is dropped for validation (regression: with
     terrain_seeds the checks ran on the stack's first terrain, a training terrain)."""
     from baselines import make_policy
-    from baselines.batch import run_batch
+    from baselines.evaluation.batch import run_batch
     from training.protocol import on_terrain, run_episodes, terrain_specs
 
     cfg = wisar_env.make_config("tiny", terrain_seeds=(1, 2))
@@ -244,8 +244,8 @@ def test_recurrent_policy_trains_saves_and_remembers(tmp_path: Path) -> None:
     plays the episodes of the single env."""
     import dataclasses
 
-    from baselines.batch import run_batch
     from baselines.evaluate import episode_grid, run_episode, stratified_slice
+    from baselines.evaluation.batch import run_batch
     from tests.test_training import _train
     from training.policy import PPOPolicy
 
@@ -287,7 +287,7 @@ def test_validation_baselines_are_the_scripted_finds_on_the_checks_episodes(
     policy's finds on the run's validation episodes (every size, the checks' seeds), which
     plot_curve --ref-file draws; the protocol reloads from protocol.json."""
     from baselines import make_policy
-    from baselines.batch import run_batch
+    from baselines.evaluation.batch import run_batch
     from training.plot_curve import load_refs
     from training.protocol import Protocol, main, terrain_specs
 
@@ -354,7 +354,7 @@ def _train_run(tmp_path: Path, sets: list[str]) -> Path:
 def test_tests_markdown_counts_rates_seeds_and_paired_tests() -> None:
     """The test tables from benchmark-like records: rates with points over basic motion, the
     seeds' spread per variant, and the kept policy's paired counts and time difference."""
-    from baselines.stats import mcnemar_exact
+    from baselines.evaluation.stats import mcnemar_exact
     from training.compare_runs import tests_markdown
 
     def recs(policy: str, task: str, found: list[bool], t: float) -> list[dict[str, object]]:

@@ -195,8 +195,8 @@ def test_a_callback_stops_the_run_at_its_step() -> None:
 
 def test_the_fresh_gru_residual_is_basic_motion() -> None:
     from baselines import make_policy
-    from baselines.batch import run_batch
-    from baselines.episodes import episode_grid
+    from baselines.evaluation.batch import run_batch
+    from baselines.evaluation.episodes import episode_grid
     from training.policy import PPOPolicy
 
     model = _model(residual=True, gru_hidden_size=8, net_arch=[16, 16])

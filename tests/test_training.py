@@ -418,8 +418,8 @@ def test_batched_ppo_evaluation_follows_the_single_env() -> None:
 
     import wisar_env
     from baselines import make_policy
-    from baselines.batch import run_batch
     from baselines.evaluate import episode_grid, run_episode, stratified_slice
+    from baselines.evaluation.batch import run_batch
 
     root = Path(__file__).resolve().parents[1]
     spec_name = f"ppo:{root / 'training' / 'checkpoints' / 'ppo_paper6'}"

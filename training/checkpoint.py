@@ -34,9 +34,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from baselines.evaluation.io import atomic_write, atomic_write_text
 from training.env_spec import EnvSpec, find_env_config
 from training.teacher import TEACHERS
-from wisar_env.io import atomic_write, atomic_write_text
 
 __all__ = [
     "FORMAT",

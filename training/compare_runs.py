@@ -28,8 +28,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from baselines.stats import wilson_interval
-from wisar_env.io import atomic_write, atomic_write_text, read_json_lines
+from baselines.evaluation.io import atomic_write, atomic_write_text, read_json_lines
+from baselines.evaluation.stats import wilson_interval
 
 __all__ = [
     "RunRecord",
@@ -193,8 +193,8 @@ def _seeds_row(variant: str, task: str, runs: Sequence[Sequence[dict[str, Any]]]
                reference_pct: float) -> str:  # fmt: skip
     """One variant's seeds on one task: the success rate's mean, interquartile mean and worst
     seed, each with its stratified-bootstrap 95 % interval over seeds and the task's episodes
-    (:func:`baselines.stats.seed_spread`); every seed played the same episodes."""
-    from baselines.stats import seed_spread
+    (:func:`baselines.evaluation.stats.seed_spread`); every seed played the same episodes."""
+    from baselines.evaluation.stats import seed_spread
 
     key = lambda r: (r.get("terrain") is None, r.get("terrain") or 0, r["index"])  # noqa: E731
     ordered = [sorted(rs, key=key) for rs in runs]
@@ -212,16 +212,16 @@ def tests_markdown(
     records: Sequence[dict[str, Any]], kept: str, limit_s: float = 7200.0,
     reference: str = "basic_motion",
 ) -> str:  # fmt: skip
-    """Test tables of learned teams from benchmark records (``baselines.benchmark``): every
-    policy's success per task with the points it finds over ``reference`` on the same
+    """Test tables of learned teams from benchmark records (``baselines.evaluation.benchmark``):
+    every policy's success per task with the points it finds over ``reference`` on the same
     episodes; per variant across its seeds (mean, interquartile mean and worst seed with
     their stratified-bootstrap intervals, the best seed, the worst seed's points over
     ``reference``; the protocol of Gorsane et al. 2022); and for the ``kept``
     policy the paired tests: McNemar on found / not found and the paired bootstrap 95 %
     interval of the median time to find (misses counted at ``limit_s``), this minus the
     reference."""
-    from baselines.benchmark import TASKS
-    from baselines.stats import compare_paired
+    from baselines.evaluation.benchmark import TASKS
+    from baselines.evaluation.stats import compare_paired
 
     tasks = [t for t in TASKS if any(r["task"] == t for r in records)]
     ok = [r for r in records if "skipped" not in r]

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import wisar_env
-from wisar_env.io import atomic_write_text
+from baselines.evaluation.io import atomic_write_text
 
 __all__ = ["ENV_CONFIG_FILE", "EnvSpec", "find_env_config"]
 

@@ -26,7 +26,7 @@ of the teacher's own actions the clone matches within 0.1), ``validation.jsonl``
 Example::
 
     python -m training.imitation --config training/configs/imitation.toml --out runs/bc_s0
-    python -m baselines.benchmark --policy ppo:runs/bc_s0/best --out results/bc_s0
+    python -m baselines.evaluation.benchmark --policy ppo:runs/bc_s0/best --out results/bc_s0
 """
 
 from __future__ import annotations
@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from baselines.evaluation.io import atomic_write_text
 from training.env_spec import EnvSpec
 from training.run_folder import prepare_out
 from training.settings import (
@@ -54,7 +55,6 @@ from training.settings import (
     train_terrain_overrides,
 )
 from training.teacher import Teacher
-from wisar_env.io import atomic_write_text
 
 __all__ = ["Dataset", "dagger", "main", "rounds_markdown"]
 
@@ -148,9 +148,9 @@ def dagger(settings: dict[str, Any], out: Path, argv: Sequence[str] = ()) -> Pat
     import torch
     from tqdm.auto import tqdm
 
+    from baselines.evaluation.io import JsonLines
     from training.checkpoint import save_checkpoint
     from training.protocol import validation_set
-    from wisar_env.io import JsonLines
 
     run, imit = settings["run"], settings["imitation"]
     protocol = protocol_of(settings)

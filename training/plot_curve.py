@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from wisar_env.io import atomic_write
+from baselines.evaluation.io import atomic_write
 
 __all__ = ["load_curve", "load_refs", "main", "plot_curve"]
 
@@ -107,7 +107,7 @@ def _validation(run: Path) -> list[dict[str, object]]:
     path = run / "validation.jsonl"
     if not path.is_file():
         return []
-    from wisar_env.io import read_json_lines
+    from baselines.evaluation.io import read_json_lines
 
     return list(read_json_lines(path))
 
@@ -128,7 +128,7 @@ def plot_curve(
     ax_s.plot(c["steps"] / 1e6, 100 * c["success"], color="C0", label="PPO (training episodes)")
     checks = _validation(Path(run))
     if checks:
-        from baselines.stats import wilson_interval
+        from baselines.evaluation.stats import wilson_interval
 
         x = np.array([c["agent_steps"] for c in checks]) / 1e6
         k = np.array([c["found"] for c in checks])

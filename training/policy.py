@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from baselines.contract import Batchable, BatchPolicy, as_batch
-from baselines.tasks import RunEnv
+from baselines.evaluation.tasks import RunEnv
 from training.checkpoint import checkpoint_env_spec, checkpoint_kind, load_checkpoint
 from training.env_spec import EnvSpec
 from wisar_env._optional import require_extra
@@ -213,15 +213,15 @@ class PPOPolicy:
         return np.asarray(actions), memory
 
     def batched(self, policies: Sequence[Batchable]) -> BatchPPOPolicy:
-        """The batched version (:func:`baselines.batch.run_batch`): one ``predict`` for every
-        robot of every search (``policies`` are this policy's copies, one per search)."""
+        """The batched version (:func:`baselines.evaluation.batch.run_batch`): one ``predict`` for
+        every robot of every search (``policies`` are this policy's copies, one per search)."""
         return BatchPPOPolicy(self)
 
 
 class BatchPPOPolicy:
     """:class:`PPOPolicy` over ``B`` searches of the batched core: it reads the robots'
-    observations (``observe = True``: :func:`~baselines.batch.run_batch` passes the (B, n, D)
-    array of :func:`wisar_env.core.observe.observe_batch`), never the simulator."""
+    observations (``observe = True``: :func:`~baselines.evaluation.batch.run_batch` passes the (B,
+    n, D) array of :func:`wisar_env.core.observe.observe_batch`), never the simulator."""
 
     observe = True
 

@@ -48,6 +48,7 @@ try:
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
+from baselines.evaluation.io import atomic_write_text
 from training.env_spec import EnvSpec
 from training.learn_hooks import Stopped, _callbacks, stop_on_signals
 from training.run_folder import _logger, _save, prepare_out
@@ -63,7 +64,6 @@ from training.settings import (
     train_terrain_overrides,
 )
 from training.settings import protocol_of as protocol_of
-from wisar_env.io import atomic_write_text
 
 __all__ = ["DEFAULTS", "build_vec_env", "load_settings", "main", "parse_set", "train"]
 

@@ -9,8 +9,8 @@ pool's roughness settings). It is validated every ``val_every`` agent-steps on `
 keeps the validation-best policy as ``best/model.pt`` + ``best/model.json`` (most episodes found,
 then shortest median time to find), and is tested on ``test_terrains``, which neither training
 nor selection saw. The episodes of a terrain are a stratified slice of the paper's 10 x 50 grid
-of speeds and directions (:func:`baselines.episodes.stratified_slice`) with seeds offset per
-terrain; the test takes the whole 500-episode grid spread over the test terrains (episode ``i``
+of speeds and directions (:func:`baselines.evaluation.episodes.stratified_slice`) with seeds offset
+per terrain; the test takes the whole 500-episode grid spread over the test terrains (episode ``i``
 on terrain ``i mod T``), so every terrain meets every speed.
 
 The protocol, the seeds and the selection rule are saved with the run (``protocol.json``)
@@ -29,16 +29,16 @@ from typing import Any
 
 import numpy as np
 
-from baselines.episodes import (
+from baselines.evaluation.episodes import (
     EpisodeResult,
     EpisodeSpec,
     episode_grid,
     grid_on_terrains,
     stratified_slice,
 )
+from baselines.evaluation.io import JsonLines, atomic_write_text
 from wisar_env._checks import check_int
 from wisar_env.config import EnvConfig
-from wisar_env.io import JsonLines, atomic_write_text
 
 __all__ = [
     "SELECTION_RULE",
@@ -166,9 +166,10 @@ def on_terrain(config: EnvConfig, seed: int) -> EnvConfig:
 def run_episodes(
     config: EnvConfig, make_policy: Callable[[], Any], by_terrain: dict[int, list[EpisodeSpec]]
 ) -> list[EpisodeResult]:
-    """Every terrain's episodes as one batch on the core (:func:`baselines.batch.run_batch`),
+    """Every terrain's episodes as one batch on the core
+    (:func:`baselines.evaluation.batch.run_batch`),
     each on its own terrain alone (:func:`on_terrain`)."""
-    from baselines.batch import run_batch
+    from baselines.evaluation.batch import run_batch
 
     results: list[EpisodeResult] = []
     for terrain, specs in by_terrain.items():
@@ -249,7 +250,7 @@ def _kept_check(path: Path) -> ValidationScore | None:
     """The best check already in a run's ``validation.jsonl`` (None: no file or none kept)."""
     if not path.is_file():
         return None
-    from wisar_env.io import read_json_lines
+    from baselines.evaluation.io import read_json_lines
 
     kept = [c for c in read_json_lines(path) if c.get("best")]
     if not kept:
@@ -394,7 +395,7 @@ def _earlier(path: Path, resume: bool, overwrite: bool) -> list[dict[str, Any]]:
     Raises:
         ValueError: If the file exists and neither flag is given.
     """
-    from wisar_env.io import read_json_lines
+    from baselines.evaluation.io import read_json_lines
 
     if resume and path.exists():
         return list(read_json_lines(path))
@@ -410,9 +411,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     import sys
     from concurrent.futures import ProcessPoolExecutor
 
-    from baselines.report import summarise_teams, teams_markdown
+    from baselines.evaluation.io import check_writable
+    from baselines.evaluation.report import summarise_teams, teams_markdown
     from training.env_spec import EnvSpec
-    from wisar_env.io import check_writable
 
     parser = _parser()
     args = parser.parse_args(argv)

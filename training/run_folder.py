@@ -11,8 +11,8 @@ import shutil
 from pathlib import Path
 from typing import Any
 
+from baselines.evaluation.io import check_writable
 from training.env_spec import EnvSpec
-from wisar_env.io import check_writable
 
 __all__ = ["prepare_out"]
 

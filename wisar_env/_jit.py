@@ -14,11 +14,11 @@ callers, so the steps cost no calls.
 ``NUMBA_DISABLE_JIT=1`` in the environment runs every kernel as the Python it is written
 in: how coverage and mutation testing see inside them (``make test`` runs the core's tests
 that way once more; docs/testing.md). The same source serves ``B = 1`` and ``B = 10^5``.
-:mod:`wisar_env.core._jit` re-exports these names for the core's modules; they live below
-``core/`` so that the model modules' kernels (the ray advance of :mod:`wisar_env.rays`)
-use them without importing the core. Numba's cache stamps a kernel with a hash of every
-module of the project that defines kernels (not only its own file, numba's default), so a
-kernel may call helper kernels of other modules and a change to either recompiles it.
+They live below ``core/`` so that the model modules' kernels (the ray advance of
+:mod:`wisar_env.rays`) use them without importing the core. Numba's cache stamps a kernel
+with a hash of every module of the project that defines kernels (not only its own file,
+numba's default), so a kernel may call helper kernels of other modules and a change to
+either recompiles it.
 
 Floating point stays IEEE (no ``fastmath``) and a search never reads another's results, so
 a kernel's output does not depend on the thread count or on the batch it runs in.

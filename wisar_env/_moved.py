@@ -12,10 +12,11 @@ from __future__ import annotations
 import importlib
 import importlib.abc
 import importlib.machinery
+import importlib.util
 import sys
 import warnings
 from collections.abc import Callable, Mapping, Sequence
-from types import ModuleType
+from types import CodeType, ModuleType
 from typing import Any
 
 __all__ = ["MOVED", "install", "moved_names"]
@@ -29,6 +30,8 @@ MOVED: dict[str, str] = {
     "wisar_env.figure_catalog": "wisar_env.viz.catalog",
     "wisar_env.figure_settings": "wisar_env.viz.settings",
     "wisar_env.figure_style": "wisar_env.viz.style",
+    "wisar_env.io": "baselines.evaluation.io",  # its users are the evaluator and the trainer
+    "wisar_env.core.behaviour": "wisar_env.core.behavioural_person",
 }
 
 
@@ -46,6 +49,19 @@ class _Alias(importlib.abc.Loader):
 
     def exec_module(self, module: ModuleType) -> None:
         """Nothing: the module is the new one, already executed."""
+
+    def get_code(self, fullname: str) -> CodeType | None:
+        """The new module's code, for ``python -m OLD`` (runpy runs it as ``__main__``)."""
+        warnings.warn(
+            f"python -m {fullname}: the module moved to {self.new}; the old path goes in the "
+            "next release",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        spec = importlib.util.find_spec(self.new)
+        loader = None if spec is None else spec.loader
+        get_code = getattr(loader, "get_code", None)
+        return None if get_code is None else get_code(self.new)
 
 
 class _Finder(importlib.abc.MetaPathFinder):

@@ -20,7 +20,7 @@ dementia walk in one direction), not fitted numbers.
 The walking speed is the nominal speed times Tobler's hiking function normalised to flat
 ground, :func:`tobler_factor` [T93]; the linear features are segments derived from the
 terrain, :func:`linear_features`. The kernels that move the person are in
-:mod:`wisar_env.core.behaviour`. Units m, s, rad.
+:mod:`wisar_env.core.behavioural_person`. Units m, s, rad.
 """
 
 from __future__ import annotations

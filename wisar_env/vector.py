@@ -16,7 +16,8 @@ it:
 * :class:`~wisar_env.env.WisarEnv`: the shell at ``B = 1``, through
   :class:`~wisar_env.world.World` (which adds the trails and the renderer's snapshot), plus
   the dict translation, the checks naming the agent and rendering;
-* :func:`baselines.batch.run_batch` (``wisar-eval``'s batches of scripted or learned policies).
+* :func:`baselines.evaluation.batch.run_batch` (``wisar-eval``'s batches of scripted or learned
+  policies).
 
 ::
 
@@ -41,8 +42,8 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from wisar_env._jit import set_threads
 from wisar_env.config import EnvConfig
-from wisar_env.core._jit import set_threads
 from wisar_env.core.actions import continuous_velocities, discrete_velocities
 from wisar_env.core.observe import ObservationLayout, observe_batch, team_state_batch
 from wisar_env.core.params import CoreParams, make_params

@@ -23,7 +23,7 @@ with detours layered on top:
   is no longer inside the new 100 % curve (v0.1 recalled every robot at each change while
   the shelter stayed marked inspected, aborting half of the trips).
 
-The policy reads only :class:`~baselines.common.TeamView` (no true target, no undiscovered
+The policy reads only :class:`~baselines.policies.team.TeamView` (no true target, no undiscovered
 obstacles) and emits continuous actions (velocity as a fraction of the maximum speed).
 """
 
@@ -36,7 +36,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from baselines.common import TeamView
 from baselines.contract import Batchable, OneSearch
 from baselines.policies.basic_motion_batch import BatchBasicMotion
 from baselines.policies.motion_kernels import (
@@ -51,6 +50,7 @@ from baselines.policies.motion_kernels import (
     nearest_points,
     shelter_pick,
 )
+from baselines.policies.team import TeamView
 from wisar_env._jit import arg
 from wisar_env.contours import Curves
 

@@ -13,8 +13,8 @@ detour), after one (:func:`~baselines.policies.motion_kernels.new_curves`) for t
 whose curves changed
 (recalls, the way back to the curves, shelter dispatch), whose new polylines come from the
 policy's ``curves_for`` hook in Python. A search's actions do not depend on the other
-searches of its batch (tested through :func:`baselines.batch.run_batch` against one env per
-episode), and the 500-episode grids came out as the first version's scalar code gave them.
+searches of its batch (tested through :func:`baselines.evaluation.batch.run_batch` against one env
+per episode), and the 500-episode grids came out as the first version's scalar code gave them.
 """
 
 from __future__ import annotations
@@ -25,7 +25,6 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from baselines.common import TeamView
 from baselines.policies.motion_kernels import (
     INNER,
     RETURN,
@@ -33,6 +32,7 @@ from baselines.policies.motion_kernels import (
     arc_route_capacity,
     new_curves,
 )
+from baselines.policies.team import TeamView
 from wisar_env._jit import arg
 from wisar_env.config import EnvConfig
 from wisar_env.contours import Curves, contour_polylines

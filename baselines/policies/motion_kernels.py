@@ -103,7 +103,7 @@ def circle_tangent_at(px: float, py: float, cx: float, cy: float) -> tuple[float
 @kernel
 def towards(px: float, py: float, gx: float, gy: float, step: float) -> tuple[float, float]:
     """The action (a fraction of the maximum speed) that reaches ``(gx, gy)`` from ``(px,
-    py)`` in one step of ``step`` m if it can (:func:`baselines.common.velocity_towards`)."""
+    py)`` in one step of ``step`` m if it can (:func:`baselines.policies.team.velocity_towards`)."""
     dx, dy = gx - px, gy - py
     dist = math.sqrt(dx * dx + dy * dy)
     if not dist > 1e-9:

@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from baselines.common import TeamView
 from baselines.policies.basic_motion import BasicMotionPolicy
+from baselines.policies.team import TeamView
 from wisar_env.contours import Curves
 from wisar_env.deployment import allocate_robots
 

@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from baselines.common import velocity_towards
 from baselines.contract import Batchable, OneSearch
+from baselines.policies.team import velocity_towards
 from wisar_env.config import EnvConfig
 from wisar_env.core.view import TeamViewBatch
 

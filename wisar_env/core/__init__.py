@@ -14,7 +14,7 @@ a search's result never depends on the other searches of its batch (tested bit f
 Everything runs on this core through one driver, :class:`wisar_env.vector.BatchShell`:
 ``WisarEnv`` (PettingZoo) through :class:`wisar_env.world.World` (``B = 1``, with the trails),
 :func:`wisar_env.vector_env`, ``training.core_vec_env.CoreVecEnv`` and
-``baselines.batch.run_batch`` (``wisar-eval --batch``); actions become velocities in
+``baselines.evaluation.batch.run_batch`` (``wisar-eval --batch``); actions become velocities in
 :mod:`wisar_env.core.actions`. One batch steps searches on different terrains (a stack in
 the parameters, an index per search: ``terrain_seeds``, ``terrain_pool``); a terrain generated
 afresh per episode (``terrain_seed=None``) needs one search reset from its streams (``World``),

@@ -15,8 +15,8 @@ differently because they answer different questions:
   fraction is multiplied by ``coverage_decay`` (the person may have walked back in). Each
   robot's share of the gain is the part of the area it swept.
 * **Swept mass** (:func:`swept_cells`, :func:`collect_swept_mass`), the evaluator's episode
-  metric (:class:`baselines.metrics.SweptMass`, the episode records' ``mass_swept``): exact
-  and binary, a figure to compare policies by. The grid's cells are ``max(R, terrain cell)``
+  metric (:class:`baselines.evaluation.metrics.SweptMass`, the episode records' ``mass_swept``):
+  exact and binary, a figure to compare policies by. The grid's cells are ``max(R, terrain cell)``
   centred on the terrain's nodes (:meth:`CoverageGrid.from_origin`). A cell is swept when a
   robot's detection disc passes over its centre on the straight segment from its position
   before a step to its position after; the mass of an *epoch* (between two prediction
@@ -34,8 +34,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from wisar_env._jit import kernel
 from wisar_env.contours import Curves, density_grid
-from wisar_env.core._jit import kernel
 from wisar_env.pairwise import pairwise_sum
 
 __all__ = [

@@ -41,7 +41,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from wisar_env.core._jit import arg, batched, kernel, prange, stage
+from wisar_env._jit import arg, batched, kernel, prange, stage
 
 __all__ = ["BISECTIONS", "HAZARD_CUT", "hazard_rate_constant", "lateral_range", "piece_hazard"]
 

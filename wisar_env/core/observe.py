@@ -34,7 +34,7 @@ Box, so an observation always lies in its space (values stay well inside in prac
 The size does not depend on the model's ray count, and with ``n_obs_teammates`` set not on
 the team size either.
 
-Each writer is one kernel call (:mod:`wisar_env.core._jit`): a loop over searches and robots
+Each writer is one kernel call (:mod:`wisar_env._jit`): a loop over searches and robots
 with the entries written in the order of the table, in float64 and rounded once to float32,
 except the curve and teammate blocks, which are float32 differences of float32 positions
 scaled by ``1 / L`` (as the first version wrote them). Nearest items are chosen nearest first,
@@ -54,8 +54,8 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from wisar_env._jit import batched, kernel, prange
 from wisar_env.config import EnvConfig
-from wisar_env.core._jit import batched, kernel, prange
 from wisar_env.core.params import CoreParams
 from wisar_env.core.state import SimState
 

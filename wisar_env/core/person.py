@@ -49,7 +49,7 @@ The rules are written once as scalar code: the kernel :func:`move_people`, a loo
 with :func:`~wisar_env.rays.slope_factor`, the prediction's own) and the move
 (:func:`move_on`: :func:`reaches_shelter` or :func:`walk`, with :func:`edge_exit` and
 :func:`~wisar_env.geometry.segment_circle_entry`). Every step is a kernel
-(:mod:`wisar_env.core._jit`); those that only name a step of their caller are
+(:mod:`wisar_env._jit`); those that only name a step of their caller are
 :func:`~wisar_env._jit.stage` kernels, inlined into it.
 :func:`advance_person` around them allocates the outputs and calls :func:`move_people` once.
 :class:`TargetState` is one person at one instant, as the renderer reads it.
@@ -65,7 +65,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from wisar_env.core._jit import arg, kernel, prange, stage
+from wisar_env._jit import arg, kernel, prange, stage
 from wisar_env.core.params import CoreParams
 from wisar_env.geometry import segment_circle_entry
 from wisar_env.rays import height_at, slope_factor

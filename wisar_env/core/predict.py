@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from wisar_env._jit import arg
 from wisar_env.contours import _second_derivative_operator, spline_samples
-from wisar_env.core._jit import arg
 from wisar_env.core.params import CoreParams
 from wisar_env.lost_person import direction_speed_factor
 from wisar_env.rays import _advance, wrap_points

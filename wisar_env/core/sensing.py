@@ -6,7 +6,7 @@ with their own time windows. :func:`sense` is its swept detection for ``B`` sear
 once: for every (search, robot, item) a broad phase of bounding circles, then, for the pairs
 that may touch, the closed form of :func:`~wisar_env.geometry.first_contact_times` per pair of
 straight pieces (:func:`first_contact`), which times them exactly. Each is one kernel call
-(:mod:`wisar_env.core._jit`): a loop over robots or searches with the scalar arithmetic of
+(:mod:`wisar_env._jit`): a loop over robots or searches with the scalar arithmetic of
 the first version, operation for operation.
 """
 
@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from wisar_env.core._jit import arg, batched, kernel, prange
+from wisar_env._jit import arg, batched, kernel, prange
 from wisar_env.geometry import NEVER, segment_circle_entry
 
 __all__ = ["first_contact", "move_robots", "sense"]

@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wisar_env.contours import contour_polylines
-from wisar_env.core.behaviour import advance_behavioural
+from wisar_env.core.behavioural_person import advance_behavioural
 from wisar_env.core.coverage import CoverageSweep, coverage_sweep
 from wisar_env.core.detection import hazard_rate_constant, lateral_range
 from wisar_env.core.params import CoreParams
@@ -217,7 +217,7 @@ def _advance_person(
 ) -> tuple[Person, PersonMove]:
     """The person's motion over the phases ``rows``: the predictor person's
     (:func:`~wisar_env.core.person.advance_person`) or the behavioural one's
-    (:func:`~wisar_env.core.behaviour.advance_behavioural`)."""
+    (:func:`~wisar_env.core.behavioural_person.advance_behavioural`)."""
     move = advance_behavioural if params.n_decisions else advance_person
     return move(params, person, rows, terrain, knots=knots)
 

@@ -12,10 +12,10 @@ from pathlib import Path
 from typing import Any
 
 from baselines import make_policy
-from baselines.episodes import EpisodeResult, EpisodeSpec, episode_grid, stratified_slice
-from baselines.ray_backend import run_tasks
-from baselines.tasks import RunEnv, Task, TaskKey
-from baselines.worker import batchable, core_params, play_chunk
+from baselines.evaluation.episodes import EpisodeResult, EpisodeSpec, episode_grid, stratified_slice
+from baselines.evaluation.ray_backend import run_tasks
+from baselines.evaluation.tasks import RunEnv, Task, TaskKey
+from baselines.evaluation.worker import batchable, core_params, play_chunk
 
 __all__ = ["AUTO_BATCH", "WorkerDied", "evaluate", "progress_bar", "stream_groups"]
 
@@ -114,8 +114,8 @@ def _gather(pending: dict[Future[list[EpisodeResult]], list[Task]], total: int, 
 
 def _run_on_ray(tasks: list[Task], bar: Any, sink: Sink, address: str | None,
                 workers: int) -> None:  # fmt: skip
-    """Run ``tasks`` as Ray tasks (:mod:`baselines.ray_backend`), then hand the results to
-    ``sink`` in task order."""
+    """Run ``tasks`` as Ray tasks (:mod:`baselines.evaluation.ray_backend`), then hand the results
+    to ``sink`` in task order."""
     results = run_tasks(tasks, address=address, num_cpus=workers, on_result=lambda _: bar.update(1))
     for t, r in zip(tasks, results, strict=True):
         sink(t, r)
@@ -158,17 +158,17 @@ def evaluate(
             (e.g. the §VI example, 0.17 m/s at -150 deg, over many seeds); ``episodes``
             episodes (default 100) with seeds ``seed + i``.
         sink: Called with ``(task, result)`` as each episode finishes (streaming).
-        done: Results already finished, by :attr:`Task.key <baselines.tasks.Task.key>`
+        done: Results already finished, by :attr:`Task.key <baselines.evaluation.tasks.Task.key>`
             (``--resume``); not run again.
         allow_sb3_zip: Let ``ppo:`` load stable-baselines3 zips (unpickled: trusted only).
         batch: Episodes of one policy stepped together per worker on the batched core
-            (:func:`baselines.batch.run_batch`); 1: each in its own env. The scripted
+            (:func:`baselines.evaluation.batch.run_batch`); 1: each in its own env. The scripted
             policies give the same results either way (episode by episode); a checkpoint's
             agree to float32 rounding of its observations. None (default): ``AUTO_BATCH``
             for the scripted policies where the core runs the scenario (not a terrain drawn
             per episode), each episode of a loaded policy (``ppo:``) in its own env.
         backend: ``"local"`` (this process or ``workers`` processes) or ``"ray"`` (Ray tasks,
-            :mod:`baselines.ray_backend`; ``workers`` CPUs for a local Ray instance).
+            :mod:`baselines.evaluation.ray_backend`; ``workers`` CPUs for a local Ray instance).
         address: Ray cluster address for ``backend="ray"`` (None: a local instance).
 
     Returns:
@@ -270,9 +270,9 @@ def stream_groups(
 ) -> list[dict[str, Any]]:  # fmt: skip
     """Play every group of ``todo`` (``play(group)``: its records; in ``workers`` processes
     when more than one, in this one otherwise), appending each group's records to the
-    :class:`~wisar_env.io.JsonLines` file ``path`` as it finishes, in order, with a progress
-    bar of ``size(group)`` episodes per group; the new records."""
-    from wisar_env.io import JsonLines
+    :class:`~baselines.evaluation.io.JsonLines` file ``path`` as it finishes, in order, with a
+    progress bar of ``size(group)`` episodes per group; the new records."""
+    from baselines.evaluation.io import JsonLines
 
     records: list[dict[str, Any]] = []
     bar = progress_bar(sum(size(g) for g in todo), progress)

@@ -1,7 +1,8 @@
 """The worker side of an evaluation: how one process plays its tasks, its env, policy and core
 parameters cached across them (the local pool's processes and Ray's alike).
 
-:func:`run_task` plays one :class:`~baselines.tasks.Task` in its own env; :func:`play_chunk` a
+:func:`run_task` plays one :class:`~baselines.evaluation.tasks.Task` in its own env;
+:func:`play_chunk` a
 chunk of tasks, as one batch on the batched core where they share policy and env
 (:func:`batchable`), else one by one.
 """
@@ -12,8 +13,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from baselines import POLICIES, make_policy, policy_source
-from baselines.episodes import EpisodeResult, run_episode
-from baselines.tasks import RunEnv, Task
+from baselines.evaluation.episodes import EpisodeResult, run_episode
+from baselines.evaluation.tasks import RunEnv, Task
 
 __all__ = ["batchable", "core_params", "play_chunk", "run_task"]
 
@@ -51,7 +52,7 @@ def play_chunk(
     (``loaded``: policies loaded from a path too), else each task in its own env."""
     _CACHE.allow_sb3_zip = allow_sb3_zip
     if batch and batchable(chunk, loaded):
-        from baselines.batch import run_batch
+        from baselines.evaluation.batch import run_batch
 
         first = chunk[0]
         params = core_params(first.env)

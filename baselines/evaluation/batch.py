@@ -4,7 +4,7 @@ scripted policies).
 :func:`run_batch` plays ``B`` episodes of one scenario together on a
 :class:`wisar_env.vector.BatchShell`: one step per decision for all of them, the policies
 reading only :func:`wisar_env.core.view.team_view`. Episode by episode the results equal
-:func:`baselines.episodes.run_episode` in its own single env (tested).
+:func:`baselines.evaluation.episodes.run_episode` in its own single env (tested).
 
 The policy is a :class:`~baselines.contract.BatchPolicy` (``start(view, config, seeds)``,
 ``act(view, live, obs) -> (B, n, 2)``; one with ``observe = True``, a learned policy,
@@ -17,7 +17,7 @@ Basic motion, non-probabilistic, sweep and random are written for arrays only
 given by the policy's ``batched(policies)``; in a single env the same code runs for one
 search, :class:`~baselines.contract.OneSearch`). A policy of one's own with
 ``start(view, config, seed)`` / ``velocities(view)`` runs through :class:`PerSearch`, one
-instance per search fed that search's :class:`~baselines.common.TeamView`.
+instance per search fed that search's :class:`~baselines.policies.team.TeamView`.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from baselines.contract import BatchPolicy, PerSearch, as_batch
-from baselines.metrics import SweptMass
+from baselines.evaluation.metrics import SweptMass
 from wisar_env.config import EnvConfig
 from wisar_env.core.actions import continuous_velocities
 from wisar_env.core.params import CoreParams, make_params
@@ -37,7 +37,7 @@ from wisar_env.core.view import team_view
 from wisar_env.vector import BatchShell
 
 if TYPE_CHECKING:
-    from baselines.episodes import EpisodeResult, EpisodeSpec
+    from baselines.evaluation.episodes import EpisodeResult, EpisodeSpec
 
 __all__ = ["PerSearch", "run_batch"]
 
@@ -52,7 +52,7 @@ def run_batch(
     config: EnvConfig, make_policy: Callable[[], object], specs: Sequence[EpisodeSpec], *,
     params: CoreParams | None = None,
 ) -> list[EpisodeResult]:  # fmt: skip
-    """Play the episodes ``specs`` (:class:`~baselines.episodes.EpisodeSpec`) together.
+    """Play the episodes ``specs`` (:class:`~baselines.evaluation.episodes.EpisodeSpec`) together.
 
     Args:
         config: The scenario (continuous actions).
@@ -62,7 +62,7 @@ def run_batch(
             batches); None builds them.
 
     Returns:
-        One :class:`~baselines.episodes.EpisodeResult` per spec, in order.
+        One :class:`~baselines.evaluation.episodes.EpisodeResult` per spec, in order.
     """
     params = make_params(config) if params is None else params
     scalar = [make_policy() for _ in specs]
@@ -139,8 +139,9 @@ def _play(
 def _result(
     config: EnvConfig, name: str, spec: EpisodeSpec, state: Any, i: int, mass: float, steps: int
 ) -> EpisodeResult:
-    """Episode ``i``'s :class:`~baselines.episodes.EpisodeResult` from the final state."""
-    from baselines.episodes import EpisodeResult
+    """Episode ``i``'s :class:`~baselines.evaluation.episodes.EpisodeResult` from the final
+    state."""
+    from baselines.evaluation.episodes import EpisodeResult
 
     found = bool(state.found[i])
     t_found = float(state.found_s[i])

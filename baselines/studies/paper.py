@@ -1,8 +1,8 @@
 """The paper's search studies as measured grids ([M11] §V-A Table II, §V-B).
 
 Each study is a list of *conditions* (a policy and config overrides) run on the same seeded,
-stratified episodes (:func:`baselines.episodes.stratified_slice`), so every policy and setting
-meets exactly the same people. Results: one JSON record per episode with its condition,
+stratified episodes (:func:`baselines.evaluation.episodes.stratified_slice`), so every policy and
+setting meets exactly the same people. Results: one JSON record per episode with its condition,
 a markdown table with Wilson intervals, and one figure.
 
 * ``vb`` - §V-B across difficulty: basic motion (isoprobability curves) vs non-probabilistic
@@ -38,8 +38,8 @@ from typing import Any
 import numpy as np
 
 from baselines.evaluate import EpisodeResult, evaluate, summarise
-from baselines.outputs import WriteError, failure_line, write_text
-from baselines.stats import discordant, mcnemar_exact, pair_episodes
+from baselines.evaluation.outputs import WriteError, failure_line, write_text
+from baselines.evaluation.stats import discordant, mcnemar_exact, pair_episodes
 from wisar_env import SCENARIOS
 
 __all__ = [
@@ -235,7 +235,7 @@ def hypotheses_table(records: Sequence[dict[str, Any]]) -> str:
 
 def plot_vb(records: Sequence[dict[str, Any]], path: Path) -> Path:
     """Success vs head start, one panel per team size, one line per policy."""
-    from baselines.plots import new_figure, save_png
+    from baselines.evaluation.plots import new_figure, save_png
 
     fig = new_figure((11.0, 3.8))
     axes = fig.subplots(1, len(TEAMS), sharey=True)
@@ -272,7 +272,7 @@ def _success_vs_rays(
 ) -> Path:
     """Success vs ray count, one line per value of the cells' ``label``, with Table II of
     [M11]."""
-    from baselines.plots import new_figure, save_png
+    from baselines.evaluation.plots import new_figure, save_png
 
     fig = new_figure((6.4, 4.2))
     ax = fig.add_subplot()
@@ -316,7 +316,8 @@ def replot(study: str, folder: Path) -> Path:
 
 
 def _parser() -> argparse.ArgumentParser:
-    """``python -m baselines.studies``' arguments (the module docstring is the description)."""
+    """``python -m baselines.studies.paper``' arguments (the module docstring is the
+    description)."""
     parser = argparse.ArgumentParser(
         prog="python -m baselines.studies",
         description=__doc__,
@@ -371,7 +372,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             print(replot(args.study, args.out))
         except WriteError as exc:
-            print(failure_line("baselines.studies", exc), file=sys.stderr)
+            print(failure_line("baselines.studies.paper", exc), file=sys.stderr)
             return 1
         return 0
     if args.episodes < 1:
@@ -397,7 +398,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         write_text(args.out / "study.md", f"```bash\n{command}\n```\n\n{table}")
         plot = PLOTS[args.study](records, args.out / "study.png")
     except WriteError as exc:
-        print(failure_line("baselines.studies", exc), file=sys.stderr)
+        print(failure_line("baselines.studies.paper", exc), file=sys.stderr)
         return 1
     print(table)
     print(

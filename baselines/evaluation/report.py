@@ -13,9 +13,9 @@ from typing import Any
 
 import numpy as np
 
-from baselines.episodes import EpisodeResult
-from baselines.outputs import write_text
-from baselines.stats import compare_paired, ttf_quantiles, wilson_interval
+from baselines.evaluation.episodes import EpisodeResult
+from baselines.evaluation.outputs import write_text
+from baselines.evaluation.stats import compare_paired, ttf_quantiles, wilson_interval
 
 __all__ = [
     "BOOTSTRAP",
@@ -87,8 +87,8 @@ def add_paired(
     reference: str | None = None,
 ) -> list[dict[str, Any]]:
     """``rows`` with ``paired``: each policy against ``reference`` (default
-    :func:`reference_policy`) at its ray count (:func:`baselines.stats.compare_paired` with
-    :data:`BOOTSTRAP`, times since the search started with misses at ``limit_s``) and the
+    :func:`reference_policy`) at its ray count (:func:`baselines.evaluation.stats.compare_paired`
+    with :data:`BOOTSTRAP`, times since the search started with misses at ``limit_s``) and the
     reference's name; None for the reference's own rows, for a single policy, or without
     common episodes."""
     ref = reference if reference is not None else reference_policy(results)
@@ -264,8 +264,8 @@ def write_outputs(
     rows: Sequence[dict[str, Any]] | None = None,
 ) -> dict[str, Path]:
     """Write ``episodes.json``, ``summary.json``, ``summary.md`` and the PNG plots, in that
-    order, each atomically (:mod:`baselines.outputs`: a failure names its file and leaves the
-    files before it whole).
+    order, each atomically (:mod:`baselines.evaluation.outputs`: a failure names its file and
+    leaves the files before it whole).
 
     Args:
         results: The episodes.
@@ -287,7 +287,7 @@ def write_outputs(
     write_text(files["episodes"], json.dumps([asdict(r) for r in results], indent=1))
     write_text(files["summary_json"], json.dumps(summary, indent=1))
     write_text(files["summary_md"], summary_markdown(rows, meta))
-    from baselines.plots import plot_paths, plot_success_vs_rays, plot_time_cdf
+    from baselines.evaluation.plots import plot_paths, plot_success_vs_rays, plot_time_cdf
 
     files["time_cdf"] = plot_time_cdf(results, out / "time_to_find_cdf.png", time_limit_s=limit)
     if len({r.n_rays for r in results}) > 1:

@@ -1,7 +1,7 @@
 """The files the baselines' commands write: atomic, and a failure names the file.
 
-Every output goes through :func:`wisar_env.io.atomic_write` (a temporary file beside the target,
-then renamed), so a full disk or a kill leaves the previous file or none, never half of one.
+Every output goes through :func:`baselines.evaluation.io.atomic_write` (a temporary file beside the
+target, then renamed), so a full disk or a kill leaves the previous file or none, never half of one.
 A failed write raises a :class:`WriteError` (an :class:`OSError` with the errno of the cause)
 whose ``filename`` is the target (not the temporary file, and not the nameless error of the
 library that was writing, e.g. Pillow's), and the commands turn it into one line
@@ -15,7 +15,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import IO, Any
 
-from wisar_env.io import atomic_write
+from baselines.evaluation.io import atomic_write
 
 __all__ = ["WriteError", "failure_line", "naming", "open_run", "write_file", "write_text"]
 
@@ -36,7 +36,7 @@ def naming(path: str | Path) -> Iterator[None]:
 
 
 def write_file(path: str | Path, write: Callable[[IO[bytes]], Any]) -> Path:
-    """:func:`wisar_env.io.atomic_write`, a failure naming ``path``."""
+    """:func:`baselines.evaluation.io.atomic_write`, a failure naming ``path``."""
     with naming(path):
         return atomic_write(path, write)
 
@@ -66,7 +66,7 @@ def open_run(out: Path, plan: dict[str, Any], *, resume: bool, overwrite: bool) 
     """
     import json
 
-    from wisar_env.io import check_writable
+    from baselines.evaluation.io import check_writable
 
     check_writable(out)
     stream, plan_file = out / "episodes.jsonl", out / "plan.json"

@@ -22,8 +22,8 @@ drawn from ISRID) is given to registered researchers, and the find locations are
 for scoring; ``docs/data/synthetic_cases.csv`` is drawn from the model itself
 (:func:`synthetic_cases`). Usage::
 
-    python -m baselines.cases docs/data/synthetic_cases.csv
-    python -m baselines.cases cases.json --heightmap dem.tif
+    python -m baselines.studies.cases docs/data/synthetic_cases.csv
+    python -m baselines.studies.cases cases.json --heightmap dem.tif
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.stats import wilson_interval
+from baselines.evaluation.stats import wilson_interval
 from wisar_env.contours import contour_polylines, points_in_contours
 from wisar_env.lost_person import PROFILES, LostPersonProfile, direction_speed_factor
 from wisar_env.prediction import IsoprobabilityModel, PredictionConfig
@@ -293,7 +293,7 @@ def write_cases(cases: Sequence[Case], path: str | Path) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
-        prog="python -m baselines.cases",
+        prog="python -m baselines.studies.cases",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -314,7 +314,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             hm = HeightMap.from_file(args.heightmap, cell_size_m=args.cell_size_m)
         levels = calibration(cases, hm, n_rays=args.rays)
     except (OSError, ValueError) as exc:
-        print(f"baselines.cases: {exc}", file=sys.stderr)
+        print(f"baselines.studies.cases: {exc}", file=sys.stderr)
         return 1
     if not args.summary_only:
         print(calibration_table(cases, levels))

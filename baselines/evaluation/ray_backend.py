@@ -1,7 +1,7 @@
 """The evaluator's episode grid as Ray tasks (``wisar-eval --backend ray [--address ADDR]``).
 
 Each Ray task plays a chunk of episodes with the same worker function as the local backend
-(:func:`baselines.worker.run_task`: one env and one policy cached per worker process), so
+(:func:`baselines.evaluation.worker.run_task`: one env and one policy cached per worker process), so
 every episode is seeded exactly as locally and the results are identical, in the same order,
 whatever the cluster. Chunks are gathered as they finish (``ray.wait``), which drives the
 progress bar and the optional per-episode callback.
@@ -17,9 +17,9 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
-from baselines.episodes import EpisodeResult
-from baselines.tasks import Task
-from baselines.worker import run_task
+from baselines.evaluation.episodes import EpisodeResult
+from baselines.evaluation.tasks import Task
+from baselines.evaluation.worker import run_task
 from wisar_env._optional import require_extra
 
 __all__ = ["run_tasks"]
@@ -41,7 +41,7 @@ def run_tasks(
     """Run evaluator tasks on Ray; the results in task order.
 
     Args:
-        tasks: The tasks, as :func:`baselines.runner.evaluate` plans them.
+        tasks: The tasks, as :func:`baselines.evaluation.runner.evaluate` plans them.
         address: A Ray address (``"auto"``, ``"ray://host:10001"``, ``"host:6379"``); None
             starts a local instance.
         num_cpus: CPUs of the local instance (ignored with ``address``).

@@ -2,7 +2,8 @@
 one policy on it (:class:`Task`), and what names a finished episode in ``episodes.jsonl`` and on
 ``--resume`` (:class:`TaskKey`).
 
-A task is built once, in the process that plans the grid (:func:`baselines.runner.evaluate`),
+A task is built once, in the process that plans the grid
+(:func:`baselines.evaluation.runner.evaluate`),
 and travels as it is to the workers (local processes or Ray tasks), which cache their env and
 core parameters by its :class:`RunEnv`, and back to the records, whose key it gives.
 """
@@ -14,7 +15,7 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import wisar_env
-from baselines.episodes import EpisodeResult, EpisodeSpec
+from baselines.evaluation.episodes import EpisodeResult, EpisodeSpec
 from wisar_env.config import EnvConfig
 
 __all__ = ["RunEnv", "Task", "TaskKey"]

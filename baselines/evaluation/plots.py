@@ -21,8 +21,8 @@ __all__ = [
 
 def save_png(path: Path, draw: Any) -> None:
     """Write a PNG atomically (a kill or a full disk leaves the previous file); a failure is an
-    :class:`OSError` naming ``path`` (:func:`baselines.outputs.write_file`)."""
-    from baselines.outputs import write_file
+    :class:`OSError` naming ``path`` (:func:`baselines.evaluation.outputs.write_file`)."""
+    from baselines.evaluation.outputs import write_file
 
     write_file(path, draw)
 
@@ -47,7 +47,7 @@ def found_by_curves(
 ) -> dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]]:
     """Per ``"policy (n rays)"``: the step curve ``(t_s, fraction)`` of ALL its episodes found
     by each search time, from 0 through every find to the time limit (post steps)."""
-    from baselines.stats import found_by
+    from baselines.evaluation.stats import found_by
 
     groups: dict[str, list[Any]] = {}
     for r in results:

@@ -35,8 +35,8 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
-from baselines.episodes import EpisodeResult
-from baselines.outputs import WriteError, failure_line, naming
+from baselines.evaluation.episodes import EpisodeResult
+from baselines.evaluation.outputs import WriteError, failure_line, naming
 
 __all__ = ["main", "parse_lines", "read_records", "summary_text"]
 
@@ -102,7 +102,12 @@ def summary_text(
     records: Sequence[dict[str, Any]], limit_s: float, reference: str | None = None
 ) -> str:
     """The markdown summary of the records (one block per team size if they carry one)."""
-    from baselines.report import summarise_paired, summarise_teams, summary_body, teams_markdown
+    from baselines.evaluation.report import (
+        summarise_paired,
+        summarise_teams,
+        summary_body,
+        teams_markdown,
+    )
 
     if any("robots" in r for r in records):
         if not all("robots" in r for r in records):
@@ -147,7 +152,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def plot(records: Sequence[dict[str, Any]], path: Path, limit_s: float) -> Path:
     """The time-to-find curves of the records (one team size) as a PNG."""
-    from baselines.plots import plot_time_cdf
+    from baselines.evaluation.plots import plot_time_cdf
 
     if len({r.get("robots") for r in records}) > 1:
         raise ValueError("--plot draws one team size: pick it with --robots")

@@ -35,8 +35,8 @@ from dataclasses import fields, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from wisar_env._jit import arg, kernel, prange, stage
 from wisar_env.behaviour import VIEW_RADIUS_M, tobler_factor
-from wisar_env.core._jit import arg, kernel, prange, stage
 from wisar_env.core.params import CoreParams
 from wisar_env.core.person import (
     _MAX_CONTACTS,

@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 import wisar_env
 from baselines import make_policy
 from baselines.evaluate import EpisodeResult, EpisodeSpec, _parse_set, episode_grid, run_episode
-from baselines.outputs import WriteError, failure_line, naming
+from baselines.evaluation.outputs import WriteError, failure_line, naming
 from wisar_env._optional import MissingExtraError, require_extra
 
 __all__ = ["main", "render_episode"]
@@ -80,8 +80,8 @@ def render_episode(
         FileExistsError: If ``out`` exists and ``overwrite`` is False.
         ValueError: On a bad suffix, index, ``every``, size, policy or scenario.
         MissingExtraError: For ``.mp4`` without the ``video`` extra, ``ppo:`` without ``train``.
-        baselines.outputs.WriteError: If the file cannot be written (e.g. a full disk); no
-            file, not even the temporary one, is left.
+        baselines.evaluation.outputs.WriteError: If the file cannot be written (e.g. a full
+            disk); no file, not even the temporary one, is left.
     """
     from wisar_env.viz.frames import render_frame
 
@@ -126,9 +126,11 @@ def _write_atomically(
     frames: Sequence[NDArray[np.uint8]], path: Path, *, fps: int, overwrite: bool
 ) -> None:
     """The frames into a temporary file beside ``path``, then renamed over it (a failure: a
-    :class:`~baselines.outputs.WriteError` naming ``path``, and the temporary file removed).
+    :class:`~baselines.evaluation.outputs.WriteError` naming ``path``, and the temporary file
+    removed).
 
-    Not :func:`wisar_env.io.atomic_write`: the video writers need a file name, not a file.
+    Not :func:`baselines.evaluation.io.atomic_write`: the video writers need a file name, not a
+    file.
     """
     from wisar_env.viz.frames import write_episode
 
@@ -156,7 +158,7 @@ def _progress(total: int, enabled: bool) -> Any:
         from tqdm.auto import tqdm
 
         return tqdm(total=total, desc="steps", unit="step", file=sys.stderr)
-    from baselines.runner import progress_bar as null_bar
+    from baselines.evaluation.runner import progress_bar as null_bar
 
     return null_bar(total, False)
 

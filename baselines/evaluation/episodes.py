@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.metrics import SweptMass
+from baselines.evaluation.metrics import SweptMass
 from wisar_env.config import EnvConfig
 
 __all__ = [

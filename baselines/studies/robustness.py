@@ -28,8 +28,8 @@ intervals against basic motion on the same episodes), ``summary.json`` and a fig
 
 Usage::
 
-    python -m baselines.robustness --out results/robustness
-    python -m baselines.robustness --episodes 60 --worlds predictor sweep_width --out /tmp/r
+    python -m baselines.studies.robustness --out results/robustness
+    python -m baselines.studies.robustness --episodes 60 --worlds predictor sweep_width --out /tmp/r
 """
 
 from __future__ import annotations
@@ -48,13 +48,13 @@ from typing import Any
 
 import numpy as np
 
-from baselines.episodes import EpisodeSpec, grid_on_terrains
-from baselines.outputs import WriteError, failure_line, open_run, write_text
-from baselines.report import groups_markdown, summarise_groups
-from baselines.stats import discordant, mcnemar_exact, pair_episodes, wilson_interval
+from baselines.evaluation.episodes import EpisodeSpec, grid_on_terrains
+from baselines.evaluation.io import complete_groups
+from baselines.evaluation.outputs import WriteError, failure_line, open_run, write_text
+from baselines.evaluation.report import groups_markdown, summarise_groups
+from baselines.evaluation.stats import discordant, mcnemar_exact, pair_episodes, wilson_interval
 from wisar_env.config import EnvConfig, LayoutConfig
 from wisar_env.core.params import CoreParams
-from wisar_env.io import complete_groups
 
 __all__ = [
     "LAYOUTS",
@@ -245,11 +245,11 @@ def start_distances(
 
 
 def run_group(base: EnvConfig, group: Group) -> list[dict[str, Any]]:
-    """Play one group as a batch on the core (:func:`baselines.batch.run_batch`); one record
-    per episode, with its world, layout, terrain and the person's distance from the LKP at
+    """Play one group as a batch on the core (:func:`baselines.evaluation.batch.run_batch`); one
+    record per episode, with its world, layout, terrain and the person's distance from the LKP at
     the start of the search (``start_distance_m``, :func:`start_distances`)."""
     from baselines import make_policy
-    from baselines.batch import run_batch
+    from baselines.evaluation.batch import run_batch
     from wisar_env.core.params import make_params
 
     config = study_config(base, group.world, group.layout, group.terrain)
@@ -365,7 +365,7 @@ def layout_table(records: Sequence[dict[str, Any]]) -> str:
 
 def plot_worlds(rows: Sequence[dict[str, Any]], path: Path) -> Path:
     """Success per world (in :data:`WORLDS` order; Wilson 95 % bars), one bar per policy."""
-    from baselines.plots import new_figure, save_png
+    from baselines.evaluation.plots import new_figure, save_png
 
     present = {r["world"] for r in rows}
     worlds = [w for w in WORLDS if w in present]
@@ -397,7 +397,7 @@ def run(
 ) -> list[dict[str, Any]]:
     """Play the groups ``episodes.jsonl`` at ``path`` lacks, streaming each to it; every
     record of the study."""
-    from baselines.runner import stream_groups
+    from baselines.evaluation.runner import stream_groups
 
     records, done = complete_groups(path, {g.key: len(g.specs) for g in groups}, _key)
     todo = [g for g in groups if g.key not in done]
@@ -407,7 +407,7 @@ def run(
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="python -m baselines.robustness",
+        prog="python -m baselines.studies.robustness",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -524,7 +524,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(str(exc))
     policies = [*args.policies, *([args.learned] if args.learned else [])]
     groups = cell_tasks(base, policies, args.worlds, args.layouts, args.terrains, args.episodes)
-    command = "python -m baselines.robustness " + " ".join(
+    command = "python -m baselines.studies.robustness " + " ".join(
         argv if argv is not None else sys.argv[1:]
     )
     t0 = time.perf_counter()
@@ -542,7 +542,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         write_text(args.out / "robustness.md", text)
         plot_worlds(rows, args.out / "robustness.png")
     except WriteError as exc:
-        print(failure_line("baselines.robustness", exc), file=sys.stderr)
+        print(failure_line("baselines.studies.robustness", exc), file=sys.stderr)
         return 1
     print(text)
     print(f"{len(records)} episodes ({time.perf_counter() - t0:.0f} s); wrote {args.out}")

@@ -20,10 +20,11 @@ team size without ``n_obs_teammates``) is left out of that task, and the leaderb
 
 Usage::
 
-    python -m baselines.benchmark --out results/benchmark            # the scripted policies
-    python -m baselines.benchmark --policy ppo:my_run/best --policy basic_motion --out DIR
-    python -m baselines.benchmark --task team-6 --episodes 100 --out /tmp/b
-    python -m baselines.benchmark --from docs/data/benchmark.jsonl.gz results/mine  # merged
+    python -m baselines.evaluation.benchmark --out results/benchmark     # the scripted policies
+    python -m baselines.evaluation.benchmark --policy ppo:my_run/best --policy basic_motion \
+        --out DIR
+    python -m baselines.evaluation.benchmark --task team-6 --episodes 100 --out /tmp/b
+    python -m baselines.evaluation.benchmark --from docs/data/benchmark.jsonl.gz results/mine
 
 Every finished group (policy, task, terrain) is appended to ``episodes.jsonl``; ``--resume``
 runs only the groups it lacks. ``leaderboard.md`` has one row per policy and per task the
@@ -46,17 +47,17 @@ from typing import Any
 
 import numpy as np
 
-from baselines.episodes import (
+from baselines.evaluation.episodes import (
     EpisodeResult,
     EpisodeSpec,
     episode_grid,
     grid_on_terrains,
     stratified_slice,
 )
-from baselines.outputs import WriteError, failure_line, open_run, write_text
-from baselines.stats import discordant, mcnemar_exact, pair_episodes, wilson_interval
+from baselines.evaluation.io import complete_groups
+from baselines.evaluation.outputs import WriteError, failure_line, open_run, write_text
+from baselines.evaluation.stats import discordant, mcnemar_exact, pair_episodes, wilson_interval
 from wisar_env.config import EnvConfig
-from wisar_env.io import complete_groups
 
 __all__ = [
     "POLICIES",
@@ -174,7 +175,7 @@ def run_group(group: Group) -> list[dict[str, Any]]:
     """Play one group as a batch on the core; one record per episode (with its task and
     terrain), or one ``{"skipped": reason}`` record when the policy does not fit the task."""
     from baselines import make_policy
-    from baselines.batch import run_batch
+    from baselines.evaluation.batch import run_batch
 
     config = task_config(TASKS[group.task], group.policy)
     if group.terrain is not None:
@@ -255,7 +256,7 @@ def read_board(paths: Sequence[Path]) -> list[dict[str, Any]]:
         ValueError: Naming the file and line of a bad record or of one that differs from a
             record of the same episode read before.
     """
-    from baselines.summarise import parse_lines
+    from baselines.evaluation.summarise import parse_lines
 
     names = [f.name for f in fields(EpisodeResult)]
     seen: dict[tuple[Any, ...], dict[str, Any]] = {}
@@ -280,7 +281,7 @@ def run(
     groups: Sequence[Group], path: Path, *, workers: int, progress: bool
 ) -> list[dict[str, Any]]:
     """Play the groups ``episodes.jsonl`` at ``path`` lacks, streaming each; every record."""
-    from baselines.runner import stream_groups
+    from baselines.evaluation.runner import stream_groups
 
     sizes = {g.key: len(g.specs) for g in groups}
     records, done = complete_groups(path, sizes, _key, lambda r: "skipped" in r)
@@ -291,7 +292,7 @@ def run(
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="python -m baselines.benchmark",
+        prog="python -m baselines.evaluation.benchmark",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -361,7 +362,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         open_run(args.out, plan, resume=args.resume, overwrite=args.overwrite)
     except (OSError, ValueError) as exc:
         parser.error(str(exc))
-    command = "python -m baselines.benchmark " + " ".join(
+    command = "python -m baselines.evaluation.benchmark " + " ".join(
         argv if argv is not None else sys.argv[1:]
     )
     t0 = time.perf_counter()
@@ -377,7 +378,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         write_text(args.out / "leaderboard.md", f"```bash\n{command}\n```\n\n{table}")
         write_text(args.out / "summary.json", json.dumps({"command": command}))
     except WriteError as exc:
-        print(failure_line("baselines.benchmark", exc), file=sys.stderr)
+        print(failure_line("baselines.evaluation.benchmark", exc), file=sys.stderr)
         return 1
     print(table)
     print(f"{len(records)} records ({time.perf_counter() - t0:.0f} s); wrote {args.out}")

@@ -1,6 +1,7 @@
 """Statistics of evaluation records: binomial intervals, paired tests, time to find.
 
-Pure functions of numbers or of episode records (an :class:`~baselines.episodes.EpisodeResult`
+Pure functions of numbers or of episode records (an
+:class:`~baselines.evaluation.episodes.EpisodeResult`
 or its JSON dict, as in ``episodes.jsonl``). Policies evaluated on the same grid meet the same
 episodes, so they are compared on matched pairs (:func:`pair_episodes`): McNemar's exact test
 on found / not found (:func:`mcnemar_exact`) and a paired bootstrap of a statistic of the time

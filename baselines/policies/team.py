@@ -132,4 +132,4 @@ def one_search_view(env: Any) -> TeamViewBatch:
 
 #: ``baselines.common.OneSearch`` (0.1) is :class:`baselines.contract.OneSearch`.
 if not TYPE_CHECKING:  # mypy keeps checking every other name of the module
-    __getattr__ = moved_names(__name__, {"OneSearch": "baselines.contract"})
+    __getattr__ = moved_names("baselines.common", {"OneSearch": "baselines.contract"})
