@@ -45,6 +45,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
             "config_search",
             "config_limits",
             "prediction_config",
+            "models",
             "obstacles",
             "terrain",
             "terrain_files",

@@ -12,7 +12,7 @@ import math
 import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -35,6 +35,7 @@ from wisar_env.lost_person import (
     BoundedNormalSpeedPDF,
     LostPersonProfile,
 )
+from wisar_env.models import PERSON_MODELS
 from wisar_env.profile_files import load_profile
 from wisar_env.terrain import DEFAULT_CELL_SIZE_M, DEFAULT_SHAPE, HeightMap, Obstacles
 
@@ -320,7 +321,8 @@ class TargetConfig:
             Eq. (6) law the prediction assumes, with the paper's perturbations.
             ``"behavioural"``: it does not obey the predictor: at every perturbation it picks
             one of six reorientation strategies (:mod:`wisar_env.behaviour`) and walks at
-            Tobler's hiking speed; the prediction is not told.
+            Tobler's hiking speed; the prediction is not told. Any name of
+            :data:`wisar_env.models.PERSON_MODELS` (a registered model of one's own too).
         strategy_mix: The behavioural person's strategy probabilities (a
             :class:`~wisar_env.behaviour.StrategyMix`, a mapping of its field names or six
             probabilities in its field order); ``None`` = the mix of the followed profile's
@@ -344,7 +346,7 @@ class TargetConfig:
     target_speed_mps: float | None = None
     target_heading_rad: float | None = None
     slope_length_m: float = 40.0
-    person_model: Literal["predictor", "behavioural"] = "predictor"
+    person_model: str = "predictor"
     strategy_mix: StrategyMix | None = None
     feature_segments_m: tuple[tuple[float, float, float, float], ...] = ()
 
@@ -353,7 +355,7 @@ class TargetConfig:
         set_field(
             self,
             "person_model",
-            check_choice("person_model", self.person_model, ("predictor", "behavioural")),
+            check_choice("person_model", self.person_model, tuple(PERSON_MODELS)),
         )
         set_field(self, "strategy_mix", _strategy_mix(self.strategy_mix))
         set_field(self, "profile", _profile("profile", self.profile))

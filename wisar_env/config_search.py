@@ -19,12 +19,12 @@ from wisar_env._checks import (
     set_field,
 )
 from wisar_env.config_limits import MAX_TIME_S
+from wisar_env.models import DETECTORS
 
 __all__ = ["EpisodeConfig", "ObservationConfig", "RewardConfig", "RobotConfig"]
 
 ActionType = Literal["continuous", "discrete"]
 Deployment = Literal["curves", "lkp"]
-Detection = Literal["disc", "lateral_range"]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -43,8 +43,8 @@ class RobotConfig:
         initial_deployment: ``"curves"`` (§IV-A, :mod:`wisar_env.deployment`) or ``"lkp"``.
         detection: How the target is detected: ``"disc"`` (certain within
             ``target_detection_radius_m``) or ``"lateral_range"`` (Koopman's inverse-cube
-            law with sweep width ``sweep_width_m``, :mod:`wisar_env.core.detection`). Clues
-            and obstacles keep their discs.
+            law with sweep width ``sweep_width_m``, :mod:`wisar_env.core.detection`), or any
+            name of :data:`wisar_env.models.DETECTORS`. Clues and obstacles keep their discs.
         sweep_width_m: The sweep width ``W`` of ``"lateral_range"`` detection, m, in
             (0, 1e6] (unused with ``"disc"``).
     """
@@ -56,7 +56,7 @@ class RobotConfig:
     obstacle_contact_m: float = 1.0
     action_type: ActionType = "continuous"
     initial_deployment: Deployment = "curves"
-    detection: Detection = "disc"
+    detection: str = "disc"
     sweep_width_m: float = 20.0
 
     def __post_init__(self) -> None:
@@ -76,7 +76,7 @@ class RobotConfig:
         )
         check_choice("action_type", self.action_type, ("continuous", "discrete"))
         check_choice("initial_deployment", self.initial_deployment, ("curves", "lkp"))
-        check_choice("detection", self.detection, ("disc", "lateral_range"))
+        check_choice("detection", self.detection, tuple(DETECTORS))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

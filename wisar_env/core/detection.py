@@ -37,13 +37,22 @@ distance is about 9 km, so on the shipped maps the cut rarely skips anything.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from wisar_env._jit import arg, batched, kernel, prange, stage
 
-__all__ = ["BISECTIONS", "HAZARD_CUT", "hazard_rate_constant", "lateral_range", "piece_hazard"]
+if TYPE_CHECKING:
+    from wisar_env.core.params import CoreParams
+    from wisar_env.core.person import PersonMove
+    from wisar_env.core.sensing import TeamMove
+
+__all__ = [
+    "BISECTIONS", "HAZARD_CUT", "detect_lateral_range", "hazard_rate_constant", "lateral_range",
+    "piece_hazard",
+]  # fmt: skip
 
 F64 = NDArray[np.float64]
 Pieces = tuple[F64, F64, F64, F64]
@@ -186,3 +195,15 @@ def lateral_range(
                    arg(knot_t), arg(knot_m), arg(hazard), arg(threshold), float(c),
                    HAZARD_CUT, out_h, out_t)  # fmt: skip
     return out_h, out_t
+
+
+def detect_lateral_range(
+    params: CoreParams, team: TeamMove, path: PersonMove, hazard: F64, threshold: F64,
+    t_disc: F64,
+) -> tuple[F64, F64]:  # fmt: skip
+    """The ``"lateral_range"`` detector of :data:`wisar_env.models.DETECTORS`:
+    :func:`lateral_range` with the configured speed and sweep width (``t_disc`` unused)."""
+    rc = params.config.robots
+    c = hazard_rate_constant(rc.robot_speed_mps, rc.sweep_width_m)
+    return lateral_range(team.pieces, team.centre_m, team.radius_m, path.knot_t, path.knot_m,
+                         hazard, threshold, c)  # fmt: skip

@@ -14,6 +14,7 @@ from __future__ import annotations
 import itertools
 import math
 import weakref
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -24,6 +25,7 @@ from wisar_env.behaviour import FEATURES_PER_TYPE, linear_features
 from wisar_env.config import EnvConfig, TargetConfig
 from wisar_env.core.coverage import CoverageGrid
 from wisar_env.lost_person import SlopeSpeedLaw
+from wisar_env.models import DETECTORS, PERSON_MODELS, Detector, PersonModel, resolve
 from wisar_env.prediction import IsoprobabilityModel
 from wisar_env.terrain import HeightMap
 
@@ -91,6 +93,10 @@ class CoreParams:
             (:func:`~wisar_env.behaviour.linear_features`; K = 0 for the predictor person) and
             (T,) how many are used.
         mix_cdf: (6,) cumulative probabilities of the behavioural person's strategy mix.
+        person_model: The configured person model (:data:`wisar_env.models.PERSON_MODELS`);
+            ``move_person`` its ``advance``, resolved.
+        detector: The configured detector (:data:`wisar_env.models.DETECTORS`);
+            ``detect_target`` its ``detect``, resolved (None: the swept disc alone).
         models: Cache of :meth:`model_for`.
     """
 
@@ -122,6 +128,10 @@ class CoreParams:
     features_m: F64
     n_features: NDArray[np.int64]
     mix_cdf: F64
+    person_model: PersonModel
+    move_person: Callable[..., Any]
+    detector: Detector
+    detect_target: Callable[..., Any] | None
     models: dict[tuple[int, bytes], IsoprobabilityModel] = field(default_factory=dict, repr=False)
     maps: dict[int, HeightMap] = field(default_factory=dict, repr=False)
 
@@ -329,7 +339,9 @@ def make_params(cfg: EnvConfig, heightmap: HeightMap | None = None) -> CoreParam
     period = cfg.target.perturbation_period_s
     n_perturb = math.floor(cfg.search_end_s / period + 1e-9) + 1
     stack = _stack(cfg, hm)
-    features, n_features, behavioural = _features(cfg, hm, stack)
+    person = PERSON_MODELS[cfg.target.person_model]
+    detector = DETECTORS[cfg.robots.detection]
+    features, n_features = _features(cfg, hm, stack, person.decisions)
     return CoreParams(
         config=cfg, heightmap=hm, heights=stack, by_slot=bool(cfg.terrain.terrain_seeds),
         model=model, lkp_m=np.asarray(cfg.lkp, dtype=np.float64),
@@ -344,23 +356,27 @@ def make_params(cfg: EnvConfig, heightmap: HeightMap | None = None) -> CoreParam
         slope_law=cfg.target.person.slope_law, timeline=timeline,
         coverage=(CoverageGrid.for_extent(hm.extent_m, cfg.reward.coverage_cell_m)
                   if cfg.reward.w_coverage != 0.0 else None),
-        n_decisions=n_perturb + 1 if behavioural else 0, features_m=features,
-        n_features=n_features, mix_cdf=cfg.target.mix.cdf,
+        n_decisions=n_perturb + 1 if person.decisions else 0, features_m=features,
+        n_features=n_features, mix_cdf=cfg.target.mix.cdf, person_model=person,
+        move_person=resolve(person.advance), detector=detector,
+        detect_target=None if detector.detect is None else resolve(detector.detect),
     )  # fmt: skip
 
 
-def _features(cfg: EnvConfig, first: HeightMap, stack: F64) -> tuple[F64, NDArray[np.int64], bool]:
-    """``(features, n, behavioural)``: (T, K, 4) and (T,) the linear features of each terrain
-    of the stack for the behavioural person (the config's ``feature_segments_m`` on every
-    terrain when given); (T, 0, 4) and zeros for the predictor person."""
+def _features(
+    cfg: EnvConfig, first: HeightMap, stack: F64, decisions: bool
+) -> tuple[F64, NDArray[np.int64]]:
+    """``(features, n)``: (T, K, 4) and (T,) the linear features of each terrain of the stack
+    for a person model that makes ``decisions`` (the config's ``feature_segments_m`` on every
+    terrain when given); (T, 0, 4) and zeros for one that does not."""
     n_t = stack.shape[0]
-    if cfg.target.person_model != "behavioural":
-        return np.zeros((n_t, 0, 4)), np.zeros(n_t, dtype=np.int64), False
+    if not decisions:
+        return np.zeros((n_t, 0, 4)), np.zeros(n_t, dtype=np.int64)
     given = cfg.target.feature_segments_m
     if given:
         users = np.full((n_t, 3 * FEATURES_PER_TYPE, 4), np.nan)
         users[:, : len(given)] = np.asarray(given, dtype=np.float64)
-        return users, np.full(n_t, len(given), dtype=np.int64), True
+        return users, np.full(n_t, len(given), dtype=np.int64)
     segs: list[F64] = []
     counts: list[int] = []
     for t in range(n_t):
@@ -368,4 +384,4 @@ def _features(cfg: EnvConfig, first: HeightMap, stack: F64) -> tuple[F64, NDArra
         seg, n = linear_features(hm)
         segs.append(seg)
         counts.append(n)
-    return np.stack(segs), np.array(counts, dtype=np.int64), True
+    return np.stack(segs), np.array(counts, dtype=np.int64)

@@ -13,6 +13,7 @@ the first version, operation for operation.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,12 +21,31 @@ from numpy.typing import NDArray
 from wisar_env._jit import arg, batched, kernel, prange
 from wisar_env.geometry import NEVER, segment_circle_entry
 
-__all__ = ["first_contact", "move_robots", "sense"]
+__all__ = ["TeamMove", "first_contact", "move_robots", "sense"]
 
 F64 = NDArray[np.float64]
 B8 = NDArray[np.bool_]
 Pieces = tuple[F64, F64, F64, F64]
 _EPS_M = 1e-6  # stand-off from an obstacle boundary after a contact, m
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class TeamMove:
+    """The robots' motion over one step of ``B`` searches (:func:`move_robots`): what a
+    detector reads (:mod:`wisar_env.models`).
+
+    Attributes:
+        pieces: The straight pieces of each robot's path: start / end times (B, n, P) each,
+            start / end positions (B, n, P, 2) each.
+        centre_m, radius_m: (B, n, 2), (B, n) a circle holding each robot's path.
+        robots_m, vel_mps: (B, n, 2) the positions at the end and the mean velocities.
+    """
+
+    pieces: Pieces
+    centre_m: F64
+    radius_m: F64
+    robots_m: F64
+    vel_mps: F64
 
 
 @batched

@@ -9,11 +9,13 @@ generator; a live search's step is these stages, in the order of the reference
 
 1. :func:`_move_team`: the robots move with the obstacle slide
    (:func:`~wisar_env.core.sensing.move_robots`);
-2. the person moves (:func:`~wisar_env.core.person.advance_person`) and
+2. the person moves (the configured person model, :data:`wisar_env.models.PERSON_MODELS`:
+   :func:`~wisar_env.core.person.advance_person` for the paper's) and
    :func:`_drop_clues` keeps the clues it drops;
 3. :func:`_detect`: detection, exact over the swept motion
-   (:func:`~wisar_env.core.sensing.sense`): the target, the clues, unknown obstacles (the
-   target by Koopman's inverse-cube law instead with ``"lateral_range"`` detection,
+   (:func:`~wisar_env.core.sensing.sense`): the target, the clues, unknown obstacles; the
+   configured detector (:data:`wisar_env.models.DETECTORS`) has the last word on the
+   target (``"lateral_range"``: Koopman's inverse-cube law,
    :func:`~wisar_env.core.detection.lateral_range`, its threshold drawn at reset from the
    episode's detection stream);
 4. :func:`_record_finds`: the target and clues found, the obstacles discovered made known;
@@ -40,13 +42,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wisar_env.contours import contour_polylines
-from wisar_env.core.behavioural_person import advance_behavioural
 from wisar_env.core.coverage import CoverageSweep, coverage_sweep
-from wisar_env.core.detection import hazard_rate_constant, lateral_range
 from wisar_env.core.params import CoreParams
-from wisar_env.core.person import Person, PersonMove, advance_person, draw_person
+from wisar_env.core.person import Person, PersonMove, draw_person
 from wisar_env.core.predict import build_many, resample_many
-from wisar_env.core.sensing import move_robots, sense
+from wisar_env.core.sensing import TeamMove, move_robots, sense
 from wisar_env.core.state import PredictionState, SimState
 from wisar_env.core.update import (
     coverage_density,
@@ -61,7 +61,7 @@ from wisar_env.geometry import place_outside
 from wisar_env.prediction import ray_speed_factors
 from wisar_env.seeding import SIMULATION, Streams, child, make_streams
 
-__all__ = ["StepEvents", "reset", "reset_recorded", "seed_streams", "step"]
+__all__ = ["StepEvents", "TeamMove", "reset", "reset_recorded", "seed_streams", "step"]
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -206,8 +206,8 @@ def reset_recorded(
 
 def _thresholds(params: CoreParams, streams: Sequence[Streams]) -> F64:
     """(B,) the ``Exp(1)`` detection thresholds, one from each episode's detection stream
-    (``"lateral_range"`` only; ``inf`` and nothing drawn with ``"disc"``)."""
-    if params.config.robots.detection == "disc":
+    where the detector draws one (``"lateral_range"``); else ``inf`` and nothing drawn."""
+    if not params.detector.draws_threshold:
         return np.full(len(streams), math.inf)
     return np.array([s.detection.standard_exponential() for s in streams], dtype=np.float64)
 
@@ -215,11 +215,10 @@ def _thresholds(params: CoreParams, streams: Sequence[Streams]) -> F64:
 def _advance_person(
     params: CoreParams, person: Person, rows: NDArray[np.intp], terrain: I64, *, knots: bool = True
 ) -> tuple[Person, PersonMove]:
-    """The person's motion over the phases ``rows``: the predictor person's
-    (:func:`~wisar_env.core.person.advance_person`) or the behavioural one's
-    (:func:`~wisar_env.core.behavioural_person.advance_behavioural`)."""
-    move = advance_behavioural if params.n_decisions else advance_person
-    return move(params, person, rows, terrain, knots=knots)
+    """The person's motion over the phases ``rows``: the configured person model's
+    (:data:`wisar_env.models.PERSON_MODELS`, resolved by
+    :func:`~wisar_env.core.params.make_params`)."""
+    return params.move_person(params, person, rows, terrain, knots=knots)  # type: ignore[no-any-return]
 
 
 def _initial_prediction(
@@ -334,24 +333,6 @@ def step(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimState, S
 
 
 @dataclass(frozen=True, slots=True, eq=False)
-class _TeamMove:
-    """The robots' motion over one step (:func:`~wisar_env.core.sensing.move_robots`).
-
-    Attributes:
-        pieces: The two straight pieces of each robot's path: start / end times (B, n, 2)
-            each, start / end positions (B, n, 2, 2) each.
-        centre_m, radius_m: (B, n, 2), (B, n) a circle holding each robot's path.
-        robots_m, vel_mps: (B, n, 2) the positions at the end and the mean velocities.
-    """
-
-    pieces: tuple[F64, F64, F64, F64]
-    centre_m: F64
-    radius_m: F64
-    robots_m: F64
-    vel_mps: F64
-
-
-@dataclass(frozen=True, slots=True, eq=False)
 class _Detections:
     """A step's first contacts (:func:`~wisar_env.core.sensing.sense`).
 
@@ -391,7 +372,7 @@ def _step_live(params: CoreParams, state: SimState, vel_mps: F64) -> tuple[SimSt
     return new, _events(params, new, seen, changed, sweep, path)
 
 
-def _move_team(params: CoreParams, state: SimState, vel_mps: F64, t1: F64) -> _TeamMove:
+def _move_team(params: CoreParams, state: SimState, vel_mps: F64, t1: F64) -> TeamMove:
     """Stage 1: every robot moves at its velocity until ``t1``, clamped to the map, sliding
     along the obstacles it meets."""
     nb, n = state.robots_m.shape[:2]
@@ -406,31 +387,31 @@ def _move_team(params: CoreParams, state: SimState, vel_mps: F64, t1: F64) -> _T
     robots = np.ascontiguousarray(pieces[3][:, :, -1])
     with np.errstate(invalid="ignore", divide="ignore"):
         vel = np.where(h[:, None, None] > 0.0, (robots - p0) / h[:, None, None], 0.0)
-    return _TeamMove(pieces, centre.reshape(nb, n, 2), radius.reshape(nb, n), robots, vel)
+    return TeamMove(pieces, centre.reshape(nb, n, 2), radius.reshape(nb, n), robots, vel)
 
 
-def _detect(params: CoreParams, state: SimState, team: _TeamMove, path: PersonMove) -> _Detections:
+def _detect(params: CoreParams, state: SimState, team: TeamMove, path: PersonMove) -> _Detections:
     """Stage 3: the first contacts of the robots' swept discs with the person's path, the
     clues dropped and not found yet, and the obstacles not known yet (``state``: the clues
-    of this step appended, nothing found yet); with ``"lateral_range"`` detection the
-    target's time is instead the one its cumulative hazard reaches the threshold."""
-    rc = params.config.robots
-    disc = rc.detection == "disc"
+    of this step appended, nothing found yet); the configured detector
+    (:data:`wisar_env.models.DETECTORS`) then decides the target's time from the disc's
+    (``"lateral_range"``: the time its cumulative hazard reaches the threshold)."""
+    rc, detector = params.config.robots, params.detector
     knot_t, knot_m = (
-        (path.knot_t, path.knot_m) if disc else (path.knot_t[:, :1], path.knot_m[:, :1])
+        (path.knot_t, path.knot_m)
+        if detector.swept_disc
+        else (path.knot_t[:, :1], path.knot_m[:, :1])
     )
-    t_target, clue_s, obstacle_s = sense(  # the person's pieces only for the disc
+    t_target, clue_s, obstacle_s = sense(  # the person's pieces only for a swept disc
         team.pieces, team.centre_m, team.radius_m, knot_t, knot_m, state.clue_m,
         state.clue_drop_s, state.n_clues, state.clue_found, params.centers_m,
         params.radii_m + rc.obstacle_contact_m, state.known, rc.target_detection_radius_m,
         rc.clue_detection_radius_m,
     )  # fmt: skip
     hazard = state.detect_hazard
-    if not disc:
-        hazard, t_target = lateral_range(
-            team.pieces, team.centre_m, team.radius_m, path.knot_t, path.knot_m, hazard,
-            state.detect_threshold, hazard_rate_constant(rc.robot_speed_mps, rc.sweep_width_m),
-        )  # fmt: skip
+    if params.detect_target is not None:
+        hazard, t_target = params.detect_target(params, team, path, hazard,
+                                                state.detect_threshold, t_target)  # fmt: skip
     return _Detections(t_target, clue_s, obstacle_s, np.isfinite(t_target),
                        np.isfinite(clue_s), np.isfinite(obstacle_s), hazard)  # fmt: skip
 
@@ -487,7 +468,7 @@ def _update_prediction(params: CoreParams, state: SimState, seen: _Detections) -
 
 
 def _sweep_coverage(
-    params: CoreParams, state: SimState, changed: B8, team: _TeamMove
+    params: CoreParams, state: SimState, changed: B8, team: TeamMove
 ) -> tuple[SimState, CoverageSweep]:
     """Stage 6: the coverage term, as the reference: the density of the curves where they
     changed (the swept fractions decayed there), then this step's sweep
