@@ -126,7 +126,8 @@ def _runnable(path: Path) -> list[tuple[str, str]]:
     ]
 
 
-WITH_CODE = [p for p in DOCS if _runnable(p)]
+#: extending.md registers entries: tests/test_extending.py runs it, a fresh interpreter a section
+WITH_CODE = [p for p in DOCS if _runnable(p) and p.name != "extending.md"]
 
 
 def test_the_docs_have_code_to_run() -> None:

@@ -18,7 +18,7 @@ from __future__ import annotations
 from wisar_env import _moved
 from wisar_env.config import EnvConfig
 from wisar_env.env import env, parallel_env, raw_env
-from wisar_env.scenarios import SCENARIOS, make_config
+from wisar_env.scenarios import SCENARIOS, make_config, register_scenario
 from wisar_env.vector import VectorEnv, vector_env
 
 __version__ = "0.1.0"
@@ -34,5 +34,6 @@ __all__ = [
     "make_config",
     "parallel_env",
     "raw_env",
+    "register_scenario",
     "vector_env",
 ]

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import math
 import numbers
+import re
+from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
@@ -20,6 +22,7 @@ __all__ = [
     "check_bool",
     "check_choice",
     "check_int",
+    "check_new_name",
     "check_optional",
     "check_optional_int",
     "check_points",
@@ -110,6 +113,25 @@ def check_choice(name: str, value: Any, choices: tuple[Any, ...]) -> Any:
     if not isinstance(value, types) or value not in choices:
         raise ValueError(f"{name}={value!r} is invalid: must be one of {choices}")
     return value
+
+
+_NAME = re.compile(r"[a-z][a-z0-9_-]{0,39}")
+
+
+def check_new_name(kind: str, name: Any, taken: Iterable[str]) -> str:
+    """A name for a new registry entry: a lower-case identifier of 1-40 characters (``-``
+    allowed) that is not ``taken`` (entries are never replaced: a published result names
+    them)."""
+    if not isinstance(name, str) or not _NAME.fullmatch(name):
+        raise ValueError(
+            f"{kind} name {name!r} is invalid: must be a lower-case identifier of 1-40 "
+            "characters ([a-z][a-z0-9_-]*)"
+        )
+    taken = sorted(taken)
+    if name in taken:
+        raise ValueError(f"{kind} {name!r} is already registered; choose another name "
+                         f"(registered: {taken})")  # fmt: skip
+    return name
 
 
 def _sequence(name: str, value: Any, what: str) -> list[Any]:

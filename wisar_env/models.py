@@ -34,11 +34,12 @@ result names its model), so :func:`register_person_model` refuses a name in use.
 from __future__ import annotations
 
 import importlib
-import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any
+
+from wisar_env._checks import check_new_name
 
 __all__ = [
     "DETECTORS",
@@ -53,8 +54,6 @@ __all__ = [
 
 #: A function, or a ``"module:function"`` reference to one.
 Ref = Callable[..., Any] | str
-
-_NAME = re.compile(r"[a-z][a-z0-9_]{0,39}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -108,16 +107,7 @@ DETECTORS: Mapping[str, Detector] = MappingProxyType(_DETECTORS)
 
 
 def _register(table: dict[str, Any], kind: str, entry: Any, refs: tuple[str, ...]) -> Any:
-    if not isinstance(entry.name, str) or not _NAME.fullmatch(entry.name):
-        raise ValueError(
-            f"{kind} name {entry.name!r} is invalid: must be a lower-case identifier of 1-40 "
-            "characters ([a-z][a-z0-9_]*)"
-        )
-    if entry.name in table:
-        raise ValueError(
-            f"{kind} {entry.name!r} is already registered; choose another name "
-            f"(registered: {sorted(table)})"
-        )
+    check_new_name(kind, entry.name, table)
     for ref in refs:
         value = getattr(entry, ref)
         if value is not None and not (callable(value) or (isinstance(value, str) and ":" in value)):

@@ -31,6 +31,7 @@ from dataclasses import replace
 from types import MappingProxyType
 from typing import Any
 
+from wisar_env._checks import check_new_name
 from wisar_env.config import (
     EnvConfig,
     EpisodeConfig,
@@ -43,7 +44,7 @@ from wisar_env.config import (
 from wisar_env.lost_person import CHILD_1_6, DirectionPrior
 from wisar_env.prediction import PredictionConfig
 
-__all__ = ["SCENARIOS", "make_config"]
+__all__ = ["SCENARIOS", "make_config", "register_scenario"]
 
 _PAPER_LAYOUT = LayoutConfig(
     lkp_m=(0.0, 0.0),
@@ -161,9 +162,31 @@ class _Scenarios(Mapping[str, EnvConfig]):
     def __repr__(self) -> str:
         return f"SCENARIOS({', '.join(self._names)})"
 
+    def add(self, name: str, config: EnvConfig) -> None:
+        """Register ``config`` as ``name`` (see :func:`register_scenario`)."""
+        check_new_name("scenario", name, self._names)
+        if not isinstance(config, EnvConfig):
+            raise ValueError(f"scenario {name!r}: config is invalid: must be an EnvConfig, "
+                             f"got {type(config).__name__}")  # fmt: skip
+        self._presets[name] = config
+        self._names = (*self._names, name)
+
 
 #: The real-terrain presets' names (:func:`wisar_env.real_terrain.real_terrain_scenarios` builds
 #: them; a test checks the two agree).
 REAL_TERRAIN_NAMES = ("jacksboro",)
 
 SCENARIOS: Mapping[str, EnvConfig] = _Scenarios(_BUILT_IN, REAL_TERRAIN_NAMES)
+
+
+def register_scenario(name: str, config: EnvConfig) -> EnvConfig:
+    """Add ``config`` to :data:`SCENARIOS` as ``name``: ``parallel_env(name)``,
+    ``vector_env(B, name)`` and ``make_config(name, ...)`` then build it.
+
+    Raises:
+        ValueError: If the name is not a lower-case identifier or is taken (a preset is never
+            replaced), or ``config`` is not an :class:`EnvConfig`.
+    """
+    assert isinstance(SCENARIOS, _Scenarios)
+    SCENARIOS.add(name, config)
+    return config

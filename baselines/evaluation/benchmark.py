@@ -21,8 +21,7 @@ team size without ``n_obs_teammates``) is left out of that task, and the leaderb
 Usage::
 
     python -m baselines.evaluation.benchmark --out results/benchmark     # the scripted policies
-    python -m baselines.evaluation.benchmark --policy ppo:my_run/best --policy basic_motion \
-        --out DIR
+    python -m baselines.evaluation.benchmark --policy ppo:run/best --policy basic_motion --out DIR
     python -m baselines.evaluation.benchmark --task team-6 --episodes 100 --out /tmp/b
     python -m baselines.evaluation.benchmark --from docs/data/benchmark.jsonl.gz results/mine
 
@@ -66,6 +65,7 @@ __all__ = [
     "leaderboard",
     "main",
     "read_board",
+    "register_task",
     "run_group",
     "task_groups",
 ]
@@ -94,28 +94,48 @@ class BenchTask:
         return {"n_robots": self.n_robots}
 
 
-#: The benchmark's tasks, by name.
-TASKS: MappingProxyType[str, BenchTask] = MappingProxyType(
-    {
-        t.name: t
-        for t in (
-            BenchTask("paper-19", "paper_example, 19 robots", "paper_example", 19),
-            BenchTask("team-10", "paper_example, 10 robots", "paper_example", 10),
-            BenchTask("team-6", "paper_example, 6 robots", "paper_example", 6),
-            BenchTask(
-                "unseen-terrain",
-                "19 robots on terrains 300-309",
-                "paper_example",
-                19,
-                tuple(range(300, 310)),
-            ),
-            BenchTask("real-terrain", "jacksboro (real DEM), 19 robots", "jacksboro", 19),
-            BenchTask("team-4", "paper_example, 4 robots (untrained size)", "paper_example", 4),
-            BenchTask("team-30", "paper_example, 30 robots (untrained size)", "paper_example", 30),
-            BenchTask("team-50", "paper_example, 50 robots (untrained size)", "paper_example", 50),
-        )
-    }
-)
+_TASKS: dict[str, BenchTask] = {
+    t.name: t
+    for t in (
+        BenchTask("paper-19", "paper_example, 19 robots", "paper_example", 19),
+        BenchTask("team-10", "paper_example, 10 robots", "paper_example", 10),
+        BenchTask("team-6", "paper_example, 6 robots", "paper_example", 6),
+        BenchTask(
+            "unseen-terrain",
+            "19 robots on terrains 300-309",
+            "paper_example",
+            19,
+            tuple(range(300, 310)),
+        ),
+        BenchTask("real-terrain", "jacksboro (real DEM), 19 robots", "jacksboro", 19),
+        BenchTask("team-4", "paper_example, 4 robots (untrained size)", "paper_example", 4),
+        BenchTask("team-30", "paper_example, 30 robots (untrained size)", "paper_example", 30),
+        BenchTask("team-50", "paper_example, 50 robots (untrained size)", "paper_example", 50),
+    )
+}
+#: The benchmark's tasks, by name (read-only: add one with :func:`register_task`).
+TASKS: MappingProxyType[str, BenchTask] = MappingProxyType(_TASKS)
+
+
+def register_task(task: BenchTask) -> BenchTask:
+    """Add ``task`` to :data:`TASKS` (``--task NAME`` of :func:`main` in this process then
+    plays it, and the leaderboard has its rows).
+
+    Raises:
+        ValueError: If the name is invalid or taken (a published task is never replaced),
+            the scenario is not in ``wisar_env.SCENARIOS`` or the team size is invalid.
+    """
+    import wisar_env
+    from wisar_env._checks import check_new_name
+
+    check_new_name("task", task.name, _TASKS)
+    if task.scenario not in wisar_env.SCENARIOS:
+        raise ValueError(f"task {task.name!r}: scenario={task.scenario!r} is invalid: must be "
+                         f"one of {tuple(wisar_env.SCENARIOS)}")  # fmt: skip
+    wisar_env.make_config(task.scenario, **task.overrides())  # names a bad team size
+    _TASKS[task.name] = task
+    return task
+
 
 #: The scripted policies scored by default.
 POLICIES = ("basic_motion", "nonprobabilistic", "random")
