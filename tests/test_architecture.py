@@ -66,6 +66,19 @@ def test_one_simulator_in_the_package() -> None:
     assert (ROOT / "tests/oracle").is_dir()
 
 
+def test_the_folders_name_the_parts() -> None:
+    """The top of ``baselines/`` holds only its entry modules (the registry, the contract,
+    ``wisar-eval``); every other module is in the folder of its part."""
+    top = ROOT / "baselines"
+    assert {p.stem for p in top.glob("*.py")} == {"__init__", "contract", "evaluate"}
+    folders = {p.name for p in top.iterdir() if p.is_dir() and p.name != "__pycache__"}
+    assert folders == {"policies", "evaluation", "studies"}
+    assert {pg.layer(m) for m in pg.graph() if m.startswith("baselines.studies")} == {
+        pg.LAYER_NAMES.index("studies")
+    }
+    assert pg.layer("baselines.policies.basic_motion") < pg.layer("baselines.evaluation.runner")
+
+
 _CORE = ("wisar_env.core.step", "wisar_env.core")
 
 

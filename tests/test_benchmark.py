@@ -132,3 +132,27 @@ def test_from_merges_a_rerun_with_the_shipped_records(
     with pytest.raises(SystemExit):
         main(["--task", "team-6"])
     assert "--out is needed" in capsys.readouterr().err
+
+
+def test_a_task_of_ones_own_registers_once_and_is_checked(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from baselines.evaluation import benchmark
+    from baselines.evaluation.benchmark import TASKS, BenchTask, register_task
+
+    mine = BenchTask("tiny-2", "tiny, 2 robots", "tiny", 2)
+    try:
+        assert register_task(mine) is mine and TASKS["tiny-2"] is mine
+        for task, match in [
+            (mine, "already registered"),
+            (BenchTask("paper-19", "x", "tiny", 2), "already registered"),
+            (BenchTask("nowhere", "x", "atlantis", 2), "scenario='atlantis' is invalid"),
+            (BenchTask("huge", "x", "tiny", 0), "n_robots"),
+        ]:
+            with pytest.raises(ValueError, match=match):
+                register_task(task)
+        assert "nowhere" not in TASKS and "huge" not in TASKS
+        groups = benchmark.task_groups(["random"], ["tiny-2"], 2)
+        assert [len(g.specs) for g in groups] == [2]
+    finally:
+        benchmark._TASKS.pop("tiny-2", None)

@@ -156,3 +156,25 @@ def test_an_own_model_works_in_the_pettingzoo_env() -> None:
     env.reset(seed=1)
     _, _, terminations, _, _ = env.step({a: np.zeros(2, dtype=np.float32) for a in env.agents})
     assert all(terminations.values())
+
+
+def test_a_scenario_registers_once_and_builds_everywhere(monkeypatch: pytest.MonkeyPatch) -> None:
+    from wisar_env.scenarios import SCENARIOS
+
+    monkeypatch.setattr(SCENARIOS, "_presets", dict(SCENARIOS._presets))  # type: ignore[attr-defined]
+    monkeypatch.setattr(SCENARIOS, "_names", SCENARIOS._names)  # type: ignore[attr-defined]
+    small = wisar_env.make_config("tiny", n_robots=3)
+    assert wisar_env.register_scenario("tiny_three", small) is small
+    assert "tiny_three" in SCENARIOS and list(SCENARIOS)[-1] == "tiny_three"
+    assert wisar_env.make_config("tiny_three", n_robots=2).robots.n_robots == 2
+    assert len(wisar_env.parallel_env("tiny_three").possible_agents) == 3
+    assert wisar_env.vector_env(2, "tiny_three").config is small
+    for name, config, match in [
+        ("tiny_three", small, "already registered"),
+        ("tiny", small, "already registered"),
+        ("Tiny Three", small, "lower-case identifier"),
+        ("other", {"n_robots": 3}, "must be an EnvConfig"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            wisar_env.register_scenario(name, config)  # type: ignore[arg-type]
+    assert list(SCENARIOS).count("tiny_three") == 1 and "other" not in SCENARIOS
