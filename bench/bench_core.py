@@ -80,7 +80,7 @@ def _timed(name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
 
 
 def _instrument() -> None:
-    core_step.advance_person = _timed("person", core_step.advance_person)  # type: ignore[assignment]
+    core_step._advance_person = _timed("person", core_step._advance_person)  # type: ignore[attr-defined]
     core_step.move_robots = _timed("motion", core_step.move_robots)  # type: ignore[assignment]
     core_step.sense = _timed("detection", core_step.sense)  # type: ignore[assignment]
     for name in ("rewrap_batch", "update_search", "propagate_batch", "relocate_batch"):

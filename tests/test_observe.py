@@ -35,8 +35,11 @@ def _expected_observation(venv: Any, b: int, i: int) -> np.ndarray:
     if lay.n_obs_teammates is None:
         out[sl["teammates"]] = ((st.robots_m[b, others] - me) / L).ravel()
     else:
-        rel = [tuple((st.robots_m[b, j] - me) / L) for j in range(lay.n_robots)]
-        d = [math.inf if j == i else math.hypot(*rel[j]) for j in range(lay.n_robots)]
+        # scaled, then differenced, and the distance as the writer computes it: exact ties (a
+        # symmetric deployment on flat ground) then break the same way
+        rel = [tuple(st.robots_m[b, j] * (1 / L) - me * (1 / L)) for j in range(lay.n_robots)]
+        d = [math.inf if j == i else math.sqrt(rel[j][0] ** 2 + rel[j][1] ** 2)
+             for j in range(lay.n_robots)]  # fmt: skip
         block = out[sl["teammates"]].reshape(-1, 3)
         for row, j in enumerate(_nearest(rel, d, lay.n_obs_teammates)):
             block[row] = (*rel[j], 1.0)
@@ -108,7 +111,8 @@ def _check(venv: Any) -> None:
 @pytest.mark.parametrize(
     ("scenario", "kw"),
     [("paper_example", {}), ("tiny", {"n_obs_teammates": 5}), ("rugged", {"n_obs_obstacles": 1}),
-     ("paper_example", {"n_obs_teammates": 3, "n_robots": 6}), ("tiny", {"n_robots": 1})],
+     ("paper_example", {"n_obs_teammates": 3, "n_robots": 6}), ("tiny", {"n_robots": 1}),
+     ("flat", {"n_obs_teammates": 8, "n_robots": 120})],  # the neighbour grid of many robots
 )  # fmt: skip
 def test_writers_follow_the_table_along_a_trajectory(scenario: str, kw: dict[str, Any]) -> None:
     """Every entry of every robot's observation and of the team state, on a seeded

@@ -56,6 +56,7 @@ from numpy.typing import NDArray
 
 from wisar_env._jit import batched, kernel, prange
 from wisar_env.config import EnvConfig
+from wisar_env.core.neighbours import bucket, nearest
 from wisar_env.core.params import CoreParams
 from wisar_env.core.state import SimState
 
@@ -226,6 +227,12 @@ def _observe(
         mates = np.empty(2 * n, dtype=np.float32)
         for j in range(n):
             mates[2 * j], mates[2 * j + 1] = robots[b, j, 0] * inv, robots[b, j, 1] * inv
+        if n_mates > 0:  # the robots in a grid: each one's nearest in time flat in n
+            gx, gy = robots[b, :, 0] * inv, robots[b, :, 1] * inv
+            order, cell = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
+            start = np.empty(n + 2, dtype=np.int64)
+            x0, y0, h, g = bucket(gx, gy, order, start, cell)
+            near_d, near_j = np.empty(n_mates), np.empty(n_mates, dtype=np.int64)
         tf0 = (t[b] - head_start) / time_limit
         tf1 = (next_prop[b] - t[b]) / period
         tf2 = (t[b] - origin_t[b]) / time_limit
@@ -248,11 +255,16 @@ def _observe(
                         row[k + 1] = min(max(mates[2 * j + 1] - ry32, -c32), c32)
                         k += 2
             elif n_mates > 0:
-                for j in range(n):
-                    xs[j] = robots[b, j, 0] * inv - rx
-                    ys[j] = robots[b, j, 1] * inv - ry
-                    dist[j] = math.inf if j == i else math.sqrt(xs[j] * xs[j] + ys[j] * ys[j])
-                _nearest_slots(row, o_mate, xs, ys, dist[:n], rad[:0], n_mates, clip)
+                got = nearest(gx, gy, i, order, start, x0, y0, h, g, near_d, near_j)
+                for s in range(n_mates):
+                    o = o_mate + 3 * s
+                    if s < got:
+                        j = near_j[s]
+                        row[o] = min(max(gx[j] - rx, -clip), clip)
+                        row[o + 1] = min(max(gy[j] - ry, -clip), clip)
+                        row[o + 2] = 1.0
+                    else:
+                        row[o : o + 3] = 0.0
             for j in range(m):
                 xs[j] = centers[j, 0] * inv - rx
                 ys[j] = centers[j, 1] * inv - ry
