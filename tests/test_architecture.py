@@ -106,13 +106,7 @@ def test_the_published_graph_is_current() -> None:
     assert shown == pg.layers_mermaid(pg.graph()) + "\n"
 
 
-#: Functions whose code (docstring aside) is over :data:`MAX_LINES`: compiled kernels whose
-#: loops #30's composed step reworks. The list may only shrink.
-LONG_KERNELS = {
-    "baselines/policies/motion_kernels.py:act_step",
-    "wisar_env/contours.py:_density",
-    "wisar_env/core/observe.py:_observe",
-}
+#: The most lines of code (docstring aside) a function of the package may have.
 MAX_LINES = 60
 
 
@@ -133,5 +127,4 @@ def test_no_function_is_over_sixty_lines() -> None:
                 fn = isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef)
                 if fn and _code_lines(node) > MAX_LINES:  # type: ignore[arg-type]
                     long.add(f"{path.relative_to(ROOT).as_posix()}:{node.name}")  # type: ignore[attr-defined]
-    assert long <= LONG_KERNELS, f"over {MAX_LINES} lines: {sorted(long - LONG_KERNELS)}"
-    assert long == LONG_KERNELS, f"now short, drop from LONG_KERNELS: {sorted(LONG_KERNELS - long)}"
+    assert not long, f"over {MAX_LINES} lines (docstring aside): {sorted(long)}"

@@ -19,7 +19,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from wisar_env._jit import arg, kernel, prange
+from wisar_env._jit import arg, kernel, prange, stage
 from wisar_env.pairwise import pairwise_sum
 
 __all__ = [
@@ -248,21 +248,12 @@ def _row_crossings(
             odd[col - c0] = not odd[col - c0]
 
 
-@kernel
-def _density(
-    poly: F64, levels: F64, n: int, angle0: float, cx: float, cy: float,
-    cell: float, ox: float, oy: float, out: F64,
-) -> None:  # fmt: skip
-    """The density of :func:`density_grid` into ``out`` (rows, cols), zero on entry.
-
-    ``poly`` (K, M, 2) are the contours' polylines, ``levels`` (K,) their cumulative levels,
-    ``n`` the ray count, ``angle0`` ray 0's angle and ``(cx, cy)`` the rays' origin. Only the
-    window of the polylines' bounding box (one cell of margin) is filled; each cell takes
-    the band of the first contour holding its centre and the ray sector of its angle.
-    """
-    rows, cols = out.shape
+@stage
+def _window(poly: F64, cell: float, ox: float, oy: float, rows: int,
+            cols: int) -> tuple[int, int, int, int]:  # fmt: skip
+    """``(r0, r1, c0, c1)``: the cells of the polylines' bounding box, one cell of margin,
+    clipped to the grid."""
     k_n, m_n, _ = poly.shape
-    # the window: the bounding box, one cell of margin, clipped to the grid
     x_lo, y_lo, x_hi, y_hi = np.inf, np.inf, -np.inf, -np.inf
     for k in range(k_n):
         for m in range(m_n):
@@ -274,12 +265,18 @@ def _density(
     r0 = int(min(max(np.floor((y_lo - oy) / cell) - 1.0, 0.0), rows))
     c1 = max(c0, int(min(max(np.ceil((x_hi - ox) / cell) + 2.0, 0.0), cols)))
     r1 = max(r0, int(min(max(np.ceil((y_hi - oy) / cell) + 2.0, 0.0), rows)))
-    if r0 == r1 or c0 == c1:
-        return
-    nr, nc = r1 - r0, c1 - c0
-    # each cell's sector-band (sector K + band; -1: outside every contour)
-    ids = np.empty((nr, nc), dtype=np.int64)
-    counts = np.zeros((n, k_n), dtype=np.int64)
+    return r0, r1, c0, c1
+
+
+@stage
+def _label_cells(
+    poly: F64, n: int, angle0: float, cx: float, cy: float, cell: float, ox: float, oy: float,
+    r0: int, c0: int, c1: int, ids: NDArray[np.int64], counts: NDArray[np.int64],
+) -> None:  # fmt: skip
+    """Each window cell's sector-band into ``ids`` (sector K + band; -1: outside every
+    contour) and the cells of each (sector, band) into ``counts`` (n, K)."""
+    k_n = poly.shape[0]
+    nr, nc = ids.shape
     band = np.empty(nc, dtype=np.int64)
     odd = np.empty(nc + 1, dtype=np.bool_)
     width = TWO_PI / n
@@ -315,7 +312,14 @@ def _density(
                 s = math.floor(((math.atan2(y, x) - angle0) % TWO_PI) / width) % n
             ids[r, c] = s * k_n + band[c]
             counts[s, band[c]] += 1
-    # (p_k - p_{k-1}) / N per non-empty sector-band, renormalised over those
+
+
+@stage
+def _spread_mass(levels: F64, ids: NDArray[np.int64], counts: NDArray[np.int64], r0: int,
+                 c0: int, out: F64) -> None:  # fmt: skip
+    """``(p_k - p_{k-1}) / N`` per non-empty sector-band, renormalised over those, shared
+    evenly by its cells, into ``out``."""
+    n, k_n = counts.shape
     mass = np.zeros(n * k_n)
     for s in range(n):
         for k in range(k_n):
@@ -329,10 +333,31 @@ def _density(
         for k in range(k_n):
             held = mass[s * k_n + k] / counts[s, k] if counts[s, k] > 0 else 0.0
             per_cell[s * k_n + k] = held / total
-    for r in range(nr):
-        for c in range(nc):
+    for r in range(ids.shape[0]):
+        for c in range(ids.shape[1]):
             if ids[r, c] >= 0:
                 out[r0 + r, c0 + c] = per_cell[ids[r, c]]
+
+
+@kernel
+def _density(
+    poly: F64, levels: F64, n: int, angle0: float, cx: float, cy: float,
+    cell: float, ox: float, oy: float, out: F64,
+) -> None:  # fmt: skip
+    """The density of :func:`density_grid` into ``out`` (rows, cols), zero on entry.
+
+    ``poly`` (K, M, 2) are the contours' polylines, ``levels`` (K,) their cumulative levels,
+    ``n`` the ray count, ``angle0`` ray 0's angle and ``(cx, cy)`` the rays' origin. Only the
+    window of the polylines' bounding box (one cell of margin) is filled; each cell takes
+    the band of the first contour holding its centre and the ray sector of its angle.
+    """
+    r0, r1, c0, c1 = _window(poly, cell, ox, oy, out.shape[0], out.shape[1])
+    if r0 == r1 or c0 == c1:
+        return
+    ids = np.empty((r1 - r0, c1 - c0), dtype=np.int64)
+    counts = np.zeros((n, poly.shape[0]), dtype=np.int64)
+    _label_cells(poly, n, angle0, cx, cy, cell, ox, oy, r0, c0, c1, ids, counts)
+    _spread_mass(levels, ids, counts, r0, c0, out)
 
 
 def density_grid(

@@ -29,7 +29,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from wisar_env._jit import batched, kernel, prange
+from wisar_env._jit import batched, kernel, prange, stage
 from wisar_env.geometry import segment_circle_entry
 from wisar_env.pairwise import pairwise_sum
 
@@ -311,6 +311,73 @@ def _plan(
     return 1 + arc_route(cx, cy, radius, sx, sy, vx, vy, clearance, 0, way[1:])
 
 
+@stage
+def _inner_course(
+    px: float, py: float, ox: float, oy: float, cur: float, lim: float, step: float,
+    r_min: float,
+) -> tuple[float, float, float]:  # fmt: skip
+    """INNER: towards the next point of the clockwise spiral about ``(ox, oy)`` (its radius
+    ``cur`` grows by ``2 r_min`` a lap, back to ``r_min`` past ``lim``, at most 60 deg a
+    step); returns the course and the new radius."""
+    phi = math.atan2(py - oy, px - ox)
+    dphi = min(math.pi / 3.0, step / max(cur, r_min))
+    nxt = cur + 2.0 * r_min * dphi / (2.0 * math.pi)
+    if nxt > lim:
+        nxt = r_min
+    gx = ox + nxt * math.cos(phi - dphi)
+    gy = oy + nxt * math.sin(phi - dphi)
+    vx, vy = towards(px, py, gx, gy, step)
+    return vx, vy, nxt
+
+
+@stage
+def _next_mode(
+    mode: I64, goal: F64, shelter_of: I64, r: int, m_r: int, px: float, py: float, nx: float,
+    ny: float, step: float, follow_curve: bool,
+) -> None:  # fmt: skip
+    """Robot ``r``'s mode for the next decision: RETURN -> TANGENT once at the goal, TANGENT
+    -> CIRCLE unless ``follow_curve``, SHELTER -> RETURN at the shelter (to ``(nx, ny)``,
+    the curve's nearest point)."""
+    dx, dy = goal[r, 0] - px, goal[r, 1] - py
+    arrived = math.sqrt(dx * dx + dy * dy) <= step
+    if m_r == RETURN and arrived:
+        mode[r] = TANGENT
+    elif m_r == TANGENT and not follow_curve:
+        mode[r] = CIRCLE
+    elif m_r == SHELTER and arrived:
+        mode[r] = RETURN
+        goal[r, 0], goal[r, 1] = nx, ny
+        shelter_of[r] = -1
+
+
+@stage
+def _detour(
+    px: float, py: float, vx: float, vy: float, step: float, centers: F64, radii: F64,
+    known: B8, route: F64, route_at: I64, route_len: I64, r: int, clearance: float,
+) -> tuple[float, float]:  # fmt: skip
+    """The course round a known obstacle: where the course ``(vx, vy)`` enters one or a
+    detour is under way, towards the route's next waypoint (planned at the entry,
+    :func:`_plan`); else the course itself."""
+    tau, hit = segment_circle_entry(px, py, vx * step, vy * step, centers, radii, px, py,
+                                    math.inf, known)  # fmt: skip
+    at, length = route_at[r], route_len[r]
+    if at < length or hit >= 0:
+        while at < length:
+            wx, wy = route[at, 0] - px, route[at, 1] - py
+            if not math.sqrt(wx * wx + wy * wy) < REACHED_M:
+                break
+            at += 1
+        if at >= length:
+            at = length = 0
+            if hit >= 0:
+                length = _plan(route, px, py, vx, vy, tau * step, centers[hit, 0],
+                               centers[hit, 1], radii[hit], clearance)  # fmt: skip
+        route_at[r], route_len[r] = at, length
+        if length > 0:
+            vx, vy = towards(px, py, route[at, 0], route[at, 1], step)
+    return vx, vy
+
+
 @batched
 def act_step(
     live: B8, robots: F64, mode: I64, goal: F64, assign: I64, poly: F64, origin: F64,
@@ -365,47 +432,12 @@ def act_step(
                 if not have_lim:
                     lim = _inner_limit(poly[b], ox, oy, assign[b], r_min, inner_fraction)
                     have_lim = True
-                phi = math.atan2(py - oy, px - ox)
-                cur = inner_r[b, r]
-                dphi = min(math.pi / 3.0, step / max(cur, r_min))
-                nxt = cur + 2.0 * r_min * dphi / (2.0 * math.pi)
-                if nxt > lim:
-                    nxt = r_min
+                vx, vy, nxt = _inner_course(px, py, ox, oy, inner_r[b, r], lim, step, r_min)
                 inner_r[b, r] = nxt
-                gx = ox + nxt * math.cos(phi - dphi)
-                gy = oy + nxt * math.sin(phi - dphi)
-                vx, vy = towards(px, py, gx, gy, step)
-            # the mode of the next decision
-            dx, dy = goal[b, r, 0] - px, goal[b, r, 1] - py
-            arrived = math.sqrt(dx * dx + dy * dy) <= step
-            if m_r == RETURN and arrived:
-                mode[b, r] = TANGENT
-            elif m_r == TANGENT and not follow_curve:
-                mode[b, r] = CIRCLE
-            elif m_r == SHELTER and arrived:
-                mode[b, r] = RETURN
-                goal[b, r, 0], goal[b, r, 1] = nx, ny
-                shelter_of[b, r] = -1
-            # the detour round a known obstacle
+            _next_mode(mode[b], goal[b], shelter_of[b], r, m_r, px, py, nx, ny, step,
+                       follow_curve)  # fmt: skip
             if count > 0:
-                tau, hit = segment_circle_entry(px, py, vx * step, vy * step, centers, radii,
-                                                px, py, math.inf, known[b])  # fmt: skip
-                at, length = route_at[b, r], route_len[b, r]
-                if at < length or hit >= 0:
-                    while at < length:
-                        wx, wy = route[b, r, at, 0] - px, route[b, r, at, 1] - py
-                        if not math.sqrt(wx * wx + wy * wy) < REACHED_M:
-                            break
-                        at += 1
-                    if at >= length:
-                        at = length = 0
-                        if hit >= 0:
-                            length = _plan(
-                                route[b, r], px, py, vx, vy, tau * step, centers[hit, 0],
-                                centers[hit, 1], radii[hit], clearance,
-                            )  # fmt: skip
-                    route_at[b, r], route_len[b, r] = at, length
-                    if length > 0:
-                        vx, vy = towards(px, py, route[b, r, at, 0], route[b, r, at, 1], step)
+                vx, vy = _detour(px, py, vx, vy, step, centers, radii, known[b], route[b, r],
+                                 route_at[b], route_len[b], r, clearance)  # fmt: skip
             out[b, r, 0] = vx
             out[b, r, 1] = vy

@@ -54,7 +54,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from wisar_env._jit import batched, kernel, prange
+from wisar_env._jit import batched, kernel, prange, stage
 from wisar_env.config import EnvConfig
 from wisar_env.core.neighbours import bucket, nearest
 from wisar_env.core.params import CoreParams
@@ -199,6 +199,86 @@ def _nearest_slots(
         out[o + width - 1] = 1.0
 
 
+@stage
+def _write_all_mates(row: F32, base: int, i: int, mates: F32, rx32: float, ry32: float,
+                     c32: float) -> None:  # fmt: skip
+    """Every teammate of robot ``i`` in index order: (x, y) from the float32 ``mates``."""
+    k = base
+    for j in range(mates.shape[0] // 2):
+        if j != i:
+            row[k] = min(max(mates[2 * j] - rx32, -c32), c32)
+            row[k + 1] = min(max(mates[2 * j + 1] - ry32, -c32), c32)
+            k += 2
+
+
+@stage
+def _write_near_mates(
+    row: F32, base: int, i: int, gx: F64, gy: F64, order: NDArray[np.int64],
+    start: NDArray[np.int64], x0: float, y0: float, h: float, g: int, near_d: F64,
+    near_j: NDArray[np.int64], clip: float,
+) -> None:  # fmt: skip
+    """Robot ``i``'s ``len(near_d)`` nearest teammates from the grid of
+    :func:`~wisar_env.core.neighbours.bucket`: (x, y, present), nearest first, 0 pad."""
+    got = nearest(gx, gy, i, order, start, x0, y0, h, g, near_d, near_j)
+    for s in range(near_d.shape[0]):
+        o = base + 3 * s
+        if s < got:
+            j = near_j[s]
+            row[o] = min(max(gx[j] - gx[i], -clip), clip)
+            row[o + 1] = min(max(gy[j] - gy[i], -clip), clip)
+            row[o + 2] = 1.0
+        else:
+            row[o : o + 3] = 0.0
+
+
+@stage
+def _write_obstacles(
+    row: F32, base: int, centers: F64, radii: F64, known: NDArray[np.bool_], inv: float,
+    rx: float, ry: float, xs: F64, ys: F64, dist: F64, rad: F64, count: int, clip: float,
+) -> None:  # fmt: skip
+    """The ``count`` nearest known obstacles by boundary distance: (x, y, r, present)."""
+    m = centers.shape[0]
+    for j in range(m):
+        xs[j] = centers[j, 0] * inv - rx
+        ys[j] = centers[j, 1] * inv - ry
+        rad[j] = radii[j] * inv
+        dist[j] = math.sqrt(xs[j] * xs[j] + ys[j] * ys[j]) - rad[j] if known[j] else math.inf
+    if m > 0:
+        _nearest_slots(row, base, xs, ys, dist[:m], rad, count, clip)
+    else:
+        row[base : base + 4 * count] = 0.0
+
+
+@stage
+def _write_shelter(
+    row: F32, base: int, shelters: F64, inv: float, rx: float, ry: float, xs: F64, ys: F64,
+    dist: F64, clip: float,
+) -> None:  # fmt: skip
+    """The nearest shelter: (x, y, present)."""
+    n_s = shelters.shape[0]
+    for j in range(n_s):
+        xs[j] = shelters[j, 0] * inv - rx
+        ys[j] = shelters[j, 1] * inv - ry
+        dist[j] = math.sqrt(xs[j] * xs[j] + ys[j] * ys[j])
+    if n_s > 0:
+        _nearest_slots(row, base, xs, ys, dist[:n_s], xs[:0], 1, clip)
+    else:
+        row[base : base + 3] = 0.0
+
+
+@stage
+def _write_clues(row: F32, base: int, found: int, last: F64, inv: float, rx: float, ry: float,
+                 clip: float) -> None:  # fmt: skip
+    """The clues found (/ 10) and the last one: (count, x, y, present)."""
+    row[base] = min(max(found / 10.0, -clip), clip)
+    if found > 0:
+        row[base + 1] = min(max(last[0] * inv - rx, -clip), clip)
+        row[base + 2] = min(max(last[1] * inv - ry, -clip), clip)
+        row[base + 3] = 1.0
+    else:
+        row[base + 1 : base + 4] = 0.0
+
+
 @batched
 def _observe(
     out: F32, robots: F64, vel: F64, curves: F64, origin: F64, centers: F64, radii: F64,
@@ -215,9 +295,7 @@ def _observe(
     o_curve, o_mate, o_obst, o_shel, o_time, o_clue = offsets
     c32 = np.float32(clip)
     for b in prange(nb):
-        xs = np.empty(max(m, n_s, n))
-        ys = np.empty_like(xs)
-        dist = np.empty_like(xs)
+        xs, ys, dist = np.empty(max(m, n_s, n)), np.empty(max(m, n_s, n)), np.empty(max(m, n_s, n))
         rad = np.empty(m)
         # the scaled float32 points the curve and teammate blocks subtract from (per search)
         pts = np.empty(2 * (n_pts + 1), dtype=np.float32)  # the curve points, then the origin
@@ -227,12 +305,12 @@ def _observe(
         mates = np.empty(2 * n, dtype=np.float32)
         for j in range(n):
             mates[2 * j], mates[2 * j + 1] = robots[b, j, 0] * inv, robots[b, j, 1] * inv
-        if n_mates > 0:  # the robots in a grid: each one's nearest in time flat in n
-            gx, gy = robots[b, :, 0] * inv, robots[b, :, 1] * inv
-            order, cell = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
-            start = np.empty(n + 2, dtype=np.int64)
-            x0, y0, h, g = bucket(gx, gy, order, start, cell)
-            near_d, near_j = np.empty(n_mates), np.empty(n_mates, dtype=np.int64)
+        # the robots in a grid (n_mates > 0): each one's nearest in time flat in n
+        gx, gy = robots[b, :, 0] * inv, robots[b, :, 1] * inv
+        order, cell = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
+        start = np.empty(n + 2, dtype=np.int64)
+        x0, y0, h, g = bucket(gx, gy, order, start, cell) if n_mates > 0 else (0.0, 0.0, 1.0, 1)
+        near_d, near_j = np.empty(max(n_mates, 0)), np.empty(max(n_mates, 0), dtype=np.int64)
         tf0 = (t[b] - head_start) / time_limit
         tf1 = (next_prop[b] - t[b]) / period
         tf2 = (t[b] - origin_t[b]) / time_limit
@@ -248,52 +326,17 @@ def _observe(
                 row[o_curve + q] = min(max(pts[q] - rx32, -c32), c32)
                 row[o_curve + q + 1] = min(max(pts[q + 1] - ry32, -c32), c32)
             if n_mates < 0:
-                k = o_mate
-                for j in range(n):
-                    if j != i:
-                        row[k] = min(max(mates[2 * j] - rx32, -c32), c32)
-                        row[k + 1] = min(max(mates[2 * j + 1] - ry32, -c32), c32)
-                        k += 2
+                _write_all_mates(row, o_mate, i, mates, rx32, ry32, c32)
             elif n_mates > 0:
-                got = nearest(gx, gy, i, order, start, x0, y0, h, g, near_d, near_j)
-                for s in range(n_mates):
-                    o = o_mate + 3 * s
-                    if s < got:
-                        j = near_j[s]
-                        row[o] = min(max(gx[j] - rx, -clip), clip)
-                        row[o + 1] = min(max(gy[j] - ry, -clip), clip)
-                        row[o + 2] = 1.0
-                    else:
-                        row[o : o + 3] = 0.0
-            for j in range(m):
-                xs[j] = centers[j, 0] * inv - rx
-                ys[j] = centers[j, 1] * inv - ry
-                rad[j] = radii[j] * inv
-                dist[j] = (
-                    math.sqrt(xs[j] * xs[j] + ys[j] * ys[j]) - rad[j] if known[b, j] else math.inf
-                )
-            if m > 0:
-                _nearest_slots(row, o_obst, xs, ys, dist[:m], rad, n_obst, clip)
-            else:
-                row[o_obst : o_obst + 4 * n_obst] = 0.0
-            for j in range(n_s):
-                xs[j] = shelters[j, 0] * inv - rx
-                ys[j] = shelters[j, 1] * inv - ry
-                dist[j] = math.sqrt(xs[j] * xs[j] + ys[j] * ys[j])
-            if n_s > 0:
-                _nearest_slots(row, o_shel, xs, ys, dist[:n_s], rad[:0], 1, clip)
-            else:
-                row[o_shel : o_shel + 3] = 0.0
+                _write_near_mates(row, o_mate, i, gx, gy, order, start, x0, y0, h, g, near_d,
+                                  near_j, clip)  # fmt: skip
+            _write_obstacles(row, o_obst, centers, radii, known[b], inv, rx, ry, xs, ys, dist,
+                             rad, n_obst, clip)  # fmt: skip
+            _write_shelter(row, o_shel, shelters, inv, rx, ry, xs, ys, dist, clip)
             row[o_time] = min(max(tf0, -clip), clip)
             row[o_time + 1] = min(max(tf1, -clip), clip)
             row[o_time + 2] = min(max(tf2, -clip), clip)
-            row[o_clue] = min(max(clues_found[b] / 10.0, -clip), clip)
-            if clues_found[b] > 0:
-                row[o_clue + 1] = min(max(last_clue[b, 0] * inv - rx, -clip), clip)
-                row[o_clue + 2] = min(max(last_clue[b, 1] * inv - ry, -clip), clip)
-                row[o_clue + 3] = 1.0
-            else:
-                row[o_clue + 1 : o_clue + 4] = 0.0
+            _write_clues(row, o_clue, clues_found[b], last_clue[b], inv, rx, ry, clip)
 
 
 def _offsets(slices: dict[str, slice] | object, names: tuple[str, ...]) -> NDArray[np.int64]:
