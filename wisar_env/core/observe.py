@@ -201,7 +201,7 @@ def _nearest_slots(
 
 @stage
 def _write_all_mates(row: F32, base: int, i: int, mates: F32, rx32: float, ry32: float,
-                     c32: float) -> None:  # fmt: skip
+                     c32: np.float32) -> None:  # fmt: skip
     """Every teammate of robot ``i`` in index order: (x, y) from the float32 ``mates``."""
     k = base
     for j in range(mates.shape[0] // 2):
