@@ -21,7 +21,7 @@ STAMP_DEV := $(VENV)/.installed-dev
 COV_FLAGS := --cov=wisar_env --cov=baselines --cov=training --cov-branch
 # The compiled kernels are invisible to coverage: their tests run once more as Python
 # (NUMBA_DISABLE_JIT=1, small scenarios), appended to the same data, before the floors.
-NOJIT_TESTS := tests/test_observe.py tests/test_neighbours.py tests/test_core.py tests/test_core_person.py tests/test_sensing.py \
+NOJIT_TESTS := tests/test_observe.py tests/test_neighbours.py tests/test_reset_kernels.py tests/test_core.py tests/test_core_person.py tests/test_sensing.py \
 	tests/test_mutation_kills_core_sensing.py tests/test_mutation_kills_contours.py tests/test_metrics.py tests/test_core_coverage.py \
 	tests/test_baselines.py tests/test_strategy.py tests/test_ray_jitter.py tests/test_detection.py \
 	tests/test_behaviour.py

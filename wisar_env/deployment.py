@@ -25,15 +25,20 @@ Robots are ordered by curve (innermost first) and the inner robot is last.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from wisar_env._jit import arg, kernel
 from wisar_env.contours import Curves
 
 __all__ = ["INNER", "allocate_robots", "deployment_positions", "search_curves"]
 
 #: Allocation index of the robot kept inside the innermost curve.
 INNER = -1
+
+F64 = NDArray[np.float64]
 
 
 def _largest_remainder(total: int, weights: NDArray[np.float64]) -> NDArray[np.int64]:
@@ -130,13 +135,40 @@ def deployment_positions(
     if alloc.ndim != 1 or (alloc < INNER).any() or (alloc >= k).any():
         raise ValueError(f"allocation must be 1-D with indices in [-1, {k}), got {alloc}")
     out = np.empty((alloc.size, 2))
-    out[alloc == INNER] = curves.origin_m
-    closed = np.concatenate([poly, poly[:, :1]], axis=1)  # (K, M+1, 2)
-    seg = np.linalg.norm(np.diff(closed, axis=1), axis=-1)  # (K, M)
-    cum = np.concatenate([np.zeros((k, 1)), np.cumsum(seg, axis=1)], axis=1)  # (K, M+1)
-    for c in np.unique(alloc[alloc != INNER]):
-        idx = np.flatnonzero(alloc == c)
-        s = (np.arange(idx.size) + c / k) / idx.size * cum[c, -1]
-        out[idx, 0] = np.interp(s, cum[c], closed[c, :, 0])
-        out[idx, 1] = np.interp(s, cum[c], closed[c, :, 1])
+    _spread(arg(poly), arg(alloc, np.int64), float(curves.origin_m[0]),
+            float(curves.origin_m[1]), out)  # fmt: skip
     return out
+
+
+@kernel
+def _spread(poly: F64, alloc: NDArray[np.int64], ox: float, oy: float, out: F64) -> None:
+    """:func:`deployment_positions` into ``out`` (n, 2): the inner robot at ``(ox, oy)``;
+    curve ``c``'s ``m`` robots, in index order, at arc lengths ``(j + c / K) / m`` of its
+    closed polyline ``poly[c]``, measured by cumulative segment lengths and interpolated
+    linearly (``np.interp``)."""
+    k, n_pts = poly.shape[0], poly.shape[1]
+    cum, px, py = np.empty(n_pts + 1), np.empty(n_pts + 1), np.empty(n_pts + 1)
+    for r in range(alloc.shape[0]):
+        if alloc[r] == INNER:
+            out[r, 0], out[r, 1] = ox, oy
+    for c in range(k):
+        m = 0
+        for r in range(alloc.shape[0]):
+            m += alloc[r] == c
+        if m == 0:
+            continue
+        for q in range(n_pts + 1):  # closed: the first point again at the end
+            px[q], py[q] = poly[c, q % n_pts, 0], poly[c, q % n_pts, 1]
+        cum[0] = 0.0
+        for q in range(n_pts):
+            dx, dy = px[q + 1] - px[q], py[q + 1] - py[q]
+            cum[q + 1] = cum[q] + math.sqrt(dx * dx + dy * dy)
+        at = np.empty(m)
+        for j in range(m):
+            at[j] = (j + c / k) / m * cum[n_pts]
+        xs, ys = np.interp(at, cum, px), np.interp(at, cum, py)
+        j = 0
+        for r in range(alloc.shape[0]):
+            if alloc[r] == c:
+                out[r, 0], out[r, 1] = xs[j], ys[j]
+                j += 1

@@ -18,7 +18,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from wisar_env._jit import kernel
+from wisar_env._jit import arg, kernel, stage
 
 __all__ = [
     "NEVER",
@@ -179,26 +179,62 @@ def push_out_of_circles(
 ) -> F64:
     """(n, 2) points moved radially out of any circle grown by ``margin_m`` (deployment).
 
-    Each pass moves every point inside a circle to that circle's grown boundary; a few passes
-    settle points between overlapping circles.
+    Each pass moves every point inside a circle to the first such circle's grown boundary; a
+    few passes settle points between overlapping circles.
     """
     p = np.array(points_m, dtype=np.float64, copy=True)
     if centers_m.shape[0] == 0:
         return p
-    for _ in range(passes):
-        w = p[:, None, :] - centers_m[None]  # (n, m, 2)
-        dist = np.linalg.norm(w, axis=-1)
-        grown = radii_m + margin_m
-        inside = dist < grown
-        if not inside.any():
-            break
-        i, j = np.nonzero(inside)
-        i, first = np.unique(i, return_index=True)
-        j = j[first]
-        u = w[i, j] / np.maximum(dist[i, j], 1e-12)[:, None]
-        u[dist[i, j] < 1e-12] = (1.0, 0.0)
-        p[i] = centers_m[j] + u * (grown[j] * (1.0 + 1e-9) + 1e-6)[:, None]
+    _push_all(p, arg(centers_m), arg(radii_m), float(margin_m), int(passes))
     return p
+
+
+@stage
+def _push_point(p: F64, i: int, centers: F64, radii: F64, margin: float, passes: int) -> None:
+    """Point ``i`` of ``p`` out of the circles grown by ``margin``, in place (``passes``
+    times at most: to the first circle holding it, along the ray from its centre)."""
+    for _ in range(passes):
+        hit, wx, wy, d = -1, 0.0, 0.0, 0.0
+        for j in range(centers.shape[0]):
+            wx, wy = p[i, 0] - centers[j, 0], p[i, 1] - centers[j, 1]
+            d = math.sqrt(wx * wx + wy * wy)
+            if d < radii[j] + margin:
+                hit = j
+                break
+        if hit < 0:
+            return
+        s = max(d, 1e-12)
+        ux, uy = (1.0, 0.0) if d < 1e-12 else (wx / s, wy / s)
+        grown = (radii[hit] + margin) * (1.0 + 1e-9) + 1e-6
+        p[i, 0] = centers[hit, 0] + ux * grown
+        p[i, 1] = centers[hit, 1] + uy * grown
+
+
+@kernel
+def _push_all(p: F64, centers: F64, radii: F64, margin: float, passes: int) -> None:
+    """:func:`push_out_of_circles` in place."""
+    for i in range(p.shape[0]):
+        _push_point(p, i, centers, radii, margin, passes)
+
+
+@kernel
+def _settle(p: F64, centers: F64, radii: F64, extent: F64, margin: float) -> bool:
+    """Up to three rounds of :func:`push_out_of_circles` then the clamp to ``extent``
+    (xmin, xmax, ymin, ymax) on every point of ``p``, in place, until none lies strictly
+    inside a circle; returns whether that was reached."""
+    for _ in range(3):
+        for i in range(p.shape[0]):
+            _push_point(p, i, centers, radii, margin, 4)
+            p[i, 0] = min(max(p[i, 0], extent[0]), extent[1])
+            p[i, 1] = min(max(p[i, 1], extent[2]), extent[3])
+        inside = False
+        for i in range(p.shape[0]):
+            for j in range(centers.shape[0]):
+                if math.hypot(p[i, 0] - centers[j, 0], p[i, 1] - centers[j, 1]) < radii[j]:
+                    inside = True
+        if not inside:
+            return True
+    return False
 
 
 def place_outside(
@@ -227,14 +263,13 @@ def place_outside(
     Returns:
         (n, 2) positions with ``|p - c_j| >= r_j`` for every circle and inside ``extent_m``.
     """
-    p = clamp_to_extent(np.asarray(points_m, dtype=np.float64), extent_m)
+    p = np.ascontiguousarray(clamp_to_extent(np.asarray(points_m, dtype=np.float64), extent_m))
     if centers_m.shape[0] == 0 or p.shape[0] == 0:
         return p
-    for _ in range(3):
-        p = clamp_to_extent(push_out_of_circles(p, centers_m, radii_m, margin_m), extent_m)
-        inside = _inside_any(p, centers_m, radii_m)
-        if not inside.any():
-            return p
+    if _settle(p, arg(centers_m), arg(radii_m), np.asarray(extent_m, dtype=np.float64),
+               float(margin_m)):  # fmt: skip
+        return p
+    inside = _inside_any(p, centers_m, radii_m)
     ang = np.arange(64) * (2.0 * np.pi / 64)
     ring = np.column_stack([np.cos(ang), np.sin(ang)])  # (64, 2)
     grown = radii_m * (1.0 + 1e-9) + margin_m + 1e-6
