@@ -42,12 +42,14 @@ from wisar_env.core.person import (
     _MAX_CONTACTS,
     Person,
     PersonMove,
+    PhaseBuffers,
     add_knot,
     head_for_shelter,
     move_on,
     pad_knots,
     passable_heading,
     slope_ahead,
+    slope_law_args,
     walk,
 )
 from wisar_env.rays import height_at
@@ -324,30 +326,20 @@ def advance_behavioural(
     """:func:`~wisar_env.core.person.advance_person` of the behavioural person
     (:func:`move_people_behavioural`; the same arguments and results)."""
     tl, tg, hm = params.timeline, params.config.target, params.heightmap
-    nb = rows.shape[0]
-    width = int(tl.n_cuts[rows].max())
-    q_max = 1 + width * (_MAX_PIECES * (_MAX_CONTACTS + 1) + 2) if knots else 1
+    buf = PhaseBuffers.for_rows(params, rows, knots, _MAX_PIECES * (_MAX_CONTACTS + 1) + 2)
     out = {f.name: getattr(person, f.name).copy() for f in fields(person)
            if f.name not in ("normals", "uniforms")}  # fmt: skip
-    knot_t = np.empty((nb, q_max))
-    knot_m = np.empty((nb, q_max, 2))
-    count = np.empty(nb, dtype=np.intp)
-    drop = np.zeros((nb, width), dtype=bool)
-    drop_m = np.zeros((nb, width, 2))
-    law = params.slope_law
     move_people_behavioural(
-        np.ascontiguousarray(rows, dtype=np.intp), width, tl.t0_s, tl.a_s, tl.b_s, tl.valid,
-        tl.perturb, tl.drop, tl.seek, params.heights, arg(terrain, np.int64),
+        np.ascontiguousarray(rows, dtype=np.intp), buf.width, tl.t0_s, tl.a_s, tl.b_s,
+        tl.valid, tl.perturb, tl.drop, tl.seek, params.heights, arg(terrain, np.int64),
         float(hm.origin_m[0]), float(hm.origin_m[1]), float(hm.cell_size_m), params.ahead_r,
-        params.ahead_w, np.array([law.max_incline_rad, law.max_decline_rad, law.q_max_incline,
-                                  law.q_max_decline]),
+        params.ahead_w, slope_law_args(params),
         params.centers_m, params.radii_m, np.array(params.extent_m, dtype=np.float64),
         params.shelters_m, float(tg.shelter_perception_m), params.features_m,
         params.n_features, params.mix_cdf, params.lkp_m, out["nominal_mps"],
         person.uniforms, out["x_m"], out["y_m"], out["heading_rad"], out["speed_mps"],
         out["sheltered"], out["blocked"], out["strategy"], out["goal_x"], out["goal_y"],
         out["feature"], out["feature_sense"], out["strategy_log"],
-        knots, knot_t, knot_m, count, drop, drop_m,
+        knots, buf.knot_t, buf.knot_m, buf.count, buf.drop, buf.drop_m,
     )  # fmt: skip
-    new = replace(person, **out)
-    return new, PersonMove(knot_t, knot_m, count, drop, tl.b_s[rows], drop_m)
+    return replace(person, **out), buf.path(params, rows)

@@ -70,7 +70,10 @@ from wisar_env.core.params import CoreParams
 from wisar_env.geometry import segment_circle_entry
 from wisar_env.rays import height_at, slope_factor
 
-__all__ = ["Person", "PersonMove", "TargetState", "advance_person", "draw_person"]
+__all__ = [
+    "Person", "PersonMove", "PhaseBuffers", "TargetState", "advance_person", "draw_person",
+    "slope_law_args",
+]  # fmt: skip
 
 F64 = NDArray[np.float64]
 B8 = NDArray[np.bool_]
@@ -570,32 +573,61 @@ def advance_person(
         The people at the phase ends and their paths.
     """
     tl, tg, hm = params.timeline, params.config.target, params.heightmap
-    nb = rows.shape[0]
-    width = int(tl.n_cuts[rows].max())  # sub-intervals are packed first
-    q_max = 1 + width * (_MAX_CONTACTS + 2) if knots else 1
+    out = PhaseBuffers.for_rows(params, rows, knots, _MAX_CONTACTS + 2)
     x, y = person.x_m.copy(), person.y_m.copy()
     heading, speed = person.heading_rad.copy(), person.speed_mps.copy()
     sheltered, blocked = person.sheltered.copy(), person.blocked.copy()
-    knot_t = np.empty((nb, q_max))
-    knot_m = np.empty((nb, q_max, 2))
-    count = np.empty(nb, dtype=np.intp)
-    drop = np.zeros((nb, width), dtype=bool)
-    drop_m = np.zeros((nb, width, 2))
-    law = params.slope_law
     move_people(
-        np.ascontiguousarray(rows, dtype=np.intp), width, tl.t0_s, tl.a_s, tl.b_s, tl.valid,
-        tl.perturb, tl.drop, tl.seek, params.heights, arg(terrain, np.int64),
-        float(hm.origin_m[0]),
-        float(hm.origin_m[1]), float(hm.cell_size_m), params.ahead_r, params.ahead_w,
-        np.array([law.max_incline_rad, law.max_decline_rad, law.q_max_incline,
-                  law.q_max_decline]),
-        params.centers_m, params.radii_m, np.array(params.extent_m, dtype=np.float64),
-        params.shelters_m,
+        np.ascontiguousarray(rows, dtype=np.intp), out.width, tl.t0_s, tl.a_s, tl.b_s,
+        tl.valid, tl.perturb, tl.drop, tl.seek, params.heights, arg(terrain, np.int64),
+        float(hm.origin_m[0]), float(hm.origin_m[1]), float(hm.cell_size_m), params.ahead_r,
+        params.ahead_w, slope_law_args(params), params.centers_m, params.radii_m,
+        np.array(params.extent_m, dtype=np.float64), params.shelters_m,
         np.array([tg.speed_jitter_3sigma, tg.heading_jitter_3sigma_rad / 3.0,
                   tg.shelter_perception_m]),
         person.nominal_mps, person.normals, x, y, heading, speed, sheltered, blocked,
-        knots, knot_t, knot_m, count, drop, drop_m,
+        knots, out.knot_t, out.knot_m, out.count, out.drop, out.drop_m,
     )  # fmt: skip
     new = replace(person, x_m=x, y_m=y, heading_rad=heading, speed_mps=speed,
                   sheltered=sheltered, blocked=blocked)  # fmt: skip
-    return new, PersonMove(knot_t, knot_m, count, drop, tl.b_s[rows], drop_m)
+    return new, out.path(params, rows)
+
+
+def slope_law_args(params: CoreParams) -> F64:
+    """(4,) the person's Eq. (6) law as the kernels take it: max incline / decline (rad) and
+    the speed factors there."""
+    law = params.slope_law
+    return np.array([law.max_incline_rad, law.max_decline_rad, law.q_max_incline,
+                     law.q_max_decline])  # fmt: skip
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class PhaseBuffers:
+    """What a person model's kernel writes over a phase: the path's knots (``knot_t`` (B, Q),
+    ``knot_m`` (B, Q, 2), ``count`` (B,)) and the clues dropped (``drop`` (B, S), ``drop_m``
+    (B, S, 2)), for ``width`` = S sub-intervals."""
+
+    width: int
+    knot_t: F64
+    knot_m: F64
+    count: NDArray[np.intp]
+    drop: B8
+    drop_m: F64
+
+    @classmethod
+    def for_rows(
+        cls, params: CoreParams, rows: NDArray[np.intp], knots: bool, knots_per_cut: int
+    ) -> PhaseBuffers:
+        """Buffers for the phases ``rows``: room for ``knots_per_cut`` knots a sub-interval
+        (one knot in all with ``knots`` off)."""
+        nb = rows.shape[0]
+        width = int(params.timeline.n_cuts[rows].max())  # sub-intervals are packed first
+        q_max = 1 + width * knots_per_cut if knots else 1
+        return cls(width, np.empty((nb, q_max)), np.empty((nb, q_max, 2)),
+                   np.empty(nb, dtype=np.intp), np.zeros((nb, width), dtype=bool),
+                   np.zeros((nb, width, 2)))  # fmt: skip
+
+    def path(self, params: CoreParams, rows: NDArray[np.intp]) -> PersonMove:
+        """The phase's :class:`PersonMove` (clues dropped at the sub-interval ends)."""
+        return PersonMove(self.knot_t, self.knot_m, self.count, self.drop,
+                          params.timeline.b_s[rows], self.drop_m)  # fmt: skip
