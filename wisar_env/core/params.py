@@ -346,8 +346,9 @@ def make_params(cfg: EnvConfig, heightmap: HeightMap | None = None) -> CoreParam
         config=cfg, heightmap=hm, heights=stack, by_slot=bool(cfg.terrain.terrain_seeds),
         model=model, lkp_m=np.asarray(cfg.lkp, dtype=np.float64),
         lo_m=np.array([xmin, ymin]), hi_m=np.array([xmax, ymax]), extent_m=hm.extent_m,
-        centers_m=np.ascontiguousarray(obst.centers_m, dtype=np.float64).reshape(-1, 2),
-        radii_m=np.ascontiguousarray(obst.radii_m, dtype=np.float64).reshape(-1),
+        # copies: writable, so the kernels take them without a copy a call (_jit.arg)
+        centers_m=np.array(obst.centers_m, dtype=np.float64).reshape(-1, 2),
+        radii_m=np.array(obst.radii_m, dtype=np.float64).reshape(-1),
         known0=np.asarray(obst.known, dtype=bool).copy(),
         shelters_m=np.asarray(cfg.layout.shelters_m, dtype=np.float64).reshape(-1, 2),
         n_robots=cfg.robots.n_robots, max_clues=cfg.max_clues, n_steps=timeline.t0_s.shape[0] - 1,
