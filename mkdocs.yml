@@ -15,6 +15,7 @@ nav:
   - Results: results.md
   - Real terrain: real_terrain.md
   - Robustness: robustness.md
+  - Real lost people: real_cases.md
   - Leaderboard: leaderboard.md
   - Learned teams: learned_teams.md
   - Training: training.md

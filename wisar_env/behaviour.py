@@ -117,6 +117,11 @@ STRATEGY_MIXES: MappingProxyType[str, StrategyMix] = MappingProxyType(
         "dementia": _mix(0.20, 0.15, 0.45, 0.10, 0.00, 0.10),
     }
 )
+# a dry-domain refit (wisar_env.lost_person.HIKER_DRY, ...) moves as its peer group does
+STRATEGY_MIXES = MappingProxyType(
+    {**STRATEGY_MIXES, **{f"{k}_dry": STRATEGY_MIXES[k] for k in ("child_7_12", "hiker",
+                                                                  "dementia")}}
+)  # fmt: skip
 
 
 def mix_for(name: str) -> StrategyMix:

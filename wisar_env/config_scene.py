@@ -32,8 +32,8 @@ from wisar_env.config_limits import MAX_ITEMS, MAX_TERRAIN_BYTES, MAX_TIME_S
 from wisar_env.lost_person import (
     CHILD_1_6,
     PROFILES,
-    BoundedNormalSpeedPDF,
     LostPersonProfile,
+    SpeedPDF,
 )
 from wisar_env.models import PERSON_MODELS
 from wisar_env.profile_files import load_profile
@@ -416,7 +416,7 @@ class TargetConfig:
         return self.profile if self.person_profile is None else self.person_profile
 
     @property
-    def person_speed_pdf(self) -> BoundedNormalSpeedPDF:
+    def person_speed_pdf(self) -> SpeedPDF:
         """The speed PDF the simulated person's nominal speed is drawn from (the evaluator's
         episode grid takes its target speeds from it)."""
         return self.person.speed_pdf

@@ -40,16 +40,21 @@ if TYPE_CHECKING:
 __all__ = [
     "CHILD_1_6",
     "CHILD_7_12",
+    "CHILD_7_12_DRY",
     "DEMENTIA",
+    "DEMENTIA_DRY",
     "HIKER",
+    "HIKER_DRY",
     "ISRID_RINGS",
     "PROFILES",
+    "BoundedLognormalSpeedPDF",
     "BoundedNormalSpeedPDF",
     "DirectionPrior",
     "DistanceRings",
     "LostPersonProfile",
     "ProfileFit",
     "SlopeSpeedLaw",
+    "SpeedPDF",
     "direction_speed_factor",
     "fit_rings",
     "fit_speed_quantiles",
@@ -159,6 +164,94 @@ class BoundedNormalSpeedPDF:
     ) -> NDArray[np.float64]:
         """Draw mean speeds (m/s) with ``rng`` by inverse-CDF sampling."""
         return np.asarray(self._dist.ppf(rng.random(size)), dtype=np.float64)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class BoundedLognormalSpeedPDF:
+    """Lognormal mean-speed PDF truncated to ``[0, upper_mps]``: ``log V`` is normal with median
+    ``median_mps`` and standard deviation ``log_std``.
+
+    The heavier-tailed law the field fits to real distances from the IPP (MapScore's lognormal
+    distance model); on the real cases it scores better on held-out folds than the bounded
+    normal (docs/real_cases.md). It feeds the paper's curves as the bounded normal does: its
+    quantiles are the contour speeds, its bound ``V_max``.
+
+    Attributes:
+        median_mps: median of the parent lognormal, m/s (> 0).
+        log_std: standard deviation of ``log V`` (> 0).
+        upper_mps: upper bound, m/s (> 0); the 100 % contour speed ``V_max``.
+    """
+
+    median_mps: float
+    log_std: float
+    upper_mps: float
+
+    def __post_init__(self) -> None:
+        for name in ("median_mps", "log_std", "upper_mps"):
+            if _finite(name, getattr(self, name)) <= 0.0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+
+    @classmethod
+    def from_three_sigma(cls, median_mps: float, log_std: float) -> BoundedLognormalSpeedPDF:
+        """The PDF bounded at ``log median + 3 log_std`` (the paper's 3-sigma rule in log space)."""
+        return cls(median_mps=median_mps, log_std=log_std,
+                   upper_mps=median_mps * math.exp(3.0 * log_std))  # fmt: skip
+
+    @property
+    def lower_mps(self) -> float:
+        """The lower bound, 0 m/s."""
+        return 0.0
+
+    @property
+    def max_speed_mps(self) -> float:
+        """``V_max``: the upper bound."""
+        return float(self.upper_mps)
+
+    def _z(self, speed_mps: ArrayLike) -> NDArray[np.float64]:
+        v = np.maximum(np.asarray(speed_mps, dtype=np.float64), 1e-300)
+        return (np.log(v) - math.log(self.median_mps)) / self.log_std
+
+    def _mass(self) -> float:
+        from scipy.special import ndtr
+
+        return float(ndtr(math.log(self.upper_mps / self.median_mps) / self.log_std))
+
+    def pdf(self, speed_mps: ArrayLike) -> NDArray[np.float64]:
+        """Density at ``speed_mps`` (any shape), 1/(m/s); zero outside the bounds."""
+        v = np.asarray(speed_mps, dtype=np.float64)
+        z = self._z(v)
+        dens = np.exp(-0.5 * z * z) / (math.sqrt(2.0 * math.pi) * self.log_std * self._mass())
+        inside = (v > 0.0) & (v <= self.upper_mps)
+        return np.where(inside, dens / np.where(inside, v, 1.0), 0.0)
+
+    def cdf(self, speed_mps: ArrayLike) -> NDArray[np.float64]:
+        """Cumulative probability at ``speed_mps`` (any shape)."""
+        from scipy.special import ndtr
+
+        v = np.asarray(speed_mps, dtype=np.float64)
+        out = np.asarray(ndtr(self._z(np.minimum(v, self.upper_mps))), dtype=np.float64)
+        return np.where(v <= 0.0, 0.0, np.minimum(out / self._mass(), 1.0))
+
+    def contour_speeds(self, levels: ArrayLike = DEFAULT_LEVELS) -> NDArray[np.float64]:
+        """Speeds ``V_k`` at cumulative levels ``p_k`` (level 1 gives ``upper_mps``)."""
+        from scipy.special import ndtri
+
+        p = check_levels(levels)
+        v = self.median_mps * np.exp(self.log_std * ndtri(p * self._mass()))
+        return np.where(p == 1.0, self.upper_mps, np.minimum(v, self.upper_mps))
+
+    def sample(
+        self, rng: np.random.Generator, size: int | tuple[int, ...] = 1
+    ) -> NDArray[np.float64]:
+        """Draw mean speeds (m/s) with ``rng`` by inverse-CDF sampling."""
+        from scipy.special import ndtri
+
+        u = rng.random(size)
+        return np.asarray(self.median_mps * np.exp(self.log_std * ndtri(u * self._mass())))
+
+
+#: A speed PDF of a profile: the paper's bounded normal or the bounded lognormal.
+SpeedPDF = BoundedNormalSpeedPDF | BoundedLognormalSpeedPDF
 
 
 @lru_cache(maxsize=256)
@@ -347,13 +440,19 @@ class LostPersonProfile:
         slope_law: Eq. (6) parameters.
         shelter_after_s: time after which the person seeks a shelter (None: never), s.
         direction: optional likely-direction prior (§III-C).
+        domain: the eco-region domain the profile describes (``"temperate"``, ``"dry"``;
+            ``""``: not stated).
+        terrain: the terrain it describes (``"flat"``, ``"mountainous"``, ``"any"``: fitted
+            on both alike; ``""``: not stated).
     """
 
     name: str
-    speed_pdf: BoundedNormalSpeedPDF
+    speed_pdf: SpeedPDF
     slope_law: SlopeSpeedLaw = field(default_factory=SlopeSpeedLaw)
     shelter_after_s: float | None = None
     direction: DirectionPrior | None = None
+    domain: str = ""
+    terrain: str = ""
 
     def __post_init__(self) -> None:
         if self.shelter_after_s is not None and not (
@@ -501,26 +600,52 @@ ISRID_RINGS: dict[str, DistanceRings] = {
 # the lower bound for all three: a half-normal.
 #: Lost hiker ([K08]): half-normal sigma 0.224 m/s on [0, 0.847] m/s.
 HIKER = LostPersonProfile(
-    name="hiker",
+    name="hiker", domain="temperate", terrain="mountainous",
     speed_pdf=BoundedNormalSpeedPDF(mean_mps=0.0, std_mps=0.22449662736073603,
                                     upper_mps=18300.0 / (6 * 3600.0)),
 )  # fmt: skip
 #: Lost person with dementia ([K08]): half-normal sigma 0.104 m/s on [0, 0.576] m/s.
 DEMENTIA = LostPersonProfile(
-    name="dementia",
+    name="dementia", domain="temperate", terrain="mountainous",
     speed_pdf=BoundedNormalSpeedPDF(mean_mps=0.0, std_mps=0.10421065543711551,
                                     upper_mps=8300.0 / (4 * 3600.0)),
 )  # fmt: skip
 #: Lost child of ages 7 to 12 ([K08]): half-normal sigma 0.247 m/s on [0, 0.833] m/s.
 CHILD_7_12 = LostPersonProfile(
-    name="child_7_12",
+    name="child_7_12", domain="temperate", terrain="mountainous",
     speed_pdf=BoundedNormalSpeedPDF(mean_mps=0.0, std_mps=0.2472738563067482,
                                     upper_mps=9000.0 / (3 * 3600.0)),
 )  # fmt: skip
 
+# The dry-domain refits of docs/real_cases.md: one lognormal distance law fitted (maximum
+# likelihood) to all 45 scored Arizona cases, each case's distance in units of its profile's
+# ISRID 50 % ring (log-median -0.013985, log-sd 0.889933, bound at +3 sd), turned into speeds
+# at the profiles' stated elapsed times (6, 4 and 3 h). Written out so that importing runs no
+# fit; tests/test_real_cases.py refits them. The scores on the page are leave-one-out fits,
+# never these. Flat and mountainous cases share one law: a scale per terrain scored no better
+# on held-out cases.
+_DRY_MEDIAN, _DRY_LOG_STD = 0.9861125771912601, 0.8899329230009526
+
+
+def _dry(name: str, rings: DistanceRings) -> LostPersonProfile:
+    median = _DRY_MEDIAN * rings.distances_m[1] / rings.elapsed_s
+    return LostPersonProfile(
+        name=name, speed_pdf=BoundedLognormalSpeedPDF.from_three_sigma(median, _DRY_LOG_STD),
+        domain="dry", terrain="any",
+    )  # fmt: skip
+
+
+#: Lost hiker, dry domain (Arizona's cases): lognormal, median 0.142 m/s, bound 2.04 m/s.
+HIKER_DRY = _dry("hiker_dry", ISRID_RINGS["hiker"])
+#: Lost person with dementia, dry domain: lognormal, median 0.055 m/s, bound 0.79 m/s.
+DEMENTIA_DRY = _dry("dementia_dry", ISRID_RINGS["dementia"])
+#: Lost child of 7 to 12, dry domain: lognormal, median 0.146 m/s, bound 2.11 m/s.
+CHILD_7_12_DRY = _dry("child_7_12_dry", ISRID_RINGS["child_7_12"])
+
 PROFILES: dict[str, LostPersonProfile] = {
-    p.name: p for p in (CHILD_1_6, HIKER, DEMENTIA, CHILD_7_12)
-}
+    p.name: p for p in (CHILD_1_6, HIKER, DEMENTIA, CHILD_7_12, HIKER_DRY, DEMENTIA_DRY,
+                        CHILD_7_12_DRY)
+}  # fmt: skip
 
 
 #: ``read_profile`` / ``load_profile`` (0.1) are :mod:`wisar_env.profile_files`'.

@@ -35,10 +35,10 @@ from wisar_env.contours import (
     resample_curves,
 )
 from wisar_env.lost_person import (
-    BoundedNormalSpeedPDF,
     DirectionPrior,
     LostPersonProfile,
     SlopeSpeedLaw,
+    SpeedPDF,
     direction_speed_factor,
 )
 from wisar_env.prediction_config import RAY_FACTOR_MAX, RAY_FACTOR_MIN, PredictionConfig
@@ -147,7 +147,7 @@ class IsoprobabilityModel:
     ) -> IsoprobabilityModel:
         """Model for a peer-group profile; explicit contour speeds override the PDF's."""
         cfg = config or PredictionConfig()
-        pdf: BoundedNormalSpeedPDF = profile.speed_pdf
+        pdf: SpeedPDF = profile.speed_pdf
         speeds = (
             pdf.contour_speeds(cfg.levels) if contour_speeds_mps is None else contour_speeds_mps
         )

@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 __all__ = [
     "PAIR_KEY",
     "SeedSpread",
+    "bootstrap_interval",
     "censored_ttf",
     "compare_paired",
     "discordant",
@@ -125,6 +126,28 @@ def censored_ttf(records: Iterable[Any], limit_s: float) -> NDArray[np.float64]:
         t = _field(r, "time_to_find_s")
         out.append(float(limit_s) if not _field(r, "found") or t is None else float(t))
     return np.asarray(out, dtype=np.float64)
+
+
+def bootstrap_interval(
+    x: Sequence[float] | NDArray[np.float64],
+    stat: Callable[[NDArray[np.float64]], float] = np.mean,
+    n_boot: int = 2000,
+    seed: int = 0,
+    level: float = 0.95,
+) -> tuple[float, float, float]:
+    """``stat(x)`` with its percentile bootstrap interval (resamples of ``len(x)`` values drawn
+    with replacement by ``numpy.random.default_rng(seed)``).
+
+    Returns:
+        ``(estimate, lo, hi)``.
+
+    Raises:
+        ValueError: On an empty or non-1-D input, ``n_boot < 1`` or a level not in (0, 1).
+    """
+    a = np.asarray(x, dtype=np.float64)
+    if a.ndim != 1 or a.size == 0:
+        raise ValueError(f"x must be a non-empty 1-D array, got shape {a.shape}")
+    return paired_bootstrap(a, np.zeros_like(a), stat, n_boot, seed, level)
 
 
 def paired_bootstrap(

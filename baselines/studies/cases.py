@@ -24,6 +24,12 @@ for scoring; ``docs/data/synthetic_cases.csv`` is drawn from the model itself
 
     python -m baselines.studies.cases docs/data/synthetic_cases.csv
     python -m baselines.studies.cases cases.json --heightmap dem.tif
+
+``score`` scores probability maps on the cases instead (MapScore, log-likelihood, calibration;
+:mod:`baselines.studies.real_cases`)::
+
+    python -m baselines.studies.cases score baselines/studies/data/arizona.csv \\
+        --model rings --model lognormal-refit
 """
 
 from __future__ import annotations
@@ -41,6 +47,7 @@ from typing import Any
 import numpy as np
 
 from baselines.evaluation.stats import wilson_interval
+from baselines.studies.isrid_cases import Incident, read_incidents, tangent_plane_m
 from wisar_env.contours import contour_polylines, points_in_contours
 from wisar_env.lost_person import PROFILES, LostPersonProfile, direction_speed_factor
 from wisar_env.prediction import IsoprobabilityModel, PredictionConfig
@@ -48,7 +55,8 @@ from wisar_env.terrain import HeightMap
 
 __all__ = [
     "CHECKED_LEVELS", "LEVEL_GRID", "Case", "calibration", "calibration_table", "find_level",
-    "load_cases", "main", "summary_table", "synthetic_cases", "tangent_plane_m", "write_cases",
+    "from_cases", "load_cases", "main", "read_any", "score_main", "summary_table",
+    "synthetic_cases", "tangent_plane_m", "write_cases",
 ]  # fmt: skip
 
 #: The cumulative levels the curves are built at to place a find: 0.025, 0.05, ..., 1 (the
@@ -56,8 +64,6 @@ __all__ = [
 LEVEL_GRID = tuple(round(0.025 * i, 3) for i in range(1, 41))
 #: The curves whose share of finds the summary checks.
 CHECKED_LEVELS = (0.25, 0.5, 0.75, 0.95)
-#: Mean Earth radius, m (the tangent-plane projection of lat/lon cases).
-EARTH_RADIUS_M = 6_371_008.8
 _XY = ("lkp_x_m", "lkp_y_m", "find_x_m", "find_y_m")
 _LATLON = ("lkp_lat", "lkp_lon", "find_lat", "find_lon")
 
@@ -102,15 +108,6 @@ def _number(raw: Mapping[str, Any], name: str, where: str) -> float:
 
 def _present(raw: Mapping[str, Any], names: Sequence[str]) -> bool:
     return all(raw.get(n) not in (None, "") for n in names)
-
-
-def tangent_plane_m(lat0: float, lon0: float, lat: float, lon: float) -> tuple[float, float]:
-    """(east, north) of (lat, lon) from (lat0, lon0), m, on the sphere's tangent plane there
-    (equirectangular: exact to a few parts in 1e4 at 20 km)."""
-    north = math.radians(lat - lat0) * EARTH_RADIUS_M
-    dlon = (lon - lon0 + 180.0) % 360.0 - 180.0
-    east = math.radians(dlon) * EARTH_RADIUS_M * math.cos(math.radians(lat0))
-    return east, north
 
 
 def _case(raw: Mapping[str, Any], row: int, where: str, profiles: Mapping[str, Any]) -> Case:
@@ -291,7 +288,74 @@ def write_cases(cases: Sequence[Case], path: str | Path) -> None:
     Path(path).write_text("\n".join(rows) + "\n", encoding="utf-8")
 
 
+def from_cases(cases: Sequence[Case]) -> list[Incident]:
+    """Cases of :func:`load_cases` (a profile for a category, an
+    elapsed time) as incidents: the find from the LKP, no terrain, no fault."""
+    return [Incident(case_id=c.case_id, category=c.category, profile=c.category, terrain="",
+                     domain="", find_m=(c.find_m[0] - c.lkp_m[0], c.find_m[1] - c.lkp_m[1]),
+                     source_distance_m=math.nan, watershed=None, faults=(),
+                     elapsed_s=3600.0 * c.elapsed_h) for c in cases]  # fmt: skip
+
+
+def read_any(path: str | Path) -> list[Incident]:
+    """An incident file (ISRID's layout: it has an ``ipp_lat`` column) or a case file of
+    :func:`load_cases`, as incidents."""
+    path = Path(path)
+    if path.suffix.lower() == ".csv":
+        head = path.read_text(encoding="utf-8").partition("\n")[0]
+        if "ipp_lat" in [h.strip() for h in head.split(",")]:
+            return read_incidents(path)
+    return from_cases(load_cases(path))
+
+
+def score_main(argv: Sequence[str]) -> int:
+    """``python -m baselines.studies.cases score FILE --model NAME ...``: score models on the
+    cases of FILE (:mod:`baselines.studies.real_cases`)."""
+    from baselines.studies.case_maps import MODELS
+    from baselines.studies.isrid_cases import scored
+    from baselines.studies.mapscore import ScoreGrid
+    from baselines.studies.real_cases import model_table, paired_table, score_model, scores_csv
+
+    parser = argparse.ArgumentParser(
+        prog="python -m baselines.studies.cases score",
+        description="Score probability maps on real finds: MapScore (Sava et al. 2016), the "
+        "find's log-likelihood and the curves' calibration, with bootstrap 95 %% intervals over "
+        "cases; a fitted model is fitted on the other cases for each one (leave-one-out).",
+    )
+    parser.add_argument("file", type=Path, help="an incident file (ISRID's layout, e.g. the "
+                        "shipped baselines/studies/data/arizona.csv) or a case file (.csv, "
+                        ".json)")  # fmt: skip
+    parser.add_argument("--model", action="append", choices=tuple(MODELS),
+                        help="a model to score (repeat for several; default: all); with "
+                        "several, each is compared with the first, case by case")  # fmt: skip
+    parser.add_argument("--cell-m", type=float, default=25.0, help="grid cell, m (default 25)")
+    parser.add_argument("--per-case", action="store_true", help="print every case's scores "
+                        "(CSV) instead of the tables")  # fmt: skip
+    args = parser.parse_args(argv)
+    names = args.model or list(MODELS)
+    try:
+        cases = scored(read_any(args.file))
+        if not cases:
+            raise ValueError(f"{args.file}: no case to score (every row has a fault or no "
+                             "profile)")  # fmt: skip
+        grid = ScoreGrid(cell_m=args.cell_m)
+        results = [score_model(MODELS[m], cases, grid) for m in names]
+    except (OSError, ValueError) as exc:
+        print(f"baselines.studies.cases score: {exc}", file=sys.stderr)
+        return 1
+    if args.per_case:
+        print(scores_csv(results), end="")
+        return 0
+    print(model_table(results))
+    if len(names) > 1:
+        print(paired_table(results, names[0]))
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["score"]:
+        return score_main(argv[1:])
     parser = argparse.ArgumentParser(
         prog="python -m baselines.studies.cases",
         description=__doc__,

@@ -1,0 +1,201 @@
+"""How well the project's models predict where real lost people were found: the scores, the
+tables, the page.
+
+:func:`score_model` scores one model (:data:`~baselines.studies.case_maps.MODELS`) on cases,
+each case by a law fitted without it (:func:`~baselines.studies.case_maps.leave_one_out`):
+its MapScore and log-likelihood on MapScore's 25 km square
+(:mod:`baselines.studies.mapscore`; a find off the square is not scored by either) and the
+level of its find (the smallest curve holding it). :func:`model_table` puts models side by
+side with bootstrap 95 % intervals over cases; :func:`paired_table` compares each with a
+reference on the same cases (paired bootstrap). ``python -m baselines.studies.real_cases``
+writes ``docs/real_cases.md``'s tables and the per-case scores beside them::
+
+    python -m baselines.studies.real_cases --out docs/real_cases_tables.md \\
+        --data docs/data/real_cases.csv
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import math
+import sys
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from baselines.evaluation.io import atomic_write_text
+from baselines.evaluation.stats import bootstrap_interval, paired_bootstrap
+from baselines.studies.case_maps import MODELS, Model, leave_one_out
+from baselines.studies.isrid_cases import ARIZONA, Incident, fault_table, read_incidents, scored
+from baselines.studies.mapscore import ScoreGrid, log_likelihood, mapscore
+
+__all__ = [
+    "CHECKED_LEVELS",
+    "CaseScore",
+    "main",
+    "model_table",
+    "paired_table",
+    "score_model",
+    "scores_csv",
+]
+
+#: The curves whose share of finds the tables check.
+CHECKED_LEVELS = (0.25, 0.5, 0.75, 0.95)
+#: Bootstrap resamples and seed of every interval.
+N_BOOT, SEED = 2000, 0
+
+
+@dataclass(frozen=True, slots=True)
+class CaseScore:
+    """One case scored by one model.
+
+    Attributes:
+        case_id, profile, terrain: The case's.
+        distance_m: IPP to find, m.
+        model: The model's name.
+        level: The smallest curve level holding the find (inf beyond the 100 % curve).
+        mapscore: MapScore (NaN off the square).
+        log_lik: Log-likelihood of the find's cell (NaN off the square).
+    """
+
+    case_id: str
+    profile: str
+    terrain: str
+    distance_m: float
+    model: str
+    level: float
+    mapscore: float
+    log_lik: float
+
+
+def score_model(model: Model, cases: Sequence[Incident], grid: ScoreGrid) -> list[CaseScore]:
+    """Every case scored by ``model``, each by a law fitted without it."""
+    out = []
+    for case, law in zip(cases, leave_one_out(model, cases), strict=True):
+        cell = grid.cell_of(case.find_m)
+        ms = ll = math.nan
+        if cell is not None:
+            values = law.cells(grid)
+            ms = mapscore(values, grid.counts, cell)
+            ll = log_likelihood(float(values[cell]), grid)
+        out.append(CaseScore(case.case_id, str(case.profile), case.terrain, case.distance_m,
+                             model.name, law.level(case.distance_m), ms, ll))  # fmt: skip
+    return out
+
+
+def _interval(x: Sequence[float] | np.ndarray, pct: bool = False, digits: int = 3) -> str:
+    est, lo, hi = bootstrap_interval(np.asarray(x, dtype=np.float64), np.mean, N_BOOT, SEED)
+    if pct:
+        return f"{100 * est:.0f} % ({100 * lo:.0f}–{100 * hi:.0f})"
+    return f"{est:.{digits}f} ({lo:.{digits}f} to {hi:.{digits}f})"
+
+
+def model_table(results: Sequence[Sequence[CaseScore]]) -> str:
+    """Markdown: one row per model (its cases' scores): mean MapScore and log-likelihood over
+    the finds on the square, the share of finds inside each checked curve and beyond the 100 %
+    curve, each with its bootstrap 95 % interval over cases."""
+    head = ("| model | cases | MapScore | log-likelihood (per km²) | "
+            + " | ".join(f"inside {100 * p:.0f} %" for p in CHECKED_LEVELS)
+            + " | beyond 100 % |")  # fmt: skip
+    lines = [head, "|" + "---|" * (5 + len(CHECKED_LEVELS))]
+    for rows in results:
+        on = [r for r in rows if not math.isnan(r.mapscore)]
+        lv = np.array([r.level for r in rows])
+        inside = " | ".join(_interval(lv <= p, pct=True) for p in CHECKED_LEVELS)
+        lines.append(f"| {rows[0].model} | {len(rows)} ({len(on)} on the square) | "
+                     f"{_interval([r.mapscore for r in on])} | "
+                     f"{_interval([r.log_lik for r in on], digits=2)} | {inside} | "
+                     f"{_interval(np.isinf(lv), pct=True)} |")  # fmt: skip
+    return "\n".join(lines) + "\n"
+
+
+def paired_table(results: Sequence[Sequence[CaseScore]], reference: str) -> str:
+    """Markdown: each model's MapScore and log-likelihood minus ``reference``'s on the same
+    finds (on the square), with paired bootstrap 95 % intervals."""
+    by = {rows[0].model: rows for rows in results}
+    ref = by[reference]
+    lines = [f"| model | MapScore minus {reference}'s | log-likelihood minus {reference}'s |",
+             "|---|---|---|"]  # fmt: skip
+    for name, rows in by.items():
+        if name == reference:
+            continue
+        keep = [i for i, r in enumerate(rows) if not math.isnan(r.mapscore)]
+        cells = []
+        for field in ("mapscore", "log_lik"):
+            a = [getattr(rows[i], field) for i in keep]
+            b = [getattr(ref[i], field) for i in keep]
+            d, lo, hi = paired_bootstrap(a, b, np.mean, N_BOOT, SEED)
+            cells.append(f"{d:+.3f} ({lo:+.3f} to {hi:+.3f})")
+        lines.append(f"| {name} | {cells[0]} | {cells[1]} |")
+    return "\n".join(lines) + "\n"
+
+
+def scores_csv(results: Sequence[Sequence[CaseScore]]) -> str:
+    """Every case's scores under every model, as CSV (the raw rows beside the tables)."""
+    buf = io.StringIO()
+    names = list(CaseScore.__slots__)
+    writer = csv.DictWriter(buf, fieldnames=names, lineterminator="\n")
+    writer.writeheader()
+    for rows in results:
+        for r in rows:
+            row = asdict(r)
+            for k in ("distance_m", "mapscore", "log_lik"):
+                row[k] = f"{row[k]:.6g}"
+            row["level"] = "inf" if math.isinf(r.level) else f"{r.level:.6f}"
+            writer.writerow(row)
+    return buf.getvalue()
+
+
+def tables(incidents: Sequence[Incident], grid: ScoreGrid,
+           models: Sequence[str] | None = None) -> tuple[str, list[list[CaseScore]]]:  # fmt: skip
+    """The page's tables (the data's faults, the models side by side, the paired comparisons
+    with the shipped rings and the shipped curves) and the scores behind them (``models``: all of
+    :data:`~baselines.studies.case_maps.MODELS` by default)."""
+    cases = scored(incidents)
+    models = tuple(MODELS) if models is None else tuple(models)
+    results = [score_model(MODELS[m], cases, grid) for m in models]
+    text = ["### The cases\n", fault_table(incidents), "\n### The models side by side\n",
+            model_table(results)]  # fmt: skip
+    for ref in ("rings", "curves"):
+        if ref in models:
+            text += [f"\n### Against `{ref}`, case by case\n", paired_table(results, ref)]
+    return "".join(text), results
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m baselines.studies.real_cases",
+        description="Score every model against the real finds of an incident file "
+        "(leave-one-out fits) and print the page's tables.",
+    )
+    parser.add_argument("--cases", type=Path, default=ARIZONA,
+                        help="an incident file in ISRID's layout (default: the shipped "
+                        "Arizona cases)")  # fmt: skip
+    parser.add_argument("--cell-m", type=float, default=25.0, help="grid cell, m (default 25)")
+    parser.add_argument("--out", type=Path, help="write the tables here (markdown)")
+    parser.add_argument("--data", type=Path, help="write every case's scores here (CSV)")
+    parser.add_argument("--force", action="store_true", help="overwrite --out / --data")
+    args = parser.parse_args(argv)
+    for path in (args.out, args.data):
+        if path is not None and path.exists() and not args.force:
+            print(f"real_cases: {path} exists (give --force to overwrite)", file=sys.stderr)
+            return 2
+    try:
+        text, results = tables(read_incidents(args.cases), ScoreGrid(cell_m=args.cell_m))
+    except (OSError, ValueError) as exc:
+        print(f"real_cases: {exc}", file=sys.stderr)
+        return 1
+    if args.out is not None:
+        atomic_write_text(args.out, text)
+    if args.data is not None:
+        atomic_write_text(args.data, scores_csv(results))
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
