@@ -19,8 +19,11 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_every_task_has_the_500_grid_with_fixed_seeds() -> None:
     assert list(TASKS) == ["paper-19", "team-10", "team-6", "unseen-terrain", "real-terrain",
-                          "team-4", "team-30", "team-50"]  # fmt: skip
+                          "team-4", "team-30", "team-50", "arizona-cases"]  # fmt: skip
+    assert [t for t in TASKS if not TASKS[t].default] == ["arizona-cases"]
     for name, task in TASKS.items():
+        if task.episodes_file:
+            continue  # tests/test_real_cases.py
         by = task_episodes(task)
         specs = [s for v in by.values() for s in v]
         assert sorted(s.index for s in specs) == list(range(500)), name

@@ -60,12 +60,14 @@ def toys() -> Iterator[None]:
 
 # ------------------------------------------------------------------------------- the tests
 def test_the_shipped_entries_and_the_configs_choices() -> None:
-    assert sorted(PERSON_MODELS) == ["behavioural", "predictor"]
+    assert sorted(PERSON_MODELS) == ["behavioural", "predictor", "to_find"]
     assert sorted(DETECTORS) == ["disc", "lateral_range"]
     assert PERSON_MODELS["behavioural"].decisions and not PERSON_MODELS["predictor"].decisions
     lr = DETECTORS["lateral_range"]
     assert lr.draws_threshold and not lr.swept_disc and DETECTORS["disc"].detect is None
-    with pytest.raises(ValueError, match=r"person_model.*\('predictor', 'behavioural'\)"):
+    with pytest.raises(
+        ValueError, match=r"person_model.*\('predictor', 'behavioural', 'to_find'\)"
+    ):
         wisar_env.make_config("tiny", person_model="wanderer")
     with pytest.raises(ValueError, match=r"detection.*\('disc', 'lateral_range'\)"):
         wisar_env.make_config("tiny", detection="radar")

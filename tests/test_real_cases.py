@@ -406,3 +406,56 @@ def test_the_behavioural_person_is_simulated_once_per_profile_and_time():
     a = case_maps._behavioural_distances("dementia", 1800.0)
     assert a is case_maps._behavioural_distances("dementia", 1800.0)
     assert a.shape == (case_maps.BEHAVIOURAL_PEOPLE,) and np.all(np.isfinite(a))
+
+
+# --- the benchmark's arizona-cases ------------------------------------------------------------
+
+
+def test_the_task_episodes_are_the_cases(incidents):
+    """The shipped episode file is what the cases give now: each hiker's find reached over
+    the scene's head start, two seeds a case."""
+    import json
+
+    from baselines.evaluation.benchmark import EPISODES_DIR, TASKS, task_episodes
+
+    head = wisar_env.make_config("arizona").target.head_start_s
+    want = real_cases.task_episodes(incidents, head)
+    shipped = json.loads((EPISODES_DIR / "arizona_cases.json").read_text())
+    assert shipped == json.loads(json.dumps(want))
+    assert len(want) == 2 * 36 and [r["seed"] for r in want] == list(range(72))
+    assert "Arizona17" not in {r["case"] for r in want}  # off MapScore's square
+    specs = task_episodes(TASKS["arizona-cases"])[None]
+    assert [s.index for s in specs] == list(range(72))
+    assert len(task_episodes(TASKS["arizona-cases"], 5)[None]) == 5
+
+
+def test_the_person_is_at_its_find_when_the_search_starts_and_stays(incidents):
+    from baselines.evaluation.benchmark import TASKS, task_episodes
+    from wisar_env.vector import BatchShell
+
+    specs = task_episodes(TASKS["arizona-cases"])[None][:36]
+    hikers = [c for c in scored(incidents) if c.profile == "hiker"
+              and ScoreGrid().cell_of(c.find_m) is not None]  # fmt: skip
+    shell = BatchShell(wisar_env.make_config("arizona"))
+    shell.reset([s.seed for s in specs],
+                target_speed_mps=np.array([s.target_speed_mps for s in specs]),
+                target_heading_rad=np.array([s.target_heading_rad for s in specs]))  # fmt: skip
+    want = np.array([c.find_m for c in hikers])
+    got = np.stack([shell.state.person.x_m, shell.state.person.y_m], axis=1)
+    np.testing.assert_allclose(got, want, atol=1e-6)
+    for _ in range(3):
+        shell.step(np.zeros((36, shell.n_agents, 2)), observe=False)
+    moved = np.stack([shell.state.person.x_m, shell.state.person.y_m], axis=1)
+    np.testing.assert_array_equal(moved, got)
+
+
+def test_a_bad_task_episode_file_is_refused(tmp_path):
+    from baselines.evaluation.benchmark import read_task_episodes
+
+    path = tmp_path / "e.json"
+    for text, match in (("[]", "non-empty list"), ('[{"index": 0}]', "episode 0 is invalid"),
+                        ('[{"index": 0, "seed": 0, "target_speed_mps": -1, '
+                         '"target_heading_rad": 0}]', r"must be in \[0, 20\]")):  # fmt: skip
+        path.write_text(text)
+        with pytest.raises(ValueError, match=match):
+            read_task_episodes(path)

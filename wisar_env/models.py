@@ -164,6 +164,9 @@ register_person_model(PersonModel(
     "behavioural", "reorientation strategies of Lost Person Behavior at Tobler's speed "
     "(wisar_env.behaviour)", advance="wisar_env.core.behavioural_person:advance_behavioural",
     decisions=True))  # fmt: skip
+register_person_model(PersonModel(
+    "to_find", "walks straight through the head start, then stays (a real case's person)",
+    advance="wisar_env.core.case_person:advance_to_find"))  # fmt: skip
 register_detector(Detector("disc", "certain within target_detection_radius_m"))
 register_detector(Detector(
     "lateral_range", "Koopman's inverse-cube law with sweep width sweep_width_m",

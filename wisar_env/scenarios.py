@@ -18,6 +18,11 @@
   median 44 deg, 11 % of cells steeper than 60 deg), where the slope law bends the curves
   (Fig. 3) and points meet impassable slopes (§III-B Step 4).
 * ``tiny`` - a small, fast, non-square (65 x 97 cells) world for tests.
+* ``arizona`` - the search for a real lost hiker (the benchmark's ``arizona-cases``): flat,
+  26 km a side (261 x 261 cells of 100 m), no obstacle or shelter, the dry-domain hiker's
+  curves (``hiker_dry``, docs/real_cases.md) at a 6 h head start, and a person who walks
+  straight through the head start and then stays (``person_model="to_find"``): an episode
+  whose speed and heading are a real case's has it at the case's find when the search starts.
 * ``jacksboro`` - ``paper_example`` on the shipped real DEM tile
   (:mod:`wisar_env.real_terrain`), read when the preset is first used: importing the package
   reads no data file.
@@ -84,6 +89,15 @@ _LIKELY_DIRECTION = _PAPER.replace(
 
 _RUGGED = _PAPER.replace(relief_m=1000.0)
 
+# the Arizona cases' scene: flat, 26 km a side, nothing in the way; the dry hiker's curves at
+# the hikers' stated 6 h; a person walking straight to its find through the head start
+_ARIZONA = _PAPER.replace(
+    layout=LayoutConfig(lkp_m=(0.0, 0.0)), relief_m=0.0, grid_shape=(261, 261),
+    cell_size_m=100.0, profile="hiker_dry", person_model="to_find", head_start_s=21_600.0,
+    shelter_after_s=None, speed_jitter_3sigma=0.0, heading_jitter_3sigma_rad=0.0,
+    clue_period_s=None, target_detection_radius_m=50.0, time_limit_s=14_400.0,
+)  # fmt: skip
+
 _TINY = EnvConfig(
     terrain=TerrainConfig(grid_shape=(65, 97), cell_size_m=10.0, relief_m=30.0, terrain_seed=3),
     layout=LayoutConfig(
@@ -108,6 +122,7 @@ _BUILT_IN: MappingProxyType[str, EnvConfig] = MappingProxyType(
         "likely_direction": _LIKELY_DIRECTION,
         "rugged": _RUGGED,
         "tiny": _TINY,
+        "arizona": _ARIZONA,
     }
 )
 

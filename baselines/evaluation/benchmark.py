@@ -11,7 +11,10 @@ that no shipped learned team saw in training or selection:
   (grid episode ``i`` on terrain ``300 + i mod 10``: the test of ``training.protocol``);
 * ``real-terrain`` - 19 robots on the shipped real DEM (``jacksboro``);
 * ``team-4``, ``team-30``, ``team-50`` - ``paper_example`` with team sizes no shipped learned
-  team trained on (an any-size policy's reach beyond its training sizes).
+  team trained on (an any-size policy's reach beyond its training sizes);
+* ``arizona-cases`` - the search for 36 real lost hikers of Arizona (``arizona`` scene: each
+  person at its case's real find when the search starts, 2 episodes a case; docs/real_cases.md),
+  played only when named.
 
 Every policy meets the same people on a task: a loaded policy (``ppo:PATH``) runs on the
 task's scenario and team size with its own saved observation and reward settings, which
@@ -65,6 +68,7 @@ __all__ = [
     "leaderboard",
     "main",
     "read_board",
+    "read_task_episodes",
     "register_task",
     "run_group",
     "task_groups",
@@ -81,6 +85,10 @@ class BenchTask:
         scenario: A key of ``wisar_env.SCENARIOS``.
         n_robots: The team size.
         terrains: Procedural terrain seeds the grid is spread over (``()``: the scenario's).
+        episodes_file: A JSON file of :data:`EPISODES_DIR` holding the task's episodes instead
+            of the grid (a list of ``index``, ``seed``, ``target_speed_mps``,
+            ``target_heading_rad``; other keys are notes).
+        default: Played when no ``--task`` is given.
     """
 
     name: str
@@ -88,6 +96,8 @@ class BenchTask:
     scenario: str
     n_robots: int
     terrains: tuple[int, ...] = ()
+    episodes_file: str = ""
+    default: bool = True
 
     def overrides(self) -> dict[str, Any]:
         """The task's config overrides (its team size)."""
@@ -111,8 +121,18 @@ _TASKS: dict[str, BenchTask] = {
         BenchTask("team-4", "paper_example, 4 robots (untrained size)", "paper_example", 4),
         BenchTask("team-30", "paper_example, 30 robots (untrained size)", "paper_example", 30),
         BenchTask("team-50", "paper_example, 50 robots (untrained size)", "paper_example", 50),
+        BenchTask(
+            "arizona-cases",
+            "36 real lost hikers of Arizona, 2 episodes each, 19 robots",
+            "arizona",
+            19,
+            episodes_file="arizona_cases.json",
+            default=False,
+        ),
     )
 }
+#: Where the tasks' episode files are (package data).
+EPISODES_DIR = Path(__file__).with_name("data")
 #: The benchmark's tasks, by name (read-only: add one with :func:`register_task`).
 TASKS: MappingProxyType[str, BenchTask] = MappingProxyType(_TASKS)
 
@@ -173,11 +193,41 @@ def task_episodes(
     PDF, seeds 0-499 (or a stratified slice of ``episodes``)."""
     import wisar_env
 
+    if task.episodes_file:
+        specs = read_task_episodes(EPISODES_DIR / task.episodes_file)
+        return {None: specs if episodes is None else specs[:episodes]}
     config = wisar_env.make_config(task.scenario, **task.overrides())
     if task.terrains:
         return {t: specs for t, specs in grid_on_terrains(config, task.terrains, episodes).items()}
     grid = episode_grid(config.target.person_speed_pdf, 10, 50, seed=0)
     return {None: stratified_slice(grid, 10, 50, episodes)}
+
+
+def read_task_episodes(path: Path) -> list[EpisodeSpec]:
+    """The episodes of a task's episode file (JSON only: reading runs no code).
+
+    Raises:
+        ValueError: Naming the file and the entry of a bad episode.
+    """
+    data = json.loads(path.read_text(encoding="utf-8"))
+    if not isinstance(data, list) or not data:
+        raise ValueError(f"{path}: must hold a non-empty list of episodes")
+    out = []
+    for i, row in enumerate(data):
+        try:
+            spec = EpisodeSpec(
+                int(row["index"]),
+                int(row["seed"]),
+                float(row["target_speed_mps"]),
+                float(row["target_heading_rad"]),
+            )
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"{path}: episode {i} is invalid: {exc!r}") from None
+        if not (0.0 <= spec.target_speed_mps <= 20.0 and np.isfinite(spec.target_heading_rad)):
+            raise ValueError(f"{path}: episode {i}: target_speed_mps={spec.target_speed_mps} "
+                             "must be in [0, 20] and the heading finite")  # fmt: skip
+        out.append(spec)
+    return out
 
 
 def task_groups(policies: Sequence[str], tasks: Sequence[str], episodes: int | None) -> list[Group]:
@@ -339,7 +389,7 @@ def _parser() -> argparse.ArgumentParser:
         action="append",
         dest="tasks",
         choices=list(TASKS),
-        help="a task (repeatable; default: all)",
+        help="a task (repeatable; default: all but arizona-cases, which is played by name)",
     )
     parser.add_argument(
         "--episodes",
@@ -370,7 +420,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.out is None:
         parser.error("--out is needed to run (or --from to read earlier runs)")
     policies = list(dict.fromkeys(args.policies or POLICIES))
-    tasks = list(dict.fromkeys(args.tasks or TASKS))
+    tasks = list(dict.fromkeys(args.tasks or [t for t in TASKS if TASKS[t].default]))
     if args.workers < 1 or (args.episodes is not None and not 1 <= args.episodes <= 500):
         parser.error("--workers must be >= 1 and --episodes in [1, 500]")
     plan = {"policies": policies, "tasks": tasks, "episodes": args.episodes}

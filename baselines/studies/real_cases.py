@@ -24,6 +24,7 @@ import sys
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -41,6 +42,7 @@ __all__ = [
     "paired_table",
     "score_model",
     "scores_csv",
+    "task_episodes",
 ]
 
 #: The curves whose share of finds the tables check.
@@ -166,6 +168,42 @@ def tables(incidents: Sequence[Incident], grid: ScoreGrid,
     return "".join(text), results
 
 
+#: Episodes per case of the benchmark's ``arizona-cases`` (seeds: case ``i``'s episode ``k``
+#: is episode ``k * n + i`` with that seed).
+EPISODES_PER_CASE = 2
+
+
+def task_episodes(incidents: Sequence[Incident], head_start_s: float,
+                  per_case: int = EPISODES_PER_CASE) -> list[dict[str, Any]]:  # fmt: skip
+    """The benchmark's ``arizona-cases`` episodes: each scored hiker case with its find on
+    MapScore's square (the scene's map holds it) has its person walk straight to the find
+    over ``head_start_s`` (speed: the distance over it; heading: the find's bearing, east 0,
+    counter-clockwise), ``per_case`` times with different seeds."""
+    square = ScoreGrid()
+    hikers = [c for c in scored(incidents) if c.profile == "hiker"
+              and square.cell_of(c.find_m) is not None]  # fmt: skip
+    n = len(hikers)
+    return [{"index": k * n + i, "seed": k * n + i, "case": c.case_id,
+             "target_speed_mps": c.distance_m / head_start_s,
+             "target_heading_rad": math.atan2(c.find_m[1], c.find_m[0])}
+            for k in range(per_case) for i, c in enumerate(hikers)]  # fmt: skip
+
+
+def _write_episodes(args: argparse.Namespace) -> int:
+    import json
+
+    import wisar_env
+
+    if args.episodes.exists() and not args.force:
+        print(f"real_cases: {args.episodes} exists (give --force to overwrite)", file=sys.stderr)
+        return 2
+    head_start = wisar_env.make_config("arizona").target.head_start_s
+    rows = task_episodes(read_incidents(args.cases), head_start)
+    atomic_write_text(args.episodes, json.dumps(rows, indent=1) + "\n")
+    print(f"{args.episodes}: {len(rows)} episodes")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m baselines.studies.real_cases",
@@ -179,7 +217,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, help="write the tables here (markdown)")
     parser.add_argument("--data", type=Path, help="write every case's scores here (CSV)")
     parser.add_argument("--force", action="store_true", help="overwrite --out / --data")
+    parser.add_argument("--episodes", type=Path, help="write the benchmark's arizona-cases "
+                        "episodes here (JSON) and nothing else")  # fmt: skip
     args = parser.parse_args(argv)
+    if args.episodes is not None:
+        return _write_episodes(args)
     for path in (args.out, args.data):
         if path is not None and path.exists() and not args.force:
             print(f"real_cases: {path} exists (give --force to overwrite)", file=sys.stderr)
