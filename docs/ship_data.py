@@ -100,6 +100,8 @@ RUNS = (
         ("docs/learned_teams.md: the tests of the teams started from the strategy",),
         "training/checkpoints/from_strategy",
         ("ppo:training/checkpoints/from_strategy/", "basic_motion")),
+    Run("arizona_cases", "arizona_cases", "stream",
+        ("docs/leaderboard.md: the arizona-cases table",)),
     Run("memory_test", "memory_test", "stream",
         ("docs/learned_teams.md: the test of the residual with memory (GRU)",),
         "training/checkpoints/from_strategy_gru"),

@@ -640,7 +640,8 @@ def check_leaderboard_page(text: str) -> list[str]:
 
     page = "docs/leaderboard.md"
     recs = list(episodes("benchmark"))
-    return check_rows(page, text, leaderboard(recs)) + check_claims(
+    real = list(episodes("arizona_cases"))  # the real hikers' task, a run of its own
+    return check_rows(page, text, leaderboard(recs + real)) + check_claims(
         page, text, leaderboard_claims(recs)
     )
 

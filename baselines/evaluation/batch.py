@@ -39,13 +39,21 @@ from wisar_env.vector import BatchShell
 if TYPE_CHECKING:
     from baselines.evaluation.episodes import EpisodeResult, EpisodeSpec
 
-__all__ = ["PerSearch", "run_batch"]
+__all__ = ["PerSearch", "run_batch", "scoring_config"]
 
 F64 = NDArray[np.float64]
 
 
 def _nan(x: float | None) -> float:
     return np.nan if x is None else float(x)
+
+
+def scoring_config(config: EnvConfig) -> EnvConfig:
+    """``config`` as the evaluator plays it: the coverage reward off. The evaluator reads no
+    reward and the reward changes no dynamics, so the records are the same; a checkpoint
+    trained with ``w_coverage`` would otherwise sweep its coverage grid every step (at 30 m
+    cells on the 26 km ``arizona`` map, 95 % of a step)."""
+    return config.replace(w_coverage=0.0) if config.reward.w_coverage != 0.0 else config
 
 
 def run_batch(
@@ -59,12 +67,14 @@ def run_batch(
         make_policy: Builds one scalar policy (called once per episode).
         specs: The episodes (seed, person speed and heading).
         params: The core's parameters of ``config`` when already built (reused across
-            batches); None builds them.
+            batches; :func:`scoring_config`'s); None builds them.
 
     Returns:
         One :class:`~baselines.evaluation.episodes.EpisodeResult` per spec, in order.
     """
-    params = make_params(config) if params is None else params
+    if params is None or (params.coverage is not None):
+        params = make_params(scoring_config(config))
+    config = params.config
     scalar = [make_policy() for _ in specs]
     policy = as_batch(scalar)
     seeds = [int(s.seed) for s in specs]

@@ -80,11 +80,12 @@ def core_params(env: RunEnv) -> Any:
     Raises:
         ValueError: If the core cannot run the scenario (a terrain drawn per episode).
     """
+    from baselines.evaluation.batch import scoring_config
     from wisar_env.core import make_params
 
     cache = _CACHE.params
     if env not in cache:
         if len(cache) >= 8:  # a few scenarios / ray counts per run
             cache.clear()
-        cache[env] = make_params(env.config())
+        cache[env] = make_params(scoring_config(env.config()))
     return cache[env]
