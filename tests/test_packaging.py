@@ -96,8 +96,11 @@ def test_wheel_holds_exactly_the_documented_names(wheel: Path) -> None:
     assert any(n.startswith("wisar_env/data/") and n.endswith(".npz") for n in names)
     assert "wisar_env/py.typed" in names and "wisar_env/data/README.md" in names
     # the real cases and their provenance note travel together
-    assert {"baselines/studies/data/arizona.csv", "baselines/studies/data/README.md",
-            "baselines/evaluation/data/arizona_cases.json"} <= set(names)
+    assert {
+        "baselines/studies/data/arizona.csv",
+        "baselines/studies/data/README.md",
+        "baselines/evaluation/data/arizona_cases.json",
+    } <= set(names)
     version = re.search(
         r'^__version__ = "(.+)"$', (ROOT / "wisar_env/__init__.py").read_text(), re.M
     )
