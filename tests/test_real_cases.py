@@ -459,3 +459,62 @@ def test_a_bad_task_episode_file_is_refused(tmp_path):
         path.write_text(text)
         with pytest.raises(ValueError, match=match):
             read_task_episodes(path)
+
+
+# --- the curves on a height map ---------------------------------------------------------------
+
+
+def _xy_cases(n: int = 5):
+    rng = np.random.default_rng(0)
+    pts = rng.normal(0.0, 2000.0, (n, 2))
+    return [Case(f"c{i}", "hiker", (100.0, -50.0), (100.0 + x, -50.0 + y), 6.0)
+            for i, (x, y) in enumerate(pts)]  # fmt: skip
+
+
+def test_the_terrain_curves_on_flat_ground_are_the_radial_curves():
+    """On a flat map the curves built on it give each find the radial law's level rounded up
+    to the level grid, and nearly its MapScore (64-ray polygons and ray sectors apart)."""
+    from baselines.studies.case_maps import terrain_curves
+    from baselines.studies.cases import from_cases
+    from wisar_env.terrain import HeightMap
+
+    cases = from_cases(_xy_cases())
+    flat = HeightMap.flat((301, 301), 100.0, origin_m=(-15_000.0, -15_000.0))
+    grid = ScoreGrid(cell_m=50.0)
+    on_map = real_cases.score_model(terrain_curves(flat), cases, grid)
+    radial = real_cases.score_model(MODELS["curves"], cases, grid)
+    for a, b in zip(on_map, radial, strict=True):
+        assert a.level == min(p for p in LEVEL_GRID if p >= b.level - 1e-12)
+        assert a.mapscore == pytest.approx(b.mapscore, abs=0.01)
+
+
+def test_the_terrain_curves_bend_with_the_slope(tmp_path, capsys):
+    from baselines.studies.case_maps import terrain_curves
+    from baselines.studies.cases import from_cases
+    from wisar_env.terrain import HeightMap
+
+    x = np.arange(301) * 100.0 - 15_000.0
+    ramp = HeightMap(np.tile(0.2 * x, (301, 1)), 100.0, origin_m=(-15_000.0, -15_000.0))
+    cases = from_cases(_xy_cases())
+    grid = ScoreGrid(cell_m=50.0)
+    got = real_cases.score_model(terrain_curves(ramp), cases, grid)
+    for c, r in zip(_xy_cases(), got, strict=True):  # the level is the built curves'
+        assert r.level == find_level(c, PROFILES["hiker"], ramp, n_rays=64)
+    flat = real_cases.score_model(MODELS["curves"], cases, grid)
+    assert any(abs(a.mapscore - b.mapscore) > 0.01 for a, b in zip(got, flat, strict=True))
+    # the command, with the height map and the cases in its frame
+    dem, path = tmp_path / "dem.npy", tmp_path / "cases.csv"
+    np.save(dem, ramp.heights_m)
+    path.write_text("id,category,elapsed_h,lkp_x_m,lkp_y_m,find_x_m,find_y_m\n"
+                    "a,hiker,6,20000,0,21000,0\n")  # fmt: skip
+    argv = ["score", str(path), "--heightmap", str(dem), "--cell-size-m", "100",
+            "--model", "curves-terrain"]  # fmt: skip
+    assert cases_main(argv) == 1  # the .npy is centred on (0, 0), 30 km a side
+    assert "off the height map" in capsys.readouterr().err
+    path.write_text("id,category,elapsed_h,lkp_x_m,lkp_y_m,find_x_m,find_y_m\n"
+                    "a,hiker,6,100,-50,1100,-50\n")  # fmt: skip
+    assert cases_main(argv) == 0
+    assert "| curves-terrain | 1 (1 on the square) |" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        cases_main(["score", str(path), "--model", "curves-terrain"])
+    assert "needs --heightmap" in capsys.readouterr().err

@@ -46,8 +46,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from baselines.studies.isrid_cases import Incident
-from baselines.studies.mapscore import ScoreGrid
+from baselines.studies.mapscore import LEVEL_GRID, ScoreGrid, curve_level
+from wisar_env.contours import Curves, density_grid
 from wisar_env.lost_person import ISRID_RINGS, PROFILES
+from wisar_env.prediction import IsoprobabilityModel, PredictionConfig
+from wisar_env.terrain import HeightMap
 
 __all__ = [
     "MODELS",
@@ -55,9 +58,11 @@ __all__ = [
     "DistanceLaw",
     "Model",
     "RingLaw",
+    "TerrainCurves",
     "UniformDisc",
     "leave_one_out",
     "profile_scale_m",
+    "terrain_curves",
 ]
 
 F64 = NDArray[np.float64]
@@ -105,6 +110,19 @@ class DistanceLaw:
         if distance_m > self.top_m:
             return math.inf
         return float(np.clip(self.cdf(np.array([distance_m]))[0], 0.0, 1.0))
+
+    def find_level(self, case: Incident) -> float:
+        """The level of ``case``'s find (:meth:`level` of its distance)."""
+        return self.level(case.distance_m)
+
+    def score_map(
+        self, case: Incident, grid: ScoreGrid
+    ) -> tuple[F64, NDArray[np.int64], int] | None:
+        """``(values, counts, find)``: the map as classes of equal cells (``counts[k]`` cells
+        of probability ``values[k]``) and the class of the find's cell; None when the find is
+        off the grid's square."""
+        cell = grid.cell_of(case.find_m)
+        return None if cell is None else (self.cells(grid), grid.counts, cell)
 
 
 @dataclass(frozen=True)
@@ -173,6 +191,53 @@ class UniformDisc(DistanceLaw):
 def _rings(case: Incident) -> tuple[float, ...]:
     profile_scale_m(str(case.profile))  # the check
     return tuple(ISRID_RINGS[str(case.profile)].distances_m)
+
+
+@dataclass(frozen=True)
+class TerrainCurves(DistanceLaw):
+    """The isoprobability curves built on a height map from the case's IPP at its elapsed
+    time (the slope law bends them, so the map is not radial): each cell's probability is
+    the curves' density (:func:`~wisar_env.contours.density_grid`), the find's level the
+    smallest curve holding it (:func:`~baselines.studies.mapscore.curve_level`; 64 rays)."""
+
+    profile: str
+    elapsed_s: float
+    heightmap: HeightMap
+
+    def _curves(self, case: Incident) -> Curves:
+        cfg = PredictionConfig(n_rays=64, levels=LEVEL_GRID, ray_offset_rad=0.0)
+        model = IsoprobabilityModel.from_profile(self.heightmap, PROFILES[self.profile], cfg)
+        return model.build(case.ipp_m, self.elapsed_s)
+
+    def find_level(self, case: Incident) -> float:
+        find = np.add(case.ipp_m, case.find_m)
+        return curve_level(self._curves(case), find)
+
+    def score_map(
+        self, case: Incident, grid: ScoreGrid
+    ) -> tuple[F64, NDArray[np.int64], int] | None:
+        cell = grid.cell_of(case.find_m)
+        if cell is None:
+            return None
+        curves = self._curves(case)
+        half = grid.n_side // 2
+        origin = (case.ipp_m[0] - half * grid.cell_m, case.ipp_m[1] - half * grid.cell_m)
+        dens = density_grid(curves, (grid.n_side, grid.n_side), grid.cell_m, origin).ravel()
+        i, j = (round(c / grid.cell_m) + half for c in case.find_m)  # column (x), row (y)
+        return dens, np.ones(dens.size, dtype=np.int64), j * grid.n_side + i
+
+
+def terrain_curves(heightmap: HeightMap) -> Model:
+    """The ``curves-terrain`` model: the shipped profiles' curves on ``heightmap`` (the cases
+    in its frame) at the case's elapsed time, else the profile's stated one."""
+
+    def law(case: Incident) -> DistanceLaw:
+        _rings(case)
+        t = case.elapsed_s or ISRID_RINGS[str(case.profile)].elapsed_s
+        return TerrainCurves(str(case.profile), float(t), heightmap)
+
+    return Model("curves-terrain", "the shipped profiles' curves on the height map", _fixed(law),
+                 False)  # fmt: skip
 
 
 def _shipped_rings(case: Incident) -> RingLaw:

@@ -48,7 +48,7 @@ import numpy as np
 
 from baselines.evaluation.stats import wilson_interval
 from baselines.studies.isrid_cases import Incident, read_incidents, tangent_plane_m
-from wisar_env.contours import contour_polylines, points_in_contours
+from baselines.studies.mapscore import LEVEL_GRID, curve_level
 from wisar_env.lost_person import PROFILES, LostPersonProfile, direction_speed_factor
 from wisar_env.prediction import IsoprobabilityModel, PredictionConfig
 from wisar_env.terrain import HeightMap
@@ -59,9 +59,6 @@ __all__ = [
     "synthetic_cases", "tangent_plane_m", "write_cases",
 ]  # fmt: skip
 
-#: The cumulative levels the curves are built at to place a find: 0.025, 0.05, ..., 1 (the
-#: checked levels are among them, so "inside the p curve" is exact, not rounded).
-LEVEL_GRID = tuple(round(0.025 * i, 3) for i in range(1, 41))
 #: The curves whose share of finds the summary checks.
 CHECKED_LEVELS = (0.25, 0.5, 0.75, 0.95)
 _XY = ("lkp_x_m", "lkp_y_m", "find_x_m", "find_y_m")
@@ -193,9 +190,7 @@ def find_level(
     cfg = PredictionConfig(n_rays=n_rays, levels=LEVEL_GRID, ray_offset_rad=0.0,
                            contour_samples=samples)  # fmt: skip
     curves = IsoprobabilityModel.from_profile(hm, profile, cfg).build(case.lkp_m, t_s)
-    inside = points_in_contours(contour_polylines(curves, samples), np.asarray(case.find_m))
-    hit = np.flatnonzero(inside)
-    return float(LEVEL_GRID[hit[0]]) if hit.size else math.inf
+    return curve_level(curves, np.asarray(case.find_m), samples)
 
 
 def calibration(
@@ -294,7 +289,8 @@ def from_cases(cases: Sequence[Case]) -> list[Incident]:
     return [Incident(case_id=c.case_id, category=c.category, profile=c.category, terrain="",
                      domain="", find_m=(c.find_m[0] - c.lkp_m[0], c.find_m[1] - c.lkp_m[1]),
                      source_distance_m=math.nan, watershed=None, faults=(),
-                     elapsed_s=3600.0 * c.elapsed_h) for c in cases]  # fmt: skip
+                     elapsed_s=3600.0 * c.elapsed_h,
+                     ipp_m=(0.0, 0.0) if c.projected else c.lkp_m) for c in cases]  # fmt: skip
 
 
 def read_any(path: str | Path) -> list[Incident]:
@@ -308,10 +304,19 @@ def read_any(path: str | Path) -> list[Incident]:
     return from_cases(load_cases(path))
 
 
+def _check_on_map(cases: Sequence[Incident], heightmap: HeightMap) -> None:
+    """Each case's IPP lies on ``heightmap`` (cases in its frame, not in degrees)."""
+    for c in cases:
+        if not heightmap.contains(np.asarray(c.ipp_m)):
+            raise ValueError(f"case {c.case_id}: IPP {c.ipp_m} is off the height map (extent "
+                             f"{heightmap.extent_m}; a height map needs x/y cases in its "
+                             "frame)")  # fmt: skip
+
+
 def score_main(argv: Sequence[str]) -> int:
     """``python -m baselines.studies.cases score FILE --model NAME ...``: score models on the
     cases of FILE (:mod:`baselines.studies.real_cases`)."""
-    from baselines.studies.case_maps import MODELS
+    from baselines.studies.case_maps import MODELS, terrain_curves
     from baselines.studies.isrid_cases import scored
     from baselines.studies.mapscore import ScoreGrid
     from baselines.studies.real_cases import model_table, paired_table, score_model, scores_csv
@@ -325,21 +330,34 @@ def score_main(argv: Sequence[str]) -> int:
     parser.add_argument("file", type=Path, help="an incident file (ISRID's layout, e.g. the "
                         "shipped baselines/studies/data/arizona.csv) or a case file (.csv, "
                         ".json)")  # fmt: skip
-    parser.add_argument("--model", action="append", choices=tuple(MODELS),
+    parser.add_argument("--model", action="append", choices=(*MODELS, "curves-terrain"),
                         help="a model to score (repeat for several; default: all); with "
-                        "several, each is compared with the first, case by case")  # fmt: skip
+                        "several, each is compared with the first, case by case; "
+                        "curves-terrain needs --heightmap")  # fmt: skip
+    parser.add_argument("--heightmap", type=Path, help="terrain (.npy / .npz / GeoTIFF) in the "
+                        "case file's x/y frame: adds curves-terrain, the shipped curves on "
+                        "it")  # fmt: skip
+    parser.add_argument("--cell-size-m", type=float, help="the .npy height map's cell size, m")
     parser.add_argument("--cell-m", type=float, default=25.0, help="grid cell, m (default 25)")
     parser.add_argument("--per-case", action="store_true", help="print every case's scores "
                         "(CSV) instead of the tables")  # fmt: skip
     args = parser.parse_args(argv)
-    names = args.model or list(MODELS)
+    if "curves-terrain" in (args.model or ()) and args.heightmap is None:
+        parser.error("--model curves-terrain needs --heightmap")
+    models = dict(MODELS)
     try:
+        if args.heightmap is not None:
+            hm = HeightMap.from_file(args.heightmap, cell_size_m=args.cell_size_m)
+            models["curves-terrain"] = terrain_curves(hm)
+        names = args.model or list(models)
         cases = scored(read_any(args.file))
         if not cases:
             raise ValueError(f"{args.file}: no case to score (every row has a fault or no "
                              "profile)")  # fmt: skip
+        if args.heightmap is not None:
+            _check_on_map(cases, hm)
         grid = ScoreGrid(cell_m=args.cell_m)
-        results = [score_model(MODELS[m], cases, grid) for m in names]
+        results = [score_model(models[m], cases, grid) for m in names]
     except (OSError, ValueError) as exc:
         print(f"baselines.studies.cases score: {exc}", file=sys.stderr)
         return 1

@@ -101,6 +101,8 @@ class Incident:
         watershed: Watershed boundaries crossed (None when blank).
         faults: The :data:`FAULTS` keys that apply, in that order.
         elapsed_s: Seconds from the IPP to the find where known (never in ISRID's layout).
+        ipp_m: The IPP in the file's planar frame, m (a height map's, for a case file in
+            metres; the origin for degrees).
     """
 
     case_id: str
@@ -113,6 +115,7 @@ class Incident:
     watershed: int | None
     faults: tuple[str, ...]
     elapsed_s: float | None = None
+    ipp_m: tuple[float, float] = (0.0, 0.0)
 
     @property
     def distance_m(self) -> float:

@@ -27,7 +27,9 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["FLOOR", "ScoreGrid", "log_likelihood", "mapscore"]
+from wisar_env.contours import Curves, contour_polylines, points_in_contours
+
+__all__ = ["FLOOR", "LEVEL_GRID", "ScoreGrid", "curve_level", "log_likelihood", "mapscore"]
 
 F64 = NDArray[np.float64]
 
@@ -35,6 +37,19 @@ F64 = NDArray[np.float64]
 #: so a find where a model puts no mass costs a finite, equal penalty (MapScore is unchanged:
 #: the mixture keeps every rank).
 FLOOR = 1e-3
+
+
+#: The cumulative levels curves are built at to place a find: 0.025, 0.05, ..., 1 (the checked
+#: levels 25 / 50 / 75 / 95 % are among them, so "inside the p curve" is exact, not rounded).
+LEVEL_GRID = tuple(round(0.025 * i, 3) for i in range(1, 41))
+
+
+def curve_level(curves: Curves, point_m: F64, samples: int = 256) -> float:
+    """The smallest level of ``curves`` (built at :data:`LEVEL_GRID` or any levels) whose
+    contour holds ``point_m``; ``inf`` beyond the outermost."""
+    inside = points_in_contours(contour_polylines(curves, samples), np.asarray(point_m))
+    hit = np.flatnonzero(inside)
+    return float(curves.levels[hit[0]]) if hit.size else math.inf
 
 
 @dataclass(frozen=True)

@@ -78,14 +78,14 @@ def score_model(model: Model, cases: Sequence[Incident], grid: ScoreGrid) -> lis
     """Every case scored by ``model``, each by a law fitted without it."""
     out = []
     for case, law in zip(cases, leave_one_out(model, cases), strict=True):
-        cell = grid.cell_of(case.find_m)
+        scored_map = law.score_map(case, grid)
         ms = ll = math.nan
-        if cell is not None:
-            values = law.cells(grid)
-            ms = mapscore(values, grid.counts, cell)
+        if scored_map is not None:
+            values, counts, cell = scored_map
+            ms = mapscore(values, counts, cell)
             ll = log_likelihood(float(values[cell]), grid)
         out.append(CaseScore(case.case_id, str(case.profile), case.terrain, case.distance_m,
-                             model.name, law.level(case.distance_m), ms, ll))  # fmt: skip
+                             model.name, law.find_level(case), ms, ll))  # fmt: skip
     return out
 
 
