@@ -98,7 +98,7 @@ def test_core_follows_world_over_whole_episodes(scenario: str) -> None:
         assert w.state.target_found == state.found[b]
         if state.found[b]:
             assert w.state.found_time_s == pytest.approx(state.found_s[b], abs=1e-6)
-    if scenario != "tiny":
+    if scenario not in ("tiny", "arizona"):  # arizona's person drops no clue
         assert events_seen[0] > 0  # the episodes exercised clue finds
 
 

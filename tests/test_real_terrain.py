@@ -145,7 +145,7 @@ def test_importing_the_package_reads_no_data_file() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     before, after, listed, count = out.stdout.split()
     assert (before, listed) == ("0", "True")
-    assert int(after) >= 1 and int(count) == 6
+    assert int(after) >= 1 and int(count) == 7
 
 
 def test_the_lazy_presets_are_the_real_terrain_module_s() -> None:

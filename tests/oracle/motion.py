@@ -69,6 +69,18 @@ def speed_table(
     return u, v
 
 
+def lognormal_speed_table(
+    median: float, log_std: float, upper: float, n: int = 4097
+) -> tuple[F64, F64]:
+    """``(u, v)``: the bounded lognormal's inverse CDF at ``n`` uniform levels (``v(0) = 0``,
+    ``v(1)`` the upper bound): ``median exp(s Phi^-1(u Phi(log(upper / median) / s)))``."""
+    u = np.linspace(0.0, 1.0, n)
+    mass = ndtr(math.log(upper / median) / log_std)
+    v = np.minimum(median * np.exp(log_std * ndtri(u * mass)), upper)
+    v[0], v[-1] = 0.0, upper
+    return u, v
+
+
 def _clamp(x: float, y: float, extent: tuple[float, float, float, float]) -> tuple[float, float]:
     xmin, xmax, ymin, ymax = extent
     return min(max(x, xmin), xmax), min(max(y, ymin), ymax)

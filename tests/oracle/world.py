@@ -31,13 +31,20 @@ interval:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from tests.oracle.motion import Grid, PersonState, move_robots, speed_table, sweep_coverage
+from tests.oracle.motion import (
+    Grid,
+    PersonState,
+    lognormal_speed_table,
+    move_robots,
+    speed_table,
+    sweep_coverage,
+)
 from wisar_env.config import EnvConfig
 from wisar_env.contours import Curves, contour_polylines
 from wisar_env.deployment import allocate_robots, deployment_positions
@@ -46,6 +53,7 @@ from wisar_env.geometry import (
     first_contact_times,
     place_outside,
 )
+from wisar_env.lost_person import BoundedLognormalSpeedPDF
 from wisar_env.prediction import IsoprobabilityModel
 from wisar_env.seeding import Streams
 from wisar_env.terrain import HeightMap, Obstacles
@@ -155,7 +163,11 @@ class ReferenceWorld:
         self._refs[:m] = self._centers
         self._within = np.concatenate([self._obs_within, [0.0], self._clue_within])
         pdf = config.target.person_speed_pdf
-        self._quantiles = speed_table(pdf.mean_mps, pdf.std_mps, pdf.lower_mps, pdf.upper_mps)
+        if isinstance(pdf, BoundedLognormalSpeedPDF):
+            self._quantiles = lognormal_speed_table(pdf.median_mps, pdf.log_std, pdf.upper_mps)
+        else:
+            self._quantiles = speed_table(pdf.mean_mps, pdf.std_mps, pdf.lower_mps,
+                                          pdf.upper_mps)  # fmt: skip
         self._no_shares = np.zeros(config.robots.n_robots)
         self._no_shares.flags.writeable = False
         self.state: ReferenceState | None = None
@@ -292,7 +304,12 @@ class ReferenceWorld:
         s.step_count += 1
         t1 = min(s.head_start_s + s.step_count * cfg.episode.decision_dt_s, cfg.search_end_s)
         h = t1 - t0
-        mv = advance_target(s.target, t0, t1, self._tworld, self._streams.target)  # type: ignore[arg-type]
+        if cfg.target.person_model == "to_find":  # still once the search has started
+            here = s.target.position_m
+            mv = TargetMove(replace(s.target, speed_mps=0.0), np.array([t0, t1]),
+                            np.stack([here, here]), np.zeros(0), np.zeros((0, 2)))  # fmt: skip
+        else:
+            mv = advance_target(s.target, t0, t1, self._tworld, self._streams.target)  # type: ignore[arg-type]
         n_old = self._n_clues
         self._drop_clues(mv.clue_t, mv.clue_m)
         kt, km = mv.knot_t, mv.knot_m
