@@ -115,6 +115,36 @@ def test_a_file_with_each_fault_names_it(tmp_path):
     assert "| not on foot | 1 |" in table
 
 
+def test_a_blank_category_is_a_fault_even_with_spaces(tmp_path):
+    path = tmp_path / "inc.csv"
+    path.write_text(HEADER + "\na,31.0,-111.0,31.01,-111.0,0,  ,Dry,Flat,0.69\n")
+    assert "no category" in read_incidents(path)[0].faults
+
+
+def test_a_case_file_find_at_the_lkp_is_a_fault_not_a_nan(tmp_path, capsys):
+    path = tmp_path / "cases.csv"
+    path.write_text("id,category,elapsed_h,lkp_x_m,lkp_y_m,find_x_m,find_y_m\n"
+                    "a,hiker,2,0,0,0,0\nb,hiker,2,0,0,500,0\nc,hiker,3,0,0,0,900\n"
+                    "d,hiker,1,0,0,-700,0\n")  # fmt: skip
+    got = read_any(path)
+    assert got[0].faults == ("zero distance",) and [i.case_id for i in scored(got)] == list("bcd")
+    assert cases_main(["score", str(path), "--model", "lognormal-refit"]) == 0
+    assert "| lognormal-refit | 3 (3 on the square) |" in capsys.readouterr().out
+
+
+def test_the_score_command_says_when_no_find_is_on_the_square(tmp_path, capsys):
+    path = tmp_path / "cases.csv"
+    path.write_text("id,category,elapsed_h,lkp_x_m,lkp_y_m,find_x_m,find_y_m\n"
+                    "a,hiker,20,0,0,20000,0\n")  # fmt: skip
+    assert cases_main(["score", str(path), "--model", "rings"]) == 1
+    assert "off the 25 km square" in capsys.readouterr().err
+
+
+def test_a_kernel_law_of_identical_distances_is_finite():
+    law = case_maps._kde_law(np.full(50, 300.0))
+    assert np.all(np.isfinite(law.cdf(np.array([10.0, 300.0, 1e4]))))
+
+
 def test_a_file_without_a_needed_column_is_refused(tmp_path):
     path = tmp_path / "x.csv"
     path.write_text("case,ipp_lat,ipp_lon,find_lat\nA,1,2,3\n")
@@ -195,6 +225,13 @@ def test_mapscore_refuses_bad_maps():
         mapscore(np.array([1.0, math.nan]), np.array([1, 1]), 0)
     with pytest.raises(ValueError, match="equal 1-D"):
         mapscore(np.ones(3), np.ones(2, dtype=np.int64), 0)
+    for find in (-1, 3):
+        with pytest.raises(ValueError, match=f"find={find} is invalid"):
+            mapscore(np.ones(3), np.ones(3, dtype=np.int64), find)
+    with pytest.raises(ValueError, match="find=1 is invalid"):  # a class with no cell
+        mapscore(np.ones(3), np.array([1, 0, 1]), 1)
+    with pytest.raises(ValueError, match="at least one cell"):
+        mapscore(np.ones(2), np.zeros(2, dtype=np.int64), 0)
 
 
 def test_the_log_likelihood_of_a_uniform_map_is_minus_log_the_area():
@@ -238,7 +275,7 @@ def test_continuous_and_uniform_laws_hold_their_mass():
 def test_the_curves_law_places_every_find_where_the_built_curves_do(cases):
     """On flat ground the p curve is the circle of radius V_p t: the law's level of each real
     find, rounded up to the level grid, is the level the built curves (256 rays) give it."""
-    for c in cases[::3]:
+    for c in cases:
         law = MODELS["curves"].fit(())(c)
         exact = law.level(c.distance_m)
         want = math.inf if math.isinf(exact) else min(p for p in LEVEL_GRID if p >= exact - 1e-12)
@@ -361,7 +398,7 @@ def test_the_goals_the_page_states(incidents):
     assert d >= 0.05 and lo > 0
     levels = np.array([r.level for r in best])
     for p in real_cases.CHECKED_LEVELS:
-        _, lo, hi = real_cases.bootstrap_interval((levels <= p).astype(float), np.mean)
+        lo, hi = real_cases.wilson_interval(int(np.sum(levels <= p)), levels.size)
         assert lo <= p <= hi, p
 
 
@@ -518,3 +555,19 @@ def test_the_terrain_curves_bend_with_the_slope(tmp_path, capsys):
     with pytest.raises(SystemExit):
         cases_main(["score", str(path), "--model", "curves-terrain"])
     assert "needs --heightmap" in capsys.readouterr().err
+    # cases in degrees are in no height map's frame
+    assert cases_main(["score", str(ARIZONA), "--heightmap", str(dem), "--cell-size-m", "100",
+                       "--model", "curves-terrain"]) == 1  # fmt: skip
+    assert "not in degrees" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_mapscore_cells_of_5_m_move_no_mean_by_over_a_thousandth(cases):
+    """MapScore's own 5 m cells against our 25 m ones, every model but the simulated one
+    (about 2 minutes)."""
+    for name in [m for m in MODELS if m != "behavioural"]:
+        fine = real_cases.score_model(MODELS[name], cases, ScoreGrid(cell_m=5.0))
+        ours = real_cases.score_model(MODELS[name], cases, ScoreGrid(cell_m=25.0))
+        a = np.nanmean([r.mapscore for r in fine])
+        b = np.nanmean([r.mapscore for r in ours])
+        assert abs(a - b) <= 1e-3, name

@@ -19,8 +19,8 @@
   (Fig. 3) and points meet impassable slopes (§III-B Step 4).
 * ``tiny`` - a small, fast, non-square (65 x 97 cells) world for tests.
 * ``arizona`` - the search for a real lost hiker (the benchmark's ``arizona-cases``): flat,
-  26 km a side (261 x 261 cells of 100 m), no obstacle or shelter, the dry-domain hiker's
-  curves (``hiker_dry``, docs/real_cases.md) at a 6 h head start, and a person who walks
+  26 km a side (261 x 261 cells of 100 m), no obstacle or shelter, the ISRID hiker's curves
+  (``hiker``: not fitted on these cases) at a 6 h head start, and a person who walks
   straight through the head start and then stays (``person_model="to_find"``): an episode
   whose speed and heading are a real case's has it at the case's find when the search starts.
 * ``jacksboro`` - ``paper_example`` on the shipped real DEM tile
@@ -89,11 +89,11 @@ _LIKELY_DIRECTION = _PAPER.replace(
 
 _RUGGED = _PAPER.replace(relief_m=1000.0)
 
-# the Arizona cases' scene: flat, 26 km a side, nothing in the way; the dry hiker's curves at
-# the hikers' stated 6 h; a person walking straight to its find through the head start
+# the Arizona cases' scene: flat, 26 km a side, nothing in the way; the ISRID hiker's curves
+# at the hikers' stated 6 h; a person walking straight to its find through the head start
 _ARIZONA = _PAPER.replace(
     layout=LayoutConfig(lkp_m=(0.0, 0.0)), relief_m=0.0, grid_shape=(261, 261),
-    cell_size_m=100.0, profile="hiker_dry", person_model="to_find", head_start_s=21_600.0,
+    cell_size_m=100.0, profile="hiker", person_model="to_find", head_start_s=21_600.0,
     shelter_after_s=None, speed_jitter_3sigma=0.0, heading_jitter_3sigma_rad=0.0,
     clue_period_s=None, target_detection_radius_m=50.0, time_limit_s=14_400.0,
 )  # fmt: skip

@@ -4,7 +4,7 @@ Every model here is a *distance law*: the probability that the find lies within 
 IPP (:meth:`DistanceLaw.cdf`), spread evenly over directions. On flat ground that is exactly
 what the isoprobability curves are: with no slope and no likely direction, the ``p`` curve is
 the circle of radius ``V_p t`` (the speed PDF's ``p`` quantile times the elapsed time), as
-``tests/test_case_maps.py`` checks against the built curves. A law gives each cell of a
+``tests/test_real_cases.py`` checks against the built curves. A law gives each cell of a
 :class:`~baselines.studies.mapscore.ScoreGrid` its probability (:meth:`DistanceLaw.cells`)
 and the find its *level*, the smallest curve holding it (``inf`` beyond the 100 % curve).
 
@@ -198,7 +198,11 @@ class TerrainCurves(DistanceLaw):
     """The isoprobability curves built on a height map from the case's IPP at its elapsed
     time (the slope law bends them, so the map is not radial): each cell's probability is
     the curves' density (:func:`~wisar_env.contours.density_grid`), the find's level the
-    smallest curve holding it (:func:`~baselines.studies.mapscore.curve_level`; 64 rays)."""
+    smallest curve holding it (:func:`~baselines.studies.mapscore.curve_level`; 64 rays).
+
+    Its log-likelihoods are not comparable with the radial laws' to about 0.1 nats (on flat
+    ground, 100 m cells: -4.98 against -5.10): the density spreads each band evenly over its
+    ray sector and sums to 1 on the square. Its MapScore agrees with theirs within 0.01."""
 
     profile: str
     elapsed_s: float
@@ -233,7 +237,7 @@ def terrain_curves(heightmap: HeightMap) -> Model:
 
     def law(case: Incident) -> DistanceLaw:
         _rings(case)
-        t = case.elapsed_s or ISRID_RINGS[str(case.profile)].elapsed_s
+        t = ISRID_RINGS[str(case.profile)].elapsed_s if case.elapsed_s is None else case.elapsed_s
         return TerrainCurves(str(case.profile), float(t), heightmap)
 
     return Model("curves-terrain", "the shipped profiles' curves on the height map", _fixed(law),
@@ -247,7 +251,7 @@ def _shipped_rings(case: Incident) -> RingLaw:
 def _shipped_curves(case: Incident) -> ContinuousLaw:
     _rings(case)
     pdf = PROFILES[str(case.profile)].speed_pdf
-    t = case.elapsed_s or ISRID_RINGS[str(case.profile)].elapsed_s
+    t = ISRID_RINGS[str(case.profile)].elapsed_s if case.elapsed_s is None else case.elapsed_s
     return ContinuousLaw(lambda r: pdf.cdf(r / t), top_m=pdf.max_speed_mps * t)
 
 
@@ -284,14 +288,14 @@ def _kde_law(distances_m: F64) -> ContinuousLaw:
     from scipy.special import ndtr
 
     logs = np.log(np.maximum(distances_m, 1.0))
-    h = 1.06 * float(logs.std()) * logs.size ** (-0.2)
+    h = max(1.06 * float(logs.std()) * logs.size ** (-0.2), 1e-3)  # 1e-3: all alike
     table = np.linspace(logs.min() - 5 * h, logs.max() + 5 * h, 1024)
     cdf = ndtr((table[:, None] - logs[None, :]) / h).mean(axis=1)
     return ContinuousLaw(lambda r: np.interp(np.log(np.maximum(r, 1e-9)), table, cdf))
 
 
 def _behavioural(case: Incident) -> ContinuousLaw:
-    t = case.elapsed_s or ISRID_RINGS[str(case.profile)].elapsed_s
+    t = ISRID_RINGS[str(case.profile)].elapsed_s if case.elapsed_s is None else case.elapsed_s
     _rings(case)
     return _kde_law(_behavioural_distances(str(case.profile), float(t)))
 

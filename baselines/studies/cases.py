@@ -47,7 +47,12 @@ from typing import Any
 import numpy as np
 
 from baselines.evaluation.stats import wilson_interval
-from baselines.studies.isrid_cases import Incident, read_incidents, tangent_plane_m
+from baselines.studies.isrid_cases import (
+    Incident,
+    distance_faults,
+    read_incidents,
+    tangent_plane_m,
+)
 from baselines.studies.mapscore import LEVEL_GRID, curve_level
 from wisar_env.lost_person import PROFILES, LostPersonProfile, direction_speed_factor
 from wisar_env.prediction import IsoprobabilityModel, PredictionConfig
@@ -284,13 +289,15 @@ def write_cases(cases: Sequence[Case], path: str | Path) -> None:
 
 
 def from_cases(cases: Sequence[Case]) -> list[Incident]:
-    """Cases of :func:`load_cases` (a profile for a category, an
-    elapsed time) as incidents: the find from the LKP, no terrain, no fault."""
+    """Cases of :func:`load_cases` (a profile for a category, an elapsed time) as incidents:
+    the find from the LKP, no terrain, the distance's faults (a find at the LKP)."""
     return [Incident(case_id=c.case_id, category=c.category, profile=c.category, terrain="",
                      domain="", find_m=(c.find_m[0] - c.lkp_m[0], c.find_m[1] - c.lkp_m[1]),
-                     source_distance_m=math.nan, watershed=None, faults=(),
+                     source_distance_m=math.nan, watershed=None,
+                     faults=tuple(distance_faults(c.distance_m, c.category)),
                      elapsed_s=3600.0 * c.elapsed_h,
-                     ipp_m=(0.0, 0.0) if c.projected else c.lkp_m) for c in cases]  # fmt: skip
+                     ipp_m=(0.0, 0.0) if c.projected else c.lkp_m,
+                     in_frame=not c.projected) for c in cases]  # fmt: skip
 
 
 def read_any(path: str | Path) -> list[Incident]:
@@ -307,6 +314,9 @@ def read_any(path: str | Path) -> list[Incident]:
 def _check_on_map(cases: Sequence[Incident], heightmap: HeightMap) -> None:
     """Each case's IPP lies on ``heightmap`` (cases in its frame, not in degrees)."""
     for c in cases:
+        if not c.in_frame:
+            raise ValueError(f"case {c.case_id}: a height map needs cases in metres in its "
+                             "frame, not in degrees")  # fmt: skip
         if not heightmap.contains(np.asarray(c.ipp_m)):
             raise ValueError(f"case {c.case_id}: IPP {c.ipp_m} is off the height map (extent "
                              f"{heightmap.extent_m}; a height map needs x/y cases in its "
@@ -364,6 +374,10 @@ def score_main(argv: Sequence[str]) -> int:
     if args.per_case:
         print(scores_csv(results), end="")
         return 0
+    if all(math.isnan(r.mapscore) for r in results[0]):
+        print(f"baselines.studies.cases score: every find of {args.file} is off the "
+              f"{2 * grid.half_m / 1000:g} km square around its IPP", file=sys.stderr)  # fmt: skip
+        return 1
     print(model_table(results))
     if len(names) > 1:
         print(paired_table(results, names[0]))

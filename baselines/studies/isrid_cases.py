@@ -35,6 +35,7 @@ __all__ = [
     "FAULTS",
     "NOT_ON_FOOT",
     "Incident",
+    "distance_faults",
     "fault_table",
     "read_incidents",
     "scored",
@@ -103,6 +104,7 @@ class Incident:
         elapsed_s: Seconds from the IPP to the find where known (never in ISRID's layout).
         ipp_m: The IPP in the file's planar frame, m (a height map's, for a case file in
             metres; the origin for degrees).
+        in_frame: The file gave metres (``ipp_m`` is in its frame), not degrees.
     """
 
     case_id: str
@@ -116,6 +118,7 @@ class Incident:
     faults: tuple[str, ...]
     elapsed_s: float | None = None
     ipp_m: tuple[float, float] = (0.0, 0.0)
+    in_frame: bool = False
 
     @property
     def distance_m(self) -> float:
@@ -139,18 +142,26 @@ def _coords(row: dict[str, str]) -> tuple[float, float, float, float] | None:
     return lat0, lon0, lat1, lon1
 
 
+def distance_faults(distance_m: float, category: str) -> list[str]:
+    """The faults of a find at ``distance_m`` from the IPP: zero, or implausible on foot."""
+    out = []
+    if distance_m < 1.0:
+        out.append("zero distance")
+    if distance_m > MAX_ON_FOOT_M and category not in NOT_ON_FOOT:
+        out.append("implausible distance")
+    return out
+
+
 def _faults(row: dict[str, str], find_m: tuple[float, float] | None, seen: bool) -> list[str]:
+    category = (row.get("category") or "").strip()
     if find_m is None:
-        return ["bad coordinates"] + ([] if row.get("category") else ["no category"])
+        return ["bad coordinates"] + ([] if category else ["no category"])
     out = ["duplicate"] if seen else []
     d, src = math.hypot(*find_m), 1000.0 * _float(row.get("distance_km"))
-    if d < 1.0:
-        out.append("zero distance")
-    if d > MAX_ON_FOOT_M and row.get("category") not in NOT_ON_FOOT:
-        out.append("implausible distance")
+    out += distance_faults(d, category)
     if math.isfinite(src) and abs(src - d) > max(DISTANCE_TOLERANCE * d, 1.0):
         out.append("distance mismatch")
-    if not row.get("category"):
+    if not category:
         out.append("no category")
     return out
 

@@ -3,19 +3,19 @@
 MapScore (E. Sava, C. Twardy, R. Koester & M. Sonwalkar, "Evaluating Lost Person Behavior
 Models", *Transactions in GIS* 20(1):38-53, 2016, doi:10.1111/tgis.12143) scores a map of a
 square around the IPP by the rank of the find's cell among all cells: with ``r`` the share of
-cells ranked at least as high as the find's, the score is ``(0.5 - r) / 0.5``. A map that puts
-the find in its single most likely cell scores about 1; a map that knows nothing scores 0 in
-expectation. Cells of equal probability share their ranks (the find's cell counts half of its
-ties), so a flat map scores exactly 0. (MapScore's server counted every tie as ranked above
-the find, which scores a flat map -1; with the continuous maps here the two agree except on
-the flat parts of ring and uniform maps, where ours is the rank the paper defines.)
+cells ranked above the find's plus half the cells tied with it (itself included), the score
+is ``(0.5 - r) / 0.5``. A map that puts the find in its single most likely cell scores about
+1; a map that knows nothing scores 0 in expectation, and a flat map exactly 0. (MapScore's
+server counted every tie as ranked above the find, which scores a flat map -1. The two differ
+only where a find lies on a flat part of a map: inside a ring or the uniform disc, or beyond
+a bounded law's 100 % curve, where every cell is 0.)
 
 The maps here are *radial*: a cell's probability depends on its distance from the IPP only
 (every model of :mod:`baselines.studies.case_maps` on flat ground). :class:`ScoreGrid` keeps
 the distinct cell distances of its square with their multiplicities, so a map is a function
 evaluated on ~10^5 distances, not on every cell. The square is MapScore's, 25 km a side; its
-cells are 25 m (MapScore's are 5 m: finer cells move a score by under 10^-3 on these maps, as
-:func:`tests.test_mapscore` measures).
+cells are 25 m (MapScore's are 5 m: on the Arizona cases that moves every model's mean MapScore
+by at most 0.001, ``tests/test_real_cases.py``'s slow check).
 """
 
 from __future__ import annotations
@@ -138,6 +138,10 @@ def mapscore(values: F64, counts: NDArray[np.int64], find: int) -> float:
         raise ValueError(f"values and counts must be equal 1-D shapes, got {v.shape}, {n.shape}")
     if not np.all(np.isfinite(v)) or v.min() < 0:
         raise ValueError("values must be finite and >= 0")
+    if n.min() < 0 or n.sum() == 0:
+        raise ValueError("counts must be >= 0 with at least one cell")
+    if not 0 <= find < v.size or n[find] == 0:
+        raise ValueError(f"find={find} is invalid: must be a class in [0, {v.size - 1}] with cells")
     at = v[find]
     above = int(n[v > at].sum())
     ties = int(n[v == at].sum())

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from baselines.evaluation.io import atomic_write_text
-from baselines.evaluation.stats import bootstrap_interval, paired_bootstrap
+from baselines.evaluation.stats import bootstrap_interval, paired_bootstrap, wilson_interval
 from baselines.studies.case_maps import MODELS, Model, leave_one_out
 from baselines.studies.isrid_cases import ARIZONA, Incident, fault_table, read_incidents, scored
 from baselines.studies.mapscore import ScoreGrid, log_likelihood, mapscore
@@ -89,29 +89,37 @@ def score_model(model: Model, cases: Sequence[Incident], grid: ScoreGrid) -> lis
     return out
 
 
-def _interval(x: Sequence[float] | np.ndarray, pct: bool = False, digits: int = 3) -> str:
+def _interval(x: Sequence[float] | np.ndarray, digits: int = 3) -> str:
+    """The mean with its bootstrap 95 % interval over cases."""
     est, lo, hi = bootstrap_interval(np.asarray(x, dtype=np.float64), np.mean, N_BOOT, SEED)
-    if pct:
-        return f"{100 * est:.0f} % ({100 * lo:.0f}–{100 * hi:.0f})"
     return f"{est:.{digits}f} ({lo:.{digits}f} to {hi:.{digits}f})"
+
+
+def _share(hits: np.ndarray) -> str:
+    """A share of cases with its Wilson 95 % interval (a bootstrap's is empty at 0 or all)."""
+    k, n = int(np.sum(hits)), int(np.size(hits))
+    lo, hi = wilson_interval(k, n)
+    return f"{100 * k / n:.0f} % ({100 * lo:.0f}–{100 * hi:.0f})"
 
 
 def model_table(results: Sequence[Sequence[CaseScore]]) -> str:
     """Markdown: one row per model (its cases' scores): mean MapScore and log-likelihood over
-    the finds on the square, the share of finds inside each checked curve and beyond the 100 %
-    curve, each with its bootstrap 95 % interval over cases."""
+    the finds on the square with their bootstrap 95 % intervals over cases, and the share of
+    finds inside each checked curve and beyond the 100 % curve with its Wilson 95 % interval."""
     head = ("| model | cases | MapScore | log-likelihood (per km²) | "
             + " | ".join(f"inside {100 * p:.0f} %" for p in CHECKED_LEVELS)
             + " | beyond 100 % |")  # fmt: skip
     lines = [head, "|" + "---|" * (5 + len(CHECKED_LEVELS))]
     for rows in results:
         on = [r for r in rows if not math.isnan(r.mapscore)]
+        if not on:
+            raise ValueError(f"{rows[0].model}: every find is off the square")
         lv = np.array([r.level for r in rows])
-        inside = " | ".join(_interval(lv <= p, pct=True) for p in CHECKED_LEVELS)
+        inside = " | ".join(_share(lv <= p) for p in CHECKED_LEVELS)
         lines.append(f"| {rows[0].model} | {len(rows)} ({len(on)} on the square) | "
                      f"{_interval([r.mapscore for r in on])} | "
                      f"{_interval([r.log_lik for r in on], digits=2)} | {inside} | "
-                     f"{_interval(np.isinf(lv), pct=True)} |")  # fmt: skip
+                     f"{_share(np.isinf(lv))} |")  # fmt: skip
     return "\n".join(lines) + "\n"
 
 
