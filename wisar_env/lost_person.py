@@ -617,8 +617,8 @@ CHILD_7_12 = LostPersonProfile(
                                     upper_mps=9000.0 / (3 * 3600.0)),
 )  # fmt: skip
 
-# The dry-domain refits of docs/real_cases.md: one lognormal distance law fitted (maximum
-# likelihood) to all 45 scored Arizona cases, each case's distance in units of its profile's
+# The dry-domain refits of docs/real_cases.md: one lognormal distance law fitted (the mean and
+# the sample standard deviation of log distance) to all 45 scored Arizona cases, each case's distance in units of its profile's
 # ISRID 50 % ring (log-median -0.013985, log-sd 0.889933, bound at +3 sd), turned into speeds
 # at the profiles' stated elapsed times (6, 4 and 3 h). Written out so that importing runs no
 # fit; tests/test_real_cases.py refits them. The scores on the page are leave-one-out fits,
