@@ -618,12 +618,12 @@ CHILD_7_12 = LostPersonProfile(
 )  # fmt: skip
 
 # The dry-domain refits of docs/real_cases.md: one lognormal distance law fitted (the mean and
-# the sample standard deviation of log distance) to all 45 scored Arizona cases, each case's distance in units of its profile's
-# ISRID 50 % ring (log-median -0.013985, log-sd 0.889933, bound at +3 sd), turned into speeds
-# at the profiles' stated elapsed times (6, 4 and 3 h). Written out so that importing runs no
-# fit; tests/test_real_cases.py refits them. The scores on the page are leave-one-out fits,
-# never these. Flat and mountainous cases share one law: a scale per terrain scored no better
-# on held-out cases.
+# the sample standard deviation of log distance) to all 45 scored Arizona cases, each case's
+# distance in units of its profile's ISRID 50 % ring (log-median -0.013985, log-sd 0.889933,
+# bound at +3 sd), turned into speeds at the profiles' stated elapsed times (6, 4 and 3 h).
+# Written out so that importing runs no fit; tests/test_real_cases.py refits them. The scores
+# on the page are leave-one-out fits, never these. Flat and mountainous cases share one law: a
+# scale per terrain scored no better on held-out cases.
 _DRY_MEDIAN, _DRY_LOG_STD = 0.9861125771912601, 0.8899329230009526
 
 
