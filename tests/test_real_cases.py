@@ -571,3 +571,44 @@ def test_mapscore_cells_of_5_m_move_no_mean_by_over_a_thousandth(cases):
         a = np.nanmean([r.mapscore for r in fine])
         b = np.nanmean([r.mapscore for r in ours])
         assert abs(a - b) <= 1e-3, name
+
+
+# --- the lognormal in profile files -----------------------------------------------------------
+
+
+def test_the_lognormal_quantile_fit_recovers_its_law():
+    from wisar_env.lost_person import fit_lognormal_quantiles
+
+    truth = BoundedLognormalSpeedPDF.from_three_sigma(0.2, 0.7)
+    levels = (0.25, 0.5, 0.75, 0.95, 1.0)
+    pdf, fitted = fit_lognormal_quantiles(levels, truth.contour_speeds(levels))
+    assert fitted == (True, True, True, True, False)
+    assert pdf.median_mps == pytest.approx(0.2, rel=1e-12)
+    assert pdf.log_std == pytest.approx(0.7, rel=1e-12)
+    assert pdf.upper_mps == pytest.approx(truth.upper_mps, rel=1e-12)
+    with pytest.raises(ValueError, match="at least 2 levels below 1"):
+        fit_lognormal_quantiles((0.5, 1.0), (0.1, 0.3))
+    with pytest.raises(ValueError, match="positive and increasing"):
+        fit_lognormal_quantiles((0.25, 0.5), (0.0, 0.3))
+
+
+def test_a_profile_file_may_ask_for_the_lognormal(tmp_path):
+    from wisar_env.profile_files import load_profile, read_profile
+
+    path = tmp_path / "hiker_az.toml"
+    body = ('name = "hiker_az"\n[distance]\nlevels = [0.25, 0.5, 0.75, 0.95]\n'
+            'distances_m = [1300.0, 2000.0, 3400.0, 8000.0]\nelapsed_s = 21600.0\n')  # fmt: skip
+    path.write_text(body + 'family = "lognormal"\n')
+    fit = read_profile(path)
+    assert isinstance(fit.profile.speed_pdf, BoundedLognormalSpeedPDF)
+    assert fit.max_error_mps < 0.05 and all(fit.fitted)
+    env = wisar_env.parallel_env(profile=load_profile(path), time_limit_s=300.0)
+    env.reset(seed=1)
+    env.step({a: env.action_space(a).sample() for a in env.agents})
+    bad = (('family = "gamma"\n', "distance.family' is invalid"),
+           ('family = "lognormal"\nupper_mps = 2.0\n', "upper_mps' is invalid"),
+           ('family = "lognormal"\nlower_mps = 0.1\n', "lower_mps' is invalid"))  # fmt: skip
+    for extra, match in bad:
+        path.write_text(body + extra)
+        with pytest.raises(ValueError, match=match):
+            read_profile(path)

@@ -56,6 +56,7 @@ __all__ = [
     "SlopeSpeedLaw",
     "SpeedPDF",
     "direction_speed_factor",
+    "fit_lognormal_quantiles",
     "fit_rings",
     "fit_speed_quantiles",
     "slope_speed_factor",
@@ -547,6 +548,43 @@ def fit_speed_quantiles(
     pdf = speed_pdf_from_distance_percentiles(
         (100.0 * p[use]).tolist(), v[use].tolist(), 1.0, lower_mps=lower_mps, upper_mps=upper
     )
+    return pdf, tuple(bool(u) for u in use)
+
+
+def fit_lognormal_quantiles(
+    levels: Sequence[float], speeds_mps: Sequence[float]
+) -> tuple[BoundedLognormalSpeedPDF, tuple[bool, ...]]:
+    """The bounded lognormal fitted to speed quantiles, bounded at ``log median + 3 log_std``
+    (:meth:`BoundedLognormalSpeedPDF.from_three_sigma`): with that bound the ``p`` quantile's
+    log is ``log median + log_std z_p``, ``z_p = Phi^-1(p Phi(3))``, so the fit is the least
+    squares line of ``log v`` on ``z_p`` over the levels below 1 (a level of 1 is the bound
+    the rule sets, not fitted).
+
+    Args:
+        levels: (L,) increasing cumulative levels in (0, 1], at least two below 1.
+        speeds_mps: (L,) positive, non-decreasing speeds at those levels, m/s.
+
+    Returns:
+        ``(pdf, fitted)``: the PDF and which levels were fitted.
+
+    Raises:
+        ValueError: On fewer than two levels below 1, a speed that is not positive, or
+            speeds that do not increase.
+    """
+    from scipy.special import ndtr, ndtri
+
+    p = check_levels(levels)
+    v = np.asarray(speeds_mps, dtype=np.float64)
+    if v.shape != p.shape:
+        raise ValueError(f"speeds_mps must have one speed per level ({p.size}), got {v.size}")
+    use = p < 1.0
+    if use.sum() < 2:
+        raise ValueError("levels must hold at least 2 levels below 1 for a lognormal")
+    if not np.all(np.isfinite(v[use])) or v[use].min() <= 0.0 or np.any(np.diff(v[use]) <= 0):
+        raise ValueError(f"speeds_mps must be positive and increasing, got {v.tolist()}")
+    z = ndtri(p[use] * float(ndtr(3.0)))
+    log_std, log_median = np.polyfit(z, np.log(v[use]), 1)
+    pdf = BoundedLognormalSpeedPDF.from_three_sigma(math.exp(log_median), float(log_std))
     return pdf, tuple(bool(u) for u in use)
 
 

@@ -24,16 +24,21 @@ from wisar_env.lost_person import (
     LostPersonProfile,
     ProfileFit,
     SlopeSpeedLaw,
+    SpeedPDF,
     check_levels,
+    fit_lognormal_quantiles,
     fit_speed_quantiles,
 )
 
-__all__ = ["load_profile", "read_profile"]
+__all__ = ["FAMILIES", "load_profile", "read_profile"]
 
 
 _TOP_KEYS = ("name", "speed", "distance", "shelter_after_s", "slope_law")
-_SPEED_KEYS = ("levels", "speeds_mps", "lower_mps", "upper_mps")
-_DISTANCE_KEYS = ("levels", "distances_m", "elapsed_s", "lower_mps", "upper_mps")
+_SPEED_KEYS = ("levels", "speeds_mps", "lower_mps", "upper_mps", "family")
+_DISTANCE_KEYS = ("levels", "distances_m", "elapsed_s", "lower_mps", "upper_mps", "family")
+#: The speed laws a file may ask for (``family``): the paper's bounded normal (the default) or
+#: the bounded lognormal (docs/real_cases.md).
+FAMILIES = ("bounded_normal", "lognormal")
 _SLOPE_KEYS = ("max_incline_deg", "max_decline_deg", "q_max_incline", "q_max_decline")
 
 
@@ -96,8 +101,10 @@ def read_profile(path: str | Path) -> ProfileFit:
     """A lost-person profile from a small TOML or JSON file, fitted, with the fit's error.
 
     The file holds ``name``, either a ``speed`` table (``levels``, ``speeds_mps``) or a
-    ``distance`` table (``levels``, ``distances_m``, ``elapsed_s``), each with optional
-    ``lower_mps`` / ``upper_mps`` (without ``upper_mps`` the last level's speed is the
+    ``distance`` table (``levels``, ``distances_m``, ``elapsed_s``), each with an optional
+    ``family`` (:data:`FAMILIES`: ``"lognormal"`` fits
+    :func:`~wisar_env.lost_person.fit_lognormal_quantiles`, bounded by its 3-sigma rule) and
+    optional ``lower_mps`` / ``upper_mps`` (without ``upper_mps`` the last level's speed is the
     upper bound, :func:`fit_speed_quantiles`); optionally ``shelter_after_s`` and a
     ``slope_law`` table (``max_incline_deg``, ``max_decline_deg``, ``q_max_incline``,
     ``q_max_decline``; Eq. (6)'s, Table I's by default). Levels are fractions in (0, 1].
@@ -126,9 +133,21 @@ def read_profile(path: str | Path) -> ProfileFit:
     speeds, elapsed = _speeds(f, kind, table, len(levels))
     lower = f.optional(table, "lower_mps", f"{kind}.lower_mps")
     upper = f.optional(table, "upper_mps", f"{kind}.upper_mps")
+    family = table.get("family", "bounded_normal")
+    if family not in FAMILIES:
+        raise f.error(f"{kind}.family", f"is invalid: must be one of {list(FAMILIES)}, "
+                      f"got {family!r}")  # fmt: skip
+    if family == "lognormal" and (lower is not None or upper is not None):
+        key = "lower_mps" if lower is not None else "upper_mps"
+        raise f.error(f"{kind}.{key}", "is invalid with family = 'lognormal' (its bounds "
+                      "are 0 and median x exp(3 log_std))")  # fmt: skip
+    pdf: SpeedPDF
     try:
-        pdf, fitted = fit_speed_quantiles(levels, speeds, lower_mps=lower or 0.0,
-                                          upper_mps=upper)  # fmt: skip
+        if family == "lognormal":
+            pdf, fitted = fit_lognormal_quantiles(levels, speeds)
+        else:
+            pdf, fitted = fit_speed_quantiles(levels, speeds, lower_mps=lower or 0.0,
+                                              upper_mps=upper)  # fmt: skip
     except ValueError as exc:
         raise f.error(kind, f"cannot be fitted: {exc}") from None
     law = _slope_law(f, data["slope_law"]) if "slope_law" in data else SlopeSpeedLaw()
