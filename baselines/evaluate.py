@@ -10,8 +10,9 @@ on the same episodes: discordant pairs, McNemar's exact p and paired bootstrap i
 difference in median and mean time to find with misses at the time limit; and the time by which
 25/50/75/90 % of all episodes are found) and PNG plots (success vs ray count when several are
 given, the fraction of all episodes found against search time per policy, and the paths of one
-episode in the manner of [M11] Fig. 13). A failed write (a full disk) ends in one line naming
-the file, exit status 1; the files written before it are whole.
+episode in the manner of [M11] Fig. 13; ``--no-plots`` skips them and matplotlib). A failed
+write (a full disk) ends in one line naming the file, exit status 1; the files written before
+it are whole.
 
 Every finished episode is appended at once to ``episodes.jsonl`` in the output folder (one
 JSON line each), so a killed run or a dead worker loses no finished episode; ``--resume``
@@ -324,6 +325,8 @@ def _add_run_arguments(parser: argparse.ArgumentParser) -> None:
         "drawn per episode",
     )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    parser.add_argument("--no-plots", action="store_true",
+                        help="write no PNG plots (matplotlib is then not imported)")  # fmt: skip
     parser.add_argument(
         "--backend",
         choices=["local", "ray"],
@@ -430,8 +433,10 @@ def _write_results(plan: EvalPlan, args: argparse.Namespace, command: Sequence[s
     """The summary, the plots (the paths of the first policy's first episode) and the
     console table."""
     env = plan.env.parallel_env()
-    first = make_policy(plan.policies[0], allow_sb3_zip=args.allow_sb3_zip)
-    _, state = run_episode(env, first, _spec_of(results[0]), record=True)
+    state = None
+    if not args.no_plots:
+        first = make_policy(plan.policies[0], allow_sb3_zip=args.allow_sb3_zip)
+        _, state = run_episode(env, first, _spec_of(results[0]), record=True)
     meta = {
         "scenario": plan.env.scenario,
         "policies": list(plan.policies),
@@ -446,7 +451,8 @@ def _write_results(plan: EvalPlan, args: argparse.Namespace, command: Sequence[s
         "wisar_env_version": wisar_env.__version__,
     }
     rows = summarise_paired(results, meta["time_limit_s"])
-    files = write_outputs(results, args.out, meta=meta, paths_state=state, rows=rows)
+    files = write_outputs(results, args.out, meta=meta, paths_state=state, rows=rows,
+                          plots=not args.no_plots)  # fmt: skip
     files["stream"] = args.out / "episodes.jsonl"
     print(markdown_table(rows))
     ran = len(results) - resumed

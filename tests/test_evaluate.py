@@ -113,6 +113,28 @@ def test_evaluator_needs_no_torch() -> None:
     )
 
 
+def test_no_plots_writes_the_records_without_matplotlib_or_scipy_stats(tmp_path: Path) -> None:
+    """``wisar-eval --no-plots`` writes every file but the PNGs, importing neither matplotlib
+    nor scipy.stats (the start-up they cost, docs/benchmarks.md)."""
+    import os
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    code = (
+        "import sys; from baselines.evaluate import main\n"
+        f"assert main(['--scenario', 'tiny', '--episodes', '2', '--workers', '1', '--no-progress',"
+        f" '--no-plots', '--out', {str(tmp_path / 'run')!r}]) == 0\n"
+        "print(sorted(m for m in ('matplotlib', 'scipy.stats') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True,
+                         env=os.environ | {"PYTHONPATH": str(root)}).stdout  # fmt: skip
+    assert out.splitlines()[-1] == "[]"
+    names = sorted(p.name for p in (tmp_path / "run").iterdir())
+    assert names == ["episodes.json", "episodes.jsonl", "evaluation.json", "summary.json",
+                     "summary.md"]  # fmt: skip
+
+
 def test_short_runs_are_stratified_over_speeds_and_directions() -> None:
     """v0.1 took the first N of the speed-major grid: 50 episodes were the slowest 5 % of
     walkers, all heading differently. A slice now covers every speed (evenly) and spreads the

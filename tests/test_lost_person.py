@@ -401,3 +401,37 @@ def test_profile_rejects_bad_shelter_time() -> None:
     for bad in (-1.0, float("nan")):
         with pytest.raises(ValueError, match="shelter_after_s"):
             LostPersonProfile(name="x", speed_pdf=CHILD_1_6.speed_pdf, shelter_after_s=bad)
+
+
+# --- the truncated normal's quantiles without scipy.stats ------------------------------------
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    mean=st.floats(0.0, 3.0),
+    std=st.floats(1e-3, 5.0),
+    below=st.floats(0.0, 1.0),
+    above=st.floats(0.0, 5.0),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_truncnorm_ppf_is_scipys_bit_for_bit(mean, std, below, above, seed):
+    from wisar_env.lost_person import truncnorm_ppf
+
+    lo, hi = mean * (1.0 - below), mean + above  # below = 0 / above = 0: the mean on a bound
+    if not hi > lo:
+        hi = lo + 1.0
+    a, b = (lo - mean) / std, (hi - mean) / std
+    q = np.concatenate([np.random.default_rng(seed).random(40), [0.0, 1.0, 1e-300, 0.5, math.nan]])
+    want = stats.truncnorm(a, b, loc=mean, scale=std).ppf(q)
+    got = truncnorm_ppf(q, a, b) * std + mean
+    assert np.array_equal(got, want, equal_nan=True)
+
+
+def test_the_speed_quantiles_import_no_scipy_stats():
+    import subprocess
+    import sys
+
+    code = ("import sys; from wisar_env.lost_person import HIKER; "
+            "HIKER.speed_pdf.contour_speeds(); print('scipy.stats' in sys.modules)")  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False"]

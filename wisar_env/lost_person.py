@@ -61,6 +61,7 @@ __all__ = [
     "fit_speed_quantiles",
     "slope_speed_factor",
     "speed_pdf_from_distance_percentiles",
+    "truncnorm_ppf",
 ]
 
 DEFAULT_LEVELS: tuple[float, ...] = tuple(round(0.1 * k, 10) for k in range(1, 11))
@@ -157,14 +158,20 @@ class BoundedNormalSpeedPDF:
             (K,) contour speeds, m/s.
         """
         p = check_levels(levels)
-        v = np.clip(np.asarray(self._dist.ppf(p), dtype=np.float64), self.lower_mps, self.upper_mps)
+        v = np.clip(self._ppf(p), self.lower_mps, self.upper_mps)
         return np.where(p == 1.0, self.upper_mps, v)
 
     def sample(
         self, rng: np.random.Generator, size: int | tuple[int, ...] = 1
     ) -> NDArray[np.float64]:
         """Draw mean speeds (m/s) with ``rng`` by inverse-CDF sampling."""
-        return np.asarray(self._dist.ppf(rng.random(size)), dtype=np.float64)
+        return self._ppf(rng.random(size))
+
+    def _ppf(self, q: ArrayLike) -> NDArray[np.float64]:
+        """The quantiles at ``q``: :func:`truncnorm_ppf` of the standardised bounds."""
+        a = (self.lower_mps - self.mean_mps) / self.std_mps
+        b = (self.upper_mps - self.mean_mps) / self.std_mps
+        return truncnorm_ppf(q, a, b) * self.std_mps + self.mean_mps
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -253,6 +260,44 @@ class BoundedLognormalSpeedPDF:
 
 #: A speed PDF of a profile: the paper's bounded normal or the bounded lognormal.
 SpeedPDF = BoundedNormalSpeedPDF | BoundedLognormalSpeedPDF
+
+
+def truncnorm_ppf(q: ArrayLike, a: float, b: float) -> NDArray[np.float64]:
+    """Quantiles of the standard normal truncated to ``[a, b]`` (``a < b``, ``a <= 0``), at
+    ``q`` in [0, 1], by ``scipy.special`` alone: bit for bit ``scipy.stats.truncnorm(a, b).ppf``
+    (tests/test_lost_person.py), without importing scipy.stats (~1 s at start-up).
+
+    The computation is SciPy's, in log space so the tails stay accurate: with ``M`` the mass in
+    ``[a, b]``, the quantile is ``Phi^-1(Phi(a) + q M)`` for ``a < 0``, and
+    ``-Phi^-1(Phi(-b) + (1 - q) M)`` (the mirror) otherwise; ``q = 0`` and ``q = 1`` give ``a``
+    and ``b``, a NaN ``q`` NaN.
+    """
+    from scipy.special import log_ndtr, logsumexp, ndtri_exp
+
+    q = np.asarray(q, dtype=np.float64)
+    out = np.full(q.shape, math.nan)
+    out[q == 0.0] = a
+    out[q == 1.0] = b
+    inner = (q > 0.0) & (q < 1.0)
+    n, mass = int(inner.sum()), _log_gauss_mass(a, b)
+    if a < 0.0:
+        log_phi = logsumexp([log_ndtr(np.full(n, a)), np.log(q[inner]) + mass], axis=0)
+        out[inner] = ndtri_exp(log_phi)
+    else:
+        log_phi = logsumexp([log_ndtr(np.full(n, -b)), np.log1p(-q[inner]) + mass], axis=0)
+        out[inner] = -ndtri_exp(log_phi)
+    return out
+
+
+def _log_gauss_mass(a: float, b: float) -> float:
+    """``log(Phi(b) - Phi(a))``, SciPy's way (in the left tail, mirrored from the right)."""
+    from scipy.special import log1p, log_ndtr, logsumexp, ndtr
+
+    if b <= 0.0 or a > 0.0:
+        hi, lo = (b, a) if b <= 0.0 else (-a, -b)
+        diff = logsumexp([log_ndtr(np.full(1, hi)), log_ndtr(np.full(1, lo)) + np.pi * 1j], axis=0)
+        return float(np.real(diff)[0])
+    return float(log1p(-ndtr(np.full(1, a)) - ndtr(np.full(1, -b)))[0])
 
 
 @lru_cache(maxsize=256)

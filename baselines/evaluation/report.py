@@ -262,10 +262,12 @@ def write_outputs(
     meta: dict[str, Any],
     paths_state: Any = None,
     rows: Sequence[dict[str, Any]] | None = None,
+    plots: bool = True,
 ) -> dict[str, Path]:
-    """Write ``episodes.json``, ``summary.json``, ``summary.md`` and the PNG plots, in that
-    order, each atomically (:mod:`baselines.evaluation.outputs`: a failure names its file and
-    leaves the files before it whole).
+    """Write ``episodes.json``, ``summary.json``, ``summary.md`` and the PNG plots (unless
+    ``plots`` is False: then matplotlib is not imported), in that order, each atomically
+    (:mod:`baselines.evaluation.outputs`: a failure names its file and leaves the files before
+    it whole).
 
     Args:
         results: The episodes.
@@ -287,6 +289,8 @@ def write_outputs(
     write_text(files["episodes"], json.dumps([asdict(r) for r in results], indent=1))
     write_text(files["summary_json"], json.dumps(summary, indent=1))
     write_text(files["summary_md"], summary_markdown(rows, meta))
+    if not plots:
+        return files
     from baselines.evaluation.plots import plot_paths, plot_success_vs_rays, plot_time_cdf
 
     files["time_cdf"] = plot_time_cdf(results, out / "time_to_find_cdf.png", time_limit_s=limit)
