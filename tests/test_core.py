@@ -45,6 +45,24 @@ def test_streams_are_those_of_the_env() -> None:
     assert robots.random() == ref.robots.random()
 
 
+def test_streams_are_built_on_first_use_and_draw_as_if_built_at_once() -> None:
+    """A stream is built when first drawn from, then kept; the order in which streams are
+    first used changes no draw (each is its own child of the simulation sequence)."""
+    seq = np.random.SeedSequence(11).spawn(5)[0]
+    late = make_streams(seq)
+    assert late._made == {}  # nothing built yet
+    a = late.robots.random(3)
+    assert late.robots.random() == make_streams(seq).robots.random(4)[3]  # kept, not rebuilt
+    b = make_streams(seq)
+    names = ("detection", "ray_jitter", "target", "terrain", "robots")
+    draws = {n: getattr(b, n).random(3) for n in names}  # the reverse order of use
+    np.testing.assert_array_equal(draws["robots"], a)
+    for n in names[:-1]:
+        np.testing.assert_array_equal(draws[n], getattr(make_streams(seq), n).random(3), n)
+    assert len({tuple(v) for v in draws.values()}) == len(names)  # five different streams
+    assert len(late._made) == 1
+
+
 @pytest.mark.parametrize("scenario", sorted(wisar_env.SCENARIOS))
 def test_core_follows_world_over_whole_episodes(scenario: str) -> None:
     """Search b of the core (seed s) and World reset with seed s's streams, driven by the same

@@ -12,8 +12,6 @@ numbers so that a seed gives the same episode as before.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 __all__ = ["SIMULATION", "SPACES", "Streams", "child", "make_streams"]
@@ -34,22 +32,54 @@ def child(seed_seq: np.random.SeedSequence, i: int) -> np.random.SeedSequence:
     )
 
 
-@dataclass(slots=True)
 class Streams:
     """Independent random streams of one episode (``ray_jitter``: the per-ray speed factors,
-    ``detection``: the lateral-range threshold, each drawn only when its option is on)."""
+    ``detection``: the lateral-range threshold, each drawn only when its option is on).
 
-    terrain: np.random.Generator
-    target: np.random.Generator
-    robots: np.random.Generator
-    ray_jitter: np.random.Generator
-    detection: np.random.Generator
+    Each generator is built on first use, from its child of the simulation sequence, and then
+    kept: a stream never drawn costs nothing (building one is ~25 µs, most of a reset's
+    seeding), and one built late draws exactly what one built early would.
+    """
+
+    __slots__ = ("_made", "_seq")
+
+    def __init__(self, seed_seq: np.random.SeedSequence) -> None:
+        self._seq = seed_seq
+        self._made: dict[int, np.random.Generator] = {}
+
+    def _stream(self, i: int) -> np.random.Generator:
+        gen = self._made.get(i)
+        if gen is None:
+            gen = self._made[i] = np.random.Generator(np.random.PCG64(child(self._seq, i)))
+        return gen
+
+    @property
+    def terrain(self) -> np.random.Generator:
+        """The terrain stream (a pool's draw, a generated height map)."""
+        return self._stream(_TERRAIN)
+
+    @property
+    def target(self) -> np.random.Generator:
+        """The lost person's stream."""
+        return self._stream(_TARGET)
+
+    @property
+    def robots(self) -> np.random.Generator:
+        """The robots' stream (the ray offset)."""
+        return self._stream(_ROBOTS)
+
+    @property
+    def ray_jitter(self) -> np.random.Generator:
+        """The per-ray speed factors' stream."""
+        return self._stream(_RAY_JITTER)
+
+    @property
+    def detection(self) -> np.random.Generator:
+        """The detection threshold's stream."""
+        return self._stream(_DETECTION)
 
 
 def make_streams(seed_seq: np.random.SeedSequence) -> Streams:
     """The terrain, lost-person, robot, ray-jitter and detection streams of the simulation
-    sequence ``seed_seq``."""
-    return Streams(
-        *(np.random.Generator(np.random.PCG64(child(seed_seq, i)))
-          for i in (_TERRAIN, _TARGET, _ROBOTS, _RAY_JITTER, _DETECTION))
-    )  # fmt: skip
+    sequence ``seed_seq`` (each built on first use)."""
+    return Streams(seed_seq)
