@@ -165,3 +165,16 @@ def test_density_grid_of_many_contours_and_of_none_inside() -> None:
     assert tiny.shape == (13, 21) and not tiny.any()
     far = density_grid(c, (13, 21), 1.0, (500.0, 0.0))
     assert far.shape == (13, 21) and not far.any()
+
+
+def test_the_rows_a_polyline_spans_and_a_nan_spans_all() -> None:
+    """The fill skips a contour on the rows outside its y-range (no edge straddles them), so
+    the range must be exact; a polyline holding a NaN is never skipped."""
+    from wisar_env.contours import _y_ranges
+
+    poly = np.array(
+        [[[0.0, -2.0], [1.0, 3.5], [2.0, 0.25]], [[0.0, 1.0], [5.0, np.nan], [1.0, 9.0]]]
+    )
+    lo, hi = _y_ranges(poly)
+    np.testing.assert_array_equal(lo, [-2.0, -np.inf])
+    np.testing.assert_array_equal(hi, [3.5, np.inf])

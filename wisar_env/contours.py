@@ -225,7 +225,7 @@ def points_in_union(
 @kernel
 def _row_crossings(
     poly: F64, k: int, y: float, cell: float, ox: float, c0: int, c1: int, odd: B8
-) -> None:
+) -> tuple[int, int]:
     """The crossings of polyline ``k`` of ``poly`` (K, M, 2) with the scanline ``y``, as
     parities ``odd`` (c1 - c0 + 1,) of the columns ``c0:c1 + 1`` they toggle the even-odd fill
     from (a grid spacing ``cell``, cell [0, 0] centred at ``x = ox``).
@@ -234,9 +234,14 @@ def _row_crossings(
     ``ceil((x_c - ox) / cell)`` on, clipped to the window: a crossing left of it toggles its
     first cell, one right of it none (the slot ``c1``), so a window holds the same values as
     that part of the whole fill.
+
+    Returns:
+        ``(lo, hi)``: the first and last slots toggled (``lo > hi``: none), so a fill need
+        not run over the columns before or after them.
     """
     m_n = poly.shape[1]
     odd[:] = False
+    lo, hi = c1 - c0 + 1, -1
     for m in range(m_n):
         m1 = (m + 1) % m_n
         ax, ay = poly[k, m, 0], poly[k, m, 1]
@@ -246,6 +251,8 @@ def _row_crossings(
             v = np.ceil((xc - ox) / cell)  # a float: no overflow far off the grid
             col = c1 if v > c1 else (int(v) if v >= c0 else c0)  # NaN: c0
             odd[col - c0] = not odd[col - c0]
+            lo, hi = min(lo, col - c0), max(hi, col - c0)
+    return lo, hi
 
 
 @stage
@@ -269,6 +276,24 @@ def _window(poly: F64, cell: float, ox: float, oy: float, rows: int,
 
 
 @stage
+def _y_ranges(poly: F64) -> tuple[F64, F64]:
+    """(K,), (K,): each polyline's lowest and highest ``y`` (a row outside them has no
+    straddling edge); a polyline holding a NaN gets the whole line."""
+    k_n, m_n, _ = poly.shape
+    y_lo = np.full(k_n, np.inf)
+    y_hi = np.full(k_n, -np.inf)
+    for k in range(k_n):
+        for m in range(m_n):
+            y = poly[k, m, 1]
+            if y != y:
+                y_lo[k], y_hi[k] = -np.inf, np.inf
+                break
+            y_lo[k] = min(y_lo[k], y)
+            y_hi[k] = max(y_hi[k], y)
+    return y_lo, y_hi
+
+
+@stage
 def _label_cells(
     poly: F64, n: int, angle0: float, cx: float, cy: float, cell: float, ox: float, oy: float,
     r0: int, c0: int, c1: int, ids: NDArray[np.int64], counts: NDArray[np.int64],
@@ -288,16 +313,21 @@ def _label_cells(
         bx[j] = math.cos(angle0 + j * width)
         by[j] = math.sin(angle0 + j * width)
     clear2 = _CLEAR * _CLEAR if n >= 3 else np.inf
+    y_lo, y_hi = _y_ranges(poly)
     for r in range(nr):
         y_row = oy + cell * (r0 + r)
         band[:] = k_n  # the first contour holding the centre (K: none)
         for k in range(k_n - 1, -1, -1):
-            _row_crossings(poly, k, y_row, cell, ox, c0, c1, odd)
+            if y_row < y_lo[k] or y_row >= y_hi[k]:
+                continue  # no edge of contour k straddles the row
+            lo, hi = _row_crossings(poly, k, y_row, cell, ox, c0, c1, odd)
             run = False
-            for c in range(nc):
-                run = run != odd[c]
+            for c in range(lo, nc):  # the columns before lo are outside, as those after hi
+                run = run != odd[c]  # once the run is off
                 if run:
                     band[c] = k
+                elif c >= hi:
+                    break
         y = y_row - cy
         s = 0  # the last cell's sector
         for c in range(nc):
