@@ -74,6 +74,11 @@ def main(argv: list[str] | None = None) -> None:
             one = statistics.median(_wall(cmd, warm) for _ in range(args.repeat))
         rows.append(("`wisar-eval --episodes 1 --workers 1`, warm cache (whole process)",
                      f"{one:.2f} s"))  # fmt: skip
+        with tempfile.TemporaryDirectory() as out:
+            bare = [*cmd[:-2], "--no-plots", "--out", out]
+            one = statistics.median(_wall(bare, warm) for _ in range(args.repeat))
+        rows.append(("the same with `--no-plots` (no matplotlib, no paths replay)",
+                     f"{one:.2f} s"))  # fmt: skip
     print(f"# start-up, {sys.version.split()[0]}, median of {args.repeat} fresh processes")
     print("| what | time |\n|---|---|")
     for what, t in rows:
