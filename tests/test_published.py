@@ -773,6 +773,7 @@ def check_learned_teams_page(text: str) -> list[str]:
         page,
         text,
         learned_claims(runs)
+        + moved_claims()
         + strategy_claims(new, teacher)
         + memory_claims(new)
         + learner_claims(learners),
@@ -865,10 +866,13 @@ def memory_claims(runs: Sequence[Any]) -> list[tuple[str, Sequence[str]]]:
     ]  # fmt: skip
 
 
-def moved_table() -> str:
-    """docs/learned_teams.md's "what moved the number": the test's points of each change."""
+MOVED_TASKS = ("paper-19", "team-10", "team-6", "unseen-terrain")
+
+
+def moved_diffs() -> dict[str, list[float]]:
+    """The points each change of docs/learned_teams.md's "what moved the number" moved on
+    each of :data:`MOVED_TASKS` (and the other LSTM seed's, which the prose gives)."""
     recs = [r for r in episodes("anysize_test") if "skipped" not in r]
-    tasks = ("paper-19", "team-10", "team-6", "unseen-terrain")
     home = "ppo:training/checkpoints/anysize/"
 
     def r(run: str, task: str) -> float:
@@ -879,23 +883,51 @@ def moved_table() -> str:
 
     ippo, mappo = ("ippo_s0", "ippo_s1", "ippo_s2"), ("mappo_s0", "mappo_s1")
     lstm = ("lstm_s0", "lstm_s1")
-    rows: list[tuple[str, str, Callable[[str], float]]] = [
+    diffs: dict[str, Callable[[str], float]] = {
+        "critic": lambda t: mean(mappo, t) - mean(ippo, t),
+        "memory": lambda t: mean(lstm, t) - mean(ippo, t),
+        "lstm_s0": lambda t: r("lstm_s0", t) - mean(ippo, t),
+        "lstm_s1": lambda t: r("lstm_s1", t) - mean(ippo, t),
+        "mix": lambda t: r("pool19_s0", t) - mean(ippo, t),
+        "pool": lambda t: r("terrains8_s0", t) - r("pool19_s0", t),
+    }
+    return {k: [f(t) for t in MOVED_TASKS] for k, f in diffs.items()}
+
+
+def moved_table() -> str:
+    """docs/learned_teams.md's "what moved the number": the test's points of each change."""
+    d = moved_diffs()
+    rows = [
         ("the critic: central instead of shared", "MAPPO (2 seeds) − IPPO (3 seeds), means",
-         lambda t: mean(mappo, t) - mean(ippo, t)),
-        ("memory: LSTM 64", "LSTM (2 seeds) − IPPO (3 seeds), means",
-         lambda t: mean(lstm, t) - mean(ippo, t)),
-        ("memory, the better seed", "`lstm_s0` − IPPO mean",
-         lambda t: r("lstm_s0", t) - mean(ippo, t)),
-        ("the team-size mix: 19 robots only", "`pool19_s0` − IPPO mean",
-         lambda t: r("pool19_s0", t) - mean(ippo, t)),
-        ("the terrain pool: 8 fixed terrains", "`terrains8_s0` − `pool19_s0`",
-         lambda t: r("terrains8_s0", t) - r("pool19_s0", t)),
+         d["critic"]),
+        ("memory: LSTM 64", "LSTM (2 seeds) − IPPO (3 seeds), means", d["memory"]),
+        ("memory, the better seed", "`lstm_s0` − IPPO mean", d["lstm_s0"]),
+        ("the team-size mix: 19 robots only", "`pool19_s0` − IPPO mean", d["mix"]),
+        ("the terrain pool: 8 fixed terrains", "`terrains8_s0` − `pool19_s0`", d["pool"]),
     ]  # fmt: skip
-    lines = ["| change | compared | " + " | ".join(tasks) + " |", "|---|---|" + "---|" * 4]
+    lines = ["| change | compared | " + " | ".join(MOVED_TASKS) + " |", "|---|---|" + "---|" * 4]
     for name, what, diff in rows:
-        cells = " | ".join(f"{diff(t):+.1f}".replace("-", "−") for t in tasks)
+        cells = " | ".join(f"{x:+.1f}".replace("-", "−") for x in diff)
         lines.append(f"| {name} | {what} | {cells} |")
     return "\n".join(lines) + "\n"
+
+
+def moved_claims() -> list[tuple[str, Sequence[str]]]:
+    """The prose under "what moved the number", from :func:`moved_diffs`."""
+    d = moved_diffs()
+
+    def span(xs: Sequence[float]) -> list[str]:
+        a = sorted(abs(x) for x in xs)
+        return [f"{a[0]:.1f}", f"{a[-1]:.1f}"]
+
+    return [
+        ("its better seed is {} to {} points above the IPPO mean on every task, its other seed "
+         "{} to {} below, and the two LSTM seeds' mean is within {} points of",
+         [*span(d["lstm_s0"]), *span(d["lstm_s1"]), f"{max(map(abs, d['memory'])):.1f}"]),
+        ("the pool against 8 fixed terrains was worth {}–{} points; the centralised critic cost "
+         "{}–{}", [f"{x:.0f}" for x in (*sorted(map(abs, d["pool"]))[::3],
+                                         *sorted(map(abs, d["critic"]))[::3])]),
+    ]  # fmt: skip
 
 
 def learned_claims(runs: Sequence[Any]) -> list[tuple[str, Sequence[str]]]:
@@ -918,13 +950,26 @@ def learned_claims(runs: Sequence[Any]) -> list[tuple[str, Sequence[str]]]:
         c = compare_paired(of(bm, task), of(KEPT, task), LIMIT_S)
         assert c is not None
         est, lo, hi = c["median_ttf_diff_s"]
-        med = float(np.median([min(x["time_to_find_s"] or LIMIT_S, LIMIT_S)
-                               for x in of(bm, task)]))  # fmt: skip
+        ttf = [x["time_to_find_s"] for x in of(bm, task)]  # a find at 0 s is 0, not a miss
+        med = float(np.median([LIMIT_S if t is None else min(t, LIMIT_S) for t in ttf]))
         return [f"{-est:.0f}", f"{-hi:.0f}", f"{-lo:.0f}", f"{-100 * est / med:.0f}", f"{med:.0f}"]
 
     seeds = [100 * rate(of(p, "unseen-terrain")) for p in ippo]
     lstm = [f"ppo:training/checkpoints/anysize/lstm_s{i}" for i in range(2)]
     lstm_gaps = [abs(rate(of(lstm[0], t)) - rate(of(lstm[1], t))) for t in TASKS if of(lstm[0], t)]
+    def short_claims() -> list[tuple[str, Sequence[str]]]:
+        """The "In short" paragraph: the gaps at 19 robots, the median's gain, the losses at
+        10 and 6, the other LSTM seed's gap."""
+        at19 = ("paper-19", "unseen-terrain", "real-terrain")
+        gaps = [abs(rate(of(KEPT, t)) - rate(of(bm, t))) for t in at19]
+        gains = [int(sooner(t)[3]) for t in at19]
+        return [
+            ("on a real DEM (within {} points, no paired difference", [pct(max(gaps))]),
+            ("finds the person {}–{} % sooner at the median", [str(min(gains)), str(max(gains))]),
+            ("and at 6 ({} points)", [pct(rate(of(bm, "team-6")) - rate(of(KEPT, "team-6")), 0)]),
+            ("the other one is {}–{} points", [pct(min(lstm_gaps), 0), pct(max(lstm_gaps), 0)]),
+        ]  # fmt: skip
+
     best = max(runs, key=lambda run: run.best["found"])
     return [
         (f"the check kept by the rule is `{best.path.name}`'s at {{}} M agent-steps ({{}} of 288",
@@ -943,7 +988,9 @@ def learned_claims(runs: Sequence[Any]) -> list[tuple[str, Sequence[str]]]:
         ("`team-6` {} % against {} % ({} / {}, p = {})", paired("team-6")),
         ("IPPO's three seeds on `unseen-terrain` lie {} points apart ({} % to {} %)",
          [f"{max(seeds) - min(seeds):.1f}", f"{min(seeds):.1f}", f"{max(seeds):.1f}"]),
+        *short_claims(),
     ]  # fmt: skip
+
 
 
 PAGES: dict[str, Callable[[str], list[str]]] = {
