@@ -957,6 +957,7 @@ def learned_claims(runs: Sequence[Any]) -> list[tuple[str, Sequence[str]]]:
     seeds = [100 * rate(of(p, "unseen-terrain")) for p in ippo]
     lstm = [f"ppo:training/checkpoints/anysize/lstm_s{i}" for i in range(2)]
     lstm_gaps = [abs(rate(of(lstm[0], t)) - rate(of(lstm[1], t))) for t in TASKS if of(lstm[0], t)]
+
     def short_claims() -> list[tuple[str, Sequence[str]]]:
         """The "In short" paragraph: the gaps at 19 robots, the median's gain, the losses at
         10 and 6, the other LSTM seed's gap."""
@@ -990,7 +991,6 @@ def learned_claims(runs: Sequence[Any]) -> list[tuple[str, Sequence[str]]]:
          [f"{max(seeds) - min(seeds):.1f}", f"{min(seeds):.1f}", f"{max(seeds):.1f}"]),
         *short_claims(),
     ]  # fmt: skip
-
 
 
 PAGES: dict[str, Callable[[str], list[str]]] = {
