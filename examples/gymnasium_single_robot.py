@@ -12,10 +12,9 @@ from __future__ import annotations
 import gymnasium
 from gymnasium.utils.env_checker import check_env
 
-ENV_ID = "wisar_env/SingleRobot-v0"
+import wisar_env  # noqa: F401  (registers the package's Gymnasium ids)
 
-if ENV_ID not in gymnasium.registry:
-    gymnasium.register(ENV_ID, entry_point="training.single_agent:SingleAgentView")
+ENV_ID = "wisar_env/SingleRobot-v0"
 
 
 def main() -> float:

@@ -136,6 +136,15 @@ def test_wheel_install_runs_the_evaluator(venv: Path, tmp_path: Path) -> None:
         cwd=tmp_path,
     )
     assert source.split() == ["training.policy", "PPOPolicy", "x"]
+    made = _run(
+        venv,
+        "python",
+        "-c",
+        "import gymnasium; e = gymnasium.make('wisar_env:wisar_env/SingleRobot-v0', spec='tiny'); "
+        "print(e.reset(seed=0)[0].shape == e.observation_space.shape)",
+        cwd=tmp_path,
+    )
+    assert made.split()[-1] == "True"
     out = tmp_path / "eval"
     _run(
         venv,

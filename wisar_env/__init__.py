@@ -18,12 +18,14 @@ from __future__ import annotations
 from wisar_env import _moved
 from wisar_env.config import EnvConfig
 from wisar_env.env import env, parallel_env, raw_env
+from wisar_env.gym_ids import register_ids
 from wisar_env.scenarios import SCENARIOS, make_config, register_scenario
 from wisar_env.vector import VectorEnv, vector_env
 
 __version__ = "0.1.0"
 
 _moved.install()  # the old paths of moved modules, with a DeprecationWarning
+register_ids()  # gymnasium.make("wisar_env/SingleRobot-v0") in user code
 
 __all__ = [
     "SCENARIOS",

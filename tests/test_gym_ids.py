@@ -1,0 +1,55 @@
+"""The package's Gymnasium ids work in user code: registered by ``import wisar_env``, or by
+naming the module in the id, each in a fresh interpreter (nothing registered before)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+MADE = (
+    "import sys, gymnasium\n"
+    "e = gymnasium.make({id!r}, spec='tiny', others='same')\n"
+    "from gymnasium.utils.env_checker import check_env\n"
+    "check_env(e.unwrapped)\n"
+    "obs, info = e.reset(seed=0)\n"
+    "obs, r, term, trunc, info = e.step(e.action_space.sample())\n"
+    "print(obs.shape == e.observation_space.shape, type(e.unwrapped).__name__,\n"
+    "      'torch' in sys.modules)\n"
+)
+
+
+def _fresh(code: str) -> list[str]:
+    env = os.environ | {"PYTHONPATH": str(ROOT)}
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                          cwd=ROOT, check=False)  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    return done.stdout.split()
+
+
+@pytest.mark.parametrize(
+    ("prelude", "env_id"),
+    [
+        ("import wisar_env\n", "wisar_env/SingleRobot-v0"),
+        ("", "wisar_env:wisar_env/SingleRobot-v0"),
+    ],
+    ids=["import-first", "module-in-the-id"],
+)
+def test_gymnasium_make_works_in_user_code(prelude: str, env_id: str) -> None:
+    assert _fresh(prelude + MADE.format(id=env_id)) == ["True", "SingleAgentView", "False"]
+
+
+def test_importing_registers_once_and_imports_nothing_of_training() -> None:
+    out = _fresh(
+        "import sys, gymnasium, wisar_env\n"
+        "from wisar_env.gym_ids import IDS, register_ids\n"
+        "register_ids()\n"
+        "print(sorted(IDS) == sorted(k for k in gymnasium.registry if k.startswith('wisar_env/')),"
+        " any(m == 'training' or m.startswith('training.') for m in sys.modules))\n"
+    )
+    assert out == ["True", "False"]
