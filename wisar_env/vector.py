@@ -443,12 +443,24 @@ class VectorEnv:
         as ``final_*``, then write their new episodes' first ones in their place."""
         infos["final_observation"] = obs.copy()
         infos["final_info"] = {k: v.copy() for k, v in infos.items() if k != "final_observation"}
-        fresh = self._fresh(idx)
         self.final_state = self.shell.state
-        self.shell.put(idx, fresh)
+        fresh = self.restart(idx)
         obs[idx] = self.shell.observe(fresh)
         for k, v in self.shell.infos(fresh).items():
             infos[k][idx] = v
+
+    def restart(self, idx: NDArray[np.intp]) -> SimState:
+        """Start the next episodes of the searches ``idx`` in their place (what an auto-reset
+        does; a shell with its own reset convention, such as TorchRL's, calls it directly).
+
+        Returns:
+            The new episodes' first states (the rows ``idx`` of :attr:`state` now).
+        """
+        if self.shell.state is None:
+            raise RuntimeError("restart() called before reset()")
+        fresh = self._fresh(np.asarray(idx, dtype=np.intp))
+        self.shell.put(idx, fresh)
+        return fresh
 
     def _fresh(self, idx: NDArray[np.intp]) -> SimState:
         """The first states of the next episodes of the searches ``idx``.
