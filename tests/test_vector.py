@@ -112,6 +112,28 @@ def test_auto_resets_are_the_child_seeds_episodes() -> None:
     assert checked >= 6 and (episodes >= 3).all()
 
 
+def test_restart_starts_the_next_episodes_in_place() -> None:
+    """``restart(idx)`` (TorchRL's reset of the ended searches) starts their next child-seed
+    episodes and leaves the others as they are; before a reset it is refused."""
+    from wisar_env.core.step import reset as core_reset
+
+    venv = vector_env(3, "tiny", seed=4)
+    with pytest.raises(RuntimeError, match="before reset"):
+        venv.restart(np.array([0]))
+    venv.reset()
+    venv.step(np.zeros((3, venv.n_agents, 2)))
+    before = venv.state
+    fresh = venv.restart(np.array([2]))
+    after = venv.state
+    assert before is not None and after is not None
+    want = core_reset(venv.params, [np.random.SeedSequence(np.random.SeedSequence(4).entropy,
+                                                           spawn_key=(2, 1))])  # fmt: skip
+    np.testing.assert_array_equal(fresh.robots_m, want.robots_m)
+    np.testing.assert_array_equal(after.robots_m[2], want.robots_m[0])
+    np.testing.assert_array_equal(after.robots_m[:2], before.robots_m[:2])
+    assert after.t_s[2] == 600.0 and (after.t_s[:2] > 600.0).all()
+
+
 def test_actions_are_validated() -> None:
     venv = vector_env(2, "tiny", seed=0)
     with pytest.raises(RuntimeError, match="reset"):
