@@ -1,8 +1,10 @@
 """The native batched TorchRL env (``wisar_env.torchrl.WisarEnv``): TorchRL's own spec checker,
-its rollouts and collector, and the numbers of the vector env it drives, step for step.
+its rollouts and collector, and the numbers of the vector env it drives, step for step; the
+BenchMARL tasks on it (``training.benchmarl_task``).
 
-Needs the ``torchrl`` extra; ``.ci/stacks torchrl`` runs these (``-m slow -k torchrl``) in a
-venv of their own, where a missing TorchRL fails them (``WISAR_REQUIRE_STACKS``)."""
+Needs the ``torchrl`` (or ``benchmarl``) extra; ``.ci/stacks`` runs these (``-m slow -k
+torchrl`` / ``-k benchmarl``) in the stacks' venvs, where a missing stack fails them
+(``WISAR_REQUIRE_STACKS``)."""
 
 from __future__ import annotations
 
@@ -102,3 +104,27 @@ def test_torchrl_seed_and_bad_input(trl) -> None:
     td[trl.GROUP, "action"] = torch.full((2, 4, 2), float("nan"))
     with pytest.raises(ValueError, match="robot_0 is invalid: non-finite"):
         env.step(td)
+
+
+def test_benchmarl_tasks_are_the_registrys_grid_tasks(trl) -> None:
+    if "benchmarl" in os.environ.get("WISAR_REQUIRE_STACKS", "").split(","):
+        importlib.import_module("benchmarl")
+    else:
+        pytest.importorskip("benchmarl", reason='needs the extra: pip install -e ".[benchmarl]"')
+    from baselines.evaluation.benchmark import TASKS
+    from training.benchmarl_task import WisarTask
+
+    grid = sorted(t.name for t in TASKS.values() if not t.episodes_file)
+    assert sorted(m.name.lower().replace("_", "-") for m in WisarTask) == grid
+    task = WisarTask.UNSEEN_TERRAIN.get_task({"time_limit_s": 600.0})
+    env = task.get_env_fun(num_envs=2, continuous_actions=True, seed=3, device="cpu")()
+    assert env.batch_size == (2,)
+    assert env.config.robots.n_robots == 19 and env.config.terrain.terrain_seeds == tuple(
+        range(300, 310)
+    )
+    assert task.group_map(env) == {trl.GROUP: [f"robot_{i}" for i in range(19)]}
+    assert task.max_steps(env) == env.config.max_steps
+    assert set(task.state_spec(env).keys()) == {"state"}
+    assert task.action_spec(env)[trl.GROUP, "action"].shape == (19, 2)
+    discrete = task.get_env_fun(num_envs=1, continuous_actions=False, seed=0, device="cpu")()
+    assert discrete.discrete
