@@ -155,6 +155,8 @@ CROSS_FIELD_ERRORS = [
       "grid_shape would be ignored"]),
     ({"heightmap": HeightMap.flat((65, 65), 10.0), "cell_size_m": 3.0},
      [r"cell_size_m=3\.0 is invalid with heightmap \(shape \(65, 65\), cell size 10 m\)"]),
+    ({"obstacle_centers_m": ()},
+     [r"obstacle_centers_m / obstacle_radii_m are invalid together: 0 centres but \d+ radii"]),
     ({"target_detection_radius_m": 2.0},
      ["target_detection_radius_m=2", "clue_detection_radius_m=3"]),
 ]  # fmt: skip

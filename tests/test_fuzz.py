@@ -33,6 +33,7 @@ BAD_VALUES: dict[str, Any] = {
     "bool": True,
     "wrong length": [1.0, 2.0, 3.0],
     "dict": {},
+    "empty": (),
 }
 
 CASE_SECONDS = 8

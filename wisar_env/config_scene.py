@@ -249,8 +249,8 @@ class LayoutConfig:
                             lo_open=True)  # fmt: skip
         if len(radii) != n:
             raise ValueError(
-                f"obstacle_radii_m is invalid: needs one radius per obstacle centre ({n}), "
-                f"got {len(radii)}"
+                f"obstacle_centers_m / obstacle_radii_m are invalid together: {n} centres but "
+                f"{len(radii)} radii (one radius per centre: change both, and obstacle_known)"
             )
         known_in = self.obstacle_known
         bad_known = isinstance(known_in, str | bytes | dict | set) or not hasattr(
