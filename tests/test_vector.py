@@ -112,6 +112,14 @@ def test_auto_resets_are_the_child_seeds_episodes() -> None:
     assert checked >= 6 and (episodes >= 3).all()
 
 
+def test_the_autoreset_mode_is_declared_gymnasiums_way() -> None:
+    """SAME_STEP: the step that ends a search returns the next episode's first observation,
+    the ended one's last in ``final_observation`` (what the test above checks)."""
+    from gymnasium.vector import AutoresetMode
+
+    assert vector_env(1, "tiny").metadata["autoreset_mode"] is AutoresetMode.SAME_STEP
+
+
 def test_restart_starts_the_next_episodes_in_place() -> None:
     """``restart(idx)`` (TorchRL's reset of the ended searches) starts their next child-seed
     episodes and leaves the others as they are; before a reset it is refused."""

@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 from gymnasium import spaces
+from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 
 from wisar_env._jit import set_threads
@@ -307,6 +308,9 @@ class VectorEnv:
     docstring), on a :class:`BatchShell`.
 
     Attributes:
+        metadata: ``autoreset_mode`` is Gymnasium 1.x's ``AutoresetMode.SAME_STEP``: a search
+            that ends returns its next episode's first observation in the same step, the last
+            one in ``infos["final_observation"]``.
         num_envs: ``B``.
         n_agents: Robots per search.
         config: The scenario.
@@ -320,6 +324,8 @@ class VectorEnv:
             :meth:`step` (1 by default; ``None`` at construction: every core). The results
             do not depend on it (tested); batches under 8 searches use one thread.
     """
+
+    metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.SAME_STEP}  # noqa: RUF012
 
     def __init__(
         self, num_envs: int, scenario: str | EnvConfig = "paper_example", *,
