@@ -25,6 +25,7 @@ nav:
   - Architecture: architecture.md
   - Extending it: extending.md
   - Testing: testing.md
+  - Releasing: releasing.md
   - API:
       - Public names: api.md
       - wisar_env: reference/wisar_env.md

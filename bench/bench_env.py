@@ -1,4 +1,4 @@
-"""Env steps per second: ``wisar_v0`` (paper_example, 19 robots) vs MPE2 ``simple_spread``
+"""Env steps per second: ``wisar_v1`` (paper_example, 19 robots) vs MPE2 ``simple_spread``
 with N = 19, measured in the same run on one core.
 
 Both envs get uniformly random actions drawn up front with numpy (the policy's cost is not
@@ -53,7 +53,7 @@ def bench_wisar(steps: int, scenario: str, action_type: str) -> dict[str, Any]:
     _run(env, actions, min(200, steps), seed=1)  # warm-up (terrain cache, imports)
     secs, eps = _run(env, actions, steps, seed=0)
     return {
-        "env": f"wisar_v0/{scenario}/{action_type}",
+        "env": f"wisar_v1/{scenario}/{action_type}",
         "agents": n,
         "steps": steps,
         "episodes": eps,

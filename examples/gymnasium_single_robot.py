@@ -1,4 +1,4 @@
-"""One robot of ``wisar_v0`` as a Gymnasium env, made with ``gymnasium.make``.
+"""One robot of ``wisar_v1`` as a Gymnasium env, made with ``gymnasium.make``.
 
 The other robots follow a fixed rule (``others="zero"``: they stay; ``"same"``: they copy the
 controlled robot's action); the reward is the shared team reward. Any single-agent library

@@ -1,4 +1,4 @@
-"""RLlib multi-agent PPO on ``wisar_v0`` with one policy shared by every robot.
+"""RLlib multi-agent PPO on ``wisar_v1`` with one policy shared by every robot.
 
 RLlib's ``ParallelPettingZooEnv`` wraps the PettingZoo parallel env as it is; every agent id
 maps to the one policy ``"shared"`` (parameter sharing, as in ``wisar-train``). Env runners
@@ -46,10 +46,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         ray.init(address=args.address)
     else:
         ray.init(num_cpus=max(2, args.env_runners + 1), include_dashboard=False)
-    register_env("wisar_v0", make_env)
+    register_env("wisar_v1", make_env)
     config = (
         PPOConfig()
-        .environment("wisar_v0", env_config={"scenario": args.scenario, "time_limit_s": 600.0})
+        .environment("wisar_v1", env_config={"scenario": args.scenario, "time_limit_s": 600.0})
         .multi_agent(
             policies={"shared"},
             policy_mapping_fn=lambda agent_id, episode, **kwargs: "shared",

@@ -1,4 +1,4 @@
-"""A TorchRL rollout of ``wisar_v0`` through ``PettingZooWrapper``.
+"""A TorchRL rollout of ``wisar_v1`` through ``PettingZooWrapper``.
 
 TorchRL groups agents with the same spaces; all robots share one group (``"robot"``), so the
 rollout's tensors carry a leading agent dimension: ``("robot", "observation")`` has shape

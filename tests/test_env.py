@@ -64,7 +64,11 @@ def test_aec_api() -> None:
 
 def test_metadata_agents_and_spaces() -> None:
     env = wisar_env.parallel_env("tiny")
-    assert env.metadata["name"] == "wisar_v0"
+    assert env.metadata["name"] == "wisar_v1"
+    from wisar_env import wisar_v1
+
+    assert wisar_v1.parallel_env is wisar_env.parallel_env
+    assert wisar_v1.raw_env is wisar_env.raw_env
     assert env.metadata["render_modes"] == ["human", "rgb_array"]
     assert env.possible_agents == ["robot_0", "robot_1", "robot_2", "robot_3"]
     assert env.observation_space("robot_2") is env.observation_space("robot_2")
@@ -78,7 +82,7 @@ def test_metadata_agents_and_spaces() -> None:
         covered[s] += 1
     assert (covered == 1).all()
     assert wisar_env.raw_env is type(env)
-    assert wisar_env.__version__ == "0.1.0"
+    assert wisar_env.__version__ == "0.2.0"
 
 
 def test_observation_size_independent_of_rays() -> None:

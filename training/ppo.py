@@ -1,4 +1,4 @@
-"""Train PPO with parameter sharing on ``wisar_v0`` (console script ``wisar-train``).
+"""Train PPO with parameter sharing on ``wisar_v1`` (console script ``wisar-train``).
 
 Every robot of every env copy is one SB3 sub-environment (one shared network). Settings come
 from a TOML file (``--config``, default ``training/configs/default.toml``) with four tables:

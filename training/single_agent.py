@@ -1,4 +1,4 @@
-"""A Gymnasium single-agent view of ``wisar_v0`` (for SB3's ``check_env`` and quick baselines).
+"""A Gymnasium single-agent view of ``wisar_v1`` (for SB3's ``check_env`` and quick baselines).
 
 The view controls one robot; the others follow a fixed rule: ``"zero"`` (stay in place) or
 ``"same"`` (copy the controlled robot's action). Observation, action space and reward are

@@ -22,7 +22,7 @@ from wisar_env.gym_ids import register_ids
 from wisar_env.scenarios import SCENARIOS, make_config, register_scenario
 from wisar_env.vector import VectorEnv, vector_env
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 _moved.install()  # the old paths of moved modules, with a DeprecationWarning
 register_ids()  # gymnasium.make("wisar_env/SingleRobot-v0") in user code

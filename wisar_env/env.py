@@ -1,4 +1,4 @@
-"""The PettingZoo ParallelEnv ``wisar_v0``: the batch shell at ``B = 1`` with dicts per agent.
+"""The PettingZoo ParallelEnv ``wisar_v1``: the batch shell at ``B = 1`` with dicts per agent.
 
 :class:`WisarEnv` is :class:`~wisar_env.vector.BatchShell` (the one code that drives the core,
 :mod:`wisar_env.core`) for one search, through :class:`~wisar_env.world.World` (``env.world``,
@@ -53,7 +53,12 @@ config field by name (e.g. ``n_robots=5, n_rays=16, time_limit_s=3600, heightmap
 ``reset(seed, options)`` accepts ``options={"target_speed_mps": v, "target_heading_rad": a,
 "robots_m": (n, 2) start positions}`` (other keys are ignored).
 
-**Version history.** ``wisar_v0`` (0.1.0): first release.
+**Version history** (the name is bumped when the same seed and actions no longer give the same
+episode; ``wisar_env.wisar_v1`` is this version's module, as PettingZoo's ``pistonball_v6``):
+
+* ``wisar_v1`` (0.2.0): the compiled batched core, the person's slope over 40 m, a stopped
+  control point held for one update, the new seed streams and deployment (CHANGELOG 0.2.0);
+* ``wisar_v0`` (0.1.0): first release.
 """
 
 from __future__ import annotations
@@ -80,7 +85,7 @@ __all__ = ["WisarEnv", "env", "parallel_env", "raw_env"]
 
 
 class WisarEnv(ParallelEnv[str, NDArray[np.float32], Any]):
-    """``wisar_v0`` parallel env (see the module docstring for spaces, rewards, arguments).
+    """``wisar_v1`` parallel env (see the module docstring for spaces, rewards, arguments).
 
     Attributes:
         config: The frozen scenario configuration.
@@ -94,7 +99,7 @@ class WisarEnv(ParallelEnv[str, NDArray[np.float32], Any]):
     """
 
     metadata: ClassVar[dict[str, Any]] = {
-        "name": "wisar_v0",
+        "name": "wisar_v1",
         "render_modes": ["human", "rgb_array"],
         "render_fps": 10,
         "is_parallelizable": True,
