@@ -140,12 +140,14 @@ def render() -> str:
         "|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     survivors: list[str] = []
+    ran = 0
     for module in table:
         wd = WORK / module.replace("/", "_")
         name = f"`wisar_env/{module}.py`"
         if not (wd / "minutes.txt").exists():
             rows.append(f"| {name} | not run | | | | | | |")
             continue
+        ran += 1
         mine = {k: v for k, v in results(wd).items() if v != "not checked"}
         counts = Counter(mine.values())
         tried = len(mine)
@@ -175,7 +177,16 @@ def render() -> str:
             "",
             "## Mutants not killed",
             "",
-            *(survivors or ["none"]),
+            *(
+                survivors
+                or [
+                    "none"
+                    if ran
+                    else "No module was run in the checkout that wrote this report, so it "
+                    "lists none; the scores measured so far, with their dates and "
+                    "commits, are in [testing.md](testing.md#mutation-testing)."
+                ]
+            ),
             "",
         ]
     )

@@ -89,13 +89,9 @@ def test_rllib_shared_policy() -> None:
 def test_torchrl_rollout() -> None:
     _stack("torchrl", "torchrl")
     rollout = _main("torchrl_rollout")(["--steps", "70"])  # tiny: 60 steps an episode at most
-    assert tuple(rollout["robot", "observation"].shape[:2]) == (70, 4)
-    info = rollout["next", "robot", "info"]  # every step's infos, in reset's spec
-    assert sorted(info.keys()) == [
-        "clues_found", "coverage_share", "found", "prediction_version", "time_s"
-    ]  # fmt: skip
-    assert int(rollout["next", "done"].sum()) >= 1  # ran on past an episode's end
-    assert (info["time_s"] >= 600.0).all()  # tiny's head start: the search's clock
+    assert tuple(rollout["agents", "observation"].shape[:3]) == (4, 70, 4)  # B, steps, robots
+    assert int(rollout["next", "done"].sum()) >= 4  # every search ran on past an episode's end
+    assert (rollout["next", "time_s"] >= 600.0).all()  # tiny's head start: the search's clock
 
 
 @pytest.mark.slow
