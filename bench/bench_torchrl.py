@@ -6,7 +6,8 @@ actions, on one core (``OMP/MKL_NUM_THREADS=1``, one torch thread):
 * ``raw core``: ``wisar_env.vector_env(B).step`` with the actions drawn up front (numpy);
 * ``WisarEnv.rollout``: TorchRL's own loop, random actions from the action spec;
 * ``collector``: TorchRL's collector (``Collector``, ``SyncDataCollector`` before 0.15) with
-  no policy (random actions), ``frames_per_batch = B x steps``.
+  no policy (random actions), ``frames_per_batch = B x steps``, as BenchMARL makes it (each
+  batch handed out as a copy) and with ``return_same_td=True`` (no copy).
 
 Each figure is agent-steps a second (searches x robots x steps over the wall time, the first
 batch not timed). Needs the ``torchrl`` extra.
@@ -56,12 +57,13 @@ def rollout(b: int, steps: int) -> float:
     return b * env.n_agents * steps / (time.perf_counter() - t0)
 
 
-def collector(b: int, steps: int) -> float:
+def collector(b: int, steps: int, same_td: bool = False) -> float:
     from torchrl import collectors
 
     make = getattr(collectors, "Collector", None) or collectors.SyncDataCollector
     env = WisarEnv(num_envs=b, scenario="paper_example", seed=0)
-    coll = make(env, None, frames_per_batch=b * steps, total_frames=3 * b * steps)
+    coll = make(env, None, frames_per_batch=b * steps, total_frames=3 * b * steps,
+                return_same_td=same_td)  # fmt: skip
     it = iter(coll)
     next(it)  # the first batch (its reset) is not timed
     t0 = time.perf_counter()
@@ -80,9 +82,13 @@ def main(argv: list[str] | None = None) -> None:
     b, steps = args.num_envs, args.steps
     rows = [("raw core (`vector_env.step`)", raw_core(b, steps)),
             ("`WisarEnv.rollout`", rollout(b, steps)),
-            ("TorchRL collector", collector(b, steps))]  # fmt: skip
+            ("TorchRL collector (as BenchMARL makes it)", collector(b, steps)),
+            ("TorchRL collector, `return_same_td=True`", collector(b, steps, True))]  # fmt: skip
     base = rows[0][1]
-    print(f"# paper_example, B = {b}, {steps} steps, 19 robots, one thread")
+    import torchrl
+
+    print(f"# paper_example, B = {b}, {steps} steps, 19 robots, one thread, torchrl "
+          f"{torchrl.__version__}, torch {torch.__version__}")  # fmt: skip
     print("| route | agent-steps/s | of the raw core |\n|---|---|---|")
     for name, rate in rows:
         print(f"| {name} | {rate:,.0f} | {rate / base:.2f}x |")

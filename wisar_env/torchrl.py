@@ -69,6 +69,7 @@ class WisarEnv(EnvBase):
     ) -> None:  # fmt: skip
         self.venv = VectorEnv(num_envs, scenario, seed=seed, num_threads=num_threads, **overrides)
         self._next_seed: int | None = None  # set_seed's, for the next full reset
+        self._last: tuple[np.ndarray, np.ndarray] | None = None  # the last observations, states
         super().__init__(batch_size=torch.Size([num_envs]), device=device)
         self.n_agents = self.venv.n_agents
         self.discrete = self.venv.config.robots.action_type == "discrete"
@@ -123,28 +124,34 @@ class WisarEnv(EnvBase):
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs: Any) -> TensorDictBase:
         mask = None if tensordict is None else tensordict.get("_reset", None)
-        if mask is None or self.venv.state is None:
+        shell = self.venv.shell
+        if mask is None or self.venv.state is None or self._last is None:
             self.venv.reset(seed=self._next_seed)
             self._next_seed = None
+            self._last = (shell.observe(), shell.team_states())
         else:
             idx = np.flatnonzero(mask.reshape(-1).cpu().numpy())
-            if idx.size:
-                self.venv.restart(idx)
+            if idx.size:  # only the searches reset are observed (TorchRL keeps the others')
+                fresh = self.venv.restart(idx)
+                obs, team = self._last[0].copy(), self._last[1].copy()  # the step's are TorchRL's
+                obs[idx], team[idx] = shell.observe(fresh), shell.team_states(fresh)
+                self._last = (obs, team)
         state = self.venv.state
         assert state is not None
         flags = np.zeros(self.batch_size[0], dtype=bool)
-        return self._out(self.venv.shell.observe(), state, flags, flags, None)
+        return self._out(*self._last, state, flags, flags, None)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         act = tensordict.get((GROUP, "action")).detach().cpu().numpy()
         out = self.venv.shell.step(self.venv.velocities(act))
         state = self.venv.state
         assert state is not None and out.observations is not None
-        return self._out(out.observations, state, out.terminated, out.truncated, out.rewards)
+        self._last = (out.observations, self.venv.shell.team_states(state))
+        return self._out(*self._last, state, out.terminated, out.truncated, out.rewards)
 
-    def _out(self, obs: np.ndarray, state: Any, terminated: np.ndarray, truncated: np.ndarray,
-             rewards: np.ndarray | None) -> TensorDict:  # fmt: skip
-        """The tensordict of a reset (``rewards`` None) or a step."""
+    def _out(self, obs: np.ndarray, team: np.ndarray, state: Any, terminated: np.ndarray,
+             truncated: np.ndarray, rewards: np.ndarray | None) -> TensorDict:  # fmt: skip
+        """The tensordict of a reset (``rewards`` None) or a step (``team``: the team states)."""
         b, dev = self.batch_size, self.device
 
         def t(x: np.ndarray, dtype: torch.dtype) -> torch.Tensor:
@@ -157,7 +164,7 @@ class WisarEnv(EnvBase):
         return TensorDict(
             {
                 GROUP: TensorDict(agents, batch_size=(*b, self.n_agents), device=dev),
-                "state": t(self.venv.shell.team_states(state), torch.float32),
+                "state": t(team, torch.float32),
                 "found": t(state.found[:, None], torch.bool),
                 "time_s": t(state.t_s[:, None], torch.float64),
                 "done": t(done[:, None], torch.bool),
