@@ -580,13 +580,20 @@ def check_readme(text: str) -> list[str]:
     ]
     sec6 = [r["found_at_s"] for r in episodes("sec6") if r["found"]]
     six = [of_policy("robots6", "basic_motion"), of_policy("ppo6_8M", PPO_8M)]
-    t19 = [source_records(("team19_test", p, 19)) for p in ("basic_motion", TEAM19)]
-    t19_pair = discordant(("team19_test", "basic_motion", 19), ("team19_test", TEAM19, 19))
+    kept_recs = [r for r in episodes("from_strategy_test") if "skipped" not in r]
+    kept = [[r for r in kept_recs if (r["policy"], r["task"]) == (p, "unseen-terrain")]
+            for p in ("basic_motion", KEPT_NEW)]  # fmt: skip
+    kept_c = compare_paired(results(kept[0]), results(kept[1]), LIMIT_S)
+    assert kept_c is not None
+    kept_pair = [str(kept_c["only_reference"]), str(kept_c["only_this"]),
+                 f"{kept_c['mcnemar_p']:.2g}"]  # fmt: skip
 
     def rate_ci(recs: Sequence[dict[str, Any]]) -> list[str]:
         return [pct(rate(recs)), ci(sum(r["found"] for r in recs), len(recs))]
 
     claims = [
+        ("| basic motion strategy, the default 16 rays (what `make demo` prints) | {} % found "
+         "(95 % CI {})", rate_ci(of_policy("policies", "basic_motion"))),
         ("| basic motion strategy, 40 rays | {} % found (95 % CI {})", rate_ci(vb["basic_motion"])),
         ("| non-probabilistic random circles (§V-B) | {} % ({})", rate_ci(vb["nonprobabilistic"])),
         ("flat, {} % on three scenarios", [f"{math.floor(min(rays))}–{math.ceil(max(rays))}"]),
@@ -596,11 +603,11 @@ def check_readme(text: str) -> list[str]:
         ("| {} % ({}) vs {} % ({}); on the same episodes", [*rate_ci(six[0]), *rate_ci(six[1])]),
         ("{} found by basic motion alone vs {} by PPO alone (McNemar p = {})",
          list(discordant(("robots6", "basic_motion"), ("ppo6_8M", PPO_8M)).values())),
-        ("[docs/training.md](docs/training.md)) | {} % ({}) vs {} % ({}); on the same episodes {} "
-         "found by basic motion alone vs {} by PPO alone (McNemar p = {}); median time to find "
-         "{} s vs {} s", [*rate_ci(t19[0]), *rate_ci(t19[1]), *t19_pair.values(),
-                          *(f"{np.median([r['time_to_find_s'] for r in rs if r['found']]):.0f}"
-                            for rs in t19)]),
+        ("[docs/learned_teams.md](docs/learned_teams.md)) | {} % ({}) vs {} % ({}); on the same "
+         "episodes {} found by basic motion alone vs {} by the team alone (McNemar p = {}); "
+         "median time to find {} s vs {} s",
+         [*rate_ci(kept[0]), *rate_ci(kept[1]), *kept_pair,
+          *(f"{np.median([r['time_to_find_s'] for r in rs if r['found']]):.0f}" for rs in kept)]),
     ]  # fmt: skip
     return check_claims("README.md", text, claims)
 
@@ -1143,7 +1150,7 @@ def _altered(text: str, old: str, new: str) -> str:
          ["training.md", "row 'ppo:training/checkpoints/team19'", "success", "'65.4 %'"]),
         ("docs/results.md", "| 16 | 261 | 1012 | 2089 |", "| 16 | 261 | 1013 | 2089 |",
          ["results.md", "row 'basic_motion'", "50 %", "'1013'", "'1012'"]),
-        ("README.md", "(McNemar p = 0.0023)", "(McNemar p = 0.0024)", ["README.md", "'0.0024'"]),
+        ("README.md", "767 s vs 787 s", "767 s vs 788 s", ["README.md", "'788'", "'787'"]),
         ("README.md", "79.0 % (75.2–82.3)", "79.0 % (75.2–82.4)", ["README.md", "'75.2–82.4'"]),
     ],
 )  # fmt: skip
