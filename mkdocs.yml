@@ -25,6 +25,8 @@ nav:
   - Architecture: architecture.md
   - Extending it: extending.md
   - Testing: testing.md
+  - Reliability: reliability.md
+  - Mutation report: mutation_report.md
   - Releasing: releasing.md
   - API:
       - Public names: api.md

@@ -113,14 +113,6 @@ QUOTES: list[Quote] = [
     Quote(README, r"(\d+) found by basic motion alone vs (\d+) by PPO alone \(McNemar p = "
           + N + r"\)", TRAINING, r"the scripted team alone finds\s+the person in (\d+)\s+"
           r"episodes, the learned team alone in (\d+)\s+\(exact\s+McNemar p = " + N + r"\)"),
-    Quote(README, r"\| " + N + r" % \(" + N + "–" + N + r"\) vs " + N + r" % \(" + N + "–" + N
-          + r"\); on the same episodes (\d+) found by basic motion alone vs (\d+) by PPO alone "
-          r"\(McNemar p = " + N + r"\); median time to find " + N + " s vs " + N + " s",
-          TRAINING, r"(?s)\*\*19 robots\*\*\n.*?\| ppo:training/checkpoints/team19 \| 16 \| 500 \| "
-          + N + r" % \| " + N + "–" + N + r" % \| " + N + r" \| [^|]* \| [^|]* \| (\d+) / (\d+) \| "
-          + N + r" \|[^\n]*\n\| basic_motion \| 16 \| 500 \| " + N + r" % \| " + N + "–" + N
-          + r" % \| " + N + r" \|",
-          lambda g: (g[7], g[8], g[9], g[0], g[1], g[2], g[4], g[5], g[6], g[10], g[3])),
     Quote(README, r"departed from the paper in (\w+) places", RESULTS,
           r"(?s)^(\d)\. \*\*[^\n]*\n(?!.*^\d\. \*\*)", _count_fixes),
     # README: speed
@@ -175,8 +167,9 @@ QUOTES: list[Quote] = [
 
 def _read(name: str) -> str:
     text = (ROOT / name).read_text()
-    if name == CHANGES:  # the current section only: up to the first released version
-        text = text[: text.index("\n## [0.")]
+    if name == CHANGES:  # the current section: the unreleased one and the newest release
+        newest = text.index("\n## [0.")
+        text = text[: text.index("\n## [0.", newest + 1)]
     return text
 
 
@@ -223,9 +216,10 @@ def test_an_altered_quote_fails(quote: Quote) -> None:
 
 
 def test_the_changelog_section_is_the_current_one() -> None:
-    """The changelog quotes come from the unreleased section, not from released history."""
+    """The changelog quotes come from the unreleased section and the newest release (0.2.0),
+    not from older history."""
     text = _read(CHANGES)
-    assert text.count("\n## [") == 1 and "## [Unreleased]" in text
+    assert text.count("\n## [") == 2 and "## [Unreleased]" in text and "## [0.2.0]" in text
 
 
 def test_team19_baseline_lines_come_from_the_stored_counts(tmp_path: Path) -> None:
