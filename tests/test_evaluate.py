@@ -327,7 +327,7 @@ def test_summary_pairs_each_policy_with_basic_motion(paired_run: Path) -> None:
         want = [stat(x) - stat(y), *np.quantile(d, [0.025, 0.975])]
         np.testing.assert_allclose(got[key], want, rtol=1e-12)
     md = (paired_run / "summary.md").read_text()
-    assert "vs basic_motion: found by it only / by this only | McNemar p |" in md
+    assert "vs basic_motion: found by basic_motion only / by this only | McNemar p |" in md
     med = got["median_ttf_diff_s"]
     cells = (f"| {only_ref} / {only_this} | {got['mcnemar_p']:.2g} | {med[0]:+.0f} "
              f"({med[1]:+.0f} to {med[2]:+.0f}) |")  # fmt: skip

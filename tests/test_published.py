@@ -1139,7 +1139,7 @@ def _altered(text: str, old: str, new: str) -> str:
         ("docs/training.md", "| 56.4 % | 52.0–60.7 % | 937 |", "| 56.4 % | 52.0–60.7 % | 938 |",
          ["training.md", "row 'PPO (final", "'938'", "'937'"]),
         ("docs/training.md", "| 81 / 63 | 0.16 |", "| 81 / 64 | 0.16 |",
-         ["training.md", "row 'PPO, 8 M", "found by it only", "'81 / 64'", "'81 / 63'"]),
+         ["training.md", "row 'PPO, 8 M", "found by basic_motion only", "'81 / 64'", "'81 / 63'"]),
         ("docs/results.md", "| 87 / 16 | 5.4e-13 |", "| 87 / 16 | 5.5e-13 |",
          ["results.md", "row 'nonprobabilistic", "McNemar p", "'5.5e-13'"]),
         ("docs/training.md", "McNemar p = 0.16)", "McNemar p = 0.17)",

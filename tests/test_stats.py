@@ -222,7 +222,7 @@ def test_protocol_test_table_pairs_each_policy_with_basic_motion() -> None:
         "basic_motion", 4, 1, 1
     )  # fmt: skip
     table = teams_markdown(rows, 1800.0)
-    assert table.count("vs basic_motion: found by it only / by this only") == 2
+    assert table.count("vs basic_motion: found by basic_motion only / by this only") == 2
     assert "| ppo:run/best | 16 | 4 | 50.0 % |" in table and "| 1 / 1 | 1 |" in table
     assert "paired" not in summarise_teams(records)[0]
 

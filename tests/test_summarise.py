@@ -57,7 +57,7 @@ def test_runs_made_apart_give_the_joint_summary(
     character for character (the paired columns included), from folders, ``episodes.json`` or
     gzip JSON lines."""
     want = body(runs["both"])
-    assert "vs basic_motion: found by it only / by this only" in want
+    assert "vs basic_motion: found by basic_motion only / by this only" in want
     lim = ["--time-limit-s", limit(runs["both"])]
     assert summary(capsys, runs["bm"], runs["random"], *lim) == want
     assert summary(capsys, runs["both"] / "episodes.json", *lim) == want
@@ -74,7 +74,7 @@ def test_filters_and_reference(runs: dict[str, Path], capsys: pytest.CaptureFixt
     only = summary(capsys, runs["both"], "--policy", "random", *lim)
     assert only == body(runs["random"])
     flipped = summary(capsys, runs["both"], "--reference", "random", *lim)
-    assert "vs random: found by it only" in flipped
+    assert "vs random: found by random only" in flipped
     assert "| random | " in flipped and "| — | — | — | — |" in flipped.split("| random |")[1]
 
 

@@ -244,9 +244,9 @@ def tests_markdown(
             seeds = [p for p in learned if _variant_of(p) == v and of(p, t)]
             if len(seeds) >= 2:
                 lines.append(_seeds_row(v, t, [of(p, t) for p in seeds], rate(of(reference, t))))
-    lines += ["", f"| task | {kept}: success | {reference} | found by it only / by "
+    lines += ["", f"| task | {kept}: success | {reference} | found by this only / by "
               f"{reference} only, McNemar p | median time to find, misses at {limit_s:.0f} s: "
-              f"it − {reference} (95 % CI), s |", "|---|---|---|---|---|"]  # fmt: skip
+              f"this − {reference} (95 % CI), s |", "|---|---|---|---|---|"]  # fmt: skip
     for t in tasks:
         mine, ref = of(kept, t), of(reference, t)
         c = compare_paired(ref, mine, limit_s) if mine and ref else None

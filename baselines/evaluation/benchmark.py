@@ -295,7 +295,7 @@ def leaderboard(records: Sequence[dict[str, Any]]) -> str:
             f"**{name}** ({TASKS[name].what})",
             "",
             "| policy | kind | episodes | success (95 % CI) | median time to find (s) "
-            "| vs basic_motion: found by it only / by basic_motion only, McNemar p |",
+            "| vs basic_motion: found by this only / by basic_motion only, McNemar p |",
             "|---|---|---|---|---|---|",
         ]
         for p in policies:

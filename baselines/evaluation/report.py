@@ -116,7 +116,7 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
     rule = "|---|---|---|---|---|---|---|---|"
     if refs:
         head += (
-            f" vs {refs[0]}: found by it only / by this only | McNemar p "
+            f" vs {refs[0]}: found by {refs[0]} only / by this only | McNemar p "
             "| Δ median time (s), 95 % CI | Δ mean time (s), 95 % CI |"
         )
         rule += "---|---|---|---|"
