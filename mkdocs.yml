@@ -43,9 +43,10 @@ exclude_docs: |
   package_graph.py
   cpu_paths.py
 validation:
-  # docs/ links into the repository (../training/*.py); tests/test_docs.py checks those exist
+  # a link to a file that is not a page fails `mkdocs build --strict` (name repository files
+  # as code spans, `training/teacher.py`; tests/test_docs.py checks those paths exist)
   links:
-    not_found: info
+    not_found: warn
     unrecognized_links: info
     anchors: warn
 markdown_extensions:

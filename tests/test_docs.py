@@ -171,6 +171,22 @@ def test_relative_links_resolve() -> None:
     assert not bad
 
 
+#: Repository paths the pages name as code that are gone on purpose (history) or templates.
+NAMED_BUT_GONE = {"baselines/ray_backend.py", "baselines/studies.py", "training/vec_env.py",
+                  "wisar_env/wisar_vN.py"}  # fmt: skip
+
+
+def test_repository_files_named_as_code_exist() -> None:
+    """A repository file a page names in a code span (``training/teacher.py``: the site has no
+    link to it) exists, unless it is listed as history or a template."""
+    pat = (r"`((?:training|baselines|wisar_env|examples|bench|tests|docs|\.ci)/[\w./-]+"
+           r"\.(?:py|toml|json|csv|md|sh|gz|png|txt))`")  # fmt: skip
+    bad = sorted({f"{p.relative_to(ROOT)}: {m}" for p in DOCS
+                  for m in re.findall(pat, p.read_text(encoding="utf-8"))
+                  if not (ROOT / m).exists() and m not in NAMED_BUT_GONE})  # fmt: skip
+    assert not bad, bad
+
+
 def test_mkdocs_build_strict(tmp_path: Path) -> None:
     pytest.importorskip("mkdocstrings", reason='needs the docs extra: pip install -e ".[docs]"')
     mkdocs = shutil.which("mkdocs", path=str(BIN)) or "mkdocs"
