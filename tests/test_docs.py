@@ -187,6 +187,30 @@ def test_repository_files_named_as_code_exist() -> None:
     assert not bad, bad
 
 
+def test_every_module_api_md_names_has_a_reference() -> None:
+    """A public module the API page names (``wisar_env.rays``, ``training.checkpoint``, ...)
+    has its ``::: module`` section in docs/reference/."""
+    import importlib.util
+
+    named = set(re.findall(r"`((?:wisar_env|baselines|training)(?:\.[a-z]\w*)*)",
+                           (ROOT / "docs/api.md").read_text(encoding="utf-8")))  # fmt: skip
+    modules = set()
+    for name in named:
+        parts, longest = name.split("."), name.split(".")[0]
+        for cut in range(1, len(parts) + 1):  # the longest importable prefix
+            try:
+                found = importlib.util.find_spec(".".join(parts[:cut])) is not None
+            except ImportError:  # a name inside a module, not a submodule
+                break
+            if found:
+                longest = ".".join(parts[:cut])
+        modules.add(longest)
+    ref = "".join(p.read_text(encoding="utf-8") for p in (ROOT / "docs/reference").glob("*.md"))
+    have = set(re.findall(r"^::: (\S+)", ref, re.M))
+    private = {m for m in modules if any(p.startswith("_") for p in m.split("."))}
+    assert len(modules) >= 20 and sorted(modules - have - private) == []
+
+
 def test_mkdocs_build_strict(tmp_path: Path) -> None:
     pytest.importorskip("mkdocstrings", reason='needs the docs extra: pip install -e ".[docs]"')
     mkdocs = shutil.which("mkdocs", path=str(BIN)) or "mkdocs"

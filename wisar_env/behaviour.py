@@ -65,9 +65,9 @@ _DIRECTIONS = 16  # directions a flow path tries at each step
 class StrategyMix:
     """The probabilities of the six reorientation strategies at a decision point.
 
-    Attributes:
-        random_walking, route_travelling, direction_travelling, staying_put, view_enhancing,
-        backtracking: Probabilities, each in [0, 1], summing to 1 (within 1e-9).
+    The six fields (``random_walking``, ``route_travelling``, ``direction_travelling``,
+    ``staying_put``, ``view_enhancing``, ``backtracking``) are probabilities, each in [0, 1],
+    summing to 1 (within 1e-9).
     """
 
     random_walking: float
