@@ -10,6 +10,7 @@ theme:
     - content.code.copy
 nav:
   - Home: index.md
+  - Using it: using.md
   - Environment: env.md
   - Prediction model: model.md
   - Results: results.md

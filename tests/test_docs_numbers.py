@@ -90,7 +90,7 @@ def _us(b: int) -> str:
 
 
 RESULTS, TRAINING, BENCH = "docs/results.md", "docs/training.md", "docs/benchmarks.md"
-README, CHANGES = "README.md", "CHANGELOG.md"
+README, CHANGES, USING = "README.md", "CHANGELOG.md", "docs/using.md"
 
 QUOTES: list[Quote] = [
     # README: results at a glance
@@ -115,30 +115,30 @@ QUOTES: list[Quote] = [
           r"episodes, the learned team alone in (\d+)\s+\(exact\s+McNemar p = " + N + r"\)"),
     Quote(README, r"departed from the paper in (\w+) places", RESULTS,
           r"(?s)^(\d)\. \*\*[^\n]*\n(?!.*^\d\. \*\*)", _count_fixes),
-    # README: speed
-    Quote(README, r"~" + N + r" k agent-steps/s at B = 256", BENCH,
+    # docs/using.md (the README's continuation): speed
+    Quote(USING, r"~" + N + r" k agent-steps/s at B = 256", BENCH,
           r"\| 256 \| [\d,]+ \| " + N + r" \| \d+ \| 1\.1 \|", _tens_of_thousands),
-    Quote(README, r"against (\d+)–(\d+) k for one env \(" + N + "–" + N + " env-steps/s", BENCH,
+    Quote(USING, r"against (\d+)–(\d+) k for one env \(" + N + "–" + N + " env-steps/s", BENCH,
           r"continuous / discrete actions \| " + N + " / " + N + " env-steps/s",
           lambda g: (*_agent_k(g), g[0], g[1])),
-    Quote(README, r"steps ~" + N + r" k agent-steps/s at B = 1024 \(" + N + r"× VMAS-CPU", BENCH,
+    Quote(USING, r"steps ~" + N + r" k agent-steps/s at B = 1024 \(" + N + r"× VMAS-CPU", BENCH,
           r"\| 1024 \| [\d,]+ \| " + N + r" \|(?s:.*?)\nVMAS simple_spread N=19 CPU B=1024: [\d,]+ "
           r"env-steps/s, " + N + " agent-steps/s",
           lambda g: (_thousands(g[:1])[0], f"{_num(g[0]) / _num(g[1]):.1f}")),
-    Quote(README, N + r"× the numpy core it replaced", BENCH,
+    Quote(USING, N + r"× the numpy core it replaced", BENCH,
           r"agent-steps/s \| µs/env-step[^\n]*\n[^\n]*\n(?:\|[^\n]*\n){3}\| 1024 \| [\d,]+ \| "
           + N + r" \|(?s:.*?)\nThe numpy core, same block(?s:.*?)\n\| 1024 \| [\d,]+ \| " + N,
           _ratio),
-    Quote(README, r"the single env " + N + "–" + N + r" env-steps/s\s+\(" + N + "–" + N + "×",
+    Quote(USING, r"the single env " + N + "–" + N + r" env-steps/s\s+\(" + N + "–" + N + "×",
           BENCH, r"continuous / discrete actions \| " + N + " / " + N + r" env-steps/s \| [\d,]+ "
           r"/ [\d,]+ \| " + N + "× / " + N + "×",
           lambda g: (*_hundreds(g[:2]), g[2], g[3])),
-    Quote(README, r"500-episode grid in (\d+) s on one worker \(" + N + "×", BENCH,
+    Quote(USING, r"500-episode grid in (\d+) s on one worker \(" + N + "×", BENCH,
           r"one worker, whole command \| " + N + r" s \| [\d.]+ s \| " + N + "×",
           lambda g: (_round0(g[:1])[0], g[1])),
-    Quote(README, r"19-robot training setting runs " + N + "× faster", BENCH,
+    Quote(USING, r"19-robot training setting runs " + N + "× faster", BENCH,
           r"coverage term on\) \| [\d,]+ agent-steps/s \| [\d,]+ \| " + N + "×"),
-    Quote(README, r"compile once per install \(~(\d+) s\)", BENCH,
+    Quote(USING, r"compile once per install \(~(\d+) s\)", BENCH,
           r"cold cache \(compiles\) \| " + N + " s", _round0),
     # CHANGELOG, the unreleased section
     Quote(CHANGES, r"8 M PPO checkpoint's row, " + N + " → " + N + " %", TRAINING,
