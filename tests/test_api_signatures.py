@@ -128,7 +128,10 @@ def _mismatches(name: str, args: str) -> list[str]:
 
 
 def test_the_page_documents_calls() -> None:
-    assert sum(len(_calls(b)) for b in _blocks()) > 50
+    """Enough of the page's calls resolve to code for the check below to mean something."""
+    calls = [name for b in _blocks() for name, _ in _calls(b)]
+    resolved = [n for n in calls if callable(_resolve(n))]
+    assert len(calls) > 100 and len(resolved) >= 100, (len(calls), len(resolved))
 
 
 @pytest.mark.parametrize("block", range(len(_blocks())))

@@ -922,6 +922,9 @@ def moved_table() -> str:
 def moved_claims() -> list[tuple[str, Sequence[str]]]:
     """The prose under "what moved the number", from :func:`moved_diffs`."""
     d = moved_diffs()
+    # the prose gives magnitudes with their direction in words: check the signs here
+    assert min(d["lstm_s0"]) > 0 and max(d["lstm_s1"]) < 0, "the LSTM seeds' sides moved"
+    assert max(d["pool"]) < 0 and max(d["critic"]) < 0, "the pool or the critic changed side"
 
     def span(xs: Sequence[float]) -> list[str]:
         a = sorted(abs(x) for x in xs)
@@ -932,8 +935,8 @@ def moved_claims() -> list[tuple[str, Sequence[str]]]:
          "{} to {} below, and the two LSTM seeds' mean is within {} points of",
          [*span(d["lstm_s0"]), *span(d["lstm_s1"]), f"{max(map(abs, d['memory'])):.1f}"]),
         ("the pool against 8 fixed terrains was worth {}–{} points; the centralised critic cost "
-         "{}–{}", [f"{x:.0f}" for x in (*sorted(map(abs, d["pool"]))[::3],
-                                         *sorted(map(abs, d["critic"]))[::3])]),
+         "{}–{}", [f"{x:.0f}" for x in (min(map(abs, d["pool"])), max(map(abs, d["pool"])),
+                                         min(map(abs, d["critic"])), max(map(abs, d["critic"])))]),
     ]  # fmt: skip
 
 

@@ -69,6 +69,11 @@ def test_torchrl_rollout_is_the_vector_envs_step_for_step(trl) -> None:
         np.testing.assert_allclose(nxt[trl.GROUP, "reward"].numpy()[..., 0], rew, rtol=1e-6)
         np.testing.assert_array_equal(nxt["terminated"].numpy()[:, 0], term)
         np.testing.assert_array_equal(nxt["truncated"].numpy()[:, 0], trunc)
+        final = venv.final_state if done.any() else venv.state
+        assert final is not None
+        np.testing.assert_array_equal(nxt["found"].numpy()[:, 0], final.found)
+        np.testing.assert_array_equal(nxt["time_s"].numpy()[:, 0], final.t_s)
+        np.testing.assert_array_equal(nxt["state"].numpy(), venv.team_states(final=done.any()))
         ended += int(done.sum())
     assert ended >= 2 * b  # every search went through at least two episodes
 
@@ -128,3 +133,38 @@ def test_benchmarl_tasks_are_the_registrys_grid_tasks(trl) -> None:
     assert task.action_spec(env)[trl.GROUP, "action"].shape == (19, 2)
     discrete = task.get_env_fun(num_envs=1, continuous_actions=False, seed=0, device="cpu")()
     assert discrete.discrete
+
+
+def test_torchrl_resets_move_on_and_set_seed_reaches_the_collectors_resets(trl) -> None:
+    """A second full reset starts the searches' next episodes (it does not replay the first);
+    ``set_seed(s)`` after construction makes the next episodes seed ``s + i``'s, also where
+    TorchRL's mask restarts them one by one; a bad seed is refused and changes nothing."""
+    import torch
+
+    env = trl.WisarEnv(num_envs=2, scenario="tiny", seed=3)
+    first = env.reset()[trl.GROUP, "observation"].clone()
+    again = env.reset()[trl.GROUP, "observation"]
+    assert not torch.equal(first, again)
+    pz = wisar_env.parallel_env("tiny")
+    env.set_seed(11)
+    td = env.reset()  # a full reset after set_seed: seeds 11 and 12
+    for i in (0, 1):
+        obs, _ = pz.reset(seed=11 + i)
+        np.testing.assert_array_equal(td[trl.GROUP, "observation"][i].numpy(),
+                                      np.stack([obs[k] for k in pz.agents]))  # fmt: skip
+    env.set_seed(20)
+    td.set("_reset", torch.tensor([[False], [True]]))
+    out = env.reset(td)  # TorchRL's mask: search 1 alone, to seed 21's episode
+    obs, _ = pz.reset(seed=21)
+    np.testing.assert_array_equal(out[trl.GROUP, "observation"][1].numpy(),
+                                  np.stack([obs[k] for k in pz.agents]))  # fmt: skip
+    np.testing.assert_array_equal(
+        out[trl.GROUP, "observation"][0].numpy(), td[trl.GROUP, "observation"][0].numpy()
+    )  # kept by TorchRL
+    for bad in (-1, 2**64, "x"):
+        with pytest.raises((ValueError, TypeError)):
+            env.set_seed(bad)
+    env.reset()  # still usable
+    flags = env.reset()
+    flags["terminated"][0] = True
+    assert not flags["truncated"][0].item()  # the two flags are not one buffer

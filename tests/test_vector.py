@@ -117,7 +117,16 @@ def test_the_autoreset_mode_is_declared_gymnasiums_way() -> None:
     the ended one's last in ``final_observation`` (what the test above checks)."""
     from gymnasium.vector import AutoresetMode
 
-    assert vector_env(1, "tiny").metadata["autoreset_mode"] is AutoresetMode.SAME_STEP
+    venv = vector_env(1, "tiny", seed=0, time_limit_s=600.0)
+    assert venv.metadata["autoreset_mode"] is AutoresetMode.SAME_STEP
+    venv.reset()
+    for _ in range(25):
+        *_, term, trunc, infos = venv.step(np.zeros((1, venv.n_agents, 2)))
+        if (term | trunc).any():
+            assert infos["final_obs"] is infos["final_observation"]  # Gymnasium 1.x's key
+            break
+    else:
+        raise AssertionError("no episode ended")
 
 
 def test_restart_starts_the_next_episodes_in_place() -> None:
@@ -140,6 +149,27 @@ def test_restart_starts_the_next_episodes_in_place() -> None:
     np.testing.assert_array_equal(after.robots_m[2], want.robots_m[0])
     np.testing.assert_array_equal(after.robots_m[:2], before.robots_m[:2])
     assert after.t_s[2] == 600.0 and (after.t_s[:2] > 600.0).all()
+    assert venv.restart(np.array([], dtype=np.intp)) is None  # nothing to restart
+    for bad in (np.array([3]), np.array([0, 0]), np.array([0.5]), np.zeros((1, 1), int)):
+        with pytest.raises(ValueError, match="idx must be"):
+            venv.restart(bad)
+    mask = venv.restart(np.array([True, False, False]))  # a mask of the searches
+    assert mask is not None and mask.batch_size == 1
+
+
+def test_reseed_draws_the_next_episodes_from_a_seed_without_touching_the_current_ones() -> None:
+    from wisar_env.core.step import reset as core_reset
+
+    venv = vector_env(2, "tiny", seed=0)
+    venv.reset()
+    now = venv.state
+    venv.reseed(40)
+    assert venv.state is now
+    with pytest.raises(ValueError, match="seed=-1 is invalid"):
+        venv.reseed(-1)
+    fresh = venv.restart(np.array([1]))
+    assert fresh is not None
+    np.testing.assert_array_equal(fresh.robots_m, core_reset(venv.params, [41]).robots_m)
 
 
 def test_actions_are_validated() -> None:

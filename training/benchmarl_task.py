@@ -25,6 +25,7 @@ import argparse
 import copy
 import tempfile
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from benchmarl.environments.common import Task, TaskClass
@@ -132,7 +133,11 @@ class WisarTask(Task):
         import yaml
 
         with open(path, encoding="utf-8") as f:
-            return self.get_task(dict(yaml.safe_load(f) or {}))
+            data = yaml.safe_load(f) or {}
+        if not isinstance(data, dict):
+            raise ValueError(f"{path}: a task file is a mapping of config overrides, got "
+                             f"{type(data).__name__}")  # fmt: skip
+        return self.get_task(data)
 
     @staticmethod
     def env_name() -> str:
@@ -162,8 +167,9 @@ def main(argv: list[str] | None = None) -> Any:
                     help="a config override of the task (repeatable)")  # fmt: skip
     ap.add_argument("--out", default=None, help="experiment folder (default: a temp dir)")
     args = ap.parse_args(argv)
-    if args.frames < 1 or args.envs < 1:
-        ap.error("--frames and --envs must be >= 1")
+    if args.frames < 1 or args.envs < 1 or (args.frames_per_batch is not None
+                                             and args.frames_per_batch < 1):  # fmt: skip
+        ap.error("--frames, --envs and --frames-per-batch must be >= 1")
     overrides: dict[str, Any] = {}
     for item in args.set:
         key, sep, value = item.partition("=")
@@ -183,6 +189,8 @@ def main(argv: list[str] | None = None) -> Any:
     cfg.render = False
     cfg.loggers = []
     cfg.checkpoint_interval = 0
+    if args.out:
+        Path(args.out).mkdir(parents=True, exist_ok=True)  # BenchMARL makes only the last level
     cfg.save_folder = args.out or tempfile.mkdtemp(prefix="benchmarl_wisar_")
     algorithm = (MappoConfig if args.algorithm == "mappo" else IppoConfig).get_from_yaml()
     actor: Any = MlpConfig.get_from_yaml()

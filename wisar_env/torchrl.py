@@ -40,6 +40,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from wisar_env._jit import set_threads
 from wisar_env.config import EnvConfig
 from wisar_env.vector import VectorEnv
 
@@ -55,8 +56,11 @@ class WisarEnv(EnvBase):
     Args:
         num_envs: ``B``, the searches stepped together (>= 1).
         scenario: A scenario name or config.
-        seed: Search ``i``'s first episode is the PettingZoo env's ``reset(seed=seed + i)``
-            (None: fresh entropy); :meth:`set_seed` replaces it for the next full reset.
+        seed: Search ``i``'s first episode is the PettingZoo env's ``reset(seed=seed + i)``,
+            its next ones its child seeds' (None: fresh entropy). A later full reset moves every
+            search on to its next episode (it does not replay the first ones); ``set_seed(s)``
+            makes each search's next episode seed ``s + i``'s, whether a full reset or
+            TorchRL's ``"_reset"`` mask starts it (so ``collector.set_seed`` works).
         device: Where the tensors live (the core computes on the CPU).
         num_threads: Threads of the core's kernels (results do not depend on it).
         **overrides: Config fields by name (``n_robots=6``, ...), as ``wisar_env.vector_env``.
@@ -68,8 +72,6 @@ class WisarEnv(EnvBase):
         **overrides: Any,
     ) -> None:  # fmt: skip
         self.venv = VectorEnv(num_envs, scenario, seed=seed, num_threads=num_threads, **overrides)
-        self._next_seed: int | None = None  # set_seed's, for the next full reset
-        self._last: tuple[np.ndarray, np.ndarray] | None = None  # the last observations, states
         super().__init__(batch_size=torch.Size([num_envs]), device=device)
         self.n_agents = self.venv.n_agents
         self.discrete = self.venv.config.robots.action_type == "discrete"
@@ -119,35 +121,37 @@ class WisarEnv(EnvBase):
 
     # ------------------------------------------------------------------ TorchRL's hooks
     def _set_seed(self, seed: int | None) -> None:
-        """The next full reset's seed (search ``i``: ``seed + i``)."""
-        self._next_seed = None if seed is None else int(seed)
+        """Each search's next episode is seed ``seed + i``'s (then its child seeds')."""
+        self.venv.reseed(seed)  # refuses a bad seed before changing anything
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs: Any) -> TensorDictBase:
         mask = None if tensordict is None else tensordict.get("_reset", None)
-        shell = self.venv.shell
-        if mask is None or self.venv.state is None or self._last is None:
-            self.venv.reset(seed=self._next_seed)
-            self._next_seed = None
-            self._last = (shell.observe(), shell.team_states())
-        else:
-            idx = np.flatnonzero(mask.reshape(-1).cpu().numpy())
-            if idx.size:  # only the searches reset are observed (TorchRL keeps the others')
-                fresh = self.venv.restart(idx)
-                obs, team = self._last[0].copy(), self._last[1].copy()  # the step's are TorchRL's
+        shell, b = self.venv.shell, self.batch_size[0]
+        set_threads(self.venv.num_threads)  # the setting is the process's
+        if self.venv.state is None:
+            self.venv.reset()  # the constructor's seed or set_seed's (VectorEnv.reseed)
+            obs, team = shell.observe(), shell.team_states()
+        else:  # every search (a full reset) or the masked ones move on to their next episode
+            idx = np.arange(b) if mask is None else np.flatnonzero(mask.reshape(-1).cpu().numpy())
+            fresh = self.venv.restart(idx)
+            # only the searches reset are observed: TorchRL keeps the other rows' from the step
+            obs = np.zeros((b, self.n_agents, self.venv.layout.size), dtype=np.float32)
+            team = np.zeros((b, self.observation_spec["state"].shape[-1]), dtype=np.float32)
+            if fresh is not None:
                 obs[idx], team[idx] = shell.observe(fresh), shell.team_states(fresh)
-                self._last = (obs, team)
         state = self.venv.state
         assert state is not None
-        flags = np.zeros(self.batch_size[0], dtype=bool)
-        return self._out(*self._last, state, flags, flags, None)
+        return self._out(obs, team, state, np.zeros(b, dtype=bool), np.zeros(b, dtype=bool), None)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        set_threads(self.venv.num_threads)
         act = tensordict.get((GROUP, "action")).detach().cpu().numpy()
         out = self.venv.shell.step(self.venv.velocities(act))
         state = self.venv.state
         assert state is not None and out.observations is not None
-        self._last = (out.observations, self.venv.shell.team_states(state))
-        return self._out(*self._last, state, out.terminated, out.truncated, out.rewards)
+        team = self.venv.shell.team_states(state)
+        return self._out(out.observations, team, state, out.terminated, out.truncated,
+                         out.rewards)  # fmt: skip
 
     def _out(self, obs: np.ndarray, team: np.ndarray, state: Any, terminated: np.ndarray,
              truncated: np.ndarray, rewards: np.ndarray | None) -> TensorDict:  # fmt: skip

@@ -386,14 +386,7 @@ class VectorEnv:
         """
         seed = _check_seed(seed)
         set_threads(self.num_threads)
-        if seed is not None:
-            self._seed = seed
-        self._episodes[:] = 0
-        self._entropy = (
-            np.random.SeedSequence(self._seed).entropy  # type: ignore[assignment]
-            if self._seed is not None else np.random.SeedSequence().entropy
-        )  # fmt: skip
-        self._pool, self._ready[:] = None, False
+        self.reseed(self._seed if seed is None else seed)
         slots = np.arange(self.num_envs)
         out = self.shell.reset([self._seed_of(int(i)) for i in slots],
                                terrain=self.params.slot_terrains(slots))  # fmt: skip
@@ -449,24 +442,63 @@ class VectorEnv:
         as ``final_*``, then write their new episodes' first ones in their place."""
         infos["final_observation"] = obs.copy()
         infos["final_info"] = {k: v.copy() for k, v in infos.items() if k != "final_observation"}
+        infos["final_obs"] = infos["final_observation"]  # Gymnasium 1.x's name (the same array)
         self.final_state = self.shell.state
         fresh = self.restart(idx)
+        assert fresh is not None
         obs[idx] = self.shell.observe(fresh)
         for k, v in self.shell.infos(fresh).items():
             infos[k][idx] = v
 
-    def restart(self, idx: NDArray[np.intp]) -> SimState:
+    def restart(self, idx: NDArray[np.intp]) -> SimState | None:
         """Start the next episodes of the searches ``idx`` in their place (what an auto-reset
         does; a shell with its own reset convention, such as TorchRL's, calls it directly).
 
+        Args:
+            idx: Distinct search indices in ``[0, num_envs)`` (a boolean mask of the searches
+                is taken too).
+
         Returns:
-            The new episodes' first states (the rows ``idx`` of :attr:`state` now).
+            The new episodes' first states (the rows ``idx`` of :attr:`state` now); None when
+            ``idx`` is empty (nothing changes).
+
+        Raises:
+            ValueError: On indices that are not distinct integers of the batch (before any
+                episode is drawn, so no seed is spent).
         """
         if self.shell.state is None:
             raise RuntimeError("restart() called before reset()")
-        fresh = self._fresh(np.asarray(idx, dtype=np.intp))
-        self.shell.put(idx, fresh)
+        arr = np.asarray(idx)
+        if arr.dtype == np.bool_ and arr.shape == (self.num_envs,):
+            arr = np.flatnonzero(arr)
+        if arr.ndim != 1 or (arr.size and arr.dtype.kind not in "iu"):
+            raise ValueError(f"idx must be 1-D search indices or a ({self.num_envs},) mask")
+        if arr.size == 0:
+            return None
+        if arr.min() < 0 or arr.max() >= self.num_envs or np.unique(arr).size != arr.size:
+            raise ValueError(f"idx must be distinct searches in [0, {self.num_envs - 1}], "
+                             f"got {arr.tolist()}")  # fmt: skip
+        arr = arr.astype(np.intp)
+        fresh = self._fresh(arr)
+        self.shell.put(arr, fresh)
         return fresh
+
+    def reseed(self, seed: int | None) -> None:
+        """Draw every search's next episodes from ``seed`` without touching the current ones:
+        search ``i``'s next episode is ``WisarEnv.reset(seed=seed + i)``'s, then its child
+        seeds (None: fresh entropy). What :meth:`reset` does to the seeds, for a shell that
+        restarts searches one by one (TorchRL's ``set_seed``).
+
+        Raises:
+            ValueError: On a seed that is not an int in ``[0, 2**63)`` or None.
+        """
+        self._seed = _check_seed(seed)
+        self._episodes[:] = 0
+        self._entropy = (
+            np.random.SeedSequence(self._seed).entropy  # type: ignore[assignment]
+            if self._seed is not None else np.random.SeedSequence().entropy
+        )  # fmt: skip
+        self._pool, self._ready[:] = None, False
 
     def _fresh(self, idx: NDArray[np.intp]) -> SimState:
         """The first states of the next episodes of the searches ``idx``.
