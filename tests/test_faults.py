@@ -137,7 +137,7 @@ def test_a_killed_worker_keeps_finished_episodes_and_resume_finishes(tmp_path: P
     proc = subprocess.Popen(cmd, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)  # fmt: skip
     stream = out / "episodes.jsonl"
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + 180  # a loaded 2-core CI machine: workers start slowly
     killed = False
     while time.monotonic() < deadline and proc.poll() is None:
         if stream.is_file() and len(stream.read_text().splitlines()) >= 4:
@@ -147,7 +147,7 @@ def test_a_killed_worker_keeps_finished_episodes_and_resume_finishes(tmp_path: P
                 killed = True
                 break
         time.sleep(0.01)
-    _, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=300)
     assert killed, "the evaluation finished before a worker could be killed"
     assert proc.returncode == 1, err
     assert "--resume" in err and "worker process died" in err

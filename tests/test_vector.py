@@ -371,7 +371,7 @@ def test_info_contract(mix: bool) -> None:
     for _ in range(4):  # 90 s = 3 steps: every search ends on the third
         assert obs.dtype == np.float32
         obs, *_, infos = venv.step(rng.uniform(-1, 1, (4, venv.n_agents, 2)))
-        assert set(infos) - set(contract) <= {"final_observation", "final_info"}
+        assert set(infos) - set(contract) <= {"final_observation", "final_obs", "final_info"}
         assert _layout(infos) == contract
         if "final_info" in infos:
             ended = True

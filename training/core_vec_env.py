@@ -140,6 +140,7 @@ class CoreVecEnv(VecEnv):
             if done.any():
                 info["final_observation"] = with_teacher(info["final_observation"],
                                                          self.teacher.final(done))  # fmt: skip
+                info["final_obs"] = info["final_observation"]  # Gymnasium 1.x's name, the same
             self._taught = self.teacher.step(done)
             obs = with_teacher(obs, self._taught)
         dones = np.repeat(done, n)
