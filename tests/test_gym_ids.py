@@ -53,3 +53,17 @@ def test_importing_registers_once_and_imports_nothing_of_training() -> None:
         " any(m == 'training' or m.startswith('training.') for m in sys.modules))\n"
     )
     assert out == ["True", "False"]
+
+
+def test_a_users_training_module_gets_a_clear_error(tmp_path) -> None:
+    """A ``training.py`` in the user's folder hides the package's ``training``: making the
+    id says so, naming that file."""
+    (tmp_path / "training.py").write_text("X = 1\n")
+    env = os.environ | {"PYTHONPATH": f"{tmp_path}{os.pathsep}{ROOT}"}
+    code = ("import gymnasium, wisar_env\n"
+            "gymnasium.make('wisar_env/SingleRobot-v0', spec='tiny')\n")  # fmt: skip
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env=env, cwd=tmp_path, check=False)  # fmt: skip
+    assert done.returncode != 0
+    assert "needs wisar-env's package 'training'" in done.stderr
+    assert str(tmp_path / "training.py") in done.stderr
