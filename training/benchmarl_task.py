@@ -146,6 +146,7 @@ class WisarTask(Task):
 
 def main(argv: list[str] | None = None) -> Any:
     """Train a BenchMARL algorithm on a task (``--help``); returns the experiment."""
+    import yaml
     from benchmarl.algorithms import IppoConfig, MappoConfig
     from benchmarl.experiment import Experiment, ExperimentConfig
     from benchmarl.models import GruConfig, MlpConfig, SequenceModelConfig
@@ -175,7 +176,7 @@ def main(argv: list[str] | None = None) -> Any:
         key, sep, value = item.partition("=")
         if not sep:
             ap.error(f"--set {item!r} is invalid: must be FIELD=VALUE")
-        overrides[key] = yaml_value(value)
+        overrides[key] = yaml.safe_load(value)  # 600 an int, [1, 2] a list, x a string
     task = members[args.task.upper().replace("-", "_")].get_task(overrides)
     per_batch = args.frames_per_batch or args.envs * 60
     cfg = ExperimentConfig.get_from_yaml()
@@ -204,13 +205,6 @@ def main(argv: list[str] | None = None) -> Any:
     print(f"{args.algorithm} on {args.task}: {experiment.total_frames} frames, "
           f"{experiment.n_iters_performed} iterations, in {cfg.save_folder}")  # fmt: skip
     return experiment
-
-
-def yaml_value(text: str) -> Any:
-    """A ``--set`` value read as YAML (``600`` an int, ``[1, 2]`` a list, ``x`` a string)."""
-    import yaml
-
-    return yaml.safe_load(text)
 
 
 if __name__ == "__main__":

@@ -280,12 +280,9 @@ def truncnorm_ppf(q: ArrayLike, a: float, b: float) -> NDArray[np.float64]:
     out[q == 1.0] = b
     inner = (q > 0.0) & (q < 1.0)
     n, mass = int(inner.sum()), _log_gauss_mass(a, b)
-    if a < 0.0:
-        log_phi = logsumexp([log_ndtr(np.full(n, a)), np.log(q[inner]) + mass], axis=0)
-        out[inner] = ndtri_exp(log_phi)
-    else:
-        log_phi = logsumexp([log_ndtr(np.full(n, -b)), np.log1p(-q[inner]) + mass], axis=0)
-        out[inner] = -ndtri_exp(log_phi)
+    # the left tail from a, or the mirror from -b (its sign flips the result, exactly)
+    edge, log_q, sign = (a, np.log(q[inner]), 1.0) if a < 0.0 else (-b, np.log1p(-q[inner]), -1.0)
+    out[inner] = sign * ndtri_exp(logsumexp([log_ndtr(np.full(n, edge)), log_q + mass], axis=0))
     return out
 
 
@@ -578,10 +575,7 @@ def fit_speed_quantiles(
     Returns:
         ``(pdf, fitted)``: the PDF and which levels were fitted.
     """
-    p = check_levels(levels)
-    v = np.asarray(speeds_mps, dtype=np.float64)
-    if v.shape != p.shape:
-        raise ValueError(f"speeds_mps must have one speed per level ({p.size}), got {v.size}")
+    p, v = _levels_and_speeds(levels, speeds_mps)
     if upper_mps is None:
         if p.size < 3:
             raise ValueError("levels must hold at least 3 levels when upper_mps is not given")
@@ -594,6 +588,17 @@ def fit_speed_quantiles(
         (100.0 * p[use]).tolist(), v[use].tolist(), 1.0, lower_mps=lower_mps, upper_mps=upper
     )
     return pdf, tuple(bool(u) for u in use)
+
+
+def _levels_and_speeds(
+    levels: Sequence[float], speeds_mps: Sequence[float]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The checked levels and one speed per level (the fits' shared input check)."""
+    p = check_levels(levels)
+    v = np.asarray(speeds_mps, dtype=np.float64)
+    if v.shape != p.shape:
+        raise ValueError(f"speeds_mps must have one speed per level ({p.size}), got {v.size}")
+    return p, v
 
 
 def fit_lognormal_quantiles(
@@ -618,10 +623,7 @@ def fit_lognormal_quantiles(
     """
     from scipy.special import ndtr, ndtri
 
-    p = check_levels(levels)
-    v = np.asarray(speeds_mps, dtype=np.float64)
-    if v.shape != p.shape:
-        raise ValueError(f"speeds_mps must have one speed per level ({p.size}), got {v.size}")
+    p, v = _levels_and_speeds(levels, speeds_mps)
     use = p < 1.0
     if use.sum() < 2:
         raise ValueError("levels must hold at least 2 levels below 1 for a lognormal")

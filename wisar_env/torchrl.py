@@ -84,8 +84,7 @@ class WisarEnv(EnvBase):
 
     def _make_specs(self) -> None:
         b, n = self.batch_size[0], self.n_agents
-        d = self.venv.layout.size
-        s = int(self.venv.shell.team_states(self.venv.shell.draw([0])[0]).shape[1])
+        d, s = self.venv.layout.size, self.venv.layout.state_size
         dev = self.device
         action = (
             Categorical(9, shape=(b, n), dtype=torch.int64, device=dev)
@@ -136,7 +135,7 @@ class WisarEnv(EnvBase):
             fresh = self.venv.restart(idx)
             # only the searches reset are observed: TorchRL keeps the other rows' from the step
             obs = np.zeros((b, self.n_agents, self.venv.layout.size), dtype=np.float32)
-            team = np.zeros((b, self.observation_spec["state"].shape[-1]), dtype=np.float32)
+            team = np.zeros((b, self.venv.layout.state_size), dtype=np.float32)
             if fresh is not None:
                 obs[idx], team[idx] = shell.observe(fresh), shell.team_states(fresh)
         state = self.venv.state
