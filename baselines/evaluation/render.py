@@ -1,4 +1,11 @@
-"""Watch an episode of any policy, scenario and seed as GIF or MP4 (console ``wisar-render``).
+"""Watch an episode of any policy, scenario and seed: as a replay page you can play, scrub and
+compare in a browser (``--html``), or as a GIF or MP4 (console ``wisar-render``).
+
+``--html OUT.html`` writes one self-contained page (:mod:`wisar_env.viz.replay`) that works
+offline; ``--compare A B`` puts the same episode (same seed, same person) of two policies side
+by side on one clock; ``--save-recording FILE.json`` keeps the recorded trajectories (the
+``wisar-replay`` format of :mod:`wisar_env.viz.recording`), and ``--from-recording FILE.json``
+makes the page from such a file without playing anything.
 
 Each frame shows what [M11] Fig. 13 shows: the terrain, the isoprobability curves and their
 control points, the robots and the lost person with their trails, clues, obstacles and shelters,
@@ -12,6 +19,10 @@ the file and the cause, exit status 1, and leaves no file behind.
 
 Examples::
 
+    wisar-render --html replay.html                                 # basic motion, episode 0
+    wisar-render --html cmp.html --compare basic_motion ppo:training/checkpoints/team19
+    wisar-render --html r.html --save-recording r.json      # and the recorded trajectories
+    wisar-render --html again.html --from-recording r.json  # the page again, nothing played
     wisar-render --out episode.gif                                  # basic motion, episode 0
     wisar-render --policy nonprobabilistic --episode 17 --out e17.mp4
     wisar-render --policy ppo:runs/demo/model.zip --robots 6 --out ppo.gif
@@ -35,10 +46,11 @@ from numpy.typing import NDArray
 import wisar_env
 from baselines import make_policy
 from baselines.evaluate import EpisodeResult, EpisodeSpec, _parse_set, episode_grid, run_episode
+from baselines.evaluation.io import atomic_write_text
 from baselines.evaluation.outputs import WriteError, failure_line, naming
 from wisar_env._optional import MissingExtraError, require_extra
 
-__all__ = ["main", "render_episode"]
+__all__ = ["main", "record_episodes", "render_episode", "render_html"]
 
 
 def render_episode(
@@ -122,6 +134,105 @@ def render_episode(
     return path, result, len(frames)
 
 
+def _task_name(scenario: str, overrides: dict[str, Any] | None) -> str:
+    extra = ", ".join(f"{k}={v}" for k, v in sorted((overrides or {}).items()))
+    return f"{scenario} ({extra})" if extra else scenario
+
+
+def record_episodes(
+    policies: Sequence[str],
+    *,
+    scenario: str | None = None,
+    overrides: dict[str, Any] | None = None,
+    episode: int = 0,
+    seed: int = 0,
+    n_speeds: int = 10,
+    n_directions: int = 50,
+    progress: bool = True,
+) -> tuple[dict[str, Any], list[EpisodeResult]]:
+    """Play one episode of the evaluator's grid for each of ``policies`` (the same seed and
+    person for all) and record it: a ``wisar-replay`` document
+    (:mod:`wisar_env.viz.recording`) and the episodes' results, as ``wisar-eval`` reports them.
+
+    The env is ``wisar-eval``'s (:func:`baselines.evaluate.resolve_env`): ``scenario`` (None:
+    ``paper_example``, or the one saved with a ``ppo:`` checkpoint) and ``overrides``, over
+    the env a checkpoint was trained on where one names it.
+
+    Raises:
+        ValueError: On a bad index, policy, scenario, or not 1 or 2 policies.
+        MissingExtraError: For ``ppo:`` without the ``train`` extra.
+    """
+    from wisar_env.viz.recording import Recorder, recording
+
+    if not 1 <= len(policies) <= 2:
+        raise ValueError(f"give one policy, or two to compare, got {len(policies)}")
+    from baselines.evaluate import resolve_env
+
+    pols = [make_policy(p) for p in policies]  # every spec checked before anything plays
+    run_env, _ = resolve_env(policies, scenario, dict(overrides or {}))
+    episodes, results = [], []
+    for name, pol in zip(policies, pols, strict=True):
+        env = run_env.parallel_env()
+        cfg = env.unwrapped.config
+        grid = episode_grid(cfg.target.person_speed_pdf, n_speeds, n_directions, seed)
+        if not 0 <= episode < len(grid):
+            raise ValueError(f"episode must be in [0, {len(grid) - 1}], got {episode}")
+        spec: EpisodeSpec = grid[episode]
+        rec = Recorder()
+        bar = _progress(math.ceil(cfg.episode.time_limit_s / cfg.episode.decision_dt_s) + 1,
+                        progress)  # fmt: skip
+
+        def on_step(e: Any, rec: Any = rec, bar: Any = bar) -> None:
+            rec(e)
+            bar.update(1)
+
+        result, _ = run_episode(env, pol, spec, on_step=on_step)
+        bar.close()
+        env.close()
+        title = {"task": _task_name(run_env.scenario, overrides), "policy": name, "seed": spec.seed,
+                 "index": spec.index, "n_robots": int(cfg.robots.n_robots),
+                 "target_speed_mps": spec.target_speed_mps,
+                 "target_heading_rad": spec.target_heading_rad}  # fmt: skip
+        outcome = {"found": result.found, "found_at_s": result.found_at_s,
+                   "clues_found": result.clues_found, "steps": result.steps}  # fmt: skip
+        episodes.append((rec, title, outcome))
+        results.append(result)
+    return recording(episodes), results
+
+
+def render_html(
+    doc: dict[str, Any], out: str | Path, *, overwrite: bool = False,
+    recording_out: str | Path | None = None,
+) -> Path:  # fmt: skip
+    """Write the replay page of the recording ``doc`` to ``out`` (and, with ``recording_out``,
+    the recording itself as JSON), each atomically.
+
+    Raises:
+        FileExistsError: If a file to write exists and ``overwrite`` is False (nothing is
+            written).
+        ValueError: If ``out`` does not end in .html, or ``doc`` is not a valid recording.
+        baselines.evaluation.outputs.WriteError: If a file cannot be written.
+    """
+    import json
+
+    from wisar_env.viz.replay import replay_html
+
+    path = Path(out)
+    if path.suffix.lower() not in (".html", ".htm"):
+        raise ValueError(f"--html must end in .html, got {path.name!r}")
+    targets = [path] + ([Path(recording_out)] if recording_out is not None else [])
+    for p in targets:
+        if p.exists() and not overwrite:
+            raise FileExistsError(f"{p} exists; pass --overwrite to replace it")
+    page = replay_html(doc)
+    if recording_out is not None:
+        with naming(recording_out):
+            atomic_write_text(recording_out, json.dumps(doc, separators=(",", ":")))
+    with naming(path):
+        atomic_write_text(path, page)
+    return path
+
+
 def _write_atomically(
     frames: Sequence[NDArray[np.uint8]], path: Path, *, fps: int, overwrite: bool
 ) -> None:
@@ -176,7 +287,8 @@ def _parser() -> argparse.ArgumentParser:
         metavar="NAME",
         help="basic_motion (default), nonprobabilistic, random, sweep, or ppo:PATH",
     )
-    parser.add_argument("--scenario", default="paper_example", choices=sorted(wisar_env.SCENARIOS))
+    parser.add_argument("--scenario", choices=sorted(wisar_env.SCENARIOS),
+                        help="the env (default paper_example, or a checkpoint's own)")  # fmt: skip
     parser.add_argument("--robots", type=int, help="number of robots (overrides the scenario)")
     parser.add_argument(
         "--set",
@@ -196,6 +308,14 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--fps", type=int, default=10, help="frames per second (default 10)")
     parser.add_argument("--out", type=Path, default=Path("episode.gif"), help=".gif or .mp4")
+    parser.add_argument("--html", type=Path, metavar="OUT.html",
+                        help="write the replay page (instead of --out's video)")  # fmt: skip
+    parser.add_argument("--compare", nargs=2, metavar=("POLICY_A", "POLICY_B"),
+                        help="with --html: one episode of two policies, side by side")  # fmt: skip
+    parser.add_argument("--save-recording", type=Path, metavar="FILE.json",
+                        help="with --html: also write the recorded episode(s)")  # fmt: skip
+    parser.add_argument("--from-recording", type=Path, metavar="FILE.json",
+                        help="with --html: the page of a recording; nothing is played")  # fmt: skip
     parser.add_argument("--overwrite", action="store_true", help="replace an existing --out")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     return parser
@@ -208,11 +328,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     overrides = dict(_parse_set(s) for s in args.set)
     if args.robots is not None:
         overrides["n_robots"] = args.robots
+    if args.html is None and (args.compare or args.save_recording or args.from_recording):
+        parser.error("--compare, --save-recording and --from-recording go with --html OUT.html")
+    if args.html is not None:
+        return _main_html(parser, args, overrides)
     try:
         path, result, n = render_episode(
             args.policy,
             args.out,
-            scenario=args.scenario,
+            scenario=args.scenario or "paper_example",
             overrides=overrides,
             episode=args.episode,
             seed=args.seed,
@@ -235,6 +359,40 @@ def main(argv: Sequence[str] | None = None) -> int:
     found = f"found at t = {result.found_at_s:.0f} s" if result.found else "not found"
     print(f"{result.policy}, episode {result.index} (seed {result.seed}): {found}; "
           f"{n} frames -> {path}")  # fmt: skip
+    return 0
+
+
+def _main_html(parser: argparse.ArgumentParser, args: argparse.Namespace,
+               overrides: dict[str, Any]) -> int:  # fmt: skip
+    """``wisar-render --html``: record (or read) the episode(s), then write the page."""
+    from wisar_env.viz.recording import read_recording
+
+    try:
+        if args.from_recording is not None:
+            doc = read_recording(args.from_recording)
+        else:
+            if args.html.exists() and not args.overwrite:  # before the episode plays
+                raise FileExistsError(f"{args.html} exists; pass --overwrite to replace it")
+            doc, _ = record_episodes(
+                args.compare or [args.policy], scenario=args.scenario, overrides=overrides,
+                episode=args.episode, seed=args.seed, n_speeds=args.speeds,
+                n_directions=args.directions, progress=not args.no_progress,
+            )  # fmt: skip
+        path = render_html(doc, args.html, overwrite=args.overwrite,
+                           recording_out=args.save_recording)  # fmt: skip
+    except (MissingExtraError, FileExistsError, FileNotFoundError) as exc:
+        parser.exit(2, f"wisar-render: error: {exc}\n")
+    except WriteError as exc:
+        print(failure_line("wisar-render", exc), file=sys.stderr)
+        return 1
+    except (ValueError, TypeError) as exc:
+        parser.error(str(exc))
+    for ep in doc["episodes"]:
+        o, t = ep["outcome"], ep["title"]
+        found = f"found at t = {o['found_at_s']:.0f} s" if o["found"] else "not found"
+        print(f"{t['policy']}, episode {t['index']} (seed {t['seed']}): {found}")
+    size = path.stat().st_size / 1e6
+    print(f"replay page ({size:.2f} MB) -> {path}; open it in a browser")
     return 0
 
 
