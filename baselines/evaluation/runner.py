@@ -6,13 +6,12 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any
 
 from baselines import make_policy
 from baselines.evaluation.episodes import EpisodeResult, EpisodeSpec, episode_grid, stratified_slice
+from baselines.evaluation.pool import WorkerGone, imap_unordered
 from baselines.evaluation.ray_backend import run_tasks
 from baselines.evaluation.tasks import RunEnv, Task, TaskKey
 from baselines.evaluation.worker import batchable, core_params, play_chunk
@@ -42,9 +41,7 @@ class WorkerDied(RuntimeError):
     """A worker process died; the episodes finished before are kept (``done`` of them)."""
 
     def __init__(self, done: int, total: int) -> None:
-        super().__init__(
-            f"a worker process died (BrokenProcessPool) after {done} of {total} episodes"
-        )
+        super().__init__(f"a worker process died after {done} of {total} episodes")
         self.done, self.total = done, total
 
 
@@ -71,45 +68,16 @@ def _run_local(
         return
     size = max(1, min(4, len(tasks) // (8 * workers)))
     chunks = _chunks(tasks, size, batch, loaded)
-    pool = ProcessPoolExecutor(max_workers=workers)
-    try:
-        pending = {pool.submit(play_chunk, c, allow_sb3_zip, batch > 1, loaded): c for c in chunks}
-        _gather(pending, len(tasks), bar, sink)
-    except BaseException:  # a dead worker, Ctrl-C: do not wait for the queued episodes
-        pool.shutdown(wait=False, cancel_futures=True)
-        raise
-    pool.shutdown()
-
-
-def _gather(pending: dict[Future[list[EpisodeResult]], list[Task]], total: int, bar: Any,
-            sink: Sink) -> None:  # fmt: skip
-    """Hand the pool's results to ``sink`` chunk by chunk as they finish.
-
-    Raises:
-        WorkerDied: If a worker process dies (whatever else had finished went to ``sink``).
-    """
     done = 0
-    while pending:
-        finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-        broken = False
-        for fut in finished:
-            chunk = pending.pop(fut)
-            try:
-                results = fut.result()
-            except BrokenProcessPool:
-                broken = True
-                continue
-            for t, r in zip(chunk, results, strict=True):
+    try:
+        jobs = [(c, allow_sb3_zip, batch > 1, loaded) for c in chunks]
+        for i, results in imap_unordered(play_chunk, jobs, workers):
+            for t, r in zip(chunks[i], results, strict=True):
                 sink(t, r)
             done += len(results)
             bar.update(len(results))
-        if broken:
-            for fut in list(pending):  # keep whatever else had finished
-                if fut.done() and fut.exception() is None:
-                    for t, r in zip(pending[fut], fut.result(), strict=True):
-                        sink(t, r)
-                    done += len(pending[fut])
-            raise WorkerDied(done, total)
+    except WorkerGone:
+        raise WorkerDied(done, len(tasks)) from None
 
 
 def _run_on_ray(tasks: list[Task], bar: Any, sink: Sink, address: str | None,
@@ -276,17 +244,23 @@ def stream_groups(
 
     records: list[dict[str, Any]] = []
     bar = progress_bar(sum(size(g) for g in todo), progress)
-    pool = ProcessPoolExecutor(workers) if workers > 1 else None
+    if workers > 1:
+        finished = imap_unordered(play, [(g,) for g in todo], workers)
+    else:
+        finished = ((i, play(g)) for i, g in enumerate(todo))
+    early: dict[int, list[dict[str, Any]]] = {}  # finished before a group ahead of them
+    nxt = 0
     try:
         with JsonLines(path) as sink:
-            results = pool.map(play, todo) if pool is not None else map(play, todo)
-            for group, out in zip(todo, results, strict=True):
-                for r in out:
-                    sink.write(r)
-                records += out
-                bar.update(size(group))
+            for i, out in finished:
+                early[i] = out
+                while nxt in early:  # in order: the file is the groups one after another
+                    group_records = early.pop(nxt)
+                    for r in group_records:
+                        sink.write(r)
+                    records += group_records
+                    bar.update(size(todo[nxt]))
+                    nxt += 1
     finally:
-        if pool is not None:
-            pool.shutdown(cancel_futures=True)
         bar.close()
     return records

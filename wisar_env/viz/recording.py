@@ -287,36 +287,7 @@ def _check_episode(ep: Any, where: str, n_terrains: int) -> None:
         f"{where}.found_step",
         f"must be null or an integer in [0, {n - 1}]",
     )
-    _need(isinstance(m, dict), f"{where}.map", "must be an object")
-    b = m.get("bounds_m")
-    _need(
-        isinstance(b, list)
-        and len(b) == 4
-        and all(_is_num(v) for v in b)
-        and b[1] > b[0]
-        and b[3] > b[2],
-        f"{where}.map.bounds_m",
-        "must be [xmin, xmax, ymin, ymax] with xmax > xmin, ymax > ymin",
-    )
-    tr = m.get("terrain")
-    _need(
-        tr is None or (_is_int(tr) and 0 <= tr < n_terrains),
-        f"{where}.map.terrain",
-        f"must be null or an integer in [0, {n_terrains - 1}]",
-    )
-    _int_rows([m.get("lkp_cm")], f"{where}.map.lkp_cm", 2)
-    _int_rows(m.get("shelters_cm"), f"{where}.map.shelters_cm", 2)
-    obs = m.get("obstacles")
-    _need(isinstance(obs, list), f"{where}.map.obstacles", "must be a list")
-    for i, o in enumerate(obs):
-        ok = (
-            isinstance(o, list)
-            and len(o) == 4
-            and all(_is_int(v) for v in o[:3])
-            and o[2] > 0
-            and (o[3] is None or _is_num(o[3]))
-        )
-        _need(ok, f"{where}.map.obstacles[{i}]", "must be [x_cm, y_cm, r_cm > 0, known_from_s]")
+    _check_map(m, f"{where}.map", n_terrains)
     for i, c in enumerate(ep["clues"]):
         ok = (
             isinstance(c, list)
@@ -327,7 +298,43 @@ def _check_episode(ep: Any, where: str, n_terrains: int) -> None:
             and (c[3] is None or _is_num(c[3]))
         )
         _need(ok, f"{where}.clues[{i}]", "must be [x_cm, y_cm, dropped_s, found_s or null]")
-    preds, of = ep["predictions"], ep["prediction_of_step"]
+    _check_predictions(ep["predictions"], ep["prediction_of_step"], where, n)
+
+
+def _check_map(m: Any, where: str, n_terrains: int) -> None:
+    _need(isinstance(m, dict), f"{where}", "must be an object")
+    b = m.get("bounds_m")
+    _need(
+        isinstance(b, list)
+        and len(b) == 4
+        and all(_is_num(v) for v in b)
+        and b[1] > b[0]
+        and b[3] > b[2],
+        f"{where}.bounds_m",
+        "must be [xmin, xmax, ymin, ymax] with xmax > xmin, ymax > ymin",
+    )
+    tr = m.get("terrain")
+    _need(
+        tr is None or (_is_int(tr) and 0 <= tr < n_terrains),
+        f"{where}.terrain",
+        f"must be null or an integer in [0, {n_terrains - 1}]",
+    )
+    _int_rows([m.get("lkp_cm")], f"{where}.lkp_cm", 2)
+    _int_rows(m.get("shelters_cm"), f"{where}.shelters_cm", 2)
+    obs = m.get("obstacles")
+    _need(isinstance(obs, list), f"{where}.obstacles", "must be a list")
+    for i, o in enumerate(obs):
+        ok = (
+            isinstance(o, list)
+            and len(o) == 4
+            and all(_is_int(v) for v in o[:3])
+            and o[2] > 0
+            and (o[3] is None or _is_num(o[3]))
+        )
+        _need(ok, f"{where}.obstacles[{i}]", "must be [x_cm, y_cm, r_cm > 0, known_from_s]")
+
+
+def _check_predictions(preds: Any, of: Any, where: str, n: int) -> None:
     _need(
         isinstance(preds, list) and len(preds) >= 1,
         f"{where}.predictions",

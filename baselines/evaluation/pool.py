@@ -1,0 +1,141 @@
+"""Worker processes that play jobs, each on a pipe of its own, whose death is always seen.
+
+``concurrent.futures.ProcessPoolExecutor`` shares one task queue and one result queue, each
+behind a lock, among its workers. A worker killed while it holds one of them (an idle worker
+holds the task queue's lock while it waits) leaves the pool to notice through its manager
+thread, and on a loaded machine we saw an evaluation whose worker was killed hang for good
+(tests/test_faults.py, in CI). Here nothing is shared: each worker has its own duplex pipe,
+holds no other process's end of any pipe, and the parent waits on the pipes and the workers'
+sentinels together. A dead worker's pipe reads as closed, so its death ends the wait at once
+and :func:`imap_unordered` raises :class:`WorkerGone`; the results that came before were
+already yielded.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing as mp
+import signal
+import traceback
+from collections import deque
+from collections.abc import Callable, Iterator, Sequence
+from multiprocessing.connection import Connection, wait
+from typing import Any
+
+__all__ = ["WorkerGone", "imap_unordered"]
+
+
+class WorkerGone(RuntimeError):
+    """A worker process died (killed, out of memory) before it sent its result."""
+
+
+def _serve(conn: Connection, inherited: list[Connection]) -> None:
+    """A worker: run each ``(index, fn, args)`` received, send back ``(index, ok, value)``."""
+    for c in inherited:  # the other workers' pipes, copied by fork: not ours to hold open
+        c.close()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: it stops us
+    while True:
+        try:
+            msg = conn.recv()
+        except EOFError:
+            return
+        if msg is None:
+            return
+        i, fn, args = msg
+        try:
+            reply = (i, True, fn(*args))
+        except BaseException as exc:
+            reply = (i, False, (exc, traceback.format_exc()))
+        try:
+            conn.send(reply)
+        except Exception as exc:  # an unpicklable result or error: say so instead
+            conn.send((i, False, (RuntimeError(f"job {i}: cannot send its result: {exc!r}"), "")))
+
+
+def _raise(i: int, exc: BaseException, tb: str) -> None:
+    if tb and hasattr(exc, "add_note"):
+        exc.add_note(f"(in the worker process that ran job {i})\n{tb}")
+    raise exc
+
+
+def imap_unordered(fn: Callable[..., Any], jobs: Sequence[tuple[Any, ...]],
+                   workers: int) -> Iterator[tuple[int, Any]]:  # fmt: skip
+    """``(i, fn(*jobs[i]))`` for every job, as each finishes, from ``workers`` processes.
+
+    ``fn`` and the jobs go to the workers pickled (``fn`` a module-level function or a
+    ``functools.partial`` of one). On return, or on any exception (a job's own, re-raised here
+    with its traceback as a note; :class:`WorkerGone`; Ctrl-C), every worker is stopped.
+
+    Raises:
+        WorkerGone: If a worker process dies before sending its result.
+        ValueError: If ``workers`` < 1.
+    """
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    if not jobs:
+        return
+    ctx = mp.get_context()
+    forked = ctx.get_start_method() == "fork"
+    n = min(workers, len(jobs))
+    pipes = [ctx.Pipe(duplex=True) for _ in range(n)]
+    procs: list[Any] = []
+    finished = False
+    try:
+        for _mine, theirs in pipes:
+            inherited = [c for pair in pipes for c in pair if c is not theirs and not c.closed]
+            p = ctx.Process(target=_serve, args=(theirs, inherited if forked else []), daemon=True)
+            p.start()
+            theirs.close()  # the worker's end is the worker's alone: its death closes the pipe
+            procs.append(p)
+        todo = deque(enumerate(jobs))
+        busy: dict[int, int] = {}  # worker -> the job it runs
+
+        def give(k: int) -> None:
+            if todo:
+                i, args = todo.popleft()
+                busy[k] = i
+                try:
+                    pipes[k][0].send((i, fn, args))
+                except OSError as exc:  # its end is closed: it died
+                    raise WorkerGone(f"worker {k} died before job {i}: {exc}") from None
+
+        for k in range(n):
+            give(k)
+        while busy:
+            conns = {pipes[k][0]: k for k in busy}
+            sentinels = {procs[k].sentinel: k for k in busy}
+            ready = wait([*conns, *sentinels])
+            for k in sorted({conns[c] for c in ready if c in conns}):  # results before deaths
+                try:
+                    i, ok, value = pipes[k][0].recv()
+                except EOFError:
+                    raise WorkerGone(f"worker {k} died while it ran job {busy[k]}") from None
+                del busy[k]
+                if not ok:
+                    _raise(i, *value)
+                yield i, value
+                give(k)
+            for s in ready:
+                k = sentinels.get(s)  # type: ignore[arg-type]
+                if k is not None and k in busy and not pipes[k][0].poll(0):
+                    code = procs[k].exitcode
+                    raise WorkerGone(f"worker {k} died (exit code {code}) running job {busy[k]}")
+        finished = True
+    finally:
+        _stop(procs, [mine for mine, _ in pipes], gently=finished)
+
+
+def _stop(procs: list[Any], conns: list[Connection], gently: bool) -> None:
+    """End the workers: ``gently``, each told to stop and given 5 s; else killed now."""
+    for conn, p in zip(conns, procs, strict=False):
+        if gently and p.is_alive():
+            with contextlib.suppress(OSError):
+                conn.send(None)
+    for p in procs:
+        if gently:
+            p.join(timeout=5.0)
+        if p.is_alive():
+            p.kill()
+        p.join()
+    for conn in conns:
+        conn.close()
