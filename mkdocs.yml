@@ -20,6 +20,7 @@ nav:
   - Leaderboard: leaderboard.md
   - Learned teams: learned_teams.md
   - Training: training.md
+  - Watching a search: replay.md
   - Examples: examples.md
   - Scaling out on Ray: scaling.md
   - Benchmarks: benchmarks.md

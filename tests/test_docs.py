@@ -105,7 +105,8 @@ def _run_shell(command: str, cwd: Path) -> str | None:
     if argv[0] == "python":
         argv[0] = sys.executable
         argv[1:2] = [str(ROOT / argv[1])] if argv[1].endswith(".py") else argv[1:2]
-    env = {**os.environ, "PATH": f"{BIN}{os.pathsep}{os.environ['PATH']}", "MPLBACKEND": "Agg"}
+    env = {**os.environ, "PATH": f"{BIN}{os.pathsep}{os.environ['PATH']}", "MPLBACKEND": "Agg",
+           "BROWSER": "true"}  # --open hands the page to `true`: no browser starts  # fmt: skip
     done = subprocess.run(argv, cwd=cwd, env=env, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, (
         f"{command!r} failed:\n{done.stdout[-2000:]}\n{done.stderr[-3000:]}"

@@ -126,7 +126,7 @@ def test_bad_recordings_are_refused_naming_the_field(pair: tuple[dict, list],
 
 
 def test_cli_writes_the_page_and_the_recording_and_reads_it_back(
-    tmp_path: Path, capsys: pytest.CaptureFixture
+    tmp_path: Path, capsys: pytest.CaptureFixture, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     page, rec = tmp_path / "r.html", tmp_path / "r.json"
     base = ["--scenario", "tiny", "--set", "time_limit_s=600", "--speeds", "2", "--directions",
@@ -138,8 +138,11 @@ def test_cli_writes_the_page_and_the_recording_and_reads_it_back(
     doc = read_recording(rec)
     assert [e["title"]["policy"] for e in doc["episodes"]] == ["basic_motion", "random"]
     again = tmp_path / "again.html"
-    assert main(["--from-recording", str(rec), "--html", str(again)]) == 0
+    opened: list[str] = []
+    monkeypatch.setattr("webbrowser.open", lambda uri: opened.append(uri) or True)
+    assert main(["--from-recording", str(rec), "--html", str(again), "--open"]) == 0
     assert again.read_text() == page.read_text()  # the page is a function of the recording
+    assert opened == [again.resolve().as_uri()]
     with pytest.raises(SystemExit) as done:  # an existing page is kept
         main([*base, "--html", str(page)])
     assert done.value.code == 2 and "--overwrite" in capsys.readouterr().err

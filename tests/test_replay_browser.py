@@ -20,14 +20,19 @@ import pytest
 
 from baselines.evaluation.render import record_episodes, render_html
 
-webdriver = pytest.importorskip("selenium.webdriver", reason="selenium is not installed")
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 DRIVER = shutil.which("chromedriver")
+if os.environ.get("WISAR_REQUIRE_BROWSER") == "1":  # .ci/run: the browser test must run
+    assert CHROMIUM and DRIVER, "WISAR_REQUIRE_BROWSER=1 but chromium or chromedriver is missing"
+    import selenium.webdriver as webdriver
+else:
+    webdriver = pytest.importorskip("selenium.webdriver", reason="selenium is not installed")
 pytestmark = pytest.mark.skipif(
     CHROMIUM is None or DRIVER is None,
     reason="no headless browser: apt-get install -y chromium chromium-driver",
 )
-#: Where the screenshots go besides the test's own folder (e.g. to refresh the docs' picture).
+#: A folder for the compare view's screenshot as ``replay.jpg`` besides the test's own folder:
+#: ``WISAR_REPLAY_SHOTS=docs/figures pytest tests/test_replay_browser.py`` refreshes the README's.
 SHOTS = os.environ.get("WISAR_REPLAY_SHOTS")
 
 
@@ -130,8 +135,6 @@ def test_the_page_plays_the_recording_exactly(driver: Any, pages: dict, tmp_path
     assert _state(driver)["panels"][0]["robots_cm"] != before  # the slider moved the robots
     assert _errors(driver) == []
     driver.save_screenshot(str(tmp_path / "replay.png"))
-    if SHOTS:
-        driver.save_screenshot(str(Path(SHOTS) / "replay.png"))
 
 
 def test_play_pause_and_step(driver: Any, pages: dict) -> None:
@@ -201,8 +204,12 @@ def test_compare_shows_both_policies_on_one_clock(driver: Any, pages: dict,
     assert _errors(driver) == []
     driver.save_screenshot(str(tmp_path / "compare.png"))
     if SHOTS:
-        driver.execute_script(f"window.wisarReplay.seek({last})")
-        driver.save_screenshot(str(Path(SHOTS) / "compare.png"))
+        from PIL import Image
+
+        driver.execute_script(f"window.wisarReplay.seek({2 * last // 3})")
+        driver.save_screenshot(str(tmp_path / "shot.png"))
+        with Image.open(tmp_path / "shot.png") as im:
+            im.convert("RGB").save(Path(SHOTS) / "replay.jpg", quality=82, optimize=True)
 
 
 def test_scrubbing_frame_rate_is_reported(driver: Any, pages: dict) -> None:

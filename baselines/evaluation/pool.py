@@ -116,10 +116,12 @@ def imap_unordered(fn: Callable[..., Any], jobs: Sequence[tuple[Any, ...]],
                 yield i, value
                 give(k)
             for s in ready:
-                k = sentinels.get(s)  # type: ignore[arg-type]
-                if k is not None and k in busy and not pipes[k][0].poll(0):
-                    code = procs[k].exitcode
-                    raise WorkerGone(f"worker {k} died (exit code {code}) running job {busy[k]}")
+                dead = sentinels.get(s)  # type: ignore[arg-type]
+                if dead is not None and dead in busy and not pipes[dead][0].poll(0):
+                    code = procs[dead].exitcode
+                    raise WorkerGone(
+                        f"worker {dead} died (exit code {code}) running job {busy[dead]}"
+                    )
         finished = True
     finally:
         _stop(procs, [mine for mine, _ in pipes], gently=finished)

@@ -19,7 +19,7 @@ the file and the cause, exit status 1, and leaves no file behind.
 
 Examples::
 
-    wisar-render --html replay.html                                 # basic motion, episode 0
+    wisar-render --html replay.html --open                          # basic motion, episode 0
     wisar-render --html cmp.html --compare basic_motion ppo:training/checkpoints/team19
     wisar-render --html r.html --save-recording r.json      # and the recorded trajectories
     wisar-render --html again.html --from-recording r.json  # the page again, nothing played
@@ -225,11 +225,11 @@ def render_html(
         if p.exists() and not overwrite:
             raise FileExistsError(f"{p} exists; pass --overwrite to replace it")
     page = replay_html(doc)
-    if recording_out is not None:
-        with naming(recording_out):
-            atomic_write_text(recording_out, json.dumps(doc, separators=(",", ":")))
-    with naming(path):
-        atomic_write_text(path, page)
+    texts = [page] + ([json.dumps(doc, separators=(",", ":"))] if recording_out is not None else [])
+    for p, text in zip(targets[::-1], texts[::-1], strict=True):  # the page last
+        with naming(p):
+            p.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write_text(p, text)
     return path
 
 
@@ -314,6 +314,8 @@ def _parser() -> argparse.ArgumentParser:
                         help="with --html: one episode of two policies, side by side")  # fmt: skip
     parser.add_argument("--save-recording", type=Path, metavar="FILE.json",
                         help="with --html: also write the recorded episode(s)")  # fmt: skip
+    parser.add_argument("--open", action="store_true",
+                        help="with --html: open the page in the default browser")  # fmt: skip
     parser.add_argument("--from-recording", type=Path, metavar="FILE.json",
                         help="with --html: the page of a recording; nothing is played")  # fmt: skip
     parser.add_argument("--overwrite", action="store_true", help="replace an existing --out")
@@ -328,8 +330,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     overrides = dict(_parse_set(s) for s in args.set)
     if args.robots is not None:
         overrides["n_robots"] = args.robots
-    if args.html is None and (args.compare or args.save_recording or args.from_recording):
-        parser.error("--compare, --save-recording and --from-recording go with --html OUT.html")
+    if args.html is None and (args.compare or args.save_recording or args.from_recording
+                              or args.open):  # fmt: skip
+        parser.error("--compare, --save-recording, --from-recording and --open go with "
+                     "--html OUT.html")  # fmt: skip
     if args.html is not None:
         return _main_html(parser, args, overrides)
     try:
@@ -393,6 +397,11 @@ def _main_html(parser: argparse.ArgumentParser, args: argparse.Namespace,
         print(f"{t['policy']}, episode {t['index']} (seed {t['seed']}): {found}")
     size = path.stat().st_size / 1e6
     print(f"replay page ({size:.2f} MB) -> {path}; open it in a browser")
+    if args.open:
+        import webbrowser
+
+        if not webbrowser.open(path.resolve().as_uri()):
+            print("wisar-render: no browser to open; open the file yourself", file=sys.stderr)
     return 0
 
 
