@@ -23,6 +23,15 @@ def fail_on(x: int, bad: int) -> int:
     return x
 
 
+class NeedsTwo(Exception):
+    def __init__(self, a: int, b: int) -> None:
+        super().__init__(f"{a} and {b}")
+
+
+def raise_needs_two(x: int) -> int:
+    raise NeedsTwo(x, x + 1)
+
+
 def die_on(x: int, bad: int) -> int:
     if x == bad:
         os.kill(os.getpid(), signal.SIGKILL)
@@ -39,7 +48,7 @@ def test_more_workers_than_jobs_and_no_jobs() -> None:
     assert dict(imap_unordered(square, [(4,)], workers=8)) == {0: 16}
     assert list(imap_unordered(square, [], workers=2)) == []
     with pytest.raises(ValueError, match="workers"):
-        list(imap_unordered(square, [(1,)], workers=0))
+        imap_unordered(square, [(1,)], workers=0)  # at the call, not at the first result
 
 
 def test_a_jobs_error_is_raised_with_the_workers_traceback() -> None:
@@ -62,3 +71,10 @@ def test_a_killed_worker_ends_the_run_at_once_keeping_what_came_before() -> None
     assert time.monotonic() - t0 < 10
     assert 1 <= len(seen) < 40 and len(set(seen)) == len(seen) and 6 not in seen
     assert mp.active_children() == []
+
+
+def test_an_error_that_cannot_be_rebuilt_arrives_as_its_text() -> None:
+    """An exception whose class needs its own arguments back is sent as a RuntimeError naming
+    it (the real error, not a TypeError from rebuilding it)."""
+    with pytest.raises(RuntimeError, match="NeedsTwo: 3 and 4"):
+        list(imap_unordered(raise_needs_two, [(3,)], workers=1))

@@ -113,6 +113,11 @@ def test_bad_recordings_are_refused_naming_the_field(pair: tuple[dict, list],
         (lambda d: d["episodes"][0]["prediction_of_step"].__setitem__(0, 99), "prediction_of_step"),
         (lambda d: d["episodes"][0]["predictions"][0].update(levels=[0.5, 1.5]), "levels"),
         (lambda d: d.update(episodes=[]), "episodes"),
+        (lambda d: d["episodes"][0]["outcome"].update(found=True, found_at_s=None), "found_at_s"),
+        (lambda d: d["episodes"][0]["title"].pop("target_speed_mps"), "target_speed_mps"),
+        (lambda d: d["episodes"][0]["title"].update(seed="0"), "title.seed"),
+        (lambda d: d["episodes"][0].update(clues={}), "clues"),
+        (lambda d: d["episodes"][0]["t_s"].__setitem__(1, float("nan")), "t_s"),
     ]
     for spoil, field in cases:
         bad = copy.deepcopy(doc)
@@ -123,6 +128,20 @@ def test_bad_recordings_are_refused_naming_the_field(pair: tuple[dict, list],
     path.write_text("{not json")
     with pytest.raises(ValueError, match="not JSON"):
         read_recording(path)
+    text = json.dumps(doc, separators=(",", ":"))
+    assert '"t_s":[' in text
+    path.write_text(text.replace('"t_s":[', '"t_s":[NaN,', 1))
+    with pytest.raises(ValueError, match="NaN"):  # JSON's non-standard constants are refused
+        read_recording(path)
+
+
+def test_a_placeholder_in_a_name_is_left_as_it_is(pair: tuple[dict, list]) -> None:
+    """The page is filled in one pass: a policy named like a placeholder stays that name."""
+    doc = copy.deepcopy(pair[0])
+    doc["episodes"][0]["title"]["policy"] = "__JS__ <b>x</b>"
+    page = replay_html(doc)
+    assert "<title>wisar_env replay: __JS__ &lt;b&gt;x&lt;/b&gt; vs random on tiny" in page
+    assert page.count("window.wisarReplay = {") == 1  # the script is inlined once
 
 
 def test_cli_writes_the_page_and_the_recording_and_reads_it_back(

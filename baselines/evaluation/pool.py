@@ -8,13 +8,15 @@ thread, and on a loaded machine we saw an evaluation whose worker was killed han
 holds no other process's end of any pipe, and the parent waits on the pipes and the workers'
 sentinels together. A dead worker's pipe reads as closed, so its death ends the wait at once
 and :func:`imap_unordered` raises :class:`WorkerGone`; the results that came before were
-already yielded.
+already yielded. (A job that forks a process without exec hands that process its worker's
+pipe; jobs here do not.)
 """
 
 from __future__ import annotations
 
 import contextlib
 import multiprocessing as mp
+import pickle
 import signal
 import traceback
 from collections import deque
@@ -45,11 +47,21 @@ def _serve(conn: Connection, inherited: list[Connection]) -> None:
         try:
             reply = (i, True, fn(*args))
         except BaseException as exc:
-            reply = (i, False, (exc, traceback.format_exc()))
+            reply = (i, False, (_portable(exc), traceback.format_exc()))
         try:
             conn.send(reply)
-        except Exception as exc:  # an unpicklable result or error: say so instead
+        except Exception as exc:  # an unpicklable result: say so instead
             conn.send((i, False, (RuntimeError(f"job {i}: cannot send its result: {exc!r}"), "")))
+
+
+def _portable(exc: BaseException) -> BaseException:
+    """``exc``, or a RuntimeError of its repr where it would not survive the trip (pickled
+    here, rebuilt in the parent: an exception with required arguments may not)."""
+    try:
+        pickle.loads(pickle.dumps(exc))
+    except Exception:
+        return RuntimeError(f"{type(exc).__name__}: {exc}")
+    return exc
 
 
 def _raise(i: int, exc: BaseException, tb: str) -> None:
@@ -67,11 +79,17 @@ def imap_unordered(fn: Callable[..., Any], jobs: Sequence[tuple[Any, ...]],
     with its traceback as a note; :class:`WorkerGone`; Ctrl-C), every worker is stopped.
 
     Raises:
-        WorkerGone: If a worker process dies before sending its result.
-        ValueError: If ``workers`` < 1.
+        WorkerGone: If a worker process dies before sending its result (the results that
+            came before it, in the same wait too, are yielded first).
+        ValueError: If ``workers`` < 1 (at the call).
     """
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
+    return _imap(fn, jobs, workers)
+
+
+def _imap(fn: Callable[..., Any], jobs: Sequence[tuple[Any, ...]],
+          workers: int) -> Iterator[tuple[int, Any]]:  # fmt: skip
     if not jobs:
         return
     ctx = mp.get_context()
@@ -105,15 +123,20 @@ def imap_unordered(fn: Callable[..., Any], jobs: Sequence[tuple[Any, ...]],
             conns = {pipes[k][0]: k for k in busy}
             sentinels = {procs[k].sentinel: k for k in busy}
             ready = wait([*conns, *sentinels])
-            for k in sorted({conns[c] for c in ready if c in conns}):  # results before deaths
+            replies, gone = [], None
+            for k in sorted({conns[c] for c in ready if c in conns}):  # every reply first
                 try:
-                    i, ok, value = pipes[k][0].recv()
-                except EOFError:
-                    raise WorkerGone(f"worker {k} died while it ran job {busy[k]}") from None
+                    replies.append((k, pipes[k][0].recv()))
+                except (EOFError, OSError):  # closed, or cut off mid-message: it died
+                    gone = gone or f"worker {k} died while it ran job {busy[k]}"
+            for k, (i, ok, value) in replies:
                 del busy[k]
                 if not ok:
                     _raise(i, *value)
                 yield i, value
+            if gone:
+                raise WorkerGone(gone)
+            for k, _ in replies:
                 give(k)
             for s in ready:
                 dead = sentinels.get(s)  # type: ignore[arg-type]

@@ -372,11 +372,12 @@ def _main_html(parser: argparse.ArgumentParser, args: argparse.Namespace,
     from wisar_env.viz.recording import read_recording
 
     try:
+        for out in (args.html, args.save_recording):  # before anything plays
+            if out is not None and out.exists() and not args.overwrite:
+                raise FileExistsError(f"{out} exists; pass --overwrite to replace it")
         if args.from_recording is not None:
             doc = read_recording(args.from_recording)
         else:
-            if args.html.exists() and not args.overwrite:  # before the episode plays
-                raise FileExistsError(f"{args.html} exists; pass --overwrite to replace it")
             doc, _ = record_episodes(
                 args.compare or [args.policy], scenario=args.scenario, overrides=overrides,
                 episode=args.episode, seed=args.seed, n_speeds=args.speeds,

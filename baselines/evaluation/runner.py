@@ -4,6 +4,7 @@ dead worker reported with the episodes it had finished kept (:class:`WorkerDied`
 
 from __future__ import annotations
 
+import contextlib
 import sys
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -251,7 +252,7 @@ def stream_groups(
     early: dict[int, list[dict[str, Any]]] = {}  # finished before a group ahead of them
     nxt = 0
     try:
-        with JsonLines(path) as sink:
+        with contextlib.closing(finished), JsonLines(path) as sink:  # closed: workers stopped
             for i, out in finished:
                 early[i] = out
                 while nxt in early:  # in order: the file is the groups one after another
@@ -261,6 +262,8 @@ def stream_groups(
                     records += group_records
                     bar.update(size(todo[nxt]))
                     nxt += 1
+    except WorkerGone:
+        raise WorkerDied(len(records), sum(size(g) for g in todo)) from None
     finally:
         bar.close()
     return records

@@ -255,21 +255,7 @@ def _check_episode(ep: Any, where: str, n_terrains: int) -> None:
     ):
         _need(key in ep, where, f"lacks the field {key!r}")
     title, outcome, m = ep["title"], ep["outcome"], ep["map"]
-    _need(
-        isinstance(title, dict) and isinstance(title.get("policy"), str),
-        f"{where}.title",
-        "must be an object naming the policy",
-    )
-    _need(
-        _is_int(title.get("n_robots")) and title["n_robots"] >= 1,
-        f"{where}.title.n_robots",
-        "must be an integer >= 1",
-    )
-    _need(
-        isinstance(outcome, dict) and isinstance(outcome.get("found"), bool),
-        f"{where}.outcome.found",
-        "must be true or false",
-    )
+    _check_header(title, outcome, where)
     t = ep["t_s"]
     _need(
         isinstance(t, list) and len(t) >= 1 and all(_is_num(v) for v in t),
@@ -288,6 +274,7 @@ def _check_episode(ep: Any, where: str, n_terrains: int) -> None:
         f"must be null or an integer in [0, {n - 1}]",
     )
     _check_map(m, f"{where}.map", n_terrains)
+    _need(isinstance(ep["clues"], list), f"{where}.clues", "must be a list")
     for i, c in enumerate(ep["clues"]):
         ok = (
             isinstance(c, list)
@@ -299,6 +286,26 @@ def _check_episode(ep: Any, where: str, n_terrains: int) -> None:
         )
         _need(ok, f"{where}.clues[{i}]", "must be [x_cm, y_cm, dropped_s, found_s or null]")
     _check_predictions(ep["predictions"], ep["prediction_of_step"], where, n)
+
+
+def _check_header(title: Any, outcome: Any, where: str) -> None:
+    _need(isinstance(title, dict), f"{where}.title", "must be an object")
+    for key in ("policy", "task"):
+        _need(isinstance(title.get(key), str), f"{where}.title.{key}", "must be a string")
+    for key in ("seed", "index"):
+        _need(_is_int(title.get(key)), f"{where}.title.{key}", "must be an integer")
+    _need(_is_int(title.get("n_robots")) and title["n_robots"] >= 1,
+          f"{where}.title.n_robots", "must be an integer >= 1")  # fmt: skip
+    for key in ("target_speed_mps", "target_heading_rad"):
+        _need(_is_num(title.get(key)), f"{where}.title.{key}", "must be a finite number")
+    _need(isinstance(outcome, dict) and isinstance(outcome.get("found"), bool),
+          f"{where}.outcome.found", "must be true or false")  # fmt: skip
+    at = outcome.get("found_at_s")
+    _need(_is_num(at) if outcome["found"] else at is None, f"{where}.outcome.found_at_s",
+          "must be a finite time when found, else null")  # fmt: skip
+    for key in ("clues_found", "steps"):
+        _need(_is_int(outcome.get(key)) and outcome[key] >= 0, f"{where}.outcome.{key}",
+              "must be an integer >= 0")  # fmt: skip
 
 
 def _check_map(m: Any, where: str, n_terrains: int) -> None:
@@ -387,6 +394,10 @@ def check_recording(doc: Any) -> None:
         _check_episode(ep, f"episodes[{i}]", len(terrains))
 
 
+def _no_constant(name: str) -> None:
+    raise ValueError(f"{name} is not a number a recording may hold")
+
+
 def read_recording(path: str | Path) -> dict[str, Any]:
     """Read and check a ``wisar-replay`` JSON file (at most :data:`MAX_BYTES`; JSON only).
 
@@ -399,7 +410,7 @@ def read_recording(path: str | Path) -> dict[str, Any]:
     if size > MAX_BYTES:
         raise ValueError(f"recording {p}: {size} bytes is more than the {MAX_BYTES} read")
     try:
-        doc = json.loads(p.read_text(encoding="utf-8"))
+        doc = json.loads(p.read_text(encoding="utf-8"), parse_constant=_no_constant)
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ValueError(f"recording {p} is not JSON: {exc}") from None
     check_recording(doc)

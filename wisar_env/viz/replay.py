@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import html
 import json
+import re
 from collections.abc import Mapping
 from importlib import resources
 from typing import Any
@@ -50,9 +51,7 @@ def replay_html(doc: Mapping[str, Any], title: str | None = None) -> str:
     if title is None:
         names = " vs ".join(e["title"]["policy"] for e in eps)
         title = f"wisar_env replay: {names} on {eps[0]['title'].get('task', 'a search')}"
-    page = _asset("page.html")
     parts = {"__TITLE__": html.escape(title), "__CSS__": _asset("replay.css"),
              "__JS__": _asset("replay.js"), "__DATA__": _inline_json(doc)}  # fmt: skip
-    for key, value in parts.items():  # the data last: nothing is replaced inside it
-        page = page.replace(key, value)
-    return page
+    # one pass: a placeholder's name inside a title, a policy or the data stays as it is
+    return re.sub("|".join(parts), lambda m: parts[m.group(0)], _asset("page.html"))

@@ -73,9 +73,10 @@
     const img = new Image();
     const terrain = ep.map.terrain;
     const panel = { ep: ep, canvas: canvas, ctx: canvas.getContext("2d"), img: null, step: 0,
-                    drawn: {}, px: 0 };
+                    drawn: {}, px: 0, pointer: null, imgFailed: false };
     if (terrain !== null && terrain !== undefined) {
       img.onload = () => { panel.img = img; draw(); };
+      img.onerror = () => { panel.imgFailed = true; console.warn("the terrain image did not load"); };
       img.src = doc.terrains[terrain];
     }
     attachMouse(panel);
@@ -105,7 +106,7 @@
   let index = 0;
   function draw() {
     const t = times[index];
-    for (const p of panels) drawPanel(p, t);
+    for (const p of panels) { drawPanel(p, t); if (p.pointer) hover(p, p.pointer); }
     $("time").value = String(index);
     const head = episodes[0].t_s[0];
     $("clock").textContent = "t = " + t.toFixed(0) + " s \u00b7 search " + fmtClock(t - head) +
@@ -299,8 +300,10 @@
       const r = c.getBoundingClientRect();
       const mx = view.cx - view.side / 2 + (e.clientX - r.left) / p.px * view.side;
       const my = view.cy + view.side / 2 - (e.clientY - r.top) / p.px * view.side;
-      const f = Math.exp(e.deltaY * 0.0015);
-      view.side = Math.min(Math.max(view.side * f, 20), 4 * home.side);
+      const lines = e.deltaMode === 1 ? 16 : e.deltaMode === 2 ? 400 : 1;  // px per unit
+      const side = Math.min(Math.max(view.side * Math.exp(e.deltaY * lines * 0.0015), 20), 4 * home.side);
+      const f = side / view.side;  // the zoom actually made, after the limits
+      view.side = side;
       view.cx = mx + (view.cx - mx) * f;
       view.cy = my + (view.cy - my) * f;
       draw();
@@ -314,9 +317,10 @@
         drag = { x: e.clientX, y: e.clientY };
         draw();
       }
+      p.pointer = { clientX: e.clientX, clientY: e.clientY };
       hover(p, e);
     });
-    c.addEventListener("pointerleave", () => { $("tooltip").style.display = "none"; });
+    c.addEventListener("pointerleave", () => { p.pointer = null; $("tooltip").style.display = "none"; });
     c.addEventListener("dblclick", () => { Object.assign(view, home); draw(); });
   }
 
@@ -450,7 +454,7 @@
   layout();
   draw();
   const loaded = panels.map((p) => p.ep.map.terrain === null ? Promise.resolve() :
-    new Promise((res) => { const wait = () => (p.img ? res() : setTimeout(wait, 5)); wait(); }));
+    new Promise((res) => { const wait = () => (p.img || p.imgFailed ? res() : setTimeout(wait, 5)); wait(); }));
   Promise.all(loaded).then(() => {
     draw();
     window.wisarReplay.ready = true;
