@@ -20,7 +20,7 @@ import pickle
 import signal
 import traceback
 from collections import deque
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Generator, Sequence
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
@@ -71,7 +71,7 @@ def _raise(i: int, exc: BaseException, tb: str) -> None:
 
 
 def imap_unordered(fn: Callable[..., Any], jobs: Sequence[tuple[Any, ...]],
-                   workers: int) -> Iterator[tuple[int, Any]]:  # fmt: skip
+                   workers: int) -> Generator[tuple[int, Any], None, None]:  # fmt: skip
     """``(i, fn(*jobs[i]))`` for every job, as each finishes, from ``workers`` processes.
 
     ``fn`` and the jobs go to the workers pickled (``fn`` a module-level function or a
@@ -89,7 +89,7 @@ def imap_unordered(fn: Callable[..., Any], jobs: Sequence[tuple[Any, ...]],
 
 
 def _imap(fn: Callable[..., Any], jobs: Sequence[tuple[Any, ...]],
-          workers: int) -> Iterator[tuple[int, Any]]:  # fmt: skip
+          workers: int) -> Generator[tuple[int, Any], None, None]:  # fmt: skip
     if not jobs:
         return
     ctx = mp.get_context()

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import contextlib
 import sys
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Generator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -245,6 +245,7 @@ def stream_groups(
 
     records: list[dict[str, Any]] = []
     bar = progress_bar(sum(size(g) for g in todo), progress)
+    finished: Generator[tuple[int, list[dict[str, Any]]], None, None]
     if workers > 1:
         finished = imap_unordered(play, [(g,) for g in todo], workers)
     else:
