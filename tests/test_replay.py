@@ -171,3 +171,37 @@ def test_cli_writes_the_page_and_the_recording_and_reads_it_back(
     with pytest.raises(SystemExit):
         main([*base, "--html", str(tmp_path / "x.html"), "--compare", "basic_motion", "nope"])
     assert sorted(p.name for p in tmp_path.iterdir()) == ["again.html", "r.html", "r.json"]
+
+
+def test_a_row_of_a_run_or_of_the_shipped_records_plays_again(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    """``--from-episodes``: a wisar-eval run folder's row plays again on the run's env (its
+    evaluation.json) and ends as recorded; a shipped row too (docs/data, paper_example); on
+    another env the replay disagrees with the record and says so."""
+    from baselines.evaluate import main as eval_main
+
+    run = tmp_path / "run"
+    argv = ["--scenario", "tiny", "--set", "time_limit_s=600", "--speeds", "2", "--directions",
+            "2", "--policy", "basic_motion", "--policy", "random", "--workers", "1",
+            "--no-progress", "--no-plots", "--out", str(run)]  # fmt: skip
+    assert eval_main(argv) == 0
+    records = [json.loads(line) for line in (run / "episodes.jsonl").read_text().splitlines()]
+    page = tmp_path / "row.html"
+    assert main(["--html", str(page), "--from-episodes", str(run), "--row", "5",
+                 "--save-recording", str(tmp_path / "row.json"), "--no-progress"]) == 0  # fmt: skip
+    ep = read_recording(tmp_path / "row.json")["episodes"][0]
+    rec = records[5]
+    assert ep["title"]["policy"] == rec["policy"] and ep["title"]["seed"] == rec["seed"]
+    assert ep["outcome"]["found"] == rec["found"] and ep["outcome"]["steps"] == rec["steps"]
+    with pytest.raises(SystemExit):  # the same row on the paper's env is another episode
+        main(["--html", str(tmp_path / "x.html"), "--from-episodes", str(run), "--row", "5",
+              "--scenario", "paper_example", "--no-progress"])  # fmt: skip
+    assert "its record says" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["--html", str(tmp_path / "x.html"), "--from-episodes", str(run), "--row", "99"])
+    assert "--row must be in [0, 7]" in capsys.readouterr().err
+    shipped = Path(__file__).resolve().parents[1] / "docs" / "data" / "policies.jsonl.gz"
+    assert main(["--html", str(tmp_path / "s.html"), "--from-episodes", str(shipped),
+                 "--no-progress"]) == 0  # fmt: skip
+    assert "basic_motion, episode 0 (seed 0): found at t = 4788 s" in capsys.readouterr().out

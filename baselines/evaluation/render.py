@@ -149,6 +149,7 @@ def record_episodes(
     n_speeds: int = 10,
     n_directions: int = 50,
     progress: bool = True,
+    spec: EpisodeSpec | None = None,
 ) -> tuple[dict[str, Any], list[EpisodeResult]]:
     """Play one episode of the evaluator's grid for each of ``policies`` (the same seed and
     person for all) and record it: a ``wisar-replay`` document
@@ -156,7 +157,8 @@ def record_episodes(
 
     The env is ``wisar-eval``'s (:func:`baselines.evaluate.resolve_env`): ``scenario`` (None:
     ``paper_example``, or the one saved with a ``ppo:`` checkpoint) and ``overrides``, over
-    the env a checkpoint was trained on where one names it.
+    the env a checkpoint was trained on where one names it. ``spec`` plays that episode
+    instead of the grid's ``episode`` (:func:`episode_of_record`: a row of a run's records).
 
     Raises:
         ValueError: On a bad index, policy, scenario, or not 1 or 2 policies.
@@ -174,10 +176,11 @@ def record_episodes(
     for name, pol in zip(policies, pols, strict=True):
         env = run_env.parallel_env()
         cfg = env.unwrapped.config
-        grid = episode_grid(cfg.target.person_speed_pdf, n_speeds, n_directions, seed)
-        if not 0 <= episode < len(grid):
-            raise ValueError(f"episode must be in [0, {len(grid) - 1}], got {episode}")
-        spec: EpisodeSpec = grid[episode]
+        if spec is None:
+            grid = episode_grid(cfg.target.person_speed_pdf, n_speeds, n_directions, seed)
+            if not 0 <= episode < len(grid):
+                raise ValueError(f"episode must be in [0, {len(grid) - 1}], got {episode}")
+            spec = grid[episode]
         rec = Recorder()
         bar = _progress(math.ceil(cfg.episode.time_limit_s / cfg.episode.decision_dt_s) + 1,
                         progress)  # fmt: skip
@@ -198,6 +201,55 @@ def record_episodes(
         episodes.append((rec, title, outcome))
         results.append(result)
     return recording(episodes), results
+
+
+Replayed = tuple[dict[str, Any], EpisodeSpec, "str | None", dict[str, Any]]
+
+
+def episode_of_record(source: str | Path, row: int) -> Replayed:
+    """Row ``row`` (from 0) of the episode records in ``source`` (a ``wisar-eval`` run folder,
+    its ``episodes.jsonl``, an ``episodes.json``, or a shipped ``.jsonl.gz``), as
+    ``(record, spec, scenario, overrides)``: the episode to play again, and the env of the run
+    where the folder's ``evaluation.json`` names it (else ``None, {}``), with the record's team
+    size and ray count.
+
+    Raises:
+        ValueError: If ``row`` is out of range or the records are not episode records.
+    """
+    import json
+
+    from baselines.evaluation.summarise import read_records
+
+    records = read_records([Path(source)])
+    if not 0 <= row < len(records):
+        raise ValueError(f"--row must be in [0, {len(records) - 1}] for {source}, got {row}")
+    rec = records[row]
+    folder = Path(source) if Path(source).is_dir() else Path(source).parent
+    scenario, overrides = None, {}
+    plan = folder / "evaluation.json"
+    if plan.is_file():
+        saved = json.loads(plan.read_text(encoding="utf-8"))
+        scenario, overrides = saved.get("scenario"), dict(saved.get("overrides") or {})
+    overrides["n_rays"] = int(rec["n_rays"])
+    if rec.get("robots") is not None:
+        overrides["n_robots"] = int(rec["robots"])
+    spec = EpisodeSpec(int(rec["index"]), int(rec["seed"]), float(rec["target_speed_mps"]),
+                       float(rec["target_heading_rad"]))  # fmt: skip
+    return rec, spec, scenario, overrides
+
+
+def _check_replayed(rec: dict[str, Any], result: EpisodeResult, source: Any, row: int) -> None:
+    """The episode played again must end as its record says (else the env differs)."""
+    same = result.found == rec["found"] and (
+        not result.found or abs(float(result.found_at_s or 0.0) - float(rec["found_at_s"])) < 1e-6
+    )
+    if not same:
+        now = f"found at {result.found_at_s:.1f} s" if result.found else "not found"
+        then = f"found at {rec['found_at_s']:.1f} s" if rec["found"] else "not found"
+        raise ValueError(
+            f"row {row} of {source} played again is {now}, but its record says {then}: it was "
+            "played on another env; give that run's --scenario, --robots and --set"
+        )
 
 
 def render_html(
@@ -314,6 +366,10 @@ def _parser() -> argparse.ArgumentParser:
                         help="with --html: one episode of two policies, side by side")  # fmt: skip
     parser.add_argument("--save-recording", type=Path, metavar="FILE.json",
                         help="with --html: also write the recorded episode(s)")  # fmt: skip
+    parser.add_argument("--from-episodes", type=Path, metavar="RUN",
+                        help="with --html: play row --row of a run's records again (a "
+                        "wisar-eval folder, episodes.jsonl, or a shipped .jsonl.gz)")  # fmt: skip
+    parser.add_argument("--row", type=int, default=0, help="with --from-episodes (from 0)")
     parser.add_argument("--open", action="store_true",
                         help="with --html: open the page in the default browser")  # fmt: skip
     parser.add_argument("--from-recording", type=Path, metavar="FILE.json",
@@ -331,9 +387,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.robots is not None:
         overrides["n_robots"] = args.robots
     if args.html is None and (args.compare or args.save_recording or args.from_recording
-                              or args.open):  # fmt: skip
-        parser.error("--compare, --save-recording, --from-recording and --open go with "
-                     "--html OUT.html")  # fmt: skip
+                              or args.open or args.from_episodes):  # fmt: skip
+        parser.error("--compare, --save-recording, --from-recording, --from-episodes and "
+                     "--open go with --html OUT.html")  # fmt: skip
     if args.html is not None:
         return _main_html(parser, args, overrides)
     try:
@@ -377,6 +433,16 @@ def _main_html(parser: argparse.ArgumentParser, args: argparse.Namespace,
                 raise FileExistsError(f"{out} exists; pass --overwrite to replace it")
         if args.from_recording is not None:
             doc = read_recording(args.from_recording)
+        elif args.from_episodes is not None:
+            rec, spec, scenario, saved = episode_of_record(args.from_episodes, args.row)
+            policies = args.compare or [rec["policy"]]
+            doc, results = record_episodes(
+                policies, scenario=args.scenario or scenario, overrides={**saved, **overrides},
+                spec=spec, progress=not args.no_progress,
+            )  # fmt: skip
+            if rec["policy"] in policies:
+                _check_replayed(rec, results[policies.index(rec["policy"])], args.from_episodes,
+                                args.row)  # fmt: skip
         else:
             doc, _ = record_episodes(
                 args.compare or [args.policy], scenario=args.scenario, overrides=overrides,
