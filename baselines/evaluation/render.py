@@ -409,17 +409,23 @@ def main(argv: Sequence[str] | None = None) -> int:
             overwrite=args.overwrite,
             progress=not args.no_progress,
         )
-    except (MissingExtraError, FileExistsError) as exc:
-        parser.exit(2, f"wisar-render: error: {exc}\n")
-    except WriteError as exc:
-        print(failure_line("wisar-render", exc), file=sys.stderr)
-        return 1
-    except (ValueError, TypeError) as exc:
-        parser.error(str(exc))
+    except (MissingExtraError, FileExistsError, WriteError, ValueError, TypeError) as exc:
+        return _failure(parser, exc)
     found = f"found at t = {result.found_at_s:.0f} s" if result.found else "not found"
     print(f"{result.policy}, episode {result.index} (seed {result.seed}): {found}; "
           f"{n} frames -> {path}")  # fmt: skip
     return 0
+
+
+def _failure(parser: argparse.ArgumentParser, exc: Exception) -> int:
+    """The CLI's answer to a failed render: 1 for a file that could not be written (one line),
+    else a usage error (exit 2) naming the problem."""
+    if isinstance(exc, WriteError):
+        print(failure_line("wisar-render", exc), file=sys.stderr)
+        return 1
+    if isinstance(exc, (MissingExtraError, OSError)):
+        parser.exit(2, f"wisar-render: error: {exc}\n")
+    parser.error(str(exc))
 
 
 def _main_html(parser: argparse.ArgumentParser, args: argparse.Namespace,
@@ -451,13 +457,9 @@ def _main_html(parser: argparse.ArgumentParser, args: argparse.Namespace,
             )  # fmt: skip
         path = render_html(doc, args.html, overwrite=args.overwrite,
                            recording_out=args.save_recording)  # fmt: skip
-    except (MissingExtraError, FileExistsError, FileNotFoundError) as exc:
-        parser.exit(2, f"wisar-render: error: {exc}\n")
-    except WriteError as exc:
-        print(failure_line("wisar-render", exc), file=sys.stderr)
-        return 1
-    except (ValueError, TypeError) as exc:
-        parser.error(str(exc))
+    except (MissingExtraError, FileExistsError, FileNotFoundError, WriteError, ValueError,
+            TypeError) as exc:  # fmt: skip
+        return _failure(parser, exc)
     for ep in doc["episodes"]:
         o, t = ep["outcome"], ep["title"]
         found = f"found at t = {o['found_at_s']:.0f} s" if o["found"] else "not found"
