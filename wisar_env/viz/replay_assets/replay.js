@@ -159,9 +159,13 @@
     const pr = ep.predictions[ep.prediction_of_step[k]];
     if (show.curves) {
       ctx.strokeStyle = COLORS.curve;
-      ctx.globalAlpha = 0.75;
       ctx.lineWidth = 1;
-      for (const c of pr.contours_dm) { polyline(ctx, p, c, 10, true); drawn.curves++; }
+      pr.contours_dm.forEach((c, j) => {  // the inner (likelier) curves darker
+        ctx.globalAlpha = 0.9 - 0.55 * j / Math.max(pr.contours_dm.length - 1, 1);
+        polyline(ctx, p, c, 10, true);
+        drawn.curves++;
+      });
+      ctx.globalAlpha = 0.75;
       ctx.fillStyle = COLORS.curve;
       for (const row of pr.points_cm) {
         for (let i = 0; i < row.length; i += 2) ctx.fillRect(sx(p, cm(row[i])) - 1, sy(p, cm(row[i + 1])) - 1, 2, 2);
