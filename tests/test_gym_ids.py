@@ -55,15 +55,28 @@ def test_importing_registers_once_and_imports_nothing_of_training() -> None:
     assert out == ["True", "False"]
 
 
-def test_a_users_training_module_gets_a_clear_error(tmp_path) -> None:
-    """A ``training.py`` in the user's folder hides the package's ``training``: making the
-    id says so, naming that file."""
+def test_a_users_training_module_does_not_hide_the_env(tmp_path: Path) -> None:
+    """A ``training.py`` in the user's folder (which hides this project's ``training``) does
+    not stop the id: its env lives in ``wisar_env``."""
     (tmp_path / "training.py").write_text("X = 1\n")
     env = os.environ | {"PYTHONPATH": f"{tmp_path}{os.pathsep}{ROOT}"}
-    code = ("import gymnasium, wisar_env\n"
-            "gymnasium.make('wisar_env/SingleRobot-v0', spec='tiny')\n")  # fmt: skip
+    code = ("import gymnasium, wisar_env, training\n"
+            "e = gymnasium.make('wisar_env/SingleRobot-v0', spec='tiny')\n"
+            "print(type(e.unwrapped).__name__, training.X)\n")  # fmt: skip
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           env=env, cwd=tmp_path, check=False)  # fmt: skip
-    assert done.returncode != 0
-    assert "needs wisar-env's package 'training'" in done.stderr
-    assert str(tmp_path / "training.py") in done.stderr
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.split() == ["SingleAgentView", "1"]
+
+
+def test_the_old_path_still_imports_with_a_warning() -> None:
+    out = _fresh(
+        "import warnings\n"
+        "with warnings.catch_warnings(record=True) as w:\n"
+        "    warnings.simplefilter('always')\n"
+        "    from training.single_agent import SingleAgentView\n"
+        "import wisar_env.single_agent as new\n"
+        "print(SingleAgentView is new.SingleAgentView,"
+        " any('wisar_env.single_agent' in str(x.message) for x in w))\n"
+    )
+    assert out == ["True", "True"]

@@ -10,6 +10,7 @@ import sys
 import pytest
 
 import baselines  # noqa: F401  (registers its moves)
+import training  # noqa: F401  (registers its moves)
 from wisar_env._moved import MOVED
 
 
@@ -22,7 +23,7 @@ def test_an_old_path_is_the_new_module_and_warns(old: str) -> None:
 
 
 def test_no_module_is_left_at_an_old_path() -> None:
-    assert {old.split(".")[0] for old in MOVED} == {"wisar_env", "baselines"}
+    assert {old.split(".")[0] for old in MOVED} == {"wisar_env", "baselines", "training"}
     for old in MOVED:
         package, name = old.rsplit(".", 1)
         home = importlib.import_module(package).__path__

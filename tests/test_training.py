@@ -234,7 +234,7 @@ def test_supersuit_route_attribute_methods() -> None:
 def test_single_agent_view_passes_sb3_check_env() -> None:
     from stable_baselines3.common.env_checker import check_env
 
-    from training.single_agent import SingleAgentView
+    from wisar_env.single_agent import SingleAgentView
 
     for others in ("zero", "same"):
         check_env(SingleAgentView(SPEC, others=others), warn=True)

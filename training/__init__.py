@@ -9,7 +9,6 @@ Modules:
   fixes it needs for SB3 2.x (``run.vec = "supersuit"``).
 * :mod:`training.episode_book` - both routes' episode statistics (SB3's ``episode``,
   ``is_success``, the episode CSV).
-* :mod:`training.single_agent` - a Gymnasium single-agent view (for SB3's ``check_env``).
 * :mod:`training.ppo` - the ``wisar-train`` CLI: :mod:`training.settings` (its settings),
   :mod:`training.run_folder` (the run folder) and :mod:`training.learn_hooks` (callbacks and
   stop signals).
@@ -20,3 +19,8 @@ Importing this package imports neither torch nor SB3; the submodules that need t
 """
 
 from __future__ import annotations
+
+from wisar_env._moved import install as _install_moves
+
+# moved in 0.3: the Gymnasium id's env belongs to the env package (kept for a release)
+_install_moves({"training.single_agent": "wisar_env.single_agent"})

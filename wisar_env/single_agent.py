@@ -2,7 +2,9 @@
 
 The view controls one robot; the others follow a fixed rule: ``"zero"`` (stay in place) or
 ``"same"`` (copy the controlled robot's action). Observation, action space and reward are
-those of the controlled robot (the reward is the shared team reward).
+those of the controlled robot (the reward is the shared team reward). It is the env of the
+Gymnasium id ``wisar_env/SingleRobot-v0`` (:mod:`wisar_env.gym_ids`); until 0.2 it lived in
+``training.single_agent``, which still imports it, with a deprecation warning.
 """
 
 from __future__ import annotations
@@ -14,7 +16,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 import wisar_env
-from training.env_spec import EnvSpec
 
 __all__ = ["SingleAgentView"]
 
@@ -23,7 +24,8 @@ class SingleAgentView(gymnasium.Env[NDArray[np.float32], Any]):
     """One robot of a ``wisar_env`` parallel env as a Gymnasium env.
 
     Args:
-        spec: The env to build (or a scenario name).
+        spec: The env to build: a scenario name, or anything with ``scenario`` and
+            ``overrides`` (``training.env_spec.EnvSpec``).
         agent: The controlled agent.
         others: ``"zero"`` (the others stay) or ``"same"`` (they copy the action).
         render_mode: None, ``"human"`` or ``"rgb_array"`` (Gymnasium's keyword, so that
@@ -37,21 +39,20 @@ class SingleAgentView(gymnasium.Env[NDArray[np.float32], Any]):
 
     def __init__(
         self,
-        spec: EnvSpec | str = "tiny",
+        spec: Any = "tiny",
         agent: str = "robot_0",
         others: Literal["zero", "same"] = "zero",
         render_mode: str | None = None,
     ) -> None:
-        self.env_spec = EnvSpec(spec) if isinstance(spec, str) else spec
         if others not in ("zero", "same"):
             raise ValueError(f"others={others!r} is invalid: must be 'zero' or 'same'")
-        if render_mode is None:
-            self.par_env: Any = self.env_spec.make()
-        else:
-            spec_ = self.env_spec
-            self.par_env = wisar_env.parallel_env(
-                spec_.scenario, render_mode=render_mode, **spec_.overrides
-            )
+        self.env_spec = spec
+        scenario, overrides = (
+            (spec, {}) if isinstance(spec, str) else (spec.scenario, spec.overrides)
+        )
+        self.par_env: Any = wisar_env.parallel_env(
+            scenario, render_mode=render_mode, **dict(overrides)
+        )
         if agent not in self.par_env.possible_agents:
             raise ValueError(
                 f"agent={agent!r} is invalid: agents are {self.par_env.possible_agents}"
