@@ -95,6 +95,9 @@ def test_wheel_holds_exactly_the_documented_names(wheel: Path) -> None:
     assert "training/configs/default.toml" in names
     assert any(n.startswith("wisar_env/data/") and n.endswith(".npz") for n in names)
     assert "wisar_env/py.typed" in names and "wisar_env/data/README.md" in names
+    # the replay page's template, script and style (wisar-render --html)
+    assert {f"wisar_env/viz/replay_assets/{n}" for n in ("page.html", "replay.js",
+                                                         "replay.css")} <= set(names)  # fmt: skip
     # the real cases and their provenance note travel together
     assert {
         "baselines/studies/data/arizona.csv",
