@@ -444,8 +444,7 @@ class VectorEnv:
         infos["final_info"] = {k: v.copy() for k, v in infos.items() if k != "final_observation"}
         infos["final_obs"] = infos["final_observation"]  # Gymnasium 1.x's name (the same array)
         self.final_state = self.shell.state
-        fresh = self.restart(idx)
-        assert fresh is not None
+        fresh = self._start_next(idx)
         obs[idx] = self.shell.observe(fresh)
         for k, v in self.shell.infos(fresh).items():
             infos[k][idx] = v
@@ -478,9 +477,12 @@ class VectorEnv:
         if arr.min() < 0 or arr.max() >= self.num_envs or np.unique(arr).size != arr.size:
             raise ValueError(f"idx must be distinct searches in [0, {self.num_envs - 1}], "
                              f"got {arr.tolist()}")  # fmt: skip
-        arr = arr.astype(np.intp)
-        fresh = self._fresh(arr)
-        self.shell.put(arr, fresh)
+        return self._start_next(arr.astype(np.intp))
+
+    def _start_next(self, idx: NDArray[np.intp]) -> SimState:
+        """:meth:`restart` of indices known to be distinct searches (the auto-reset's)."""
+        fresh = self._fresh(idx)
+        self.shell.put(idx, fresh)
         return fresh
 
     def reseed(self, seed: int | None) -> None:

@@ -32,6 +32,7 @@ Examples::
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import sys
@@ -172,18 +173,18 @@ def record_episodes(
 
     pols = [make_policy(p) for p in policies]  # every spec checked before anything plays
     run_env, _ = resolve_env(policies, scenario, dict(overrides or {}))
+    env = run_env.parallel_env()  # one env: each episode starts with its own reset
+    cfg = env.unwrapped.config
+    if spec is None:
+        grid = episode_grid(cfg.target.person_speed_pdf, n_speeds, n_directions, seed)
+        if not 0 <= episode < len(grid):
+            raise ValueError(f"episode must be in [0, {len(grid) - 1}], got {episode}")
+        spec = grid[episode]
+    steps = math.ceil(cfg.episode.time_limit_s / cfg.episode.decision_dt_s) + 1
     episodes, results = [], []
     for name, pol in zip(policies, pols, strict=True):
-        env = run_env.parallel_env()
-        cfg = env.unwrapped.config
-        if spec is None:
-            grid = episode_grid(cfg.target.person_speed_pdf, n_speeds, n_directions, seed)
-            if not 0 <= episode < len(grid):
-                raise ValueError(f"episode must be in [0, {len(grid) - 1}], got {episode}")
-            spec = grid[episode]
         rec = Recorder()
-        bar = _progress(math.ceil(cfg.episode.time_limit_s / cfg.episode.decision_dt_s) + 1,
-                        progress)  # fmt: skip
+        bar = _progress(steps, progress)
 
         def on_step(e: Any, rec: Any = rec, bar: Any = bar) -> None:
             rec(e)
@@ -191,7 +192,6 @@ def record_episodes(
 
         result, _ = run_episode(env, pol, spec, on_step=on_step)
         bar.close()
-        env.close()
         title = {"task": _task_name(run_env.scenario, overrides), "policy": name, "seed": spec.seed,
                  "index": spec.index, "n_robots": int(cfg.robots.n_robots),
                  "target_speed_mps": spec.target_speed_mps,
@@ -200,6 +200,7 @@ def record_episodes(
                    "clues_found": result.clues_found, "steps": result.steps}  # fmt: skip
         episodes.append((rec, title, outcome))
         results.append(result)
+    env.close()
     return recording(episodes), results
 
 
@@ -216,8 +217,6 @@ def episode_of_record(source: str | Path, row: int) -> Replayed:
     Raises:
         ValueError: If ``row`` is out of range or the records are not episode records.
     """
-    import json
-
     from baselines.evaluation.summarise import read_records
 
     records = read_records([Path(source)])
@@ -252,6 +251,13 @@ def _check_replayed(rec: dict[str, Any], result: EpisodeResult, source: Any, row
         )
 
 
+def _refuse_existing(paths: Sequence[Path | None], overwrite: bool) -> None:
+    """Raise FileExistsError for the first of ``paths`` that exists, unless ``overwrite``."""
+    for p in paths:
+        if p is not None and p.exists() and not overwrite:
+            raise FileExistsError(f"{p} exists; pass --overwrite to replace it")
+
+
 def render_html(
     doc: dict[str, Any], out: str | Path, *, overwrite: bool = False,
     recording_out: str | Path | None = None,
@@ -265,17 +271,13 @@ def render_html(
         ValueError: If ``out`` does not end in .html, or ``doc`` is not a valid recording.
         baselines.evaluation.outputs.WriteError: If a file cannot be written.
     """
-    import json
-
     from wisar_env.viz.replay import replay_html
 
     path = Path(out)
     if path.suffix.lower() not in (".html", ".htm"):
         raise ValueError(f"--html must end in .html, got {path.name!r}")
     targets = [path] + ([Path(recording_out)] if recording_out is not None else [])
-    for p in targets:
-        if p.exists() and not overwrite:
-            raise FileExistsError(f"{p} exists; pass --overwrite to replace it")
+    _refuse_existing(targets, overwrite)
     page = replay_html(doc)
     texts = [page] + ([json.dumps(doc, separators=(",", ":"))] if recording_out is not None else [])
     for p, text in zip(targets[::-1], texts[::-1], strict=True):  # the page last
@@ -434,9 +436,7 @@ def _main_html(parser: argparse.ArgumentParser, args: argparse.Namespace,
     from wisar_env.viz.recording import read_recording
 
     try:
-        for out in (args.html, args.save_recording):  # before anything plays
-            if out is not None and out.exists() and not args.overwrite:
-                raise FileExistsError(f"{out} exists; pass --overwrite to replace it")
+        _refuse_existing([args.html, args.save_recording], args.overwrite)  # before playing
         if args.from_recording is not None:
             doc = read_recording(args.from_recording)
         elif args.from_episodes is not None:

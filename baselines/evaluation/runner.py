@@ -72,11 +72,12 @@ def _run_local(
     done = 0
     try:
         jobs = [(c, allow_sb3_zip, batch > 1, loaded) for c in chunks]
-        for i, results in imap_unordered(play_chunk, jobs, workers):
-            for t, r in zip(chunks[i], results, strict=True):
-                sink(t, r)
-            done += len(results)
-            bar.update(len(results))
+        with contextlib.closing(imap_unordered(play_chunk, jobs, workers)) as finished:
+            for i, results in finished:  # a sink's error or Ctrl-C: closed, workers stopped
+                for t, r in zip(chunks[i], results, strict=True):
+                    sink(t, r)
+                done += len(results)
+                bar.update(len(results))
     except WorkerGone:
         raise WorkerDied(done, len(tasks)) from None
 

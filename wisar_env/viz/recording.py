@@ -49,6 +49,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from wisar_env.contours import contour_polylines
+from wisar_env.viz.draw import pixel_extent, shaded_terrain
 
 __all__ = [
     "FORMAT",
@@ -63,7 +64,7 @@ FORMAT = "wisar-replay"
 VERSION = 1
 #: Samples per contour polyline (the renderer's default).
 CONTOUR_SAMPLES = 64
-#: The largest document :func:`read_recording` reads, bytes (a 19-robot episode is ~0.3 MB).
+#: The largest document :func:`read_recording` reads, bytes (a full 19-robot episode is ~1 MB).
 MAX_BYTES = 64 * 1024 * 1024
 
 
@@ -83,8 +84,6 @@ def _flat(points: ArrayLike, scale: float) -> list[int]:
 def _terrain_png(heightmap: Any) -> str:
     """The shaded relief of ``heightmap`` as a PNG data URI, north up."""
     from PIL import Image
-
-    from wisar_env.viz.draw import shaded_terrain
 
     buf = io.BytesIO()
     Image.fromarray(np.ascontiguousarray(shaded_terrain(heightmap)[::-1])).save(
@@ -139,8 +138,6 @@ class Recorder:
         if self._first is None:
             raise ValueError("nothing recorded: call the recorder after the reset and each step")
         first, last = self._first, self._last
-        from wisar_env.viz.draw import pixel_extent
-
         obstacles = first.obstacles
         clues = [
             [*_ints(xy, 100.0), float(drop), None if math.isnan(found) else float(found)]
@@ -200,12 +197,14 @@ def recording(
     keys: list[Any] = []
     out = []
     for rec, title, outcome in episodes:
+        ep = rec.episode(title, outcome, None)  # raises if nothing was recorded
         hm = rec.heightmap
-        key = None if hm is None else (hm.heights_m.shape, hm.cell_size_m, hm.heights_m.tobytes())
+        key = (hm.heights_m.shape, hm.cell_size_m, hm.heights_m.tobytes())
         if key not in keys:
             keys.append(key)
             terrains.append(_terrain_png(hm))
-        out.append(rec.episode(title, outcome, keys.index(key)))
+        ep["map"]["terrain"] = keys.index(key)
+        out.append(ep)
     doc = {"format": FORMAT, "version": VERSION, "terrains": terrains, "episodes": out}
     check_recording(doc)
     return doc
