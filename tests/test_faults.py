@@ -129,11 +129,15 @@ def _children(pid: int) -> list[int]:
 
 def test_a_killed_worker_keeps_finished_episodes_and_resume_finishes(tmp_path: Path) -> None:
     """Kill one of two evaluator workers mid-run: the finished episodes stay in
-    episodes.jsonl, the command says how to resume, and --resume gives the clean results."""
+    episodes.jsonl, the command says how to resume, and --resume gives the clean results.
+
+    Batches of 4 make 10 jobs, so when the first 4 episodes are in, both workers still have
+    work: the one killed dies with a job to do (a worker killed after its last job loses
+    nothing, and the run then ends as usual)."""
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "baselines.evaluate", "--scenario", "tiny", "--policy",
            "basic_motion", "--speeds", "4", "--directions", "10", "--workers", "2",
-           "--no-progress", "--out", str(out)]  # fmt: skip
+           "--batch", "4", "--no-progress", "--out", str(out)]  # fmt: skip
     proc = subprocess.Popen(cmd, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)  # fmt: skip
     stream = out / "episodes.jsonl"

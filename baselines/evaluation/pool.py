@@ -8,8 +8,9 @@ thread, and on a loaded machine we saw an evaluation whose worker was killed han
 holds no other process's end of any pipe, and the parent waits on the pipes and the workers'
 sentinels together. A dead worker's pipe reads as closed, so its death ends the wait at once
 and :func:`imap_unordered` raises :class:`WorkerGone`; the results that came before were
-already yielded. (A job that forks a process without exec hands that process its worker's
-pipe; jobs here do not.)
+already yielded. A worker that dies idle, after the last job it was given, loses nothing:
+the run ends as usual. (A job that forks a process without exec hands that process its
+worker's pipe; jobs here do not.)
 """
 
 from __future__ import annotations
